@@ -1,0 +1,239 @@
+"""The single Gymnasium environment: a BANTAM tailless aircraft flown by six synthetic jet arrays."""
+
+from __future__ import annotations
+
+from collections import deque
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from sj_gym import dynamics
+from sj_gym._validation import SJGymTypeError, SJGymValueError, check_array
+from sj_gym.model import N_ARRAYS, N_STATES, Prior, Truth, jet_deflection
+from sj_gym.scenarios import Scenario, with_overrides
+
+
+
+EXO_CHUNK = 256  # steps of r(t), d(t) and their forcing computed per vectorized call
+
+
+class SJGymStateError(RuntimeError):
+    """The env was used out of order (e.g. ``step`` before ``reset``)."""
+
+
+def observation_bounds(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
+    """Finite Box bounds: x and x_m within 2 x_max, r within sum |a_k|, d in [-1, 1], e within 4 x_max."""
+    xb = 2.0 * scenario.x_max
+    high = np.concatenate(
+        [np.full(2 * N_STATES, xb), [max(scenario.reference.bound, 1e-6)], np.ones(N_ARRAYS), np.full(N_STATES, 2 * xb)]
+    )
+    return -high, high
+
+
+def check_action(action: Any, shape: tuple[int, ...]) -> tuple[np.ndarray, bool]:
+    """Validate a (batch of) normalized action(s): right shape and finite, else ValueError.
+
+    Returns ``(action clipped into [-1, 1] as float64, whether any entry was clipped)``.
+    """
+    a = np.asarray(action, dtype=np.float64)
+    if a.shape != shape:
+        raise SJGymValueError(f"action: expected shape {shape}, got {a.shape}")
+    if a.ndim == 1:  # the single env's hot path: Python floats beat numpy reductions on 6 numbers
+        lst = a.tolist()
+        total = sum(lst)
+        if total == total and min(lst) >= -1.0 and max(lst) <= 1.0:  # total != total: some NaN
+            return a, False
+    elif np.maximum.reduce(np.abs(a), axis=None) <= 1.0:
+        return a, False
+    if not np.isfinite(a).all():
+        raise SJGymValueError(f"action: expected finite values, got {a.tolist()}")
+    return np.minimum(np.maximum(a, -1.0), 1.0), True
+
+
+class SyntheticJetEnv(gym.Env[np.ndarray, np.ndarray]):
+    """Rate tracking for a tailless aircraft (BANTAM) whose control surfaces are six synthetic jet arrays.
+
+    ## Description
+    Deng, Tao, Burkholder et al., "Adaptive compensation control of synthetic jet actuator
+    arrays for airfoil virtual shaping" (Secs. II-VII). The aircraft is the 3-state
+    linearized rate model ``x' = A x + B u + sum_i b_i k3_i* sin(omega_i t)`` (Eq. 23). Each
+    array turns its input signal ``v_i`` into a virtual surface deflection
+    ``u_i = eta_i (theta2_i* - theta1_i* / v_i)`` (Eqs. 2-4, Fig. 7) with parameters the
+    controller does not know. The task is to make ``x`` follow the reference model
+    ``x_m' = (A - B K1) x_m + B k2 r(t)`` (Eq. 13), driven by ``r(t)`` (Eq. 36 by default).
+
+    ## Action Space
+    ``Box(-1, 1, (6,), float32)``: one normalized command per array, mapped onto the array
+    input signal by ``v_i = v_min (v_max / v_min) ** ((a_i + 1) / 2)`` (logarithmic; a = 0 is
+    ``sqrt(v_min v_max)``) and held over the step (zero-order hold). Defaults
+    ``v_min = 1``, ``v_max = 10`` (units of A_pp**2): with Table 2's jets, ``v = 1`` gives
+    about -18 deg and ``v = 10`` within 3 deg of the saturated deflection theta2*; the paper's
+    controller stays inside on both paper scenarios. ``action_to_voltage`` and
+    ``voltage_to_action`` expose the map. Actions outside [-1, 1] are clipped
+    (``info["action_clipped"]``); NaN/inf or a wrong shape raise ``ValueError``.
+
+    ## Observation Space
+    ``Box(low, high, (16,), float32)``:
+
+    | index | observation | unit | bound |
+    |-------|-------------|------|-------|
+    | 0-2   | x: roll, pitch, yaw rate | deg/s | +-2 x_max |
+    | 3-5   | x_m: reference-model rates (Eq. 13) | deg/s | +-2 x_max |
+    | 6     | r(t), reference signal (Eq. 36) | - | +-sum of amplitudes |
+    | 7-12  | d_i(t) = sin(omega_i t), known disturbance components (Eq. 23) | - | +-1 |
+    | 13-15 | e = x - x_m, tracking error (a learning aid; redundant with 0-5) | deg/s | +-4 x_max |
+
+    Entries 0-12 are everything the paper's controller uses. theta*, eta and k3* never appear.
+    Values are clipped into the Box (only ever binding on a terminal step).
+
+    ## Rewards
+    ``reward = -dt * ||x(t_{k+1}) - x_m(t_{k+1})||**2``, so the episode return is exactly
+    ``-ISE`` with ``ISE = sum_k ||e(t_k)||**2 dt`` over the step ends. One reward for every controller.
+
+    ## Starting State
+    Paper scenarios: ``x(0) = (0.05, 0.008, -0.5)``, ``x_m(0) = (0.06, 0.004, -0.3)`` deg/s.
+    Randomized: drawn per episode (see ``sj_gym.model.Randomization``). ``reset(options=
+    {"x0": ..., "xm0": ...})`` sets either.
+
+    ## Episode End
+    Terminated when some ``|x_i| > x_max`` (default 10 deg/s, the safe envelope: divergence).
+    Truncated only by the registered ``TimeLimit`` (``max_episode_steps = duration / dt``,
+    10 000 steps = 100 s); the env never truncates itself.
+
+    ## Information
+    ``info``: ``e`` (deg/s), ``u`` true deflections (deg), ``v`` applied signals, ``t`` (s) at
+    the end of the step, ``action_clipped`` (bool).
+
+    ## Arguments
+    ``scenario``: ``"paper"`` (Sec. VII.A), ``"paper_disturbed"`` (Sec. VII.B), ``"randomized"``
+    or a :class:`sj_gym.Scenario`. ``render_mode``: ``None`` or ``"rgb_array"``. Keyword
+    overrides (``dt``, ``reference``, ``disturbance``, ``theta1``, ``v_min``, ``x0``, ...):
+    see :func:`sj_gym.scenarios.with_overrides`. ``env.unwrapped.prior`` is what a
+    controller designer may know; the truth is hidden.
+
+    ## Numerics
+    Exact: one matrix exponential at construction gives the step map of plant, reference
+    model, reference and disturbances together (``sj_gym.dynamics``).
+
+    ## Version History
+    * v0: initial release.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
+
+    def __init__(self, scenario: str | Scenario = "paper", render_mode: str | None = None, **overrides: Any) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise SJGymValueError(f"render_mode: expected None or one of {self.metadata['render_modes']}, got {render_mode!r}")
+        sc = with_overrides(scenario, **overrides)
+        self.scenario = sc
+        self.prior: Prior = sc.prior
+        self.render_mode = render_mode
+        self._truth: Truth = sc.truth
+        self._disc = dynamics.discretize(sc.truth.plant, sc.prior.reference_model, sc.prior.Bk2, sc.reference, sc.prior.omega, sc.dt)
+        self._obs_low, self._obs_high = observation_bounds(sc)
+        self._obs_map = dynamics.observation_map(self._disc)
+        self.action_space = spaces.Box(-1.0, 1.0, (N_ARRAYS,), np.float32)
+        self.observation_space = spaces.Box(self._obs_low.astype(np.float32), self._obs_high.astype(np.float32), dtype=np.float32)
+        self._dt = sc.dt
+        self._action_map = sc.prior.action_map
+        self._w: np.ndarray | None = None
+        self._terminated = False
+        self._k = 0
+        self._history: deque[tuple[float, np.ndarray, np.ndarray]] = deque(maxlen=max(2, round(10.0 / sc.dt)))
+        self._fig: Any = None
+
+    # ------------------------------------------------------------------ public maps
+
+    def action_to_voltage(self, a: Any) -> np.ndarray:
+        """Normalized action(s) in [-1, 1] -> array input signals v in [v_min, v_max]."""
+        return self.prior.action_to_voltage(a)
+
+    def voltage_to_action(self, v: Any) -> np.ndarray:
+        """Array input signals v > 0 -> normalized actions (inverse of :meth:`action_to_voltage`)."""
+        return self.prior.voltage_to_action(v)
+
+    def reveal_truth(self) -> Truth:
+        """The current episode's true parameters. For oracle controllers and tests only."""
+        return self._truth
+
+    # ------------------------------------------------------------------ gym API
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        sc = self.scenario
+        truth, x0, xm0 = sc.truth, sc.x0, sc.xm0
+        if sc.randomization is not None:
+            truth, x0, xm0 = sc.randomization.sample(self.np_random, sc.truth)
+        options = dict(options or {})
+        unknown = sorted(set(options) - {"x0", "xm0"})
+        if unknown:
+            raise SJGymTypeError(f"reset options: unknown key(s) {unknown}; expected some of ['x0', 'xm0']")
+        if "x0" in options:
+            x0 = check_array(options["x0"], "options['x0']", (N_STATES,))
+        if "xm0" in options:
+            xm0 = check_array(options["xm0"], "options['xm0']", (N_STATES,))
+        self._truth = truth
+        self._eta_after = truth.eta if truth.eta_after is None else truth.eta_after
+        self._amp = dynamics.signal_amplitudes(sc.reference, truth.k3)
+        self._exo_start, self._exo = 0, dynamics.exogenous_table(0, EXO_CHUNK, self._disc, self._amp)
+        self._w = np.concatenate([x0, xm0])
+        self._k = 0
+        self._history.clear()
+        obs = dynamics.initial_observation(self._w, 0.0, self._disc, self._amp)
+        obs, self._terminated, _ = self._envelope(obs)
+        return obs.astype(np.float32), {"t": 0.0}
+
+    def _envelope(self, obs: np.ndarray) -> tuple[np.ndarray, bool, float]:
+        """(obs clipped into the Box, terminated, ||x - x_m||^2).
+
+        Clipping binds only once |x| or |x_m| > x_max. Plain floats: cheaper than numpy on 6 numbers.
+        """
+        x1, x2, x3, m1, m2, m3 = obs[: dynamics.N_AUG].tolist()
+        sq_error = (x1 - m1) ** 2 + (x2 - m2) ** 2 + (x3 - m3) ** 2
+        x_max = self.scenario.x_max
+        if max(abs(x1), abs(x2), abs(x3), abs(m1), abs(m2), abs(m3)) <= x_max:
+            return obs, False, sq_error
+        terminated = not max(abs(x1), abs(x2), abs(x3)) <= x_max
+        return dynamics.clip_observation(obs, self._obs_low, self._obs_high), terminated, sq_error
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        if self._w is None:
+            raise SJGymStateError("step() called before reset(): call env.reset() first")
+        if self._terminated:
+            raise SJGymStateError("step() called after the episode terminated (|x| > x_max): call env.reset()")
+        a, clipped = check_action(action, (N_ARRAYS,))
+        truth, k = self._truth, self._k
+        j = k - self._exo_start
+        if j >= EXO_CHUNK:  # the exogenous part of the next EXO_CHUNK step-end observations, in one call
+            self._exo_start, self._exo, j = k, dynamics.exogenous_table(k, k + EXO_CHUNK, self._disc, self._amp), 0
+        t = k * self._dt
+        eta = self._eta_after if t >= truth.eta_switch_time else truth.eta
+        v = self._action_map.to_voltage(a)
+        u = jet_deflection(v, truth.theta1, truth.theta2, eta)
+        obs = dynamics.advance_observe(self._w, u, self._exo[j], self._obs_map)
+        self._w = obs[: dynamics.N_AUG]
+        self._k = k = k + 1
+        obs, self._terminated, sq_error = self._envelope(obs)
+        if self.render_mode is not None:
+            self._history.append((k * self._dt, self._w.copy(), v))
+        e = obs[dynamics.N_AUG + 1 + N_ARRAYS :].copy()
+        info = {"e": e, "u": u, "v": v, "t": k * self._dt, "action_clipped": clipped}
+        return obs.astype(np.float32), -self._dt * sq_error, self._terminated, False, info
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode is None:
+            gym.logger.warn("render() called without render_mode; make the env with render_mode='rgb_array'")
+            return None
+        from sj_gym.render import render_rates
+
+        self._fig, img = render_rates(self._fig, list(self._history), self.prior)
+        return img
+
+    def close(self) -> None:
+        if self._fig is not None:
+            from sj_gym.render import close_figure
+
+            close_figure(self._fig)
+            self._fig = None

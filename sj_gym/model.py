@@ -1,0 +1,431 @@
+"""The synthetic-jet aircraft model of the paper, Secs. II-VII, as frozen dataclasses.
+
+Nothing here knows about Gymnasium. Equation and table numbers are the paper's
+(``shared/paper/adaptive-compensation-synthetic-jet-arrays.md``).
+
+Units: rates in deg/s, virtual surface deflections in deg, array input signals
+``v`` in the paper's units of ``A_pp**2`` (the jet model is ``u = theta2 - theta1 / v``,
+so ``theta1`` is in volts-deg as Table 2 prints it), time in s.
+
+The split between :class:`Truth` (what the world is; the env owns it) and
+:class:`Prior` (what a controller designer may know) is deliberate: controllers
+are built from a ``Prior`` only.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import scipy.linalg
+
+from sj_gym._validation import SJGymValueError, check_array, check_scalar, frozen_set
+
+N_STATES = 3
+N_ARRAYS = 6
+
+# Sec. VII: BANTAM linearized at M = 0.455, alpha = 2.7 deg, beta = 0.
+BANTAM_A = (
+    (-61.1273, 0.0, -7.6409),
+    (0.0, -174.3472, 0.0),
+    (-7.2692, 0.0, -0.4543),
+)
+BANTAM_B = (
+    (-0.2292, 0.2292, -0.2292, 0.2292, -0.0306, 0.0306),
+    (0.0599, 0.0599, 0.0804, 0.0804, -0.0256, -0.0256),
+    (-0.0084, 0.0084, -0.0535, 0.0535, 0.1177, -0.1177),
+)
+# Table 2.
+TABLE2_THETA1 = (32.8, 29.9, 26.8, 23.8, 20.5, 17.75)
+TABLE2_THETA2 = (14.7, 13.8, 12.8, 11.7, 10.0, 9.5)
+TABLE2_THETA1_INIT = (30.0, 29.0, 26.5, 23.0, 20.0, 18.0)
+TABLE2_THETA2_INIT = (15.0, 14.0, 13.0, 12.0, 11.0, 10.0)
+# Table 3 (the column "deg/s" for omega is read as the frequency of sin(omega t), in rad/s).
+TABLE3_K3 = (0.3, 0.3, 0.3, 0.3, 0.3, 0.3)
+TABLE3_OMEGA = (0.2, 0.2, 0.3, 0.3, 0.1, 0.1)
+TABLE3_K3_INIT = (0.21, 0.19, 0.18, 0.23, 0.22, 0.31)
+# Sec. VII: k2 as printed, and the design weights.
+PAPER_K2 = (3.6113, -3.6113, 0.0, 0.0, 1.5731, -1.5731)
+
+
+def _six(value: Any, name: str, **kw: bool) -> np.ndarray:
+    return check_array(value, name, (N_ARRAYS,), **kw)
+
+
+# --------------------------------------------------------------------------- plant
+
+
+@dataclass(frozen=True, eq=False)
+class Plant:
+    """Eq. 10: ``x' = A x + B u`` with x = (roll, pitch, yaw rate) in deg/s and u in deg."""
+
+    A: np.ndarray = field(default_factory=lambda: np.array(BANTAM_A))
+    B: np.ndarray = field(default_factory=lambda: np.array(BANTAM_B))
+
+    def __post_init__(self) -> None:
+        frozen_set(self, "A", check_array(self.A, "A", (N_STATES, N_STATES)))
+        frozen_set(self, "B", check_array(self.B, "B", (N_STATES, N_ARRAYS)))
+
+
+# --------------------------------------------------------------------------- jets
+
+
+@dataclass(frozen=True)
+class Jet:
+    """One synthetic jet, Eq. 2: ``u = p1 - p2 p3 U_inf / (f c C_mu)``, ``C_mu = p4 v / U_inf**2``.
+
+    Defaults are the baseline jet of Sec. II.D, for which ``u = 15 - 33.33 / v``.
+    """
+
+    p1: float = 15.0  # maximum deflection, deg
+    p2: float = 0.05
+    p3: float = 0.05
+    p4: float = 5.0
+    f: float = 60.0  # Hz
+    c: float = 2.0  # local chord, ft
+    u_inf: float = 200.0  # free-stream velocity, ft/s
+
+    def __post_init__(self) -> None:
+        for name in ("p1", "p2", "p3", "p4", "f", "c", "u_inf"):
+            check_scalar(getattr(self, name), f"Jet.{name}", positive=True)
+
+    @property
+    def theta1(self) -> float:
+        """Eq. 3: ``theta1* = p2 p3 U_inf**3 / (f c p4)`` (volts-deg)."""
+        return self.p2 * self.p3 * self.u_inf**3 / (self.f * self.c * self.p4)
+
+    @property
+    def theta2(self) -> float:
+        """Eq. 3: ``theta2* = p1`` (deg)."""
+        return self.p1
+
+
+BASELINE_JET = Jet()
+
+
+def array_parameters(jets: list[Jet] | tuple[Jet, ...], alpha: Any = None) -> tuple[float, float]:
+    """Eq. 4: aggregate one array's jets into ``(theta1_i*, theta2_i*)`` with weights alpha_ij.
+
+    ``alpha`` defaults to ``1 / n_i`` (the array's output is the mean jet output).
+    """
+    if len(jets) == 0:
+        raise SJGymValueError("jets: expected at least one Jet per array, got 0")
+    a = np.full(len(jets), 1.0 / len(jets)) if alpha is None else check_array(alpha, "alpha", (len(jets),), positive=True)
+    theta1 = float(sum(ai * j.theta1 for ai, j in zip(a, jets, strict=True)))
+    theta2 = float(sum(ai * j.theta2 for ai, j in zip(a, jets, strict=True)))
+    return theta1, theta2
+
+
+def jet_deflection(v: np.ndarray, theta1: np.ndarray, theta2: np.ndarray, eta: np.ndarray) -> np.ndarray:
+    """Eq. 4 with gain uncertainty (Fig. 7): ``u_i = eta_i (theta2_i* - theta1_i* / v_i)``. Batch-safe."""
+    return eta * (theta2 - theta1 / v)
+
+
+# --------------------------------------------------------------------------- action map
+
+
+@dataclass(frozen=True)
+class ActionMap:
+    """Logarithmic map of a in [-1, 1] onto v in [v_min, v_max]: ``v = sqrt(v_min v_max) (v_max / v_min) ** (a / 2)``.
+
+    Logarithmic because the jet output depends on 1/v: equal steps in ``a`` give
+    comparable relative changes of ``v`` over the whole range. a = 0 is the geometric mean.
+    """
+
+    v_min: float
+    v_max: float
+
+    def __post_init__(self) -> None:
+        check_scalar(self.v_min, "v_min", positive=True)
+        check_scalar(self.v_max, "v_max", positive=True)
+        if self.v_max <= self.v_min:
+            raise SJGymValueError(f"v_max: expected > v_min = {self.v_min}, got {self.v_max}")
+        frozen_set(self, "_mid", math.sqrt(self.v_min * self.v_max))
+        frozen_set(self, "_half_log_ratio", 0.5 * math.log(self.v_max / self.v_min))
+
+    def to_voltage(self, a: np.ndarray) -> np.ndarray:
+        """Normalized action(s) -> array input signals v. Batch-safe."""
+        return self._mid * np.exp(a * self._half_log_ratio)
+
+    def to_action(self, v: Any) -> np.ndarray:
+        """Array input signals v > 0 -> normalized actions (the inverse map). Batch-safe."""
+        return np.log(np.asarray(v, dtype=np.float64) / self._mid) / self._half_log_ratio
+
+
+# --------------------------------------------------------------------------- truth
+
+
+@dataclass(frozen=True, eq=False)
+class Truth:
+    """What the world really is. The env owns it; only an oracle controller may be handed it.
+
+    ``eta`` is the gain uncertainty of Fig. 7; ``eta_after`` (if given) replaces it
+    from the first step boundary at or after ``eta_switch_time`` (an actuator turned
+    on/off or its power level changed). ``k3`` are the disturbance amplitudes of Eq. 23
+    (zero: no disturbance).
+    """
+
+    plant: Plant = field(default_factory=Plant)
+    theta1: np.ndarray = field(default_factory=lambda: np.array(TABLE2_THETA1))
+    theta2: np.ndarray = field(default_factory=lambda: np.array(TABLE2_THETA2))
+    eta: np.ndarray = field(default_factory=lambda: np.ones(N_ARRAYS))
+    eta_after: np.ndarray | None = None
+    eta_switch_time: float = float("inf")
+    k3: np.ndarray = field(default_factory=lambda: np.zeros(N_ARRAYS))
+
+    def __post_init__(self) -> None:
+        frozen_set(self, "theta1", _six(self.theta1, "theta1", positive=True))
+        frozen_set(self, "theta2", _six(self.theta2, "theta2", positive=True))
+        frozen_set(self, "eta", _six(self.eta, "eta", positive=True))
+        if self.eta_after is not None:
+            frozen_set(self, "eta_after", _six(self.eta_after, "eta_after", positive=True))
+        if not (isinstance(self.eta_switch_time, (int, float)) and self.eta_switch_time >= 0):
+            raise SJGymValueError(f"eta_switch_time: expected a number >= 0, got {self.eta_switch_time!r}")
+        frozen_set(self, "k3", _six(self.k3, "k3", nonnegative=True))
+
+
+# --------------------------------------------------------------------------- design and prior
+
+
+@dataclass(frozen=True, eq=False)
+class ControlDesign:
+    """Sec. VII control design, computed (not typed in) from the nominal plant.
+
+    ``K1 = R^-1 B^T P1`` with ``P1`` the stabilizing CARE solution for (Q1, R);
+    ``P`` solves Eq. 15 ``P A_m + A_m^T P = -Q`` with ``A_m = A - B K1`` (Eq. 13).
+    """
+
+    K1: np.ndarray
+    k2: np.ndarray
+    P: np.ndarray
+    P1: np.ndarray
+
+    @property
+    def n(self) -> int:
+        return N_STATES
+
+
+def design_control(
+    plant: Plant,
+    Q1: Any = None,
+    R: Any = None,
+    Q: Any = None,
+    k2: Any = PAPER_K2,
+) -> ControlDesign:
+    """Solve the CARE (scipy) for K1 and the Lyapunov equation Eq. 15 for P."""
+    Q1 = np.eye(N_STATES) if Q1 is None else check_array(Q1, "Q1", (N_STATES, N_STATES))
+    R = 0.5 * np.eye(N_ARRAYS) if R is None else check_array(R, "R", (N_ARRAYS, N_ARRAYS))
+    Q = 10.0 * np.eye(N_STATES) if Q is None else check_array(Q, "Q", (N_STATES, N_STATES))
+    P1 = scipy.linalg.solve_continuous_are(plant.A, plant.B, Q1, R)
+    K1 = np.linalg.solve(R, plant.B.T @ P1)
+    A_m = plant.A - plant.B @ K1
+    if not np.all(np.linalg.eigvals(A_m).real < 0):
+        raise SJGymValueError(f"A - B K1: expected Hurwitz, got eigenvalues {np.linalg.eigvals(A_m)}")
+    P = scipy.linalg.solve_continuous_lyapunov(A_m.T, -Q)
+    return ControlDesign(
+        K1=check_array(K1, "K1", (N_ARRAYS, N_STATES)),
+        k2=check_array(k2, "k2", (N_ARRAYS,)),
+        P=check_array(0.5 * (P + P.T), "P", (N_STATES, N_STATES)),
+        P1=check_array(P1, "P1", (N_STATES, N_STATES)),
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class Prior:
+    """Everything a controller designer may know: never the true theta*, eta or k3*.
+
+    Holds the nominal plant, the Sec. VII design (K1, k2, P), the parameter lower
+    bounds theta^a, initial estimates theta(0) and k3(0), the known disturbance
+    frequencies omega, the adaptation gains of Sec. VII, whether the designer
+    expects boundary-layer disturbances, the sampling period and the action map.
+    """
+
+    plant: Plant = field(default_factory=Plant)
+    design: ControlDesign | None = None
+    theta1_lower: np.ndarray = field(default_factory=lambda: np.full(N_ARRAYS, 0.1))
+    theta2_lower: np.ndarray = field(default_factory=lambda: np.full(N_ARRAYS, 0.1))
+    theta1_init: np.ndarray = field(default_factory=lambda: np.array(TABLE2_THETA1_INIT))
+    theta2_init: np.ndarray = field(default_factory=lambda: np.array(TABLE2_THETA2_INIT))
+    k3_init: np.ndarray = field(default_factory=lambda: np.array(TABLE3_K3_INIT))
+    omega: np.ndarray = field(default_factory=lambda: np.array(TABLE3_OMEGA))
+    gamma1: float = 20.0
+    gamma2: float = 4.0
+    gamma3: float = 1.0
+    disturbance_model: bool = False
+    dt: float = 0.01
+    v_min: float = 1.0  # below: the model's deflection passes -theta1*+theta2* (about -18 deg), beyond a surface's range
+    v_max: float = 10.0  # above: within theta1*/10 (about 3 deg) of the saturated deflection theta2*
+    action_map: ActionMap = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if self.design is None:
+            frozen_set(self, "design", design_control(self.plant))
+        for name in ("theta1_lower", "theta2_lower", "theta1_init", "theta2_init"):
+            frozen_set(self, name, _six(getattr(self, name), name, positive=True))
+        frozen_set(self, "k3_init", _six(self.k3_init, "k3_init"))
+        frozen_set(self, "omega", _six(self.omega, "omega", nonnegative=True))
+        for name in ("theta1", "theta2"):
+            init, lower = getattr(self, f"{name}_init"), getattr(self, f"{name}_lower")
+            if np.any(init < lower):
+                raise SJGymValueError(
+                    f"{name}_init: expected >= {name}_lower {lower.tolist()}, got {init.tolist()}"
+                )
+        for name in ("gamma1", "gamma2", "gamma3"):
+            frozen_set(self, name, check_scalar(getattr(self, name), name, nonnegative=True))
+        frozen_set(self, "dt", check_scalar(self.dt, "dt", positive=True))
+        frozen_set(self, "action_map", ActionMap(self.v_min, self.v_max))
+
+    @property
+    def reference_model(self) -> np.ndarray:
+        """Eq. 13: ``A_m = A - B K1``."""
+        return self.plant.A - self.plant.B @ self.design.K1
+
+    @property
+    def Bk2(self) -> np.ndarray:
+        """The reference model's input vector ``B k2`` (Sec. VII prints (-1.7517, 0, 0.3096))."""
+        return self.plant.B @ self.design.k2
+
+    def action_to_voltage(self, a: Any) -> np.ndarray:
+        """The env's action map (same object the env uses)."""
+        return self.action_map.to_voltage(np.asarray(a, dtype=np.float64))
+
+    def voltage_to_action(self, v: Any) -> np.ndarray:
+        return self.action_map.to_action(v)
+
+
+def validate_truth_against_prior(truth: Truth, prior: Prior) -> None:
+    """Sec. V: the prior's lower bounds must hold, ``theta^a <= theta*``."""
+    for name in ("theta1", "theta2"):
+        lower, true = getattr(prior, f"{name}_lower"), getattr(truth, name)
+        if np.any(lower > true):
+            raise SJGymValueError(f"{name}_lower: expected <= true {name} {true.tolist()}, got {lower.tolist()}")
+
+
+# --------------------------------------------------------------------------- reference signals
+
+
+@dataclass(frozen=True, eq=False)
+class Reference:
+    """``r(t) = sum_k [t >= t_on_k] a_k sin(omega_k t + phi_k)``: sums of sines and steps.
+
+    A component switches on at the first step boundary at or after ``t_on_k`` (exact
+    when ``t_on_k`` lies on the step grid, as 50 s does for Eq. 36 at any dt dividing it).
+    A step of height a at t0 is the component ``(a, omega=0, phi=pi/2, t_on=t0)``.
+    """
+
+    amplitude: np.ndarray
+    omega: np.ndarray
+    phase: np.ndarray
+    t_on: np.ndarray
+    name: str = "custom"
+
+    def __post_init__(self) -> None:
+        n = len(np.atleast_1d(self.amplitude))
+        frozen_set(self, "amplitude", check_array(np.atleast_1d(self.amplitude), "reference.amplitude", (n,)))
+        for name in ("omega", "phase", "t_on"):
+            frozen_set(self, name, check_array(np.atleast_1d(getattr(self, name)), f"reference.{name}", (n,)))
+        if np.any(self.omega < 0) or np.any(self.t_on < 0):
+            raise SJGymValueError(
+                f"reference: expected omega >= 0 and t_on >= 0, got omega={self.omega.tolist()} t_on={self.t_on.tolist()}"
+            )
+
+    @property
+    def bound(self) -> float:
+        """A bound on |r(t)|: the sum of the amplitudes."""
+        return float(np.abs(self.amplitude).sum())
+
+    def __call__(self, t: Any) -> np.ndarray:
+        """Evaluate r at times t (continuous-time, gates at t itself). Batch-safe."""
+        t = np.asarray(t, dtype=np.float64)[..., None]
+        on = t >= self.t_on
+        return (on * self.amplitude * np.sin(self.omega * t + self.phase)).sum(-1)
+
+
+def eq36_reference() -> Reference:
+    """Eq. 36: 0.5 sin(t) for t < 50 s, plus sin(2t) from t = 50 s."""
+    return Reference(np.array([0.5, 1.0]), np.array([1.0, 2.0]), np.zeros(2), np.array([0.0, 50.0]), name="eq36")
+
+
+def step_reference(amplitude: float = 0.5, t_step: float = 0.0) -> Reference:
+    """A step r = amplitude for t >= t_step (Sec. VII uses a = 0.5 for the final-value design)."""
+    return Reference(np.array([amplitude]), np.zeros(1), np.array([np.pi / 2]), np.array([t_step]), name="step")
+
+
+def sines_reference(amplitudes: Any, omegas: Any, phases: Any = None, t_on: Any = None) -> Reference:
+    """``r(t) = sum_k a_k sin(omega_k t + phi_k)`` (each on from ``t_on_k``, default 0)."""
+    a = np.atleast_1d(np.asarray(amplitudes, dtype=float))
+    z = np.zeros_like(a)
+    return Reference(
+        a,
+        np.atleast_1d(np.asarray(omegas, dtype=float)),
+        z if phases is None else np.atleast_1d(np.asarray(phases, dtype=float)),
+        z if t_on is None else np.atleast_1d(np.asarray(t_on, dtype=float)),
+        name="sines",
+    )
+
+
+_REFERENCES = {"eq36": eq36_reference, "step": step_reference, "sines": sines_reference, "zero": None}
+
+
+def make_reference(spec: Any) -> Reference:
+    """A :class:`Reference` from a Reference, a name, or a JSON-friendly dict ``{"kind": ..., **params}``."""
+    if isinstance(spec, Reference):
+        return spec
+    if isinstance(spec, str):
+        spec = {"kind": spec}
+    if not isinstance(spec, dict) or "kind" not in spec:
+        raise SJGymValueError(f"reference: expected a Reference, a name in {sorted(_REFERENCES)} or a dict with 'kind', got {spec!r}")
+    params = {k: v for k, v in spec.items() if k != "kind"}
+    kind = spec["kind"]
+    if kind not in _REFERENCES:
+        raise SJGymValueError(f"reference: expected a name in {sorted(_REFERENCES)}, got {kind!r}")
+    if kind == "zero":
+        return Reference(np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(1), name="zero")
+    try:
+        return _REFERENCES[kind](**params)
+    except TypeError as exc:
+        raise SJGymValueError(f"reference {kind!r}: bad parameters {params!r} ({exc})") from None
+
+
+# --------------------------------------------------------------------------- randomization
+
+
+@dataclass(frozen=True)
+class Randomization:
+    """Per-episode draws of the randomized scenario (uniform on each closed range).
+
+    Each array has ``jets_per_array`` jets with physical parameters p1..p4 drawn
+    independently (f, c, U_inf stay at the baseline jet's), aggregated by Eq. 4 with
+    equal weights. The ranges keep theta* above the prior's lower bounds (0.1).
+    """
+
+    p1: tuple[float, float] = (9.0, 16.0)  # -> theta2* in [9, 16] deg
+    p2: tuple[float, float] = (0.04, 0.055)
+    p3: tuple[float, float] = (0.04, 0.055)
+    p4: tuple[float, float] = (4.5, 7.0)  # with p2, p3: theta1* per jet in [15.2, 44.8] volts-deg
+    jets_per_array: int = 4
+    k3: tuple[float, float] = (0.0, 0.5)  # disturbance amplitudes, deg
+    x0_halfwidth: float = 0.5  # x(0) uniform in [-w, w]^3 deg/s
+    xm0_halfwidth: float = 0.5  # x_m(0) uniform in [-w, w]^3 deg/s
+
+    def __post_init__(self) -> None:
+        for name in ("p1", "p2", "p3", "p4", "k3"):
+            lo, hi = getattr(self, name)
+            if not (0 <= lo <= hi) or (name != "k3" and lo <= 0):
+                raise SJGymValueError(f"randomization.{name}: expected 0 < low <= high, got {(lo, hi)}")
+        if self.jets_per_array < 1:
+            raise SJGymValueError(f"randomization.jets_per_array: expected >= 1, got {self.jets_per_array}")
+
+    def sample(self, rng: np.random.Generator, truth: Truth) -> tuple[Truth, np.ndarray, np.ndarray]:
+        """Draw (truth, x0, xm0) for one episode from ``rng``; other truth fields are kept."""
+        shape = (N_ARRAYS, self.jets_per_array)
+        p1, p2, p3, p4 = (rng.uniform(*getattr(self, n), size=shape) for n in ("p1", "p2", "p3", "p4"))
+        jets = [[Jet(p1[i, j], p2[i, j], p3[i, j], p4[i, j]) for j in range(shape[1])] for i in range(N_ARRAYS)]
+        theta = np.array([array_parameters(js) for js in jets])
+        k3 = rng.uniform(*self.k3, size=N_ARRAYS)
+        x0 = rng.uniform(-self.x0_halfwidth, self.x0_halfwidth, size=N_STATES)
+        xm0 = rng.uniform(-self.xm0_halfwidth, self.xm0_halfwidth, size=N_STATES)
+        return dataclasses.replace(truth, theta1=theta[:, 0], theta2=theta[:, 1], k3=k3), x0, xm0
