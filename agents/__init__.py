@@ -1,0 +1,60 @@
+"""Controllers for sj_gym envs, all behind :class:`agents.base.Controller`.
+
+``make_controller(name, env)`` builds one from the env's *prior*; only the oracle
+``perfect-inverse`` is handed the env's truth, explicitly.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from agents.adaptive_inverse import (
+    AdaptiveInverseController,
+    BaselineInverseController,
+    FixedInverseController,
+    InverseController,
+    PerfectInverseController,
+)
+from agents.base import Controller
+
+PRIOR_CONTROLLERS = {
+    "adaptive-inverse": AdaptiveInverseController,
+    "fixed-inverse": FixedInverseController,
+    "baseline-inverse": BaselineInverseController,
+}
+ORACLE_CONTROLLERS = {"perfect-inverse": PerfectInverseController}
+CONTROLLER_NAMES = (*PRIOR_CONTROLLERS, *ORACLE_CONTROLLERS, "ppo:RUN_DIR")
+
+
+class UnknownControllerError(ValueError):
+    """A controller name that is not one of :data:`CONTROLLER_NAMES`."""
+
+
+def make_controller(name: str, env: Any) -> Controller:
+    """Build controller ``name`` for ``env`` (a gymnasium env, wrapped or not).
+
+    ``ppo:PATH`` loads a learned policy from a run directory or model file.
+    """
+    base = env.unwrapped
+    if name in PRIOR_CONTROLLERS:
+        return PRIOR_CONTROLLERS[name](base.prior)
+    if name in ORACLE_CONTROLLERS:
+        return ORACLE_CONTROLLERS[name](base.prior, truth=base.reveal_truth)
+    if name.startswith("ppo:"):
+        from agents.ppo import PPOController
+
+        return PPOController.load(name[4:], env)
+    raise UnknownControllerError(f"controller: expected one of {list(CONTROLLER_NAMES)}, got {name!r}")
+
+
+__all__ = [
+    "CONTROLLER_NAMES",
+    "AdaptiveInverseController",
+    "BaselineInverseController",
+    "Controller",
+    "FixedInverseController",
+    "InverseController",
+    "PerfectInverseController",
+    "UnknownControllerError",
+    "make_controller",
+]

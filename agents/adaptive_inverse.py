@@ -1,0 +1,207 @@
+"""The paper's adaptive inverse controller (Secs. III-VI) and the inverse-based baselines.
+
+Discretization at the env's step dt (the laws are continuous-time): at each sample t_k
+the controller reads x, x_m, r, d, forms ``u_d`` (Eq. 11 / Eq. 24) and the voltage of
+the inverse (Eq. 6) from the current estimates, and holds it over the step; then it
+advances the estimates by one forward-Euler step of Eqs. 14 and 26 followed by the
+projection onto ``theta >= theta^a`` (the discrete form of Eq. 16):
+
+    theta_{k+1} = max(theta^a, theta_k + dt g(t_k)),   k3_{k+1} = k3_k + dt gamma3 e^T P b d.
+
+This is first order in dt: ``tests/test_agents.py`` checks the sampled closed loop
+against the continuous-time one (scipy ``solve_ivp``).
+
+Sign of the adaptive law. The paper's implementation line ``theta = -int (g + f) + theta(0)``
+contradicts Eq. 14 (``theta' = g + f``). With Eq. 17, ``e^T P e`` contributes
+``2 sum_i e^T P b_i ((theta2 - u_d) / theta1 theta1~ - theta2~)`` to V' (Eq. 19). The
+choice ``g1 = -gamma1 e^T P b_i (theta2 - u_d) / theta1``, ``g2 = gamma2 e^T P b_i`` makes
+``2 theta~ gamma^-1 theta'`` cancel exactly that term *only* if ``theta' = +g`` (Eq. 20);
+with the minus sign the two add up and V' is indefinite. So ``theta = +int (g + f) + theta(0)``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from agents.base import D, R, XM, X, Controller
+from sj_gym.model import BASELINE_JET, N_ARRAYS, Prior, Truth
+
+
+class InverseController(Controller):
+    """Shared machinery: ``u_d`` (Eq. 24), the inverse (Eq. 6) with assumption-(7) handling, the action map.
+
+    Assumption (7) ``u_d < theta2``: where it fails the inverse has no finite positive
+    solution; the voltage is set to ``v_max`` (the largest deflection available, the
+    closest the array can come) and the violation is counted. Any voltage outside
+    [v_min, v_max] is saturated there and counted as a saturation. Never NaN, inf or v <= 0.
+    """
+
+    def __init__(self, prior: Prior) -> None:
+        self.prior = prior
+        design = prior.design
+        self._K1 = np.array(design.K1)
+        self._k2 = np.array(design.k2)
+        self._PB = prior.plant.B.T @ design.P  # row i: (P b_i)^T, so e^T P b_i = (PB @ e)_i
+        self._dt = prior.dt
+        self.assumption7_violations = 0
+        self.saturations = 0
+
+    def reset(self, seed: int | None = None) -> None:
+        self.assumption7_violations = 0
+        self.saturations = 0
+
+    def desired_control(self, x: np.ndarray, r: float, d: np.ndarray, k3: np.ndarray | None) -> np.ndarray:
+        """Eq. 11, or Eq. 24 when ``k3`` is given: ``u_d = -K1 x + k2 r - k3 d``."""
+        ud = -(self._K1 @ x) + self._k2 * r
+        return ud if k3 is None else ud - k3 * d
+
+    def inverse(self, ud: np.ndarray, theta1: np.ndarray, theta2: np.ndarray) -> np.ndarray:
+        """Eq. 6: ``v = theta1 / (theta2 - u_d)``, finite and inside [v_min, v_max]."""
+        margin = theta2 - ud
+        ok = margin > 0
+        n_bad = N_ARRAYS - int(ok.sum())
+        if n_bad:
+            self.assumption7_violations += n_bad
+            v = np.where(ok, theta1 / np.where(ok, margin, 1.0), self.prior.v_max)
+        else:
+            v = theta1 / margin
+        lo, hi = self.prior.v_min, self.prior.v_max
+        sat = (v < lo) | (v > hi)
+        if sat.any():
+            self.saturations += int(sat.sum())
+            v = np.minimum(np.maximum(v, lo), hi)
+        return v
+
+    def to_action(self, v: np.ndarray) -> np.ndarray:
+        """Voltages -> the env's normalized action (the prior's action map, the env's own)."""
+        return np.minimum(np.maximum(self.prior.voltage_to_action(v), -1.0), 1.0).astype(np.float32)
+
+    def diagnostics(self) -> dict[str, Any]:
+        return {"assumption7_violations": self.assumption7_violations, "saturations": self.saturations}
+
+
+class AdaptiveInverseController(InverseController):
+    """Secs. III-VI: LQR state feedback, adaptive inverse Eq. 6, laws Eqs. 14-16 (and Eq. 26).
+
+    Built from a :class:`sj_gym.Prior` only. Defaults are the prior's (Sec. VII:
+    gamma1 = 20, gamma2 = 4, gamma3 = 1, theta^a = 0.1, Table 2-3 initial estimates);
+    every one can be overridden. ``disturbance`` switches the k3 term of Eq. 24/26 on or
+    off (default: whether the prior models disturbances). ``adapt=False`` freezes the
+    estimates (the fixed-inverse baseline).
+    """
+
+    name = "adaptive-inverse"
+
+    def __init__(
+        self,
+        prior: Prior,
+        *,
+        gamma1: float | None = None,
+        gamma2: float | None = None,
+        gamma3: float | None = None,
+        theta1_init: Any = None,
+        theta2_init: Any = None,
+        k3_init: Any = None,
+        disturbance: bool | None = None,
+        adapt: bool = True,
+    ) -> None:
+        super().__init__(prior)
+        self.gamma1 = prior.gamma1 if gamma1 is None else float(gamma1)
+        self.gamma2 = prior.gamma2 if gamma2 is None else float(gamma2)
+        self.gamma3 = prior.gamma3 if gamma3 is None else float(gamma3)
+        self.theta1_init = np.array(prior.theta1_init if theta1_init is None else theta1_init, dtype=float)
+        self.theta2_init = np.array(prior.theta2_init if theta2_init is None else theta2_init, dtype=float)
+        self.k3_init = np.array(prior.k3_init if k3_init is None else k3_init, dtype=float)
+        for name in ("theta1", "theta2"):
+            init, lower = getattr(self, f"{name}_init"), getattr(prior, f"{name}_lower")
+            if init.shape != (N_ARRAYS,) or np.any(init < lower):
+                raise ValueError(f"{name}_init: expected shape (6,) and >= {name}_lower {lower.tolist()}, got {init.tolist()}")
+        self.disturbance = prior.disturbance_model if disturbance is None else bool(disturbance)
+        self.adapt = adapt
+        self.reset()
+
+    def reset(self, seed: int | None = None) -> None:
+        super().reset(seed)
+        self.theta1 = self.theta1_init.copy()
+        self.theta2 = self.theta2_init.copy()
+        self.k3 = self.k3_init.copy()
+        self.ud = np.zeros(N_ARRAYS)
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        obs = np.asarray(obs, dtype=np.float64)
+        x, d = obs[X], obs[D]
+        e = x - obs[XM]
+        ud = self.desired_control(x, float(obs[R]), d, self.k3 if self.disturbance else None)
+        v = self.inverse(ud, self.theta1, self.theta2)
+        self.ud = ud
+        if self.adapt:
+            ePb = self._PB @ e  # e^T P b_i, i = 1..6
+            dt = self._dt
+            g1 = -self.gamma1 * ePb * (self.theta2 - ud) / self.theta1  # Eq. 14
+            g2 = self.gamma2 * ePb
+            self.theta1 = np.maximum(self.theta1 + dt * g1, self.prior.theta1_lower)  # Eq. 16
+            self.theta2 = np.maximum(self.theta2 + dt * g2, self.prior.theta2_lower)
+            if self.disturbance:
+                self.k3 = self.k3 + dt * self.gamma3 * ePb * d  # Eq. 26
+        return self.to_action(v)
+
+    def estimates(self) -> dict[str, np.ndarray]:
+        out = {"theta1": self.theta1.copy(), "theta2": self.theta2.copy()}
+        if self.disturbance:
+            out["k3"] = self.k3.copy()
+        return out
+
+
+class FixedInverseController(AdaptiveInverseController):
+    """The paper's controller with adaptation off: the inverse of the initial estimates theta(0), k3(0)."""
+
+    name = "fixed-inverse"
+
+    def __init__(self, prior: Prior, **kwargs: Any) -> None:
+        super().__init__(prior, adapt=False, **kwargs)
+
+
+class BaselineInverseController(AdaptiveInverseController):
+    """Fixed inverse of the baseline jet of Sec. II.D (``u = 15 - 33.33 / v``) for every array."""
+
+    name = "baseline-inverse"
+
+    def __init__(self, prior: Prior, **kwargs: Any) -> None:
+        kwargs.setdefault("theta1_init", np.full(N_ARRAYS, BASELINE_JET.theta1))
+        kwargs.setdefault("theta2_init", np.full(N_ARRAYS, BASELINE_JET.theta2))
+        super().__init__(prior, adapt=False, **kwargs)
+
+
+class PerfectInverseController(InverseController):
+    """ORACLE: the exact inverse of the true jets, gains and disturbances, handed the truth explicitly.
+
+    An upper bound on what inverse compensation can do, not a realizable controller.
+    ``truth`` is a :class:`sj_gym.Truth` or a callable returning the current episode's
+    (e.g. ``env.unwrapped.reveal_truth``), read at each ``reset``.
+    """
+
+    name = "perfect-inverse"
+
+    def __init__(self, prior: Prior, truth: Truth | Callable[[], Truth]) -> None:
+        super().__init__(prior)
+        self._truth_source = truth
+        self.reset()
+
+    def reset(self, seed: int | None = None) -> None:
+        super().reset(seed)
+        src = self._truth_source
+        self.truth = src() if callable(src) else src
+        self._k = 0
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        obs = np.asarray(obs, dtype=np.float64)
+        tr = self.truth
+        after = tr.eta_after is not None and self._k * self._dt >= tr.eta_switch_time
+        eta = tr.eta_after if after else tr.eta
+        self._k += 1
+        ud = self.desired_control(obs[X], float(obs[R]), obs[D], tr.k3)
+        # u = eta (theta2* - theta1* / v) = u_d  <=>  v = eta theta1* / (eta theta2* - u_d)
+        return self.to_action(self.inverse(ud, eta * tr.theta1, eta * tr.theta2))

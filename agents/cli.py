@@ -1,0 +1,83 @@
+"""Typed script configs: a dataclass whose fields carry their help text, parsed by argparse.
+
+One source of truth for defaults, ``--help`` and the config saved with a run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any, TypeVar
+
+T = TypeVar("T")
+
+
+def arg(default: Any, help: str) -> Any:  # noqa: A002 - mirrors argparse
+    """A dataclass field with its ``--help`` text."""
+    return dataclasses.field(default=default, metadata={"help": help})
+
+
+def _parse_bool(text: str) -> bool:
+    low = text.lower()
+    if low in ("1", "true", "yes", "on"):
+        return True
+    if low in ("0", "false", "no", "off"):
+        return False
+    raise argparse.ArgumentTypeError(f"expected a boolean (true/false), got {text!r}")
+
+
+def parse_config(cls: type[T], argv: list[str] | None = None, description: str | None = None) -> T:
+    """Parse ``argv`` into an instance of dataclass ``cls``; every field becomes ``--field-name``."""
+    parser = argparse.ArgumentParser(description=description or cls.__doc__, formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    types = {f.name: f.type for f in dataclasses.fields(cls)}
+    for f in dataclasses.fields(cls):
+        typ = types[f.name]
+        typ = typ if isinstance(typ, type) else {"int": int, "float": float, "str": str, "bool": bool}.get(str(typ).split(" ")[0], str)
+        kw: dict[str, Any] = {"default": f.default, "help": f.metadata.get("help", "")}
+        kw["type"] = _parse_bool if typ is bool else typ
+        if typ is bool:
+            kw["nargs"] = "?"
+            kw["const"] = True
+        parser.add_argument("--" + f.name.replace("_", "-"), dest=f.name, **kw)
+    ns = parser.parse_args(argv)
+    return cls(**vars(ns))
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` via a temporary file and rename: never a half-written file."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    try:
+        with os.fdopen(fd, "w") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def atomic_write_json(path: Path, obj: Any) -> None:
+    atomic_write_text(path, json.dumps(obj, indent=2, sort_keys=False) + "\n")
+
+
+class CLIError(Exception):
+    """An error to report as one line and exit 2."""
+
+
+def run_cli(main: Any, argv: list[str] | None = None) -> int:
+    """Call ``main(argv)``; turn expected errors into one 'error: ...' line and exit status 2."""
+    from gymnasium.error import Error as GymError
+
+    try:
+        main(argv)
+    except (CLIError, ValueError, TypeError, GymError, FileNotFoundError, json.JSONDecodeError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return 0

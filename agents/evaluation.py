@@ -1,0 +1,125 @@
+"""Roll out controllers on seeded episodes and compute the metrics every comparison uses.
+
+The harness (not the controllers) may read the env's truth, to plot estimates against it.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from agents.base import Controller
+
+AXES = ("roll", "pitch", "yaw")
+
+
+@dataclass
+class EpisodeRecord:
+    """Per-step arrays of one episode (``n`` steps; ``t`` at each step's end)."""
+
+    t: np.ndarray
+    e: np.ndarray  # (n, 3) deg/s
+    x: np.ndarray  # (n, 3)
+    xm: np.ndarray  # (n, 3)
+    v: np.ndarray  # (n, 6) applied signals
+    u: np.ndarray  # (n, 6) true deflections, deg
+    ud: np.ndarray | None  # (n, 6) desired deflections, where the controller forms them
+    rewards: np.ndarray
+    clipped: np.ndarray
+    terminated: bool
+    estimates: dict[str, np.ndarray] = field(default_factory=dict)  # name -> (n, 6) after each step
+    truth: Any = None
+    dt: float = 0.01
+    wall_s: float = 0.0
+
+
+def run_episode(env: Any, controller: Controller, seed: int, record_estimates: bool = True) -> EpisodeRecord:
+    """One episode of ``controller`` on ``env`` from ``reset(seed=seed)`` until terminated or truncated."""
+    obs, _ = env.reset(seed=seed)
+    controller.reset(seed=seed)
+    base = env.unwrapped
+    cols: dict[str, list[Any]] = {k: [] for k in ("t", "e", "x", "xm", "v", "u", "ud", "r", "c")}
+    est: dict[str, list[np.ndarray]] = {}
+    has_ud = hasattr(controller, "ud")
+    start = time.perf_counter()
+    terminated = truncated = False
+    while not (terminated or truncated):
+        action = controller.act(obs)
+        if has_ud:
+            cols["ud"].append(controller.ud)
+        obs, reward, terminated, truncated, info = env.step(action)
+        cols["t"].append(info["t"])
+        cols["e"].append(info["e"])
+        cols["x"].append(obs[0:3])
+        cols["xm"].append(obs[3:6])
+        cols["v"].append(info["v"])
+        cols["u"].append(info["u"])
+        cols["r"].append(reward)
+        cols["c"].append(info["action_clipped"])
+        if record_estimates:
+            for k, val in controller.estimates().items():
+                est.setdefault(k, []).append(val)
+    wall = time.perf_counter() - start
+    return EpisodeRecord(
+        t=np.array(cols["t"]),
+        e=np.array(cols["e"]),
+        x=np.array(cols["x"], dtype=np.float64),
+        xm=np.array(cols["xm"], dtype=np.float64),
+        v=np.array(cols["v"]),
+        u=np.array(cols["u"]),
+        ud=np.array(cols["ud"]) if has_ud else None,
+        rewards=np.array(cols["r"]),
+        clipped=np.array(cols["c"]),
+        terminated=bool(terminated),
+        estimates={k: np.array(v) for k, v in est.items()},
+        truth=base.reveal_truth(),
+        dt=base.scenario.dt,
+        wall_s=wall,
+    )
+
+
+def _rms(e: np.ndarray) -> list[float]:
+    return np.sqrt(np.mean(e**2, axis=0)).tolist() if len(e) else [float("nan")] * 3
+
+
+def episode_metrics(rec: EpisodeRecord, controller: Controller, env_id: str, seed: int, episode: int) -> dict[str, Any]:
+    """The metrics.json record of one episode (schema in the README)."""
+    dt = rec.dt
+    n_last = min(len(rec.e), max(1, round(10.0 / dt)))
+    out: dict[str, Any] = {
+        "controller": controller.name,
+        "env_id": env_id,
+        "seed": seed,
+        "episode": episode,
+        "steps": len(rec.t),
+        "duration_s": float(rec.t[-1]) if len(rec.t) else 0.0,
+        "terminated": rec.terminated,
+        "return": float(rec.rewards.sum()),
+        "ise": float((rec.e**2).sum() * dt),
+        "rms_error": dict(zip(AXES, _rms(rec.e), strict=True)),
+        "rms_error_last_10s": dict(zip(AXES, _rms(rec.e[-n_last:]), strict=True)),
+        "max_abs_error": float(np.abs(rec.e).max()) if len(rec.e) else float("nan"),
+        "control_effort": float((rec.u**2).sum() * dt),
+        "clipped_fraction": float(rec.clipped.mean()) if len(rec.clipped) else 0.0,
+        "wall_s": rec.wall_s,
+    }
+    out.update({k: int(v) for k, v in controller.diagnostics().items()})
+    out["final_estimates"] = {k: v[-1].tolist() for k, v in rec.estimates.items()}
+    return out
+
+
+def bootstrap_summary(values: np.ndarray, seed: int = 0) -> dict[str, float]:
+    """Mean, median, IQM and a 95% bootstrap CI of the mean (scipy.stats.bootstrap, BCa where possible)."""
+    from scipy import stats
+
+    v = np.asarray(values, dtype=float)
+    out = {"n": int(len(v)), "mean": float(v.mean()), "median": float(np.median(v)), "iqm": float(stats.trim_mean(v, 0.25))}
+    if len(v) >= 2 and np.ptp(v) > 0:
+        res = stats.bootstrap((v,), np.mean, confidence_level=0.95, n_resamples=2000, method="percentile", rng=np.random.default_rng(seed))
+        out["ci95_low"], out["ci95_high"] = float(res.confidence_interval.low), float(res.confidence_interval.high)
+    else:
+        out["ci95_low"] = out["ci95_high"] = float(v.mean())
+    return out
