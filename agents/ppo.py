@@ -1,0 +1,260 @@
+"""PPO (Stable-Baselines3) on sj_gym: hyperparameter spec, training envs, and the policy as a Controller.
+
+The hyperparameter file follows rl-baselines3-zoo's layout: a mapping from env id to
+settings. Keys (all optional except as noted), with their types:
+
+* SB3 PPO arguments: ``policy`` (str), ``n_steps``, ``batch_size``, ``n_epochs`` (int),
+  ``gamma``, ``gae_lambda``, ``learning_rate``, ``clip_range``, ``ent_coef``, ``vf_coef``,
+  ``max_grad_norm`` (float), ``policy_kwargs`` (mapping: ``net_arch`` list of ints,
+  ``log_std_init`` float, ``ortho_init`` bool, ``activation_fn`` "tanh"|"relu").
+* ``n_timesteps`` (agent steps, SB3's count), ``n_envs`` (int), ``normalize`` (mapping of
+  VecNormalize arguments, or false), ``eval_freq`` (agent steps between evaluations).
+* sj_gym training wrappers: ``action_repeat`` (int; :class:`sj_gym.wrappers.ActionRepeat`),
+  ``train_episode_seconds`` (float; shorter training episodes), ``termination_penalty``
+  (float; :class:`sj_gym.wrappers.TerminationPenalty`), ``reward_scale`` (float).
+
+Evaluation always runs the unwrapped-reward env for the full scenario; the controller
+reproduces ``ActionRepeat``'s schedule itself (hold each decision for ``action_repeat`` steps).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agents.base import Controller
+
+_PPO_KEYS: dict[str, type | tuple[type, ...]] = {
+    "policy": str,
+    "n_steps": int,
+    "batch_size": int,
+    "n_epochs": int,
+    "gamma": (int, float),
+    "gae_lambda": (int, float),
+    "learning_rate": (int, float),
+    "clip_range": (int, float),
+    "ent_coef": (int, float),
+    "vf_coef": (int, float),
+    "max_grad_norm": (int, float),
+    "policy_kwargs": dict,
+}
+
+
+class HyperparameterError(ValueError):
+    """A hyperparameter file or value that cannot be used."""
+
+
+@dataclass(frozen=True)
+class TrainingSpec:
+    """Resolved hyperparameters for one env id (see the module docstring for each key)."""
+
+    n_timesteps: int = 3_000_000
+    n_envs: int = 8
+    action_repeat: int = 5
+    train_episode_seconds: float = 20.0
+    termination_penalty: float = 10.0
+    reward_scale: float = 1.0
+    normalize: dict[str, Any] | None = field(default_factory=lambda: {"norm_obs": True, "norm_reward": True})
+    eval_freq: int = 100_000
+    ppo: dict[str, Any] = field(default_factory=dict)
+
+    @classmethod
+    def from_mapping(cls, raw: dict[str, Any], source: str) -> TrainingSpec:
+        own = {f.name: f for f in fields(cls) if f.name != "ppo"}
+        unknown = sorted(set(raw) - set(own) - set(_PPO_KEYS))
+        if unknown:
+            raise HyperparameterError(f"{source}: unknown key(s) {unknown}; expected some of {sorted(set(own) | set(_PPO_KEYS))}")
+        kw: dict[str, Any] = {}
+        for name, val in raw.items():
+            if name in _PPO_KEYS:
+                expected = _PPO_KEYS[name]
+                if isinstance(val, bool) or not isinstance(val, expected):
+                    raise HyperparameterError(f"{source}: {name} expected {_type_name(expected)}, got {val!r} ({type(val).__name__})")
+                continue
+            kw[name] = _coerce(name, val, own[name].type, source)
+        spec = cls(**kw, ppo={k: raw[k] for k in _PPO_KEYS if k in raw})
+        spec.validate(source)
+        return spec
+
+    def validate(self, source: str) -> None:
+        for name in ("n_timesteps", "n_envs", "action_repeat", "eval_freq"):
+            if getattr(self, name) < 1:
+                raise HyperparameterError(f"{source}: {name} expected >= 1, got {getattr(self, name)}")
+        if self.train_episode_seconds <= 0 or self.reward_scale <= 0 or self.termination_penalty < 0:
+            raise HyperparameterError(
+                f"{source}: expected train_episode_seconds > 0, reward_scale > 0, termination_penalty >= 0, got "
+                f"{self.train_episode_seconds}, {self.reward_scale}, {self.termination_penalty}"
+            )
+        pk = self.ppo.get("policy_kwargs", {})
+        bad = sorted(set(pk) - {"net_arch", "log_std_init", "ortho_init", "activation_fn", "squash_output"})
+        if bad:
+            raise HyperparameterError(f"{source}: policy_kwargs has unknown key(s) {bad}")
+        if "activation_fn" in pk and pk["activation_fn"] not in ("tanh", "relu"):
+            raise HyperparameterError(f"{source}: policy_kwargs.activation_fn expected 'tanh' or 'relu', got {pk['activation_fn']!r}")
+
+    def ppo_kwargs(self) -> dict[str, Any]:
+        """Keyword arguments for ``stable_baselines3.PPO`` (activation names resolved)."""
+        import torch
+
+        kw = {k: v for k, v in self.ppo.items() if k != "policy"}
+        pk = dict(kw.get("policy_kwargs", {}))
+        if "activation_fn" in pk:
+            pk["activation_fn"] = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}[pk["activation_fn"]]
+        if pk:
+            kw["policy_kwargs"] = pk
+        return kw
+
+    def to_json(self) -> dict[str, Any]:
+        return {**{f.name: getattr(self, f.name) for f in fields(self) if f.name != "ppo"}, **self.ppo}
+
+
+def _type_name(t: type | tuple[type, ...]) -> str:
+    return " or ".join(x.__name__ for x in (t if isinstance(t, tuple) else (t,)))
+
+
+def _coerce(name: str, val: Any, typ: Any, source: str) -> Any:
+    typ_s = str(typ)
+    if name == "normalize":
+        if val is False or val is None:
+            return None
+        if not isinstance(val, dict):
+            raise HyperparameterError(f"{source}: normalize expected a mapping or false, got {val!r}")
+        return val
+    if isinstance(val, bool):
+        raise HyperparameterError(f"{source}: {name} expected a number, got {val!r}")
+    if "int" in typ_s:
+        if isinstance(val, float) and val.is_integer():
+            val = int(val)
+        if not isinstance(val, int):
+            raise HyperparameterError(f"{source}: {name} expected int, got {val!r} ({type(val).__name__})")
+        return val
+    if not isinstance(val, (int, float)):
+        raise HyperparameterError(f"{source}: {name} expected float, got {val!r} ({type(val).__name__})")
+    return float(val)
+
+
+def load_hyperparams(path: str | Path, env_id: str) -> TrainingSpec:
+    """Read the spec for ``env_id`` from a zoo-style YAML file."""
+    import yaml
+
+    p = Path(path)
+    if not p.is_file():
+        raise HyperparameterError(f"--hyperparams: file not found: {p}")
+    try:
+        data = yaml.safe_load(p.read_text())
+    except yaml.YAMLError as exc:
+        raise HyperparameterError(f"--hyperparams: {p} is not valid YAML ({exc})") from None
+    if not isinstance(data, dict) or env_id not in data:
+        keys = sorted(data) if isinstance(data, dict) else []
+        raise HyperparameterError(f"--hyperparams: {p} has no entry for {env_id!r} (has {keys})")
+    raw = data[env_id]
+    if not isinstance(raw, dict):
+        raise HyperparameterError(f"--hyperparams: {p}[{env_id!r}] expected a mapping, got {type(raw).__name__}")
+    return TrainingSpec.from_mapping(dict(raw), f"{p}[{env_id}]")
+
+
+def make_training_env(env_id: str, env_kwargs: dict[str, Any], spec: TrainingSpec, full_episode: bool = False) -> Any:
+    """One env as PPO sees it: shorter episodes (unless ``full_episode``), penalty, scale, action repeat."""
+    import gymnasium as gym
+
+    import sj_gym
+    from sj_gym.wrappers import ActionRepeat, RewardScale, TerminationPenalty
+
+    if full_episode:
+        env = sj_gym.make(env_id, **env_kwargs)
+    else:
+        scenario = sj_gym.with_overrides(gym.spec(env_id).kwargs["scenario"], **env_kwargs)
+        env = gym.make(env_id, max_episode_steps=max(1, round(spec.train_episode_seconds / scenario.dt)), **env_kwargs)
+        if spec.termination_penalty:
+            env = TerminationPenalty(env, spec.termination_penalty)
+        if spec.reward_scale != 1.0:
+            env = RewardScale(env, spec.reward_scale)
+    return ActionRepeat(env, spec.action_repeat) if spec.action_repeat > 1 else env
+
+
+class PPOController(Controller):
+    """A trained SB3 PPO policy behind the Controller interface (deterministic actions).
+
+    Observations are normalized with the run's saved VecNormalize statistics; each
+    decision is held for ``action_repeat`` base steps, exactly as ``ActionRepeat`` did
+    in training.
+    """
+
+    name = "ppo"
+
+    def __init__(self, model: Any, obs_rms: Any, clip_obs: float, epsilon: float, action_repeat: int, label: str) -> None:
+        self.model = model
+        self._obs_rms = obs_rms
+        self._clip_obs = clip_obs
+        self._eps = epsilon
+        self.action_repeat = action_repeat
+        self.name = label
+        self.reset()
+
+    def reset(self, seed: int | None = None) -> None:
+        self._k = 0
+        self._action: np.ndarray | None = None
+
+    def normalize(self, obs: np.ndarray) -> np.ndarray:
+        if self._obs_rms is None:
+            return obs.astype(np.float32)
+        z = (obs - self._obs_rms.mean) / np.sqrt(self._obs_rms.var + self._eps)
+        return np.clip(z, -self._clip_obs, self._clip_obs).astype(np.float32)
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        if self._k % self.action_repeat == 0 or self._action is None:
+            action, _ = self.model.predict(self.normalize(np.asarray(obs)), deterministic=True)
+            self._action = np.asarray(action, dtype=np.float32)
+        self._k += 1
+        return self._action.copy()
+
+    @classmethod
+    def load(cls, path: str, env: Any) -> PPOController:
+        """From a run directory (best model, else final model) or a model file inside one."""
+        import pickle
+
+        from stable_baselines3 import PPO
+
+        p = Path(path)
+        if p.is_dir():
+            run_dir = p
+            candidates = [p / "best_model.zip", p / "model.zip"]
+            model_path = next((c for c in candidates if c.is_file()), None)
+            if model_path is None:
+                raise FileNotFoundError(f"ppo:{path}: no best_model.zip or model.zip in the run directory")
+        elif p.is_file():
+            model_path, run_dir = p, p.parent if (p.parent / "config.json").is_file() else p.parent.parent
+        else:
+            raise FileNotFoundError(f"ppo:{path}: no such run directory or model file")
+        cfg_path = run_dir / "config.json"
+        if not cfg_path.is_file():
+            raise FileNotFoundError(f"ppo:{path}: {cfg_path} missing (not a train.py run directory)")
+        cfg = json.loads(cfg_path.read_text())
+        spec = cfg["hyperparams_resolved"]
+        try:
+            model = PPO.load(model_path, device="cpu")
+        except Exception as exc:  # SB3 raises several types on a corrupt zip
+            raise ValueError(f"ppo:{path}: cannot load model {model_path} ({type(exc).__name__}: {exc})") from None
+        if model.observation_space.shape != env.observation_space.shape or model.action_space.shape != env.action_space.shape:
+            raise ValueError(
+                f"ppo:{path}: model spaces {model.observation_space.shape}/{model.action_space.shape} do not match the env's "
+                f"{env.observation_space.shape}/{env.action_space.shape}"
+            )
+        obs_rms, clip_obs, eps = None, 10.0, 1e-8
+        if spec.get("normalize"):
+            stats = run_dir / "vecnormalize.pkl"
+            if not stats.is_file():
+                raise FileNotFoundError(f"ppo:{path}: the model was trained with VecNormalize but {stats} is missing")
+            try:
+                with open(stats, "rb") as fh:
+                    vn = pickle.load(fh)
+            except Exception as exc:
+                raise ValueError(f"ppo:{path}: cannot read {stats} ({type(exc).__name__}: {exc})") from None
+            if vn.norm_obs:
+                obs_rms, clip_obs, eps = vn.obs_rms, vn.clip_obs, vn.epsilon
+        label = f"ppo:{run_dir.name}"
+        return cls(model, obs_rms, clip_obs, eps, int(spec.get("action_repeat", 1)), label)

@@ -1,0 +1,249 @@
+"""Train SB3 PPO on an sj_gym env, then compare it with the paper's controller on the same episodes.
+
+``python train.py`` (no arguments) is the project's main job: PPO on
+``sj_gym/SyntheticJet-v0`` with the committed defaults (configs/ppo.yml), then an
+evaluation against the adaptive inverse and the fixed inverse, printed as a table.
+
+The run directory holds config.json (resolved config and hyperparameters), model.zip,
+best_model.zip (EvalCallback), vecnormalize.pkl, checkpoints/, progress.csv,
+evaluations.npz, learning_curve.csv (paper-scenario ISE against timesteps), the
+comparison under eval/, and COMPLETE once everything is written. Ctrl-C saves a
+checkpoint; ``--resume`` continues from the newest one, keeping the timestep count.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from agents.cli import CLIError, arg, atomic_write_json, atomic_write_text, parse_config, run_cli
+
+DEFAULT_HYPERPARAMS = str(Path(__file__).resolve().parent / "configs" / "ppo.yml")
+
+
+@dataclass
+class TrainConfig:
+    """Train SB3 PPO (MlpPolicy) on a registered sj_gym env."""
+
+    env_id: str = arg("sj_gym/SyntheticJet-v0", "registered sj_gym env id")
+    seed: int = arg(0, "seed of everything (training envs seed+i, eval env seed+10000, torch, numpy)")
+    total_timesteps: int = arg(0, "agent steps to train (0: the hyperparameter file's n_timesteps)")
+    n_envs: int = arg(0, "parallel training envs (0: the hyperparameter file's n_envs)")
+    env_kwargs: str = arg("{}", "JSON object of env keyword overrides (training and evaluation)")
+    hyperparams: str = arg(DEFAULT_HYPERPARAMS, "YAML file in rl-baselines3-zoo's layout (env id -> settings)")
+    run_dir: str = arg("", "run directory (default: runs/<env>__ppo__seed<seed>)")
+    resume: bool = arg(False, "continue the run in --run-dir from its newest checkpoint")
+    vec_env: str = arg("dummy", "training VecEnv: dummy or subproc")
+    eval_episodes: int = arg(1, "episodes per comparison controller after training (and per EvalCallback evaluation)")
+    compare: bool = arg(True, "after training, evaluate PPO against adaptive-inverse and fixed-inverse")
+    torch_threads: int = arg(1, "torch CPU threads (1 is as fast for small nets and leaves a core for the envs)")
+    progress_bar: bool = arg(False, "show SB3's progress bar (needs tqdm and rich)")
+
+
+def default_run_dir(cfg: TrainConfig) -> Path:
+    return Path("runs") / f"{cfg.env_id.split('/')[-1]}__ppo__seed{cfg.seed}"
+
+
+def build_vec_env(cfg: TrainConfig, env_kwargs: dict[str, Any], spec: Any, n_envs: int, seed: int, full_episode: bool) -> Any:
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    from agents.ppo import make_training_env
+
+    def thunk() -> Any:
+        return Monitor(make_training_env(cfg.env_id, env_kwargs, spec, full_episode=full_episode))
+
+    if cfg.vec_env not in ("dummy", "subproc"):
+        raise CLIError(f"--vec-env: expected dummy or subproc, got {cfg.vec_env!r}")
+    cls = SubprocVecEnv if (cfg.vec_env == "subproc" and not full_episode) else DummyVecEnv
+    venv = cls([thunk for _ in range(n_envs)])
+    venv.seed(seed)
+    return venv
+
+
+def train(cfg: TrainConfig) -> Path:
+    """Train (or resume), write the run directory, optionally compare; return the run directory."""
+    import numpy as np
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
+    from stable_baselines3.common.logger import configure
+    from stable_baselines3.common.utils import set_random_seed
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    import sj_gym
+    from agents.ppo import load_hyperparams
+    from evaluate import parse_env_kwargs
+
+    if cfg.env_id not in sj_gym.ENV_IDS:
+        raise CLIError(f"--env-id: expected one of {sorted(sj_gym.ENV_IDS)}, got {cfg.env_id!r}")
+    env_kwargs = parse_env_kwargs(cfg.env_kwargs)
+    sj_gym.with_overrides(sj_gym.ENV_IDS[cfg.env_id], **env_kwargs)  # fail fast on bad kwargs
+    run_dir = Path(cfg.run_dir) if cfg.run_dir else default_run_dir(cfg)
+    spec = load_hyperparams(cfg.hyperparams, cfg.env_id)
+    if cfg.total_timesteps < 0 or cfg.n_envs < 0:
+        raise CLIError(f"--total-timesteps and --n-envs: expected >= 0, got {cfg.total_timesteps}, {cfg.n_envs}")
+    spec = dataclasses.replace(
+        spec,
+        n_timesteps=cfg.total_timesteps or spec.n_timesteps,
+        n_envs=cfg.n_envs or spec.n_envs,
+    )
+    checkpoints = run_dir / "checkpoints"
+    resume_from: Path | None = None
+    if cfg.resume:
+        zips = sorted(checkpoints.glob("*.zip"), key=lambda p: p.stat().st_mtime) if checkpoints.is_dir() else []
+        if not zips:
+            raise CLIError(f"--resume: no checkpoint in {checkpoints}")
+        resume_from = zips[-1]
+    elif (run_dir / "config.json").exists():
+        raise CLIError(f"--run-dir: {run_dir} already holds a run; pass --resume to continue it or choose another directory")
+
+    # ---- one seeding block
+    set_random_seed(cfg.seed)
+    torch.set_num_threads(cfg.torch_threads)
+
+    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / "COMPLETE").unlink(missing_ok=True)
+    config = {**dataclasses.asdict(cfg), "run_dir": str(run_dir), "hyperparams_resolved": spec.to_json(), "sj_gym": sj_gym.__version__}
+    atomic_write_json(run_dir / "config.json", config)
+
+    venv = build_vec_env(cfg, env_kwargs, spec, spec.n_envs, cfg.seed, full_episode=False)
+    eval_env = build_vec_env(cfg, env_kwargs, spec, 1, cfg.seed + 10_000, full_episode=True)
+    if spec.normalize:
+        norm = {"gamma": spec.ppo.get("gamma", 0.99), **spec.normalize}
+        stats_path = _checkpoint_stats(resume_from) if resume_from else None
+        if stats_path is not None:
+            venv = VecNormalize.load(str(stats_path), venv)
+            venv.training = True
+        else:
+            venv = VecNormalize(venv, **norm)
+        eval_env = VecNormalize(eval_env, training=False, norm_obs=bool(norm.get("norm_obs", True)), norm_reward=False)
+
+    if resume_from is not None:
+        model = PPO.load(resume_from, env=venv, device="cpu")
+        done_before = model.num_timesteps
+    else:
+        model = PPO(spec.ppo.get("policy", "MlpPolicy"), venv, seed=cfg.seed, device="cpu", verbose=0, **spec.ppo_kwargs())
+        done_before = 0
+    model.set_logger(configure(str(run_dir), ["csv", "tensorboard"] if _has_tensorboard() else ["csv"]))
+
+    n_envs = spec.n_envs
+    curve = LearningCurve(run_dir / "learning_curve.csv")
+    eval_cb = EvalCallback(
+        eval_env,
+        best_model_save_path=str(run_dir),
+        log_path=str(run_dir),
+        eval_freq=max(1, spec.eval_freq // n_envs),
+        n_eval_episodes=cfg.eval_episodes,
+        deterministic=True,
+        callback_after_eval=curve,
+        verbose=0,
+    )
+    ckpt_cb = CheckpointCallback(
+        save_freq=max(1, spec.eval_freq // n_envs), save_path=str(checkpoints), name_prefix="ppo", save_vecnormalize=True
+    )
+    remaining = max(0, spec.n_timesteps - done_before)
+    start = time.perf_counter()
+    try:
+        model.learn(
+            total_timesteps=remaining,
+            callback=CallbackList([ckpt_cb, eval_cb]),
+            reset_num_timesteps=resume_from is None,
+            progress_bar=cfg.progress_bar,
+        )
+    except KeyboardInterrupt:
+        path = checkpoints / f"ppo_{model.num_timesteps}_steps.zip"
+        _save_model(model, path)
+        if isinstance(model.get_env(), VecNormalize):
+            model.get_env().save(str(checkpoints / f"ppo_vecnormalize_{model.num_timesteps}_steps.pkl"))
+        print(f"interrupted at {model.num_timesteps} steps; checkpoint {path}; continue with --resume --run-dir {run_dir}", file=sys.stderr)
+        raise SystemExit(130) from None
+    wall = time.perf_counter() - start
+    _save_model(model, run_dir / "model.zip")
+    if isinstance(model.get_env(), VecNormalize):
+        model.get_env().save(str(run_dir / "vecnormalize.pkl"))
+    if not (run_dir / "best_model.zip").exists():
+        _save_model(model, run_dir / "best_model.zip")
+    summary = {"num_timesteps": int(model.num_timesteps), "train_wall_s": wall, "agent_steps_per_s": remaining / max(wall, 1e-9)}
+    atomic_write_json(run_dir / "train_summary.json", summary)
+    print(f"trained {model.num_timesteps} agent steps in {wall:.1f} s ({summary['agent_steps_per_s']:.0f} steps/s); run dir {run_dir}")
+    venv.close()
+    eval_env.close()
+
+    if cfg.compare:
+        from evaluate import EvalConfig, evaluate
+
+        evaluate(
+            EvalConfig(
+                env_id=cfg.env_id,
+                controllers=f"ppo:{run_dir},adaptive-inverse,fixed-inverse",
+                episodes=cfg.eval_episodes,
+                seed=cfg.seed + 20_000 if cfg.env_id.endswith("Randomized-v0") else 0,
+                env_kwargs=cfg.env_kwargs,
+                out=str(run_dir / "eval"),
+            )
+        )
+    atomic_write_text(run_dir / "COMPLETE", time.strftime("%Y-%m-%dT%H:%M:%S\n"))
+    return run_dir
+
+
+class LearningCurve:
+    """EvalCallback's ``callback_after_eval``: append (timesteps, ISE of the evaluation) to a CSV."""
+
+    def __new__(cls, path: Path) -> Any:
+        from stable_baselines3.common.callbacks import BaseCallback
+
+        class _Curve(BaseCallback):
+            def _on_step(self) -> bool:
+                parent = self.parent
+                ise = -float(parent.last_mean_reward)
+                new = not path.exists()
+                with open(path, "a") as fh:
+                    if new:
+                        fh.write("timesteps,ise,wall_s\n")
+                    fh.write(f"{self.num_timesteps},{ise:.6g},{time.perf_counter() - self._t0:.1f}\n")
+                return True
+
+            def _init_callback(self) -> None:
+                self._t0 = time.perf_counter()
+
+        return _Curve()
+
+
+def _save_model(model: Any, path: Path) -> None:
+    """SB3 save through a temporary file and a rename (atomic)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.stem}.tmp.zip")
+    model.save(str(tmp))
+    os.replace(tmp, path)
+
+
+def _checkpoint_stats(ckpt: Path) -> Path | None:
+    steps = ckpt.stem.split("_")[-2]
+    p = ckpt.parent / f"ppo_vecnormalize_{steps}_steps.pkl"
+    return p if p.exists() else None
+
+
+def _has_tensorboard() -> bool:
+    try:
+        import tensorboard  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def main(argv: list[str] | None = None) -> None:
+    cfg = parse_config(TrainConfig, argv)
+    train(cfg)
+
+
+if __name__ == "__main__":
+    from agents.ppo import HyperparameterError  # noqa: F401 - a ValueError, reported by run_cli
+
+    sys.exit(run_cli(main))
