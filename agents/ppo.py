@@ -11,7 +11,10 @@ settings. Keys (all optional except as noted), with their types:
   VecNormalize arguments, or false), ``eval_freq`` (agent steps between evaluations).
 * sj_gym training wrappers: ``action_repeat`` (int; :class:`sj_gym.wrappers.ActionRepeat`),
   ``train_episode_seconds`` (float; shorter training episodes), ``termination_penalty``
-  (float; :class:`sj_gym.wrappers.TerminationPenalty`), ``reward_scale`` (float).
+  (float; :class:`sj_gym.wrappers.TerminationPenalty`), ``reward_scale`` (float),
+  ``train_start_time_max`` (float; :class:`sj_gym.wrappers.RandomStartTime`),
+  ``action_center`` (null, "trim" or float) and ``action_scale`` (float in (0, 2]) for
+  :class:`sj_gym.wrappers.AffineAction` ("trim": the prior's zero-deflection input).
 
 Evaluation always runs the unwrapped-reward env for the full scenario; the controller
 reproduces ``ActionRepeat``'s schedule itself (hold each decision for ``action_repeat`` steps).
@@ -60,6 +63,9 @@ class TrainingSpec:
     reward_scale: float = 1.0
     normalize: dict[str, Any] | None = field(default_factory=lambda: {"norm_obs": True, "norm_reward": True})
     eval_freq: int = 100_000
+    action_center: Any = None  # None (0), "trim" (the prior's zero-deflection input) or a number
+    train_start_time_max: float = 0.0  # training episodes start at a random time in [0, this] s
+    action_scale: float = 1.0
     ppo: dict[str, Any] = field(default_factory=dict)
 
     @classmethod
@@ -118,6 +124,10 @@ def _type_name(t: type | tuple[type, ...]) -> str:
 
 def _coerce(name: str, val: Any, typ: Any, source: str) -> Any:
     typ_s = str(typ)
+    if name == "action_center":
+        if val is None or val == "trim" or (isinstance(val, (int, float)) and not isinstance(val, bool)):
+            return val
+        raise HyperparameterError(f"{source}: action_center expected null, 'trim' or a number, got {val!r}")
     if name == "normalize":
         if val is False or val is None:
             return None
@@ -162,7 +172,7 @@ def make_training_env(env_id: str, env_kwargs: dict[str, Any], spec: TrainingSpe
     import gymnasium as gym
 
     import sj_gym
-    from sj_gym.wrappers import ActionRepeat, RewardScale, TerminationPenalty
+    from sj_gym.wrappers import ActionRepeat, AffineAction, RandomStartTime, RewardScale, TerminationPenalty
 
     if full_episode:
         env = sj_gym.make(env_id, **env_kwargs)
@@ -173,7 +183,20 @@ def make_training_env(env_id: str, env_kwargs: dict[str, Any], spec: TrainingSpe
             env = TerminationPenalty(env, spec.termination_penalty)
         if spec.reward_scale != 1.0:
             env = RewardScale(env, spec.reward_scale)
+        if spec.train_start_time_max > 0:
+            env = RandomStartTime(env, spec.train_start_time_max)
+    if spec.action_center is not None or spec.action_scale != 1.0:
+        env = AffineAction(env, action_center(env, spec), spec.action_scale)
     return ActionRepeat(env, spec.action_repeat) if spec.action_repeat > 1 else env
+
+
+def action_center(env: Any, spec: TrainingSpec) -> np.ndarray:
+    """The AffineAction centre for ``spec`` on ``env`` (from the env's public prior only)."""
+    from sj_gym.wrappers import trim_action
+
+    if spec.action_center == "trim":
+        return trim_action(env)
+    return np.full(env.action_space.shape, 0.0 if spec.action_center is None else float(spec.action_center))
 
 
 class PPOController(Controller):
@@ -186,8 +209,20 @@ class PPOController(Controller):
 
     name = "ppo"
 
-    def __init__(self, model: Any, obs_rms: Any, clip_obs: float, epsilon: float, action_repeat: int, label: str) -> None:
+    def __init__(
+        self,
+        model: Any,
+        obs_rms: Any,
+        clip_obs: float,
+        epsilon: float,
+        action_repeat: int,
+        label: str,
+        center: np.ndarray | None = None,
+        scale: float = 1.0,
+    ) -> None:
         self.model = model
+        self._center = np.zeros(model.action_space.shape) if center is None else np.asarray(center)
+        self._scale = scale
         self._obs_rms = obs_rms
         self._clip_obs = clip_obs
         self._eps = epsilon
@@ -207,8 +242,10 @@ class PPOController(Controller):
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         if self._k % self.action_repeat == 0 or self._action is None:
+            from sj_gym.wrappers import affine_action
+
             action, _ = self.model.predict(self.normalize(np.asarray(obs)), deterministic=True)
-            self._action = np.asarray(action, dtype=np.float32)
+            self._action = affine_action(np.clip(action, -1.0, 1.0), self._center, self._scale)
         self._k += 1
         return self._action.copy()
 
@@ -257,4 +294,5 @@ class PPOController(Controller):
             if vn.norm_obs:
                 obs_rms, clip_obs, eps = vn.obs_rms, vn.clip_obs, vn.epsilon
         label = f"ppo:{run_dir.name}"
-        return cls(model, obs_rms, clip_obs, eps, int(spec.get("action_repeat", 1)), label)
+        tspec = TrainingSpec(action_center=spec.get("action_center"), action_scale=float(spec.get("action_scale", 1.0)))
+        return cls(model, obs_rms, clip_obs, eps, int(spec.get("action_repeat", 1)), label, action_center(env, tspec), tspec.action_scale)

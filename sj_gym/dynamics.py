@@ -88,19 +88,27 @@ def signal_amplitudes(reference: Reference, k3: np.ndarray) -> np.ndarray:
     return np.concatenate([reference.amplitude, np.broadcast_to(k3, np.shape(k3))], axis=-1)
 
 
-def exogenous(t: np.ndarray | float, disc: Discretization, amp: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Forcing input for the step starting at t, and the observed r(t), d(t). Batch-safe in t and amp.
-
-    Returns ``(forcing (..., 2S), r (...,), d (..., 6))`` with ``d_i = sin(omega_i t)``,
-    the disturbances' known functional components (Eq. 23).
-    """
+def unit_forcing(t: np.ndarray | float, disc: Discretization) -> np.ndarray:
+    """Gated unit-amplitude sinusoids ``([t >= t_on] sin(omega t + phi), [t >= t_on] cos(.))``, shape (..., 2S). Batch-safe."""
     tt = np.asarray(t)[..., None]
     ph = tt * disc.omega + disc.phase
-    s = np.sin(ph)
-    ga = (tt >= disc.t_on) * amp
-    gs = ga * s
-    forcing = np.concatenate((gs, ga * np.cos(ph)), axis=-1)
-    return forcing, gs[..., : disc.n_ref].sum(-1), s[..., disc.n_ref :]
+    gate = tt >= disc.t_on
+    return np.concatenate((gate * np.sin(ph), gate * np.cos(ph)), axis=-1)
+
+
+def split_exogenous(unit: np.ndarray, amp: np.ndarray, disc: Discretization) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """From :func:`unit_forcing` rows and amplitudes (..., S): ``(forcing (..., 2S), r (...,), d (..., 6))``.
+
+    ``d_i = sin(omega_i t)`` are the disturbances' known functional components (Eq. 23).
+    """
+    S = disc.n_signals
+    forcing = unit * np.concatenate((amp, amp), axis=-1)
+    return forcing, forcing[..., : disc.n_ref].sum(-1), unit[..., disc.n_ref : S]
+
+
+def exogenous(t: np.ndarray | float, disc: Discretization, amp: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Forcing input for the step starting at t, and the observed r(t), d(t). Batch-safe in t and amp."""
+    return split_exogenous(unit_forcing(t, disc), amp, disc)
 
 
 def observation_map(disc: Discretization) -> np.ndarray:

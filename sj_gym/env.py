@@ -10,7 +10,7 @@ import numpy as np
 from gymnasium import spaces
 
 from sj_gym import dynamics
-from sj_gym._validation import SJGymTypeError, SJGymValueError, check_array
+from sj_gym._validation import SJGymTypeError, SJGymValueError, check_array, check_scalar
 from sj_gym.model import N_ARRAYS, N_STATES, Prior, Truth, jet_deflection
 from sj_gym.scenarios import Scenario, with_overrides
 
@@ -50,6 +50,29 @@ def check_action(action: Any, shape: tuple[int, ...]) -> tuple[np.ndarray, bool]
     if not np.isfinite(a).all():
         raise SJGymValueError(f"action: expected finite values, got {a.tolist()}")
     return np.minimum(np.maximum(a, -1.0), 1.0), True
+
+
+RESET_OPTIONS = ("x0", "xm0", "t0")
+
+
+def parse_reset_options(options: dict[str, Any] | None, x0: np.ndarray, xm0: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, int]:
+    """``reset(options=...)``: ``x0``, ``xm0`` (deg/s, shape (3,)) and ``t0`` (s >= 0, rounded to the step grid).
+
+    Returns ``(x0, xm0, k0)`` with the episode starting at ``t = k0 dt``.
+    """
+    options = dict(options or {})
+    unknown = sorted(set(options) - set(RESET_OPTIONS))
+    if unknown:
+        raise SJGymTypeError(f"reset options: unknown key(s) {unknown}; expected some of {list(RESET_OPTIONS)}")
+    if "x0" in options:
+        x0 = check_array(options["x0"], "options['x0']", (N_STATES,))
+    if "xm0" in options:
+        xm0 = check_array(options["xm0"], "options['xm0']", (N_STATES,))
+    k0 = 0
+    if "t0" in options:
+        t0 = check_scalar(options["t0"], "options['t0']", nonnegative=True)
+        k0 = round(t0 / dt)
+    return x0, xm0, k0
 
 
 class SyntheticJetEnv(gym.Env[np.ndarray, np.ndarray]):
@@ -95,7 +118,8 @@ class SyntheticJetEnv(gym.Env[np.ndarray, np.ndarray]):
     ## Starting State
     Paper scenarios: ``x(0) = (0.05, 0.008, -0.5)``, ``x_m(0) = (0.06, 0.004, -0.3)`` deg/s.
     Randomized: drawn per episode (see ``sj_gym.model.Randomization``). ``reset(options=
-    {"x0": ..., "xm0": ...})`` sets either.
+    {"x0": ..., "xm0": ..., "t0": ...})`` sets either state, and the start time t0 (s, on
+    the step grid; r(t) and d(t) run from there).
 
     ## Episode End
     Terminated when some ``|x_i| > x_max`` (default 10 deg/s, the safe envelope: divergence).
@@ -166,24 +190,17 @@ class SyntheticJetEnv(gym.Env[np.ndarray, np.ndarray]):
         truth, x0, xm0 = sc.truth, sc.x0, sc.xm0
         if sc.randomization is not None:
             truth, x0, xm0 = sc.randomization.sample(self.np_random, sc.truth)
-        options = dict(options or {})
-        unknown = sorted(set(options) - {"x0", "xm0"})
-        if unknown:
-            raise SJGymTypeError(f"reset options: unknown key(s) {unknown}; expected some of ['x0', 'xm0']")
-        if "x0" in options:
-            x0 = check_array(options["x0"], "options['x0']", (N_STATES,))
-        if "xm0" in options:
-            xm0 = check_array(options["xm0"], "options['xm0']", (N_STATES,))
+        x0, xm0, self._k = parse_reset_options(options, x0, xm0, sc.dt)
         self._truth = truth
         self._eta_after = truth.eta if truth.eta_after is None else truth.eta_after
         self._amp = dynamics.signal_amplitudes(sc.reference, truth.k3)
-        self._exo_start, self._exo = 0, dynamics.exogenous_table(0, EXO_CHUNK, self._disc, self._amp)
+        k = self._k
+        self._exo_start, self._exo = k, dynamics.exogenous_table(k, k + EXO_CHUNK, self._disc, self._amp)
         self._w = np.concatenate([x0, xm0])
-        self._k = 0
         self._history.clear()
-        obs = dynamics.initial_observation(self._w, 0.0, self._disc, self._amp)
+        obs = dynamics.initial_observation(self._w, k * sc.dt, self._disc, self._amp)
         obs, self._terminated, _ = self._envelope(obs)
-        return obs.astype(np.float32), {"t": 0.0}
+        return obs.astype(np.float32), {"t": k * sc.dt}
 
     def _envelope(self, obs: np.ndarray) -> tuple[np.ndarray, bool, float]:
         """(obs clipped into the Box, terminated, ||x - x_m||^2).

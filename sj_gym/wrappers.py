@@ -69,3 +69,59 @@ class RewardScale(gym.RewardWrapper):
 
     def reward(self, reward: float) -> float:
         return self.scale * float(reward)
+
+
+def affine_action(a: np.ndarray, center: np.ndarray, scale: float) -> np.ndarray:
+    """``clip(center + scale * a, -1, 1)``: the map :class:`AffineAction` applies (shared with evaluation)."""
+    return np.clip(center + scale * np.asarray(a, dtype=np.float64), -1.0, 1.0).astype(np.float32)
+
+
+def trim_action(env: gym.Env) -> np.ndarray:
+    """The normalized action at which the *prior's* initial jet estimates give zero deflection: v = theta1(0) / theta2(0).
+
+    Uses only the public prior (what a designer knows), never the truth.
+    """
+    prior = env.unwrapped.prior
+    return prior.voltage_to_action(prior.theta1_init / prior.theta2_init)
+
+
+class AffineAction(gym.ActionWrapper):
+    """The agent's a' in [-1, 1]^6 maps to ``center + scale * a'`` of the env's action.
+
+    Why: the env's full range spans about 30 deg of deflection per array; the paper's
+    controller uses a few. A narrower range centred near the trim input makes the
+    initial policy's noise a small disturbance instead of a large one.
+    """
+
+    def __init__(self, env: gym.Env, center: np.ndarray | float, scale: float) -> None:
+        if not np.isfinite(scale) or not 0 < scale <= 2:
+            raise SJGymValueError(f"scale: expected a number in (0, 2], got {scale!r}")
+        super().__init__(env)
+        self.center = np.broadcast_to(np.asarray(center, dtype=np.float64), env.action_space.shape).copy()
+        self.scale = float(scale)
+
+    def action(self, action: Any) -> np.ndarray:
+        return affine_action(action, self.center, self.scale)
+
+
+class RandomStartTime(gym.Wrapper):
+    """Start each episode at a time drawn uniformly from the step grid in [0, t_max] (reset option ``t0``).
+
+    Why: short training episodes that always start at t = 0 never see the later parts of
+    the reference (Eq. 36 adds sin(2t) at 50 s). The draw uses its own generator, seeded
+    from the reset seed, so episodes stay reproducible.
+    """
+
+    def __init__(self, env: gym.Env, t_max: float) -> None:
+        if not np.isfinite(t_max) or t_max < 0:
+            raise SJGymValueError(f"t_max: expected a finite number >= 0, got {t_max!r}")
+        super().__init__(env)
+        self.t_max = float(t_max)
+        self._rng = np.random.default_rng()
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[Any, dict[str, Any]]:
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        dt = self.env.unwrapped.scenario.dt
+        t0 = dt * int(self._rng.integers(0, round(self.t_max / dt) + 1))
+        return self.env.reset(seed=seed, options={**(options or {}), "t0": t0})

@@ -1,0 +1,218 @@
+"""The native batched environment: N envs in one numpy computation, the same dynamics code as the single env.
+
+``gymnasium.make_vec(id, num_envs=N)`` builds it (it is every sj_gym id's
+``vector_entry_point``). Sub-env i is seeded ``seed + i``, exactly like N single envs
+(or ``SyncVectorEnv``) reset with those seeds, and gives the same trajectories.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from sj_gym import dynamics
+from sj_gym._validation import SJGymValueError
+from sj_gym.env import SJGymStateError, check_action, observation_bounds, parse_reset_options
+from sj_gym.model import N_ARRAYS, Truth, jet_deflection
+from sj_gym.scenarios import Scenario, with_overrides
+
+
+class SyntheticJetVectorEnv(VectorEnv):
+    """``num_envs`` copies of :class:`sj_gym.env.SyntheticJetEnv` stepped as one batch.
+
+    Spaces, reward, termination and ``info`` keys are the single env's, batched (info
+    values are arrays over envs, present for every env). Truncation after
+    ``max_episode_steps`` steps of an episode. Autoreset: ``AutoresetMode.NEXT_STEP``
+    (Gymnasium's default: the step after an episode ends returns the reset observation
+    with reward 0) or ``SAME_STEP`` (the reset happens in the ending step; the final
+    observations are in ``info["final_obs"]`` with mask ``info["_final_obs"]``).
+    Per-env parameters: in the randomized scenario each sub-env draws its own truth.
+    """
+
+    metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        scenario: str | Scenario = "paper",
+        max_episode_steps: int | None = None,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        render_mode: str | None = None,
+        **overrides: Any,
+    ) -> None:
+        if not isinstance(num_envs, int) or num_envs < 1:
+            raise SJGymValueError(f"num_envs: expected an int >= 1, got {num_envs!r}")
+        if render_mode is not None:
+            raise SJGymValueError(f"render_mode: the vector env does not render, got {render_mode!r}")
+        mode = AutoresetMode(autoreset_mode)
+        if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
+            raise SJGymValueError(f"autoreset_mode: expected NEXT_STEP or SAME_STEP, got {mode}")
+        self.metadata = {**self.metadata, "autoreset_mode": mode}
+        sc = with_overrides(scenario, **overrides)
+        self.scenario = sc
+        self.prior = sc.prior
+        self.num_envs = num_envs
+        self.max_episode_steps = sc.max_episode_steps if max_episode_steps is None else int(max_episode_steps)
+        self.render_mode = None
+        self._disc = dynamics.discretize(sc.truth.plant, sc.prior.reference_model, sc.prior.Bk2, sc.reference, sc.prior.omega, sc.dt)
+        self._obs_map = dynamics.observation_map(self._disc)
+        self._obs_low, self._obs_high = observation_bounds(sc)
+        self._action_map = sc.prior.action_map
+        self.single_action_space = spaces.Box(-1.0, 1.0, (N_ARRAYS,), np.float32)
+        self.single_observation_space = spaces.Box(self._obs_low.astype(np.float32), self._obs_high.astype(np.float32), dtype=np.float32)
+        self.action_space = batch_space(self.single_action_space, num_envs)
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        # Unit-amplitude exogenous signals on the step grid, shared by all envs; rows gathered by step index.
+        self._unit = dynamics.unit_forcing(np.arange(self.max_episode_steps + 2) * sc.dt, self._disc)
+        n, S = num_envs, self._disc.n_signals
+        self._rngs = [seeding.np_random()[0] for _ in range(n)]
+        self._theta1, self._theta2 = np.empty((n, N_ARRAYS)), np.empty((n, N_ARRAYS))
+        self._eta, self._eta_after, self._t_switch = np.empty((n, N_ARRAYS)), np.empty((n, N_ARRAYS)), np.empty(n)
+        self._amp = np.empty((n, S))
+        self._w: np.ndarray | None = None
+        self._k = np.zeros(n, dtype=np.int64)
+        self._steps = np.zeros(n, dtype=np.int64)
+        self._prev_done = np.zeros(n, dtype=bool)
+
+    # ------------------------------------------------------------------ public maps
+
+    def action_to_voltage(self, a: Any) -> np.ndarray:
+        return self.prior.action_to_voltage(a)
+
+    def voltage_to_action(self, v: Any) -> np.ndarray:
+        return self.prior.voltage_to_action(v)
+
+    def reveal_truth(self, index: int) -> Truth:
+        """Sub-env ``index``'s current true parameters (oracles and tests only)."""
+        import dataclasses
+
+        return dataclasses.replace(
+            self.scenario.truth,
+            theta1=self._theta1[index],
+            theta2=self._theta2[index],
+            eta=self._eta[index],
+            eta_after=self._eta_after[index],
+            eta_switch_time=float(self._t_switch[index]),
+            k3=self._amp[index, self._disc.n_ref :],
+        )
+
+    # ------------------------------------------------------------------ resets
+
+    def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        if seed is not None:
+            seeds = [seed + i for i in range(self.num_envs)] if isinstance(seed, int) else list(seed)
+            if len(seeds) != self.num_envs:
+                raise SJGymValueError(f"seed: expected an int or {self.num_envs} seeds, got {len(seeds)}")
+            self._rngs = [seeding.np_random(s)[0] for s in seeds]
+        self._w = np.empty((self.num_envs, dynamics.N_AUG))
+        self._options = options
+        obs = self.reset_rows(np.ones(self.num_envs, dtype=bool), options)
+        self._prev_done[:] = False
+        return obs.astype(np.float32), {"t": self._k * self.scenario.dt}
+
+    def reset_rows(self, mask: np.ndarray, options: dict[str, Any] | None = None) -> np.ndarray:
+        """Start new episodes in the sub-envs where ``mask`` is set (each from its own generator).
+
+        Returns the float64 observations of those rows.
+        """
+        if self._w is None:
+            raise SJGymStateError("reset_rows() called before reset(): call env.reset() first")
+        sc = self.scenario
+        for i in np.flatnonzero(mask):
+            truth, x0, xm0 = sc.truth, sc.x0, sc.xm0
+            if sc.randomization is not None:
+                truth, x0, xm0 = sc.randomization.sample(self._rngs[i], sc.truth)
+            x0, xm0, k0 = parse_reset_options(options, x0, xm0, sc.dt)
+            self._theta1[i], self._theta2[i], self._eta[i] = truth.theta1, truth.theta2, truth.eta
+            self._eta_after[i] = truth.eta if truth.eta_after is None else truth.eta_after
+            self._t_switch[i] = truth.eta_switch_time
+            self._amp[i] = dynamics.signal_amplitudes(sc.reference, truth.k3)
+            self._w[i] = np.concatenate([x0, xm0])
+            self._k[i] = k0
+            self._steps[i] = 0
+        self._ensure_table(int(self._k[mask].max()) + 1 if mask.any() else 0)
+        forcing, r, d = dynamics.split_exogenous(self._unit[self._k[mask]], self._amp[mask], self._disc)
+        w = self._w[mask]
+        obs = np.concatenate((w, r[:, None], d, dynamics.tracking_error(w)), axis=-1)
+        return dynamics.clip_observation(obs, self._obs_low, self._obs_high)
+
+    def _ensure_table(self, k_needed: int) -> None:
+        if k_needed + 1 >= len(self._unit):
+            n = max(2 * len(self._unit), k_needed + 2)
+            self._unit = dynamics.unit_forcing(np.arange(n) * self.scenario.dt, self._disc)
+
+    # ------------------------------------------------------------------ stepping
+
+    def advance(self, actions: Any, active: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """One step of the sub-envs in ``active`` (all by default); the others keep their state.
+
+        Returns float64 observations, rewards, terminated, truncated and the info arrays,
+        without any autoreset. Rows not active get reward 0 and False flags.
+        """
+        if self._w is None:
+            raise SJGymStateError("step() called before reset(): call env.reset() first")
+        a, _ = check_action(actions, (self.num_envs, N_ARRAYS))
+        clipped = (np.asarray(actions, dtype=np.float64) != a).any(-1)
+        disc, dt, k = self._disc, self.scenario.dt, self._k
+        self._ensure_table(int(k.max()) + 1)
+        t = k * dt
+        v = self._action_map.to_voltage(a)
+        u = jet_deflection(v, self._theta1, self._theta2, dynamics.gain(t, self._eta, self._eta_after, self._t_switch))
+        forcing, _, _ = dynamics.split_exogenous(self._unit[k], self._amp, disc)
+        _, r_next, d_next = dynamics.split_exogenous(self._unit[k + 1], self._amp, disc)
+        obs = dynamics.advance_observe(self._w, u, dynamics.exogenous_row(forcing, r_next, d_next, disc), self._obs_map)
+        w = obs[:, : dynamics.N_AUG]
+        e = dynamics.tracking_error(w)
+        reward = -dt * np.sum(e * e, axis=-1)
+        terminated = dynamics.diverged(w, self.scenario.x_max)
+        if active is None:
+            self._w, self._k, self._steps = w, k + 1, self._steps + 1
+        else:
+            self._w = np.where(active[:, None], w, self._w)
+            self._k = k + active
+            self._steps = self._steps + active
+            obs = np.where(active[:, None], obs, self._last_obs if hasattr(self, "_last_obs") else obs)
+            reward = np.where(active, reward, 0.0)
+            terminated &= active
+        truncated = (self._steps >= self.max_episode_steps) & ~terminated
+        if active is not None:
+            truncated &= active
+        obs = dynamics.clip_observation(obs, self._obs_low, self._obs_high)
+        self._last_obs = obs
+        info = {"e": e, "u": u, "v": v, "t": self._k * dt, "action_clipped": clipped}
+        return obs, reward, terminated, truncated, info
+
+    def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        prev_done = self._prev_done
+        obs, reward, terminated, truncated, info = self.advance(actions)
+        done = terminated | truncated
+        if self.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP:
+            if prev_done.any():
+                obs[prev_done] = self.reset_rows(prev_done)
+                reward[prev_done] = 0.0
+                terminated[prev_done] = False
+                truncated[prev_done] = False
+                done = terminated | truncated
+            self._prev_done = done
+        elif done.any():
+            info["final_obs"] = obs.astype(np.float32)
+            info["_final_obs"] = done
+            obs[done] = self.reset_rows(done)
+        self._last_obs = obs
+        return obs.astype(np.float32), reward, terminated, truncated, info
+
+    def close_extras(self, **kwargs: Any) -> None:
+        pass
+
+
+def make_vec(env_id: str, num_envs: int = 1, **kwargs: Any) -> gym.vector.VectorEnv:
+    """``gymnasium.make_vec`` with the native batched env and the time limit derived from dt and duration."""
+    spec = gym.spec(env_id)
+    scenario = with_overrides(spec.kwargs.get("scenario", "paper"), **{k: v for k, v in kwargs.items() if k != "autoreset_mode"})
+    return gym.make_vec(env_id, num_envs=num_envs, vectorization_mode="vector_entry_point", max_episode_steps=scenario.max_episode_steps, **kwargs)
