@@ -126,22 +126,38 @@ def observation_map(disc: Discretization) -> np.ndarray:
     return out
 
 
-def exogenous_row(forcing: np.ndarray, r_next: np.ndarray, d_next: np.ndarray, disc: Discretization) -> np.ndarray:
-    """The input-independent part of the step-end observation. Batch-safe.
+def disturbance_map(disc: Discretization) -> np.ndarray:
+    """Matrix taking ``(k3 * sin(omega t_k), k3 * cos(omega t_k))`` (12) to its part of the step-end observation."""
+    n, m, R, S = N_AUG, N_ARRAYS, disc.n_ref, disc.n_signals
+    rows = np.concatenate([disc.HT[n + m + R : n + m + S], disc.HT[n + m + S + R :]])  # Mc, Ms rows of the disturbances
+    out = np.zeros((2 * N_ARRAYS, OBS_DIM))
+    out[:, :N_AUG] = rows
+    out[:, OBS_DIM - N_STATES :] = rows[:, :N_STATES] - rows[:, N_STATES:N_AUG]
+    out.setflags(write=False)
+    return out
 
-    ``forcing`` is the exogenous input over the step (from :func:`exogenous` at its
-    start); ``r_next``, ``d_next`` the observed signals at its end.
+
+def exogenous_tables(k_start: int, k_stop: int, disc: Discretization, ref_amp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The amplitude-independent exogenous parts for steps ``k_start..k_stop-1`` (t_k = k dt).
+
+    Returns ``(T, Ud)``: ``T[k]`` (OBS_DIM) is the reference's drive over the step, the
+    observed r(t_{k+1}) and d(t_{k+1}), and the reference's part of e; ``Ud[k]`` (12) are
+    the disturbances' unit sinusoids at the step start, to be scaled by k3 (per episode).
     """
-    drive = forcing @ disc.HT[N_AUG + N_ARRAYS :]
-    e_drive = drive[..., :N_STATES] - drive[..., N_STATES:N_AUG]
-    return np.concatenate((drive, np.asarray(r_next)[..., None], d_next, e_drive), axis=-1)
+    n, m, R, S = N_AUG, N_ARRAYS, disc.n_ref, disc.n_signals
+    unit = unit_forcing(np.arange(k_start, k_stop + 1) * disc.dt, disc)
+    gs, gc = unit[:, :S], unit[:, S:]
+    ref = np.concatenate((gs[:-1, :R] * ref_amp, gc[:-1, :R] * ref_amp), axis=-1)
+    drive = ref @ np.concatenate([disc.HT[n + m : n + m + R], disc.HT[n + m + S : n + m + S + R]])
+    r_next = (gs[1:, :R] * ref_amp).sum(-1)
+    T = np.concatenate((drive, r_next[:, None], gs[1:, R:], drive[:, :N_STATES] - drive[:, N_STATES:N_AUG]), axis=-1)
+    Ud = np.concatenate((gs[:-1, R:], gc[:-1, R:]), axis=-1)
+    return T, Ud
 
 
-def exogenous_table(k_start: int, k_stop: int, disc: Discretization, amp: np.ndarray) -> np.ndarray:
-    """:func:`exogenous_row` for steps ``k_start..k_stop-1`` on the grid t_k = k dt, computed at once."""
-    t = np.arange(k_start, k_stop + 1) * disc.dt
-    forcing, r, d = exogenous(t, disc, amp)
-    return exogenous_row(forcing[:-1], r[1:], d[1:], disc)
+def exogenous_rows(T: np.ndarray, Ud: np.ndarray, k3: np.ndarray, dist_map: np.ndarray) -> np.ndarray:
+    """The input-independent part of the step-end observation for disturbance amplitudes k3. Batch-safe."""
+    return T + (Ud * np.concatenate((k3, k3), axis=-1)) @ dist_map
 
 
 def advance_observe(w: np.ndarray, u: np.ndarray, exo_row: np.ndarray, obs_map: np.ndarray) -> np.ndarray:

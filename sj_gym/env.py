@@ -35,7 +35,8 @@ def observation_bounds(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
 def check_action(action: Any, shape: tuple[int, ...]) -> tuple[np.ndarray, bool]:
     """Validate a (batch of) normalized action(s): right shape and finite, else ValueError.
 
-    Returns ``(action clipped into [-1, 1] as float64, whether any entry was clipped)``.
+    Returns ``(action clipped into [-1, 1] as float64, clipped)`` where ``clipped`` is a
+    bool for one action and a bool per row for a batch.
     """
     a = np.asarray(action, dtype=np.float64)
     if a.shape != shape:
@@ -46,10 +47,12 @@ def check_action(action: Any, shape: tuple[int, ...]) -> tuple[np.ndarray, bool]
         if total == total and min(lst) >= -1.0 and max(lst) <= 1.0:  # total != total: some NaN
             return a, False
     elif np.maximum.reduce(np.abs(a), axis=None) <= 1.0:
-        return a, False
+        return a, np.zeros(a.shape[0], dtype=bool)
     if not np.isfinite(a).all():
-        raise SJGymValueError(f"action: expected finite values, got {a.tolist()}")
-    return np.minimum(np.maximum(a, -1.0), 1.0), True
+        bad = np.flatnonzero(~np.isfinite(a).all(-1)).tolist()
+        raise SJGymValueError(f"action: expected finite values, got non-finite entries in rows {bad}" if a.ndim > 1 else f"action: expected finite values, got {a.tolist()}")
+    c = np.minimum(np.maximum(a, -1.0), 1.0)
+    return c, (True if a.ndim == 1 else (c != a).any(-1))
 
 
 RESET_OPTIONS = ("x0", "xm0", "t0")
@@ -158,6 +161,7 @@ class SyntheticJetEnv(gym.Env[np.ndarray, np.ndarray]):
         self._disc = dynamics.discretize(sc.truth.plant, sc.prior.reference_model, sc.prior.Bk2, sc.reference, sc.prior.omega, sc.dt)
         self._obs_low, self._obs_high = observation_bounds(sc)
         self._obs_map = dynamics.observation_map(self._disc)
+        self._dist_map = dynamics.disturbance_map(self._disc)
         self.action_space = spaces.Box(-1.0, 1.0, (N_ARRAYS,), np.float32)
         self.observation_space = spaces.Box(self._obs_low.astype(np.float32), self._obs_high.astype(np.float32), dtype=np.float32)
         self._dt = sc.dt
@@ -195,12 +199,17 @@ class SyntheticJetEnv(gym.Env[np.ndarray, np.ndarray]):
         self._eta_after = truth.eta if truth.eta_after is None else truth.eta_after
         self._amp = dynamics.signal_amplitudes(sc.reference, truth.k3)
         k = self._k
-        self._exo_start, self._exo = k, dynamics.exogenous_table(k, k + EXO_CHUNK, self._disc, self._amp)
+        self._exo_start, self._exo = k, self._exogenous_chunk(k)
         self._w = np.concatenate([x0, xm0])
         self._history.clear()
         obs = dynamics.initial_observation(self._w, k * sc.dt, self._disc, self._amp)
         obs, self._terminated, _ = self._envelope(obs)
         return obs.astype(np.float32), {"t": k * sc.dt}
+
+    def _exogenous_chunk(self, k: int) -> np.ndarray:
+        """The exogenous part of the next EXO_CHUNK step-end observations, in one vectorized call."""
+        T, Ud = dynamics.exogenous_tables(k, k + EXO_CHUNK, self._disc, self.scenario.reference.amplitude)
+        return dynamics.exogenous_rows(T, Ud, self._truth.k3, self._dist_map)
 
     def _envelope(self, obs: np.ndarray) -> tuple[np.ndarray, bool, float]:
         """(obs clipped into the Box, terminated, ||x - x_m||^2).
@@ -224,7 +233,7 @@ class SyntheticJetEnv(gym.Env[np.ndarray, np.ndarray]):
         truth, k = self._truth, self._k
         j = k - self._exo_start
         if j >= EXO_CHUNK:  # the exogenous part of the next EXO_CHUNK step-end observations, in one call
-            self._exo_start, self._exo, j = k, dynamics.exogenous_table(k, k + EXO_CHUNK, self._disc, self._amp), 0
+            self._exo_start, self._exo, j = k, self._exogenous_chunk(k), 0
         t = k * self._dt
         eta = self._eta_after if t >= truth.eta_switch_time else truth.eta
         v = self._action_map.to_voltage(a)

@@ -68,8 +68,9 @@ class SyntheticJetVectorEnv(VectorEnv):
         self.single_observation_space = spaces.Box(self._obs_low.astype(np.float32), self._obs_high.astype(np.float32), dtype=np.float32)
         self.action_space = batch_space(self.single_action_space, num_envs)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
-        # Unit-amplitude exogenous signals on the step grid, shared by all envs; rows gathered by step index.
-        self._unit = dynamics.unit_forcing(np.arange(self.max_episode_steps + 2) * sc.dt, self._disc)
+        self._dist_map = dynamics.disturbance_map(self._disc)
+        # Exogenous parts of every step on the grid, shared by all envs; rows gathered by step index.
+        self._T, self._Ud = dynamics.exogenous_tables(0, self.max_episode_steps + 1, self._disc, sc.reference.amplitude)
         n, S = num_envs, self._disc.n_signals
         self._rngs = [seeding.np_random()[0] for _ in range(n)]
         self._theta1, self._theta2 = np.empty((n, N_ARRAYS)), np.empty((n, N_ARRAYS))
@@ -136,16 +137,18 @@ class SyntheticJetVectorEnv(VectorEnv):
             self._w[i] = np.concatenate([x0, xm0])
             self._k[i] = k0
             self._steps[i] = 0
-        self._ensure_table(int(self._k[mask].max()) + 1 if mask.any() else 0)
-        forcing, r, d = dynamics.split_exogenous(self._unit[self._k[mask]], self._amp[mask], self._disc)
-        w = self._w[mask]
-        obs = np.concatenate((w, r[:, None], d, dynamics.tracking_error(w)), axis=-1)
+        self._k3 = self._amp[:, self._disc.n_ref :]
+        self._disturbed = bool(np.any(self._k3 != 0))
+        self._switching = bool(np.any(np.isfinite(self._t_switch)))
+        obs = dynamics.initial_observation(self._w[mask], self._k[mask] * sc.dt, self._disc, self._amp[mask])
         return dynamics.clip_observation(obs, self._obs_low, self._obs_high)
 
     def _ensure_table(self, k_needed: int) -> None:
-        if k_needed + 1 >= len(self._unit):
-            n = max(2 * len(self._unit), k_needed + 2)
-            self._unit = dynamics.unit_forcing(np.arange(n) * self.scenario.dt, self._disc)
+        """Extend the shared tables when an episode runs past them (no time limit, or a late t0)."""
+        if k_needed >= len(self._T):
+            n = max(2 * len(self._T), k_needed + 1)
+            T, Ud = dynamics.exogenous_tables(len(self._T), n, self._disc, self.scenario.reference.amplitude)
+            self._T, self._Ud = np.concatenate([self._T, T]), np.concatenate([self._Ud, Ud])
 
     # ------------------------------------------------------------------ stepping
 
@@ -157,20 +160,19 @@ class SyntheticJetVectorEnv(VectorEnv):
         """
         if self._w is None:
             raise SJGymStateError("step() called before reset(): call env.reset() first")
-        a, _ = check_action(actions, (self.num_envs, N_ARRAYS))
-        clipped = (np.asarray(actions, dtype=np.float64) != a).any(-1)
-        disc, dt, k = self._disc, self.scenario.dt, self._k
-        self._ensure_table(int(k.max()) + 1)
-        t = k * dt
+        a, clipped = check_action(actions, (self.num_envs, N_ARRAYS))
+        dt, k = self.scenario.dt, self._k
+        self._ensure_table(int(k.max()))
         v = self._action_map.to_voltage(a)
-        u = jet_deflection(v, self._theta1, self._theta2, dynamics.gain(t, self._eta, self._eta_after, self._t_switch))
-        forcing, _, _ = dynamics.split_exogenous(self._unit[k], self._amp, disc)
-        _, r_next, d_next = dynamics.split_exogenous(self._unit[k + 1], self._amp, disc)
-        obs = dynamics.advance_observe(self._w, u, dynamics.exogenous_row(forcing, r_next, d_next, disc), self._obs_map)
+        eta = dynamics.gain(k * dt, self._eta, self._eta_after, self._t_switch) if self._switching else self._eta
+        u = jet_deflection(v, self._theta1, self._theta2, eta)
+        exo = dynamics.exogenous_rows(self._T[k], self._Ud[k], self._k3, self._dist_map) if self._disturbed else self._T[k]
+        obs = dynamics.advance_observe(self._w, u, exo, self._obs_map)
         w = obs[:, : dynamics.N_AUG]
         e = dynamics.tracking_error(w)
         reward = -dt * np.sum(e * e, axis=-1)
-        terminated = dynamics.diverged(w, self.scenario.x_max)
+        inside = np.abs(w) <= self.scenario.x_max
+        terminated = ~inside[:, : dynamics.N_STATES].all(-1)
         if active is None:
             self._w, self._k, self._steps = w, k + 1, self._steps + 1
         else:
@@ -183,7 +185,8 @@ class SyntheticJetVectorEnv(VectorEnv):
         truncated = (self._steps >= self.max_episode_steps) & ~terminated
         if active is not None:
             truncated &= active
-        obs = dynamics.clip_observation(obs, self._obs_low, self._obs_high)
+        if not inside.all():
+            obs = dynamics.clip_observation(obs, self._obs_low, self._obs_high)
         self._last_obs = obs
         info = {"e": e, "u": u, "v": v, "t": self._k * dt, "action_clipped": clipped}
         return obs, reward, terminated, truncated, info
