@@ -39,7 +39,7 @@ class TrainConfig:
     hyperparams: str = arg(DEFAULT_HYPERPARAMS, "YAML file in rl-baselines3-zoo's layout (env id -> settings)")
     run_dir: str = arg("", "run directory (default: runs/<env>__ppo__seed<seed>)")
     resume: bool = arg(False, "continue the run in --run-dir from its newest checkpoint")
-    vec_env: str = arg("dummy", "training VecEnv: dummy or subproc")
+    vec_env: str = arg("dummy", "training VecEnv: dummy (DummyVecEnv), subproc (SubprocVecEnv) or native (sj_gym's batched env)")
     eval_episodes: int = arg(1, "episodes per comparison controller after training (and per EvalCallback evaluation)")
     compare: bool = arg(True, "after training, evaluate PPO against adaptive-inverse and fixed-inverse")
     torch_threads: int = arg(1, "torch CPU threads (1 is as fast for small nets and leaves a core for the envs)")
@@ -59,12 +59,37 @@ def build_vec_env(cfg: TrainConfig, env_kwargs: dict[str, Any], spec: Any, n_env
     def thunk() -> Any:
         return Monitor(make_training_env(cfg.env_id, env_kwargs, spec, full_episode=full_episode))
 
-    if cfg.vec_env not in ("dummy", "subproc"):
-        raise CLIError(f"--vec-env: expected dummy or subproc, got {cfg.vec_env!r}")
+    if cfg.vec_env not in ("dummy", "subproc", "native"):
+        raise CLIError(f"--vec-env: expected dummy, subproc or native, got {cfg.vec_env!r}")
+    if cfg.vec_env == "native" and not full_episode:
+        venv = make_native_vec_env(cfg.env_id, env_kwargs, spec, n_envs)
+        venv.seed(seed)
+        return venv
     cls = SubprocVecEnv if (cfg.vec_env == "subproc" and not full_episode) else DummyVecEnv
     venv = cls([thunk for _ in range(n_envs)])
     venv.seed(seed)
     return venv
+
+
+def make_native_vec_env(env_id: str, env_kwargs: dict[str, Any], spec: Any, n_envs: int) -> Any:
+    """The batched env behind SB3's VecEnv API, with the training wrappers done in batch (sj_gym.sb3)."""
+    import sj_gym
+    from agents.ppo import action_center
+    from sj_gym.sb3 import NativeVecEnv
+    from sj_gym.vector import SyntheticJetVectorEnv
+
+    scenario = sj_gym.with_overrides(sj_gym.ENV_IDS[env_id], **env_kwargs)
+    steps = max(1, round(spec.train_episode_seconds / scenario.dt))
+    venv = SyntheticJetVectorEnv(n_envs, scenario=scenario, max_episode_steps=steps)
+    return NativeVecEnv(
+        venv,
+        action_repeat=spec.action_repeat,
+        termination_penalty=spec.termination_penalty,
+        reward_scale=spec.reward_scale,
+        action_center=action_center(venv, spec),
+        action_scale=spec.action_scale,
+        start_time_max=spec.train_start_time_max,
+    )
 
 
 def train(cfg: TrainConfig) -> Path:
