@@ -78,7 +78,7 @@ def make_native_vec_env(env_id: str, env_kwargs: dict[str, Any], spec: Any, n_en
     from sj_gym.sb3 import NativeVecEnv
     from sj_gym.vector import SyntheticJetVectorEnv
 
-    scenario = sj_gym.with_overrides(sj_gym.ENV_IDS[env_id], **env_kwargs)
+    scenario = sj_gym.with_overrides(sj_gym.ENV_IDS[env_id], **{**env_kwargs, **spec.train_env_kwargs})
     steps = max(1, round(spec.train_episode_seconds / scenario.dt))
     venv = SyntheticJetVectorEnv(n_envs, scenario=scenario, max_episode_steps=steps)
     return NativeVecEnv(
@@ -89,6 +89,7 @@ def make_native_vec_env(env_id: str, env_kwargs: dict[str, Any], spec: Any, n_en
         action_center=action_center(venv, spec),
         action_scale=spec.action_scale,
         start_time_max=spec.train_start_time_max,
+        obs_scale=spec.obs_scale,
     )
 
 

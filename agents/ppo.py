@@ -13,6 +13,8 @@ settings. Keys (all optional except as noted), with their types:
   ``train_episode_seconds`` (float; shorter training episodes), ``termination_penalty``
   (float; :class:`sj_gym.wrappers.TerminationPenalty`), ``reward_scale`` (float),
   ``train_start_time_max`` (float; :class:`sj_gym.wrappers.RandomStartTime`),
+  ``train_env_kwargs`` (mapping of env overrides for training only, e.g. a tighter ``x_max``),
+  ``obs_scale`` (null or 16 positive divisors; :class:`sj_gym.wrappers.ScaleObservation`),
   ``action_center`` (null, "trim" or float) and ``action_scale`` (float in (0, 2]) for
   :class:`sj_gym.wrappers.AffineAction` ("trim": the prior's zero-deflection input).
 
@@ -65,6 +67,8 @@ class TrainingSpec:
     eval_freq: int = 100_000
     action_center: Any = None  # None (0), "trim" (the prior's zero-deflection input) or a number
     train_start_time_max: float = 0.0  # training episodes start at a random time in [0, this] s
+    train_env_kwargs: dict[str, Any] = field(default_factory=dict)  # env overrides for training only (e.g. x_max)
+    obs_scale: Any = None  # None, or 16 fixed divisors (ScaleObservation), applied in training and evaluation
     action_scale: float = 1.0
     ppo: dict[str, Any] = field(default_factory=dict)
 
@@ -124,6 +128,16 @@ def _type_name(t: type | tuple[type, ...]) -> str:
 
 def _coerce(name: str, val: Any, typ: Any, source: str) -> Any:
     typ_s = str(typ)
+    if name == "train_env_kwargs":
+        if not isinstance(val, dict):
+            raise HyperparameterError(f"{source}: train_env_kwargs expected a mapping, got {val!r}")
+        return val
+    if name == "obs_scale":
+        if val is None:
+            return None
+        if not isinstance(val, list) or not all(isinstance(x, (int, float)) and not isinstance(x, bool) and x > 0 for x in val):
+            raise HyperparameterError(f"{source}: obs_scale expected null or a list of positive numbers, got {val!r}")
+        return [float(x) for x in val]
     if name == "action_center":
         if val is None or val == "trim" or (isinstance(val, (int, float)) and not isinstance(val, bool)):
             return val
@@ -172,13 +186,14 @@ def make_training_env(env_id: str, env_kwargs: dict[str, Any], spec: TrainingSpe
     import gymnasium as gym
 
     import sj_gym
-    from sj_gym.wrappers import ActionRepeat, AffineAction, RandomStartTime, RewardScale, TerminationPenalty
+    from sj_gym.wrappers import ActionRepeat, AffineAction, RandomStartTime, RewardScale, ScaleObservation, TerminationPenalty
 
     if full_episode:
         env = sj_gym.make(env_id, **env_kwargs)
     else:
-        scenario = sj_gym.with_overrides(gym.spec(env_id).kwargs["scenario"], **env_kwargs)
-        env = gym.make(env_id, max_episode_steps=max(1, round(spec.train_episode_seconds / scenario.dt)), **env_kwargs)
+        kw = {**env_kwargs, **spec.train_env_kwargs}
+        scenario = sj_gym.with_overrides(gym.spec(env_id).kwargs["scenario"], **kw)
+        env = gym.make(env_id, max_episode_steps=max(1, round(spec.train_episode_seconds / scenario.dt)), **kw)
         if spec.termination_penalty:
             env = TerminationPenalty(env, spec.termination_penalty)
         if spec.reward_scale != 1.0:
@@ -187,6 +202,8 @@ def make_training_env(env_id: str, env_kwargs: dict[str, Any], spec: TrainingSpe
             env = RandomStartTime(env, spec.train_start_time_max)
     if spec.action_center is not None or spec.action_scale != 1.0:
         env = AffineAction(env, action_center(env, spec), spec.action_scale)
+    if spec.obs_scale is not None:
+        env = ScaleObservation(env, spec.obs_scale)
     return ActionRepeat(env, spec.action_repeat) if spec.action_repeat > 1 else env
 
 
@@ -219,9 +236,11 @@ class PPOController(Controller):
         label: str,
         center: np.ndarray | None = None,
         scale: float = 1.0,
+        obs_scale: Any = None,
     ) -> None:
         self.model = model
         self._center = np.zeros(model.action_space.shape) if center is None else np.asarray(center)
+        self._obs_scale = None if obs_scale is None else np.asarray(obs_scale, dtype=np.float64)
         self._scale = scale
         self._obs_rms = obs_rms
         self._clip_obs = clip_obs
@@ -235,6 +254,10 @@ class PPOController(Controller):
         self._action: np.ndarray | None = None
 
     def normalize(self, obs: np.ndarray) -> np.ndarray:
+        if self._obs_scale is not None:
+            from sj_gym.wrappers import scale_observation
+
+            obs = scale_observation(obs, self._obs_scale, 10.0)
         if self._obs_rms is None:
             return obs.astype(np.float32)
         z = (obs - self._obs_rms.mean) / np.sqrt(self._obs_rms.var + self._eps)
@@ -295,4 +318,4 @@ class PPOController(Controller):
                 obs_rms, clip_obs, eps = vn.obs_rms, vn.clip_obs, vn.epsilon
         label = f"ppo:{run_dir.name}"
         tspec = TrainingSpec(action_center=spec.get("action_center"), action_scale=float(spec.get("action_scale", 1.0)))
-        return cls(model, obs_rms, clip_obs, eps, int(spec.get("action_repeat", 1)), label, action_center(env, tspec), tspec.action_scale)
+        return cls(model, obs_rms, clip_obs, eps, int(spec.get("action_repeat", 1)), label, action_center(env, tspec), tspec.action_scale, spec.get("obs_scale"))

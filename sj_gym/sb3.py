@@ -20,7 +20,7 @@ import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvStepReturn
 
 from sj_gym.vector import SyntheticJetVectorEnv
-from sj_gym.wrappers import affine_action
+from sj_gym.wrappers import affine_action, scale_observation
 
 
 class NativeVecEnv(VecEnv):
@@ -36,9 +36,16 @@ class NativeVecEnv(VecEnv):
         action_center: np.ndarray | float = 0.0,
         action_scale: float = 1.0,
         start_time_max: float = 0.0,
+        obs_scale: Any = None,
     ) -> None:
+        import gymnasium as gym
+
         self.venv = venv
-        super().__init__(venv.num_envs, venv.single_observation_space, venv.single_action_space)
+        obs_space = venv.single_observation_space
+        self.obs_scale = None if obs_scale is None else np.asarray(obs_scale, dtype=np.float64)
+        if self.obs_scale is not None:
+            obs_space = gym.spaces.Box(-10.0, 10.0, obs_space.shape, np.float32)
+        super().__init__(venv.num_envs, obs_space, venv.single_action_space)
         self.action_repeat = int(action_repeat)
         self.termination_penalty = float(termination_penalty)
         self.reward_scale = float(reward_scale)
@@ -51,27 +58,30 @@ class NativeVecEnv(VecEnv):
         self._t_start = time.time()
         self._rngs = [np.random.default_rng() for _ in range(N)]
 
-    def _t0(self, i: int) -> float:
-        dt = self.venv.scenario.dt
-        return dt * int(self._rngs[i].integers(0, round(self.start_time_max / dt) + 1)) if self.start_time_max > 0 else 0.0
+    def _start_times(self, mask: np.ndarray) -> dict[str, Any] | None:
+        """Reset options drawing each masked sub-env's start time, as RandomStartTime does per env."""
+        if self.start_time_max <= 0:
+            return None
+        dt, t0 = self.venv.scenario.dt, np.zeros(self.num_envs)
+        for i in np.flatnonzero(mask):
+            t0[i] = dt * int(self._rngs[i].integers(0, round(self.start_time_max / dt) + 1))
+        return {"t0": t0}
+
+    def _observe(self, obs: np.ndarray) -> np.ndarray:
+        obs = obs.astype(np.float32)  # the single env hands out float32: scale from the same numbers
+        return obs if self.obs_scale is None else scale_observation(obs, self.obs_scale, 10.0)
 
     def reset(self) -> np.ndarray:
-        seeds = [s for s in self._seeds] if self._seeds else None
+        seeds = list(self._seeds) if self._seeds else None
         if seeds is not None and all(s is not None for s in seeds):
             self._rngs = [np.random.default_rng(s) for s in seeds]
-            self.venv.reset(seed=seeds)
         else:
-            self.venv.reset()
+            seeds = None
+        self.venv.reset(seed=seeds, options=self._start_times(np.ones(self.num_envs, dtype=bool)))
         self._seeds = []
-        obs = np.empty((self.num_envs, self.observation_space.shape[0]))
-        for i in range(self.num_envs):  # per-env start times
-            mask = np.zeros(self.num_envs, dtype=bool)
-            mask[i] = True
-            obs[i] = self.venv.reset_rows(mask, {"t0": self._t0(i)} if self.start_time_max > 0 else None)[0]
-        self.venv._last_obs = obs
         self._ret[:] = 0.0
         self._len[:] = 0
-        return obs.astype(np.float32)
+        return self._observe(self.venv._last_obs)
 
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = actions
@@ -95,18 +105,18 @@ class NativeVecEnv(VecEnv):
         self._ret += total
         self._len += 1
         infos: list[dict[str, Any]] = [{} for _ in range(n)]
-        obs = obs.copy()
-        for i in np.flatnonzero(dones):
-            infos[i]["terminal_observation"] = obs[i].astype(np.float32)
-            infos[i]["TimeLimit.truncated"] = bool(trunc_all[i] and not term_all[i])
-            infos[i]["episode"] = {"r": round(float(self._ret[i]), 6), "l": int(self._len[i]), "t": round(time.time() - self._t_start, 6)}
-            mask = np.zeros(n, dtype=bool)
-            mask[i] = True
-            obs[i] = self.venv.reset_rows(mask, {"t0": self._t0(i)} if self.start_time_max > 0 else None)[0]
-            self._ret[i] = 0.0
-            self._len[i] = 0
-        self.venv._last_obs = obs
-        return obs.astype(np.float32), total.astype(np.float32), dones, infos
+        if dones.any():
+            final = self._observe(obs)
+            obs = obs.copy()
+            for i in np.flatnonzero(dones):
+                infos[i]["terminal_observation"] = final[i]
+                infos[i]["TimeLimit.truncated"] = bool(trunc_all[i] and not term_all[i])
+                infos[i]["episode"] = {"r": round(float(self._ret[i]), 6), "l": int(self._len[i]), "t": round(time.time() - self._t_start, 6)}
+            obs[dones] = self.venv.reset_rows(dones, self._start_times(dones))
+            self._ret[dones] = 0.0
+            self._len[dones] = 0
+            self.venv._last_obs = obs
+        return self._observe(obs), total.astype(np.float32), dones, infos
 
     def close(self) -> None:
         self.venv.close()

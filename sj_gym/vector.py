@@ -114,13 +114,16 @@ class SyntheticJetVectorEnv(VectorEnv):
         self._w = np.empty((self.num_envs, dynamics.N_AUG))
         self._options = options
         obs = self.reset_rows(np.ones(self.num_envs, dtype=bool), options)
+        self._last_obs = obs
         self._prev_done[:] = False
         return obs.astype(np.float32), {"t": self._k * self.scenario.dt}
 
     def reset_rows(self, mask: np.ndarray, options: dict[str, Any] | None = None) -> np.ndarray:
         """Start new episodes in the sub-envs where ``mask`` is set (each from its own generator).
 
-        Returns the float64 observations of those rows.
+        ``options`` are the single env's reset options, applied to every row; ``t0`` may
+        also be a sequence of ``num_envs`` start times, one per sub-env. Returns the float64
+        observations of those rows.
         """
         if self._w is None:
             raise SJGymStateError("reset_rows() called before reset(): call env.reset() first")
@@ -129,7 +132,10 @@ class SyntheticJetVectorEnv(VectorEnv):
             truth, x0, xm0 = sc.truth, sc.x0, sc.xm0
             if sc.randomization is not None:
                 truth, x0, xm0 = sc.randomization.sample(self._rngs[i], sc.truth)
-            x0, xm0, k0 = parse_reset_options(options, x0, xm0, sc.dt)
+            opts = options
+            if options is not None and np.ndim(options.get("t0", 0.0)) == 1:
+                opts = {**options, "t0": options["t0"][i]}
+            x0, xm0, k0 = parse_reset_options(opts, x0, xm0, sc.dt)
             self._theta1[i], self._theta2[i], self._eta[i] = truth.theta1, truth.theta2, truth.eta
             self._eta_after[i] = truth.eta if truth.eta_after is None else truth.eta_after
             self._t_switch[i] = truth.eta_switch_time

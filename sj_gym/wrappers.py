@@ -125,3 +125,29 @@ class RandomStartTime(gym.Wrapper):
         dt = self.env.unwrapped.scenario.dt
         t0 = dt * int(self._rng.integers(0, round(self.t_max / dt) + 1))
         return self.env.reset(seed=seed, options={**(options or {}), "t0": t0})
+
+
+def scale_observation(obs: np.ndarray, scale: np.ndarray, clip: float) -> np.ndarray:
+    """``clip(obs / scale, -clip, clip)`` as float32: the map :class:`ScaleObservation` applies (shared with evaluation)."""
+    return np.clip(np.asarray(obs, dtype=np.float64) / scale, -clip, clip).astype(np.float32)
+
+
+class ScaleObservation(gym.ObservationWrapper):
+    """Divide each observation entry by a fixed, documented scale and clip to [-clip, clip].
+
+    Why: running normalization (VecNormalize) of this task is dominated by the early,
+    diverging episodes (|x| up to x_max), which shrinks the fine tracking errors of a
+    stabilizing policy to tiny inputs. Fixed scales of the size of a tracked signal keep
+    a 0.01 deg/s error visible throughout training.
+    """
+
+    def __init__(self, env: gym.Env, scale: Any, clip: float = 10.0) -> None:
+        scale = np.asarray(scale, dtype=np.float64)
+        if scale.shape != env.observation_space.shape or not np.all(scale > 0):
+            raise SJGymValueError(f"obs_scale: expected {env.observation_space.shape[0]} positive numbers, got {scale.tolist()}")
+        super().__init__(env)
+        self.scale, self.clip = scale, float(clip)
+        self.observation_space = gym.spaces.Box(-self.clip, self.clip, env.observation_space.shape, np.float32)
+
+    def observation(self, observation: Any) -> np.ndarray:
+        return scale_observation(observation, self.scale, self.clip)
