@@ -1,0 +1,209 @@
+"""Subprocess smoke runs of evaluate.py and train.py with tiny budgets, and their bad-input rules."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = """
+sj_gym/SyntheticJet-v0: &tiny
+  n_timesteps: 1024
+  n_envs: 2
+  action_repeat: 5
+  train_episode_seconds: 5.0
+  train_start_time_max: 20.0
+  action_center: trim
+  action_scale: 0.5
+  normalize: {norm_obs: true, norm_reward: true}
+  n_steps: 128
+  batch_size: 64
+  n_epochs: 1
+  eval_freq: 512
+  policy_kwargs: {net_arch: [16, 16], log_std_init: -2.0}
+sj_gym/SyntheticJetDisturbed-v0: *tiny
+"""
+SHORT = '{"duration": 5.0}'
+
+
+def run(script: str, *args: str, cwd: Path, check: bool = True, timeout: float = 240) -> subprocess.CompletedProcess:
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    out = subprocess.run([sys.executable, str(ROOT / script), *args], cwd=cwd, capture_output=True, text=True, timeout=timeout, env=env)
+    if check and out.returncode != 0:
+        raise AssertionError(f"{script} {args} exited {out.returncode}\n{out.stdout}\n{out.stderr}")
+    return out
+
+
+@pytest.fixture(scope="module")
+def tiny_yaml(tmp_path_factory) -> Path:
+    p = tmp_path_factory.mktemp("hp") / "tiny.yml"
+    p.write_text(TINY)
+    return p
+
+
+@pytest.fixture(scope="module")
+def trained_run(tmp_path_factory, tiny_yaml: Path) -> Path:
+    d = tmp_path_factory.mktemp("run")
+    run("train.py", "--hyperparams", str(tiny_yaml), "--run-dir", str(d / "r"), "--env-kwargs", SHORT, "--seed", "3", cwd=d)
+    return d / "r"
+
+
+def test_evaluate_writes_metrics_and_figures(tmp_path: Path) -> None:
+    out = tmp_path / "ev"
+    names = "adaptive-inverse,fixed-inverse,baseline-inverse,perfect-inverse"
+    res = run("evaluate.py", "--env-id", "sj_gym/SyntheticJetDisturbed-v0", "--controllers", names, "--episodes", "2", "--env-kwargs", SHORT, "--out", str(out), cwd=tmp_path)
+    records = json.loads((out / "metrics.json").read_text())
+    assert len(records) == 8
+    keys = {"controller", "env_id", "seed", "episode", "return", "ise", "rms_error", "rms_error_last_10s", "max_abs_error", "control_effort", "clipped_fraction", "assumption7_violations", "final_estimates"}
+    for r in records:
+        assert keys <= set(r)
+        assert r["return"] == pytest.approx(-r["ise"], rel=1e-9)  # one reward for every controller
+        assert r["steps"] == 500
+    assert {r["seed"] for r in records} == {0, 1}
+    assert set(records[0]["final_estimates"]) == {"theta1", "theta2", "k3"}
+    figs = sorted(p.name for p in (out / "figures").glob("*.png"))
+    assert len(figs) == 6 and all(p.stat().st_size > 1000 for p in (out / "figures").glob("*.png"))
+    summary = json.loads((out / "summary.json").read_text())
+    assert set(summary["controllers"]) == set(names.split(","))
+    assert "adaptive-inverse" in res.stdout and "ISE" in res.stdout
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--env-id", "CartPole-v1"], "--env-id: expected one of"),
+        (["--controllers", "pid"], "controller: expected one of"),
+        (["--env-kwargs", "{not json"], "--env-kwargs: expected a JSON object"),
+        (["--env-kwargs", '{"dt": -1}'], "dt: expected > 0, got -1.0"),
+        (["--controllers", "ppo:/nonexistent/run"], "no such run directory or model file"),
+        (["--episodes", "0"], "--episodes: expected >= 1, got 0"),
+    ],
+)
+def test_evaluate_bad_input_is_one_clear_line(tmp_path: Path, args: list[str], message: str) -> None:
+    res = run("evaluate.py", *args, "--out", str(tmp_path / "o"), cwd=tmp_path, check=False)
+    assert res.returncode == 2
+    assert message in res.stderr and "Traceback" not in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1
+
+
+def test_train_writes_a_loadable_complete_run_dir(trained_run: Path) -> None:
+    for name in ("config.json", "model.zip", "best_model.zip", "vecnormalize.pkl", "progress.csv", "learning_curve.csv", "train_summary.json", "COMPLETE"):
+        assert (trained_run / name).is_file(), name
+    cfg = json.loads((trained_run / "config.json").read_text())
+    assert cfg["seed"] == 3 and cfg["hyperparams_resolved"]["n_timesteps"] == 1024
+    assert json.loads((trained_run / "train_summary.json").read_text())["num_timesteps"] >= 1024
+    records = json.loads((trained_run / "eval" / "metrics.json").read_text())
+    assert [r["controller"] for r in records] == [f"ppo:{trained_run}", "adaptive-inverse", "fixed-inverse"]
+
+
+def test_saved_policy_round_trip_and_action_repeat_schedule(trained_run: Path) -> None:
+    """The controller from the run dir acts like the SB3 model through the training wrappers."""
+    import sj_gym
+    from agents import make_controller
+    from agents.ppo import PPOController, TrainingSpec, make_training_env
+
+    env = sj_gym.make("sj_gym/SyntheticJet-v0", duration=5.0)
+    c1, c2 = make_controller(f"ppo:{trained_run}", env), PPOController.load(str(trained_run / "best_model.zip"), env)
+    cfg = json.loads((trained_run / "config.json").read_text())["hyperparams_resolved"]
+    spec = TrainingSpec.from_mapping({k: cfg[k] for k in ("action_repeat", "action_center", "action_scale")}, "test")
+    wrapped = make_training_env("sj_gym/SyntheticJet-v0", {"duration": 5.0}, spec, full_episode=True)
+    obs, _ = env.reset(seed=0)
+    wobs, _ = wrapped.reset(seed=0)
+    for c in (c1, c2):
+        c.reset()
+    for k in range(50):
+        a1, a2 = c1.act(obs), c2.act(obs)
+        np.testing.assert_array_equal(a1, a2)
+        if k % spec.action_repeat == 0:  # a decision step: the wrapped env sees the same observation
+            np.testing.assert_array_equal(wobs, obs)
+            raw, _ = c1.model.predict(c1.normalize(wobs), deterministic=True)
+            wobs, *_ = wrapped.step(raw)
+            from sj_gym.wrappers import affine_action
+
+            np.testing.assert_array_equal(a1, affine_action(np.clip(raw, -1, 1), c1._center, c1._scale))
+        obs, *_ = env.step(a1)
+
+
+def test_evaluate_ppo_beside_paper_controller(trained_run: Path, tmp_path: Path) -> None:
+    out = tmp_path / "ev"
+    run("evaluate.py", "--controllers", f"adaptive-inverse,fixed-inverse,ppo:{trained_run}", "--env-kwargs", SHORT, "--out", str(out), cwd=tmp_path)
+    records = json.loads((out / "metrics.json").read_text())
+    assert [r["controller"] for r in records] == ["adaptive-inverse", "fixed-inverse", f"ppo:{trained_run}"]
+    assert all(np.isfinite(r["ise"]) for r in records)
+
+
+def test_resume_continues_the_timestep_count(trained_run: Path, tiny_yaml: Path, tmp_path: Path) -> None:
+    import shutil
+
+    d = tmp_path / "r"
+    shutil.copytree(trained_run, d)
+    run("train.py", "--hyperparams", str(tiny_yaml), "--run-dir", str(d), "--resume", "--total-timesteps", "2048", "--env-kwargs", SHORT, "--compare", "false", cwd=tmp_path)
+    assert json.loads((d / "train_summary.json").read_text())["num_timesteps"] == 2048
+    steps = [int(line.split(",")[0]) for line in (d / "learning_curve.csv").read_text().splitlines()[1:]]
+    assert steps == sorted(steps) and steps[-1] == 2048
+
+
+def test_ctrl_c_saves_a_checkpoint_and_resume_continues(tiny_yaml: Path, tmp_path: Path) -> None:
+    d = tmp_path / "r"
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    args = [sys.executable, str(ROOT / "train.py"), "--hyperparams", str(tiny_yaml), "--run-dir", str(d), "--total-timesteps", "10000000", "--compare", "false"]
+    proc = subprocess.Popen(args, cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and not (d / "progress.csv").exists():
+        time.sleep(0.5)
+    time.sleep(2.0)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    ckpts = sorted((d / "checkpoints").glob("ppo_*_steps.zip"))
+    assert ckpts and not (d / "COMPLETE").exists()
+    done = max(int(p.stem.split("_")[1]) for p in ckpts)
+    run("train.py", "--hyperparams", str(tiny_yaml), "--run-dir", str(d), "--resume", "--total-timesteps", str(done + 512), "--compare", "false", cwd=tmp_path)
+    assert json.loads((d / "train_summary.json").read_text())["num_timesteps"] >= done + 512
+    assert (d / "COMPLETE").exists()
+
+
+@pytest.mark.parametrize(
+    ("hp", "message"),
+    [
+        ("sj_gym/SyntheticJet-v0: {n_steps: '128'}", "n_steps expected int, got '128'"),
+        ("sj_gym/SyntheticJet-v0: {n_stepz: 128}", "unknown key(s) ['n_stepz']"),
+        ("sj_gym/SyntheticJet-v0: {gamma: true}", "gamma expected int or float, got True"),
+        ("sj_gym/SyntheticJetDisturbed-v0: {}", "has no entry for 'sj_gym/SyntheticJet-v0'"),
+        ("sj_gym/SyntheticJet-v0: [1, 2", "is not valid YAML"),
+    ],
+)
+def test_train_bad_hyperparameters(tmp_path: Path, hp: str, message: str) -> None:
+    f = tmp_path / "hp.yml"
+    f.write_text(hp)
+    res = run("train.py", "--hyperparams", str(f), "--run-dir", str(tmp_path / "r"), cwd=tmp_path, check=False)
+    assert res.returncode == 2 and message in res.stderr and "Traceback" not in res.stderr, res.stderr
+    assert not (tmp_path / "r").exists()  # nothing half-made
+
+
+def test_train_unregistered_env_id(tmp_path: Path) -> None:
+    res = run("train.py", "--env-id", "sj_gym/Nope-v0", "--run-dir", str(tmp_path / "r"), cwd=tmp_path, check=False)
+    assert res.returncode == 2 and "--env-id: expected one of" in res.stderr and not (tmp_path / "r").exists()
+
+
+def test_broken_run_dirs_are_refused(trained_run: Path, tmp_path: Path) -> None:
+    import shutil
+
+    no_stats = tmp_path / "no_stats"
+    shutil.copytree(trained_run, no_stats)
+    (no_stats / "vecnormalize.pkl").unlink()
+    corrupt = tmp_path / "corrupt"
+    shutil.copytree(trained_run, corrupt)
+    for name in ("best_model.zip", "model.zip"):
+        (corrupt / name).write_bytes(b"not a zip")
+    for d, message in ((no_stats, "vecnormalize.pkl is missing"), (corrupt, "cannot load model")):
+        res = run("evaluate.py", "--controllers", f"ppo:{d}", "--env-kwargs", SHORT, "--out", str(tmp_path / "o"), cwd=tmp_path, check=False)
+        assert res.returncode == 2 and message in res.stderr and "Traceback" not in res.stderr, res.stderr

@@ -1,0 +1,156 @@
+"""The native batched env and its SB3 adapter: equivalence with single envs and with the DummyVecEnv stack."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode
+
+import sj_gym
+from sj_gym.vector import SyntheticJetVectorEnv
+
+IDS = sorted(sj_gym.ENV_IDS)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_batched_equals_single_envs_over_full_episodes_with_autoreset(env_id: str) -> None:
+    """N single envs (seeds s + i, Gymnasium's next-step autoreset by hand) vs one batched env."""
+    N, T = 3, 120
+    venv = gym.make_vec(env_id, num_envs=N, vectorization_mode="vector_entry_point", max_episode_steps=T)
+    assert isinstance(venv.unwrapped, SyntheticJetVectorEnv)
+    envs = [gym.make(env_id, max_episode_steps=T) for _ in range(N)]
+    ov, _ = venv.reset(seed=10)
+    np.testing.assert_array_equal(ov, np.array([e.reset(seed=10 + i)[0] for i, e in enumerate(envs)]))
+    rng = np.random.default_rng(0)
+    prev = np.zeros(N, dtype=bool)
+    n_trunc = n_term = 0
+    for _ in range(3 * T):
+        a = rng.uniform(-1, 1, (N, 6)).astype(np.float32) * rng.uniform(0, 1)
+        ov, rv, tv, trv, _ = venv.step(a)
+        for i, env in enumerate(envs):
+            if prev[i]:
+                o, _ = env.reset()
+                r, te, tr = 0.0, False, False
+            else:
+                o, r, te, tr, _ = env.step(a[i])
+            np.testing.assert_allclose(ov[i], o, rtol=0, atol=1e-12)
+            assert abs(rv[i] - r) <= 1e-12 * max(1.0, abs(r))
+            assert (tv[i], trv[i]) == (te, tr)
+            prev[i] = te or tr
+            n_trunc += tr
+            n_term += te
+    assert n_trunc > 0  # full episodes ended by the time limit were covered
+
+
+def test_metadata_and_same_step_autoreset() -> None:
+    venv = SyntheticJetVectorEnv(2, max_episode_steps=5, autoreset_mode=AutoresetMode.SAME_STEP)
+    assert venv.metadata["autoreset_mode"] == AutoresetMode.SAME_STEP
+    assert gym.make_vec("sj_gym/SyntheticJet-v0", num_envs=2).metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
+    obs0, _ = venv.reset(seed=0)
+    for _ in range(5):
+        obs, _, _, trunc, info = venv.step(np.zeros((2, 6), np.float32))
+    assert trunc.all() and info["_final_obs"].all()
+    np.testing.assert_allclose(obs, obs0)  # reset in the same step
+    assert not np.allclose(info["final_obs"], obs0)
+
+
+def test_per_env_parameters_in_randomized_batch() -> None:
+    venv = SyntheticJetVectorEnv(4, scenario="randomized")
+    venv.reset(seed=3)
+    thetas = {tuple(venv.reveal_truth(i).theta1) for i in range(4)}
+    assert len(thetas) == 4
+    single = gym.make("sj_gym/SyntheticJetRandomized-v0").unwrapped
+    single.reset(seed=5)
+    np.testing.assert_array_equal(single.reveal_truth().theta1, venv.reveal_truth(2).theta1)
+
+
+def test_batched_bad_input() -> None:
+    venv = SyntheticJetVectorEnv(3)
+    with pytest.raises(RuntimeError, match="before reset"):
+        venv.step(np.zeros((3, 6)))
+    venv.reset(seed=0)
+    bad = np.zeros((3, 6))
+    bad[1, 2] = np.nan
+    with pytest.raises(ValueError, match=r"action: expected finite values, got non-finite entries in rows \[1\]"):
+        venv.step(bad)
+    with pytest.raises(ValueError, match=r"action: expected shape \(3, 6\), got \(6,\)"):
+        venv.step(np.zeros(6))
+    _, _, _, _, info = venv.step(np.full((3, 6), 2.0))
+    assert info["action_clipped"].all()
+    with pytest.raises(ValueError, match=r"num_envs: expected an int >= 1, got 0"):
+        SyntheticJetVectorEnv(0)
+
+
+def test_make_vec_helper_keeps_duration() -> None:
+    from sj_gym.vector import make_vec
+
+    venv = make_vec("sj_gym/SyntheticJet-v0", num_envs=2, dt=0.02)
+    assert venv.unwrapped.max_episode_steps == 5000
+
+
+def _spec(**kw):  # noqa: ANN202
+    from agents.ppo import TrainingSpec
+
+    return dataclasses.replace(
+        TrainingSpec(),
+        train_episode_seconds=3.0,
+        action_center="trim",
+        action_scale=0.5,
+        train_start_time_max=40.0,
+        termination_penalty=10.0,
+        reward_scale=2.0,
+        train_env_kwargs={"x_max": 2.0},
+        obs_scale=[0.1, 0.002, 0.5, 0.1, 0.002, 0.5, 1, 1, 1, 1, 1, 1, 1, 0.01, 0.001, 0.05],
+        **kw,
+    )
+
+
+@pytest.mark.parametrize("env_id", ["sj_gym/SyntheticJet-v0", "sj_gym/SyntheticJetRandomized-v0"])
+def test_native_adapter_equals_dummy_vec_env_stack(env_id: str) -> None:
+    """Same observations, rewards, dones, terminal observations and Monitor statistics."""
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    from agents.ppo import make_training_env
+    from train import make_native_vec_env
+
+    spec, N = _spec(), 3
+    dummy = DummyVecEnv([lambda: Monitor(make_training_env(env_id, {}, spec)) for _ in range(N)])
+    native = make_native_vec_env(env_id, {}, spec, N)
+    dummy.seed(5)
+    native.seed(5)
+    np.testing.assert_array_equal(dummy.reset(), native.reset())
+    rng = np.random.default_rng(0)
+    episodes = 0
+    for _ in range(300):
+        a = rng.uniform(-1, 1, (N, 6)).astype(np.float32)
+        od, rd, dd, infd = dummy.step(a)
+        on, rn, dn, infn = native.step(a)
+        np.testing.assert_array_equal(od, on)
+        np.testing.assert_allclose(rn, rd, rtol=1e-6)
+        np.testing.assert_array_equal(dd, dn)
+        for i in np.flatnonzero(dd):
+            episodes += 1
+            np.testing.assert_array_equal(infd[i]["terminal_observation"], infn[i]["terminal_observation"])
+            assert infd[i]["TimeLimit.truncated"] == infn[i]["TimeLimit.truncated"]
+            assert infd[i]["episode"]["l"] == infn[i]["episode"]["l"]
+            assert infd[i]["episode"]["r"] == pytest.approx(infn[i]["episode"]["r"], rel=1e-6)
+    assert episodes >= 3
+
+
+def test_short_ppo_run_on_native_adapter() -> None:
+    import torch
+    from stable_baselines3 import PPO
+
+    from train import make_native_vec_env
+
+    torch.set_num_threads(1)
+    venv = make_native_vec_env("sj_gym/SyntheticJet-v0", {}, _spec(), 4)
+    venv.seed(0)
+    model = PPO("MlpPolicy", venv, n_steps=64, batch_size=64, n_epochs=1, seed=0, device="cpu")
+    model.learn(512)
+    assert model.num_timesteps == 512
+    assert len(model.ep_info_buffer) > 0  # Monitor-style statistics reached SB3
