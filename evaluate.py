@@ -84,7 +84,9 @@ def evaluate(cfg: EvalConfig, verbose: bool = True) -> list[dict[str, Any]]:
             records.append(m)
             if ep == 0:
                 first[label] = rec
-    summary = {label: bootstrap_summary(np.array([r["ise"] for r in records if r["controller"] == label])) for label in controllers}
+    summary = {
+        label: bootstrap_summary(np.array([r["ise"] for r in records if r["controller"] == label])) for label in controllers
+    }
     atomic_write_json(out / "config.json", dataclasses.asdict(cfg))
     atomic_write_json(out / "metrics.json", records)
     atomic_write_json(out / "summary.json", {"metric": "ise", "env_id": cfg.env_id, "controllers": summary})
@@ -98,7 +100,9 @@ def evaluate(cfg: EvalConfig, verbose: bool = True) -> list[dict[str, Any]]:
 
 def format_table(records: list[dict[str, Any]], summary: dict[str, dict[str, float]]) -> str:
     """A fixed-width summary: ISE statistics and mean tracking metrics per controller."""
-    head = f"{'controller':<28}{'ISE mean':>11}{'IQM':>11}{'95% CI':>24}{'RMS last10s':>13}{'max|e|':>9}{'clip%':>7}{'A7 viol':>8}"
+    head = (
+        f"{'controller':<28}{'ISE mean':>11}{'IQM':>11}{'95% CI':>24}{'RMS last10s':>13}{'max|e|':>9}{'clip%':>7}{'A7 viol':>8}"
+    )
     lines = [head, "-" * len(head)]
     for label, s in summary.items():
         rows = [r for r in records if r["controller"] == label]

@@ -14,7 +14,6 @@ checkpoint; ``--resume`` continues from the newest one, keeping the timestep cou
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 import sys
 import time
@@ -95,7 +94,6 @@ def make_native_vec_env(env_id: str, env_kwargs: dict[str, Any], spec: Any, n_en
 
 def train(cfg: TrainConfig) -> Path:
     """Train (or resume), write the run directory, optionally compare; return the run directory."""
-    import numpy as np
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
@@ -136,7 +134,12 @@ def train(cfg: TrainConfig) -> Path:
 
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "COMPLETE").unlink(missing_ok=True)
-    config = {**dataclasses.asdict(cfg), "run_dir": str(run_dir), "hyperparams_resolved": spec.to_json(), "sj_gym": sj_gym.__version__}
+    config = {
+        **dataclasses.asdict(cfg),
+        "run_dir": str(run_dir),
+        "hyperparams_resolved": spec.to_json(),
+        "sj_gym": sj_gym.__version__,
+    }
     atomic_write_json(run_dir / "config.json", config)
 
     venv = build_vec_env(cfg, env_kwargs, spec, spec.n_envs, cfg.seed, full_episode=False)
@@ -188,7 +191,10 @@ def train(cfg: TrainConfig) -> Path:
         _save_model(model, path)
         if isinstance(model.get_env(), VecNormalize):
             model.get_env().save(str(checkpoints / f"ppo_vecnormalize_{model.num_timesteps}_steps.pkl"))
-        print(f"interrupted at {model.num_timesteps} steps; checkpoint {path}; continue with --resume --run-dir {run_dir}", file=sys.stderr)
+        print(
+            f"interrupted at {model.num_timesteps} steps; checkpoint {path}; continue with --resume --run-dir {run_dir}",
+            file=sys.stderr,
+        )
         raise SystemExit(130) from None
     wall = time.perf_counter() - start
     _save_model(model, run_dir / "model.zip")
@@ -198,7 +204,9 @@ def train(cfg: TrainConfig) -> Path:
         _save_model(model, run_dir / "best_model.zip")
     summary = {"num_timesteps": int(model.num_timesteps), "train_wall_s": wall, "agent_steps_per_s": remaining / max(wall, 1e-9)}
     atomic_write_json(run_dir / "train_summary.json", summary)
-    print(f"trained {model.num_timesteps} agent steps in {wall:.1f} s ({summary['agent_steps_per_s']:.0f} steps/s); run dir {run_dir}")
+    print(
+        f"trained {model.num_timesteps} agent steps in {wall:.1f} s ({summary['agent_steps_per_s']:.0f} steps/s); run dir {run_dir}"
+    )
     venv.close()
     eval_env.close()
 

@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.base import D, R, XM, X, Controller
+from agents.base import XM, Controller, D, R, X
 from sj_gym.model import BASELINE_JET, N_ARRAYS, Prior, Truth
 
 

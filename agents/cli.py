@@ -33,11 +33,17 @@ def _parse_bool(text: str) -> bool:
 
 def parse_config(cls: type[T], argv: list[str] | None = None, description: str | None = None) -> T:
     """Parse ``argv`` into an instance of dataclass ``cls``; every field becomes ``--field-name``."""
-    parser = argparse.ArgumentParser(description=description or cls.__doc__, formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=description or cls.__doc__, formatter_class=argparse.ArgumentDefaultsHelpFormatter
+    )
     types = {f.name: f.type for f in dataclasses.fields(cls)}
     for f in dataclasses.fields(cls):
         typ = types[f.name]
-        typ = typ if isinstance(typ, type) else {"int": int, "float": float, "str": str, "bool": bool}.get(str(typ).split(" ")[0], str)
+        typ = (
+            typ
+            if isinstance(typ, type)
+            else {"int": int, "float": float, "str": str, "bool": bool}.get(str(typ).split(" ")[0], str)
+        )
         kw: dict[str, Any] = {"default": f.default, "help": f.metadata.get("help", "")}
         kw["type"] = _parse_bool if typ is bool else typ
         if typ is bool:

@@ -118,7 +118,9 @@ def bootstrap_summary(values: np.ndarray, seed: int = 0) -> dict[str, float]:
     v = np.asarray(values, dtype=float)
     out = {"n": int(len(v)), "mean": float(v.mean()), "median": float(np.median(v)), "iqm": float(stats.trim_mean(v, 0.25))}
     if len(v) >= 2 and np.ptp(v) > 0:
-        res = stats.bootstrap((v,), np.mean, confidence_level=0.95, n_resamples=2000, method="percentile", rng=np.random.default_rng(seed))
+        res = stats.bootstrap(
+            (v,), np.mean, confidence_level=0.95, n_resamples=2000, method="percentile", rng=np.random.default_rng(seed)
+        )
         out["ci95_low"], out["ci95_high"] = float(res.confidence_interval.low), float(res.confidence_interval.high)
     else:
         out["ci95_low"] = out["ci95_high"] = float(v.mean())

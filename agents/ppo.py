@@ -83,7 +83,9 @@ class TrainingSpec:
             if name in _PPO_KEYS:
                 expected = _PPO_KEYS[name]
                 if isinstance(val, bool) or not isinstance(val, expected):
-                    raise HyperparameterError(f"{source}: {name} expected {_type_name(expected)}, got {val!r} ({type(val).__name__})")
+                    raise HyperparameterError(
+                        f"{source}: {name} expected {_type_name(expected)}, got {val!r} ({type(val).__name__})"
+                    )
                 continue
             kw[name] = _coerce(name, val, own[name].type, source)
         spec = cls(**kw, ppo={k: raw[k] for k in _PPO_KEYS if k in raw})
@@ -104,7 +106,9 @@ class TrainingSpec:
         if bad:
             raise HyperparameterError(f"{source}: policy_kwargs has unknown key(s) {bad}")
         if "activation_fn" in pk and pk["activation_fn"] not in ("tanh", "relu"):
-            raise HyperparameterError(f"{source}: policy_kwargs.activation_fn expected 'tanh' or 'relu', got {pk['activation_fn']!r}")
+            raise HyperparameterError(
+                f"{source}: policy_kwargs.activation_fn expected 'tanh' or 'relu', got {pk['activation_fn']!r}"
+            )
 
     def ppo_kwargs(self) -> dict[str, Any]:
         """Keyword arguments for ``stable_baselines3.PPO`` (activation names resolved)."""
@@ -318,4 +322,14 @@ class PPOController(Controller):
                 obs_rms, clip_obs, eps = vn.obs_rms, vn.clip_obs, vn.epsilon
         label = f"ppo:{run_dir.name}"
         tspec = TrainingSpec(action_center=spec.get("action_center"), action_scale=float(spec.get("action_scale", 1.0)))
-        return cls(model, obs_rms, clip_obs, eps, int(spec.get("action_repeat", 1)), label, action_center(env, tspec), tspec.action_scale, spec.get("obs_scale"))
+        return cls(
+            model,
+            obs_rms,
+            clip_obs,
+            eps,
+            int(spec.get("action_repeat", 1)),
+            label,
+            action_center(env, tspec),
+            tspec.action_scale,
+            spec.get("obs_scale"),
+        )

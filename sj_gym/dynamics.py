@@ -48,7 +48,9 @@ class Discretization:
         return len(self.omega)
 
 
-def discretize(plant: Plant, A_m: np.ndarray, Bk2: np.ndarray, reference: Reference, omega_d: np.ndarray, dt: float) -> Discretization:
+def discretize(
+    plant: Plant, A_m: np.ndarray, Bk2: np.ndarray, reference: Reference, omega_d: np.ndarray, dt: float
+) -> Discretization:
     """Build the exact step map for the true ``plant``, reference model ``A_m`` and input ``Bk2``."""
     n, m = N_AUG, N_ARRAYS
     n_ref = len(reference.amplitude)

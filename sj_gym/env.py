@@ -14,8 +14,6 @@ from sj_gym._validation import SJGymTypeError, SJGymValueError, check_array, che
 from sj_gym.model import N_ARRAYS, N_STATES, Prior, Truth, jet_deflection
 from sj_gym.scenarios import Scenario, with_overrides
 
-
-
 EXO_CHUNK = 256  # steps of r(t), d(t) and their forcing computed per vectorized call
 
 
@@ -50,7 +48,11 @@ def check_action(action: Any, shape: tuple[int, ...]) -> tuple[np.ndarray, bool]
         return a, np.zeros(a.shape[0], dtype=bool)
     if not np.isfinite(a).all():
         bad = np.flatnonzero(~np.isfinite(a).all(-1)).tolist()
-        raise SJGymValueError(f"action: expected finite values, got non-finite entries in rows {bad}" if a.ndim > 1 else f"action: expected finite values, got {a.tolist()}")
+        raise SJGymValueError(
+            f"action: expected finite values, got non-finite entries in rows {bad}"
+            if a.ndim > 1
+            else f"action: expected finite values, got {a.tolist()}"
+        )
     c = np.minimum(np.maximum(a, -1.0), 1.0)
     return c, (True if a.ndim == 1 else (c != a).any(-1))
 
@@ -58,7 +60,9 @@ def check_action(action: Any, shape: tuple[int, ...]) -> tuple[np.ndarray, bool]
 RESET_OPTIONS = ("x0", "xm0", "t0")
 
 
-def parse_reset_options(options: dict[str, Any] | None, x0: np.ndarray, xm0: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray, int]:
+def parse_reset_options(
+    options: dict[str, Any] | None, x0: np.ndarray, xm0: np.ndarray, dt: float
+) -> tuple[np.ndarray, np.ndarray, int]:
     """``reset(options=...)``: ``x0``, ``xm0`` (deg/s, shape (3,)) and ``t0`` (s >= 0, rounded to the step grid).
 
     Returns ``(x0, xm0, k0)`` with the episode starting at ``t = k0 dt``.
@@ -158,7 +162,9 @@ class SyntheticJetEnv(gym.Env[np.ndarray, np.ndarray]):
         self.prior: Prior = sc.prior
         self.render_mode = render_mode
         self._truth: Truth = sc.truth
-        self._disc = dynamics.discretize(sc.truth.plant, sc.prior.reference_model, sc.prior.Bk2, sc.reference, sc.prior.omega, sc.dt)
+        self._disc = dynamics.discretize(
+            sc.truth.plant, sc.prior.reference_model, sc.prior.Bk2, sc.reference, sc.prior.omega, sc.dt
+        )
         self._obs_low, self._obs_high = observation_bounds(sc)
         self._obs_map = dynamics.observation_map(self._disc)
         self._dist_map = dynamics.disturbance_map(self._disc)

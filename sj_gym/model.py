@@ -270,9 +270,7 @@ class Prior:
         for name in ("theta1", "theta2"):
             init, lower = getattr(self, f"{name}_init"), getattr(self, f"{name}_lower")
             if np.any(init < lower):
-                raise SJGymValueError(
-                    f"{name}_init: expected >= {name}_lower {lower.tolist()}, got {init.tolist()}"
-                )
+                raise SJGymValueError(f"{name}_init: expected >= {name}_lower {lower.tolist()}, got {init.tolist()}")
         for name in ("gamma1", "gamma2", "gamma3"):
             frozen_set(self, name, check_scalar(getattr(self, name), name, nonnegative=True))
         frozen_set(self, "dt", check_scalar(self.dt, "dt", positive=True))
@@ -377,7 +375,9 @@ def make_reference(spec: Any) -> Reference:
     if isinstance(spec, str):
         spec = {"kind": spec}
     if not isinstance(spec, dict) or "kind" not in spec:
-        raise SJGymValueError(f"reference: expected a Reference, a name in {sorted(_REFERENCES)} or a dict with 'kind', got {spec!r}")
+        raise SJGymValueError(
+            f"reference: expected a Reference, a name in {sorted(_REFERENCES)} or a dict with 'kind', got {spec!r}"
+        )
     params = {k: v for k, v in spec.items() if k != "kind"}
     kind = spec["kind"]
     if kind not in _REFERENCES:

@@ -111,7 +111,11 @@ class NativeVecEnv(VecEnv):
             for i in np.flatnonzero(dones):
                 infos[i]["terminal_observation"] = final[i]
                 infos[i]["TimeLimit.truncated"] = bool(trunc_all[i] and not term_all[i])
-                infos[i]["episode"] = {"r": round(float(self._ret[i]), 6), "l": int(self._len[i]), "t": round(time.time() - self._t_start, 6)}
+                infos[i]["episode"] = {
+                    "r": round(float(self._ret[i]), 6),
+                    "l": int(self._len[i]),
+                    "t": round(time.time() - self._t_start, 6),
+                }
             obs[dones] = self.venv.reset_rows(dones, self._start_times(dones))
             self._ret[dones] = 0.0
             self._len[dones] = 0

@@ -60,12 +60,16 @@ class SyntheticJetVectorEnv(VectorEnv):
         self.num_envs = num_envs
         self.max_episode_steps = sc.max_episode_steps if max_episode_steps is None else int(max_episode_steps)
         self.render_mode = None
-        self._disc = dynamics.discretize(sc.truth.plant, sc.prior.reference_model, sc.prior.Bk2, sc.reference, sc.prior.omega, sc.dt)
+        self._disc = dynamics.discretize(
+            sc.truth.plant, sc.prior.reference_model, sc.prior.Bk2, sc.reference, sc.prior.omega, sc.dt
+        )
         self._obs_map = dynamics.observation_map(self._disc)
         self._obs_low, self._obs_high = observation_bounds(sc)
         self._action_map = sc.prior.action_map
         self.single_action_space = spaces.Box(-1.0, 1.0, (N_ARRAYS,), np.float32)
-        self.single_observation_space = spaces.Box(self._obs_low.astype(np.float32), self._obs_high.astype(np.float32), dtype=np.float32)
+        self.single_observation_space = spaces.Box(
+            self._obs_low.astype(np.float32), self._obs_high.astype(np.float32), dtype=np.float32
+        )
         self.action_space = batch_space(self.single_action_space, num_envs)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self._dist_map = dynamics.disturbance_map(self._disc)
@@ -105,7 +109,9 @@ class SyntheticJetVectorEnv(VectorEnv):
 
     # ------------------------------------------------------------------ resets
 
-    def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+    def reset(
+        self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
         if seed is not None:
             seeds = [seed + i for i in range(self.num_envs)] if isinstance(seed, int) else list(seed)
             if len(seeds) != self.num_envs:
@@ -158,7 +164,9 @@ class SyntheticJetVectorEnv(VectorEnv):
 
     # ------------------------------------------------------------------ stepping
 
-    def advance(self, actions: Any, active: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+    def advance(
+        self, actions: Any, active: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         """One step of the sub-envs in ``active`` (all by default); the others keep their state.
 
         Returns float64 observations, rewards, terminated, truncated and the info arrays,
@@ -224,4 +232,6 @@ def make_vec(env_id: str, num_envs: int = 1, **kwargs: Any) -> gym.vector.Vector
     """``gymnasium.make_vec`` with the native batched env and the time limit derived from dt and duration."""
     spec = gym.spec(env_id)
     scenario = with_overrides(spec.kwargs.get("scenario", "paper"), **{k: v for k, v in kwargs.items() if k != "autoreset_mode"})
-    return gym.make_vec(env_id, num_envs=num_envs, vectorization_mode="vector_entry_point", max_episode_steps=scenario.max_episode_steps, **kwargs)
+    return gym.make_vec(
+        env_id, num_envs=num_envs, vectorization_mode="vector_entry_point", max_episode_steps=scenario.max_episode_steps, **kwargs
+    )

@@ -31,7 +31,7 @@ class ActionRepeat(gym.Wrapper):
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         total = 0.0
-        for i in range(self.repeat):
+        for i in range(self.repeat):  # noqa: B007 - i is read after the loop
             obs, reward, terminated, truncated, info = self.env.step(action)
             total += reward
             if terminated or truncated:

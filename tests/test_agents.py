@@ -96,7 +96,11 @@ def test_controllers_never_read_truth() -> None:
     """Built from the prior, controllers act identically whatever the truth behind the env."""
     a = SyntheticJetEnv("paper_disturbed")
     b = SyntheticJetEnv(
-        "paper_disturbed", theta1=np.array(TABLE2_THETA1) * 1.4, theta2=np.array(TABLE2_THETA2) * 1.1, k3=np.full(6, 0.1), eta=np.full(6, 0.6)
+        "paper_disturbed",
+        theta1=np.array(TABLE2_THETA1) * 1.4,
+        theta2=np.array(TABLE2_THETA2) * 1.1,
+        k3=np.full(6, 0.1),
+        eta=np.full(6, 0.6),
     )
     for cls in (AdaptiveInverseController, FixedInverseController):
         ca, cb = cls(a.prior), cls(b.prior)

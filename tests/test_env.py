@@ -100,7 +100,13 @@ def test_randomized_env_draws_truth_per_episode_and_keeps_prior_valid() -> None:
 def test_truth_never_in_observation() -> None:
     """Two envs differing only in theta*, eta and k3 give the same first observation and the same prior."""
     a = SyntheticJetEnv("paper_disturbed")
-    b = SyntheticJetEnv("paper_disturbed", theta1=np.array(TABLE2_THETA1) * 1.3, theta2=np.array(TABLE2_THETA2) * 0.9, k3=np.full(6, 0.05), eta=np.full(6, 0.7))
+    b = SyntheticJetEnv(
+        "paper_disturbed",
+        theta1=np.array(TABLE2_THETA1) * 1.3,
+        theta2=np.array(TABLE2_THETA2) * 0.9,
+        k3=np.full(6, 0.05),
+        eta=np.full(6, 0.7),
+    )
     np.testing.assert_array_equal(a.reset(seed=0)[0], b.reset(seed=0)[0])
     assert not any(k in dir(a.prior) for k in ("theta1", "theta2", "k3", "eta"))
 
@@ -116,7 +122,13 @@ def _true_deflection(env: SyntheticJetEnv, action: np.ndarray, t: float) -> np.n
 def test_integration_matches_solve_ivp() -> None:
     """Exact discretization vs solve_ivp (rtol 1e-12) with disturbances, a gain switch and a reference switch."""
     dt = 0.01
-    ref = {"kind": "sines", "amplitudes": [0.5, 1.0, 0.3], "omegas": [1.0, 2.0, 0.0], "phases": [0.0, 0.3, np.pi / 2], "t_on": [0.0, 0.5, 1.2]}
+    ref = {
+        "kind": "sines",
+        "amplitudes": [0.5, 1.0, 0.3],
+        "omegas": [1.0, 2.0, 0.0],
+        "phases": [0.0, 0.3, np.pi / 2],
+        "t_on": [0.0, 0.5, 1.2],
+    }
     env = SyntheticJetEnv("paper_disturbed", dt=dt, reference=ref, eta_after=np.full(6, 0.8), eta_switch_time=0.8)
     env.reset(seed=0)
     tr, prior = env.reveal_truth(), env.prior
@@ -254,7 +266,11 @@ def test_step_before_reset() -> None:
     ("kwargs", "exc", "match"),
     [
         ({"theta1": [-1.0, 29.9, 26.8, 23.8, 20.5, 17.75]}, ValueError, r"theta1: expected all > 0"),
-        ({"theta1_lower": np.full(6, 35.0), "theta1_init": np.full(6, 40.0)}, ValueError, r"theta1_lower: expected <= true theta1"),
+        (
+            {"theta1_lower": np.full(6, 35.0), "theta1_init": np.full(6, 40.0)},
+            ValueError,
+            r"theta1_lower: expected <= true theta1",
+        ),
         ({"theta1_init": np.full(6, 0.05)}, ValueError, r"theta1_init: expected >= theta1_lower"),
         ({"dt": 0.0}, ValueError, r"dt: expected > 0, got 0.0"),
         ({"dt": -0.01}, ValueError, r"dt: expected > 0, got -0.01"),

@@ -44,7 +44,9 @@ def test_reference_model_matrix_eq33(prior: Prior) -> None:
 
 def test_open_and_closed_loop_poles(prior: Prior) -> None:
     np.testing.assert_allclose(np.sort(np.linalg.eigvals(prior.plant.A).real), [-174.3472, -62.0293, 0.4477], atol=PRINT_TOL)
-    np.testing.assert_allclose(np.sort(np.linalg.eigvals(prior.reference_model).real), [-174.3473, -62.0328, -0.5125], atol=PRINT_TOL)
+    np.testing.assert_allclose(
+        np.sort(np.linalg.eigvals(prior.reference_model).real), [-174.3473, -62.0328, -0.5125], atol=PRINT_TOL
+    )
 
 
 def test_lyapunov_matrix_p(prior: Prior) -> None:
@@ -75,7 +77,9 @@ def test_final_value_matrix_w(prior: Prior) -> None:
     np.testing.assert_allclose(W[2, :4], printed[2, :4], atol=5e-4)
     # the independent route: the printed Eq. 33 matrix
     Am_printed = np.array([[-61.1446, 0, -7.5238], [0, -174.3473, 0], [-7.1579, 0, -1.4007]])
-    np.testing.assert_allclose(-np.linalg.solve(Am_printed, prior.plant.B)[2, :4], [0.03545, -0.03545, -0.05129, 0.05129], atol=1e-4)
+    np.testing.assert_allclose(
+        -np.linalg.solve(Am_printed, prior.plant.B)[2, :4], [0.03545, -0.03545, -0.05129, 0.05129], atol=1e-4
+    )
 
 
 def test_bk2_and_final_value(prior: Prior) -> None:

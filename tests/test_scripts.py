@@ -36,7 +36,9 @@ SHORT = '{"duration": 5.0}'
 
 def run(script: str, *args: str, cwd: Path, check: bool = True, timeout: float = 240) -> subprocess.CompletedProcess:
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    out = subprocess.run([sys.executable, str(ROOT / script), *args], cwd=cwd, capture_output=True, text=True, timeout=timeout, env=env)
+    out = subprocess.run(
+        [sys.executable, str(ROOT / script), *args], cwd=cwd, capture_output=True, text=True, timeout=timeout, env=env
+    )
     if check and out.returncode != 0:
         raise AssertionError(f"{script} {args} exited {out.returncode}\n{out.stdout}\n{out.stderr}")
     return out
@@ -59,10 +61,37 @@ def trained_run(tmp_path_factory, tiny_yaml: Path) -> Path:
 def test_evaluate_writes_metrics_and_figures(tmp_path: Path) -> None:
     out = tmp_path / "ev"
     names = "adaptive-inverse,fixed-inverse,baseline-inverse,perfect-inverse"
-    res = run("evaluate.py", "--env-id", "sj_gym/SyntheticJetDisturbed-v0", "--controllers", names, "--episodes", "2", "--env-kwargs", SHORT, "--out", str(out), cwd=tmp_path)
+    res = run(
+        "evaluate.py",
+        "--env-id",
+        "sj_gym/SyntheticJetDisturbed-v0",
+        "--controllers",
+        names,
+        "--episodes",
+        "2",
+        "--env-kwargs",
+        SHORT,
+        "--out",
+        str(out),
+        cwd=tmp_path,
+    )
     records = json.loads((out / "metrics.json").read_text())
     assert len(records) == 8
-    keys = {"controller", "env_id", "seed", "episode", "return", "ise", "rms_error", "rms_error_last_10s", "max_abs_error", "control_effort", "clipped_fraction", "assumption7_violations", "final_estimates"}
+    keys = {
+        "controller",
+        "env_id",
+        "seed",
+        "episode",
+        "return",
+        "ise",
+        "rms_error",
+        "rms_error_last_10s",
+        "max_abs_error",
+        "control_effort",
+        "clipped_fraction",
+        "assumption7_violations",
+        "final_estimates",
+    }
     for r in records:
         assert keys <= set(r)
         assert r["return"] == pytest.approx(-r["ise"], rel=1e-9)  # one reward for every controller
@@ -95,7 +124,16 @@ def test_evaluate_bad_input_is_one_clear_line(tmp_path: Path, args: list[str], m
 
 
 def test_train_writes_a_loadable_complete_run_dir(trained_run: Path) -> None:
-    for name in ("config.json", "model.zip", "best_model.zip", "vecnormalize.pkl", "progress.csv", "learning_curve.csv", "train_summary.json", "COMPLETE"):
+    for name in (
+        "config.json",
+        "model.zip",
+        "best_model.zip",
+        "vecnormalize.pkl",
+        "progress.csv",
+        "learning_curve.csv",
+        "train_summary.json",
+        "COMPLETE",
+    ):
         assert (trained_run / name).is_file(), name
     cfg = json.loads((trained_run / "config.json").read_text())
     assert cfg["seed"] == 3 and cfg["hyperparams_resolved"]["n_timesteps"] == 1024
@@ -134,7 +172,16 @@ def test_saved_policy_round_trip_and_action_repeat_schedule(trained_run: Path) -
 
 def test_evaluate_ppo_beside_paper_controller(trained_run: Path, tmp_path: Path) -> None:
     out = tmp_path / "ev"
-    run("evaluate.py", "--controllers", f"adaptive-inverse,fixed-inverse,ppo:{trained_run}", "--env-kwargs", SHORT, "--out", str(out), cwd=tmp_path)
+    run(
+        "evaluate.py",
+        "--controllers",
+        f"adaptive-inverse,fixed-inverse,ppo:{trained_run}",
+        "--env-kwargs",
+        SHORT,
+        "--out",
+        str(out),
+        cwd=tmp_path,
+    )
     records = json.loads((out / "metrics.json").read_text())
     assert [r["controller"] for r in records] == ["adaptive-inverse", "fixed-inverse", f"ppo:{trained_run}"]
     assert all(np.isfinite(r["ise"]) for r in records)
@@ -145,7 +192,21 @@ def test_resume_continues_the_timestep_count(trained_run: Path, tiny_yaml: Path,
 
     d = tmp_path / "r"
     shutil.copytree(trained_run, d)
-    run("train.py", "--hyperparams", str(tiny_yaml), "--run-dir", str(d), "--resume", "--total-timesteps", "2048", "--env-kwargs", SHORT, "--compare", "false", cwd=tmp_path)
+    run(
+        "train.py",
+        "--hyperparams",
+        str(tiny_yaml),
+        "--run-dir",
+        str(d),
+        "--resume",
+        "--total-timesteps",
+        "2048",
+        "--env-kwargs",
+        SHORT,
+        "--compare",
+        "false",
+        cwd=tmp_path,
+    )
     assert json.loads((d / "train_summary.json").read_text())["num_timesteps"] == 2048
     steps = [int(line.split(",")[0]) for line in (d / "learning_curve.csv").read_text().splitlines()[1:]]
     assert steps == sorted(steps) and steps[-1] == 2048
@@ -154,7 +215,18 @@ def test_resume_continues_the_timestep_count(trained_run: Path, tiny_yaml: Path,
 def test_ctrl_c_saves_a_checkpoint_and_resume_continues(tiny_yaml: Path, tmp_path: Path) -> None:
     d = tmp_path / "r"
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    args = [sys.executable, str(ROOT / "train.py"), "--hyperparams", str(tiny_yaml), "--run-dir", str(d), "--total-timesteps", "10000000", "--compare", "false"]
+    args = [
+        sys.executable,
+        str(ROOT / "train.py"),
+        "--hyperparams",
+        str(tiny_yaml),
+        "--run-dir",
+        str(d),
+        "--total-timesteps",
+        "10000000",
+        "--compare",
+        "false",
+    ]
     proc = subprocess.Popen(args, cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 120
     while time.time() < deadline and not (d / "progress.csv").exists():
@@ -166,7 +238,19 @@ def test_ctrl_c_saves_a_checkpoint_and_resume_continues(tiny_yaml: Path, tmp_pat
     ckpts = sorted((d / "checkpoints").glob("ppo_*_steps.zip"))
     assert ckpts and not (d / "COMPLETE").exists()
     done = max(int(p.stem.split("_")[1]) for p in ckpts)
-    run("train.py", "--hyperparams", str(tiny_yaml), "--run-dir", str(d), "--resume", "--total-timesteps", str(done + 512), "--compare", "false", cwd=tmp_path)
+    run(
+        "train.py",
+        "--hyperparams",
+        str(tiny_yaml),
+        "--run-dir",
+        str(d),
+        "--resume",
+        "--total-timesteps",
+        str(done + 512),
+        "--compare",
+        "false",
+        cwd=tmp_path,
+    )
     assert json.loads((d / "train_summary.json").read_text())["num_timesteps"] >= done + 512
     assert (d / "COMPLETE").exists()
 
@@ -205,5 +289,15 @@ def test_broken_run_dirs_are_refused(trained_run: Path, tmp_path: Path) -> None:
     for name in ("best_model.zip", "model.zip"):
         (corrupt / name).write_bytes(b"not a zip")
     for d, message in ((no_stats, "vecnormalize.pkl is missing"), (corrupt, "cannot load model")):
-        res = run("evaluate.py", "--controllers", f"ppo:{d}", "--env-kwargs", SHORT, "--out", str(tmp_path / "o"), cwd=tmp_path, check=False)
+        res = run(
+            "evaluate.py",
+            "--controllers",
+            f"ppo:{d}",
+            "--env-kwargs",
+            SHORT,
+            "--out",
+            str(tmp_path / "o"),
+            cwd=tmp_path,
+            check=False,
+        )
         assert res.returncode == 2 and message in res.stderr and "Traceback" not in res.stderr, res.stderr
