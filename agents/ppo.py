@@ -40,8 +40,8 @@ _PPO_KEYS: dict[str, type | tuple[type, ...]] = {
     "n_epochs": int,
     "gamma": (int, float),
     "gae_lambda": (int, float),
-    "learning_rate": (int, float),
-    "clip_range": (int, float),
+    "learning_rate": (int, float, str),
+    "clip_range": (int, float, str),
     "ent_coef": (int, float),
     "vf_coef": (int, float),
     "max_grad_norm": (int, float),
@@ -101,6 +101,10 @@ class TrainingSpec:
                 f"{source}: expected train_episode_seconds > 0, reward_scale > 0, termination_penalty >= 0, got "
                 f"{self.train_episode_seconds}, {self.reward_scale}, {self.termination_penalty}"
             )
+        for key in ("learning_rate", "clip_range"):
+            val = self.ppo.get(key)
+            if isinstance(val, str) and not _is_linear(val):
+                raise HyperparameterError(f"{source}: {key} expected a number or 'lin_<number>', got {val!r}")
         pk = self.ppo.get("policy_kwargs", {})
         bad = sorted(set(pk) - {"net_arch", "log_std_init", "ortho_init", "activation_fn", "squash_output"})
         if bad:
@@ -115,6 +119,9 @@ class TrainingSpec:
         import torch
 
         kw = {k: v for k, v in self.ppo.items() if k != "policy"}
+        for key in ("learning_rate", "clip_range"):
+            if isinstance(kw.get(key), str):
+                kw[key] = linear_schedule(kw[key])
         pk = dict(kw.get("policy_kwargs", {}))
         if "activation_fn" in pk:
             pk["activation_fn"] = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}[pk["activation_fn"]]
@@ -124,6 +131,20 @@ class TrainingSpec:
 
     def to_json(self) -> dict[str, Any]:
         return {**{f.name: getattr(self, f.name) for f in fields(self) if f.name != "ppo"}, **self.ppo}
+
+
+def linear_schedule(text: str) -> Any:
+    """rl-baselines3-zoo's ``lin_<value>``: decays linearly from value to 0 over training."""
+    from stable_baselines3.common.utils import LinearSchedule
+
+    return LinearSchedule(float(text[4:]), 0.0, 1.0)
+
+
+def _is_linear(text: str) -> bool:
+    try:
+        return text.startswith("lin_") and float(text[4:]) > 0
+    except ValueError:
+        return False
 
 
 def _type_name(t: type | tuple[type, ...]) -> str:
