@@ -1,0 +1,280 @@
+"""Regenerate README.md's generated sections from measured results (never typed by hand).
+
+Reads evaluate.py outputs under results/, the default training run under runs/, and
+benchmarks/results/*.json; copies the figures and the source JSON into docs/ so the
+README's numbers stay traceable to committed files. Run benchmarks/run_all.sh first
+(or the individual commands it lists).
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS, RUNS, BENCH = ROOT / "results", ROOT / "runs", ROOT / "benchmarks" / "results"
+DOCS = ROOT / "docs"
+PPO_RUN = RUNS / "SyntheticJet-v0__ppo__seed0"
+
+# What the paper states about each reproduced figure (Sec. VII).
+PAPER_SAYS = {
+    "tracking_errors_SyntheticJet-v0": "Fig. 9: e(t) asymptotically approaches zero; a transient at 50 s from the change of r(t), after which the error again approaches zero.",
+    "desired_control_SyntheticJet-v0": "Fig. 10: the control signals u_d(t) of Eq. 11; beyond 50 s they are governed by the reference of Eq. 36.",
+    "input_signals_SyntheticJet-v0": "Fig. 11: v_i(t) depend on r(t), hence their sinusoidal components and the change at 50 s.",
+    "control_errors_SyntheticJet-v0": "Fig. 12: u_i - u_di do not converge to zero; some approach values that are not insignificant.",
+    "weighted_control_errors_SyntheticJet-v0": "Fig. 13: the weighted control error B(u - u_d) is much closer to zero than the individual u_i - u_di.",
+    "parameter_estimates_SyntheticJet-v0": "Sec. VII.A: the parameter errors converge to fixed constants (only boundedness is guaranteed, not convergence to theta*).",
+    "tracking_errors_SyntheticJetDisturbed-v0": "Fig. 14: with disturbances the errors still go to zero; the transient is slightly more pronounced and lasts longer.",
+    "control_errors_SyntheticJetDisturbed-v0": "Fig. 15: u_i - u_di do not all converge to zero, as in the no-disturbance case.",
+}
+
+
+def load(path: Path) -> Any:
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
+def keep(src: Path, name: str) -> str:
+    """Copy a source file into docs/ and return its README-relative path."""
+    dst = DOCS / name
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(src, dst)
+    return dst.relative_to(ROOT).as_posix()
+
+
+def ise_table(dirs: dict[str, Path]) -> tuple[list[str], dict[str, dict[str, float]]]:
+    cols, rows = [], {}
+    for col, d in dirs.items():
+        summary = load(d / "summary.json")
+        if summary is None:
+            continue
+        cols.append(col)
+        keep(d / "summary.json", f"data/{d.name}_summary.json")
+        for ctrl, s in summary["controllers"].items():
+            rows.setdefault(ctrl, {})[col] = s["mean"]
+    return cols, rows
+
+
+def md_table(header: list[str], rows: list[list[str]]) -> str:
+    out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    out += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(out)
+
+
+def reproduction() -> str:
+    dirs = {
+        "SyntheticJet-v0, dt 0.01": RESULTS / "paper",
+        "SyntheticJet-v0, dt 0.001": RESULTS / "paper_dt0.001",
+        "SyntheticJetDisturbed-v0, dt 0.01": RESULTS / "paper_disturbed",
+        "SyntheticJetDisturbed-v0, dt 0.001": RESULTS / "paper_disturbed_dt0.001",
+    }
+    cols, rows = ise_table(dirs)
+    if not cols:
+        return "_No reproduction results yet: run benchmarks/run_all.sh._"
+    lines = [
+        "## Reproduction of Sec. VII",
+        "",
+        "ISE (sum of ‖e‖² dt over 100 s, one episode each; `evaluate.py`, see `benchmarks/run_all.sh`):",
+        "",
+    ]
+    lines.append(
+        md_table(["controller", *cols], [[c, *(f"{r[k]:.4g}" if k in r else "–" for k in cols)] for c, r in rows.items()])
+    )
+    m = load(RESULTS / "paper" / "metrics.json") or []
+    for rec in m:
+        if rec["controller"] == "adaptive-inverse":
+            lines += [
+                "",
+                f"Adaptive inverse on SyntheticJet-v0 (dt 0.01): RMS error over the last 10 s "
+                f"{json.dumps({k: round(v, 5) for k, v in rec['rms_error_last_10s'].items()})} deg/s; "
+                f"assumption-(7) violations {rec['assumption7_violations']}, saturations {rec['saturations']}.",
+            ]
+    lines += ["", "| reproduced figure | what the paper states |", "|---|---|"]
+    for stem, text in PAPER_SAYS.items():
+        env = stem.rsplit("_", 1)[1]
+        src = RESULTS / ("paper" if env == "SyntheticJet-v0" else "paper_disturbed") / "figures" / f"{stem}.png"
+        if src.is_file():
+            lines.append(f"| ![{stem}]({keep(src, f'figures/{stem}.png')}) | {text} |")
+    return "\n".join(lines)
+
+
+def ppo() -> str:
+    summary = load(PPO_RUN / "train_summary.json")
+    if summary is None:
+        return "_No default training run yet: run `python train.py`._"
+    keep(PPO_RUN / "train_summary.json", "data/ppo_train_summary.json")
+    cfg = load(PPO_RUN / "config.json")
+    keep(PPO_RUN / "config.json", "data/ppo_config.json")
+    dirs = {
+        "SyntheticJet-v0": PPO_RUN / "eval",
+        "SyntheticJetDisturbed-v0": RESULTS / "ppo_disturbed",
+        "SyntheticJetRandomized-v0 (mean over episodes)": RESULTS / "ppo_randomized",
+    }
+    cols, rows = ise_table(dirs)
+    rows = {("ppo (default run)" if k.startswith("ppo:") else k): v for k, v in rows.items()}
+    lines = [
+        "## PPO against the paper's controller (the default run)",
+        "",
+        f"`python train.py` (defaults of `configs/ppo.yml`, seed {cfg['seed']}): {summary['num_timesteps']:,} agent steps "
+        f"({summary['num_timesteps'] * cfg['hyperparams_resolved']['action_repeat']:,} env steps) in {summary['train_wall_s'] / 60:.1f} min of training "
+        f"({summary['agent_steps_per_s']:.0f} agent steps/s). The policy is the EvalCallback's best model; it was trained on SyntheticJet-v0 only and "
+        "is evaluated unchanged on the other ids (same seeded episodes for every controller). ISE:",
+        "",
+        md_table(["controller", *cols], [[c, *(f"{r[k]:.4g}" if k in r else "–" for k in cols)] for c, r in rows.items()]),
+    ]
+    if "ppo (default run)" in rows and "fixed-inverse" in rows and "SyntheticJet-v0" in rows["ppo (default run)"]:
+        p, f, a = (
+            rows["ppo (default run)"]["SyntheticJet-v0"],
+            rows["fixed-inverse"]["SyntheticJet-v0"],
+            rows["adaptive-inverse"]["SyntheticJet-v0"],
+        )
+        lines += [
+            "",
+            f"On the paper scenario PPO's ISE is 1/{f / p:.0f} of the fixed inverse's (target: at most 1/40) and {p / a:.2f}x the adaptive inverse's.",
+        ]
+    curve = PPO_RUN / "learning_curve.csv"
+    if curve.is_file():
+        keep(curve, "data/ppo_learning_curve.csv")
+        pts = [line.split(",") for line in curve.read_text().splitlines()[1:]]
+        sample = pts[:: max(1, len(pts) // 8)] + ([pts[-1]] if pts and pts[-1] not in pts[:: max(1, len(pts) // 8)] else [])
+        lines += [
+            "",
+            "Learning curve (paper-scenario ISE of the deterministic policy against agent steps, `learning_curve.csv`):",
+            "",
+            md_table(["agent steps", "ISE", "wall s"], [[f"{int(t):,}", f"{float(i):.4g}", w] for t, i, w in sample]),
+        ]
+    return "\n".join(lines)
+
+
+def sweep() -> str:
+    dist, mis = load(RESULTS / "sweep" / "sweep_disturbance.json"), load(RESULTS / "sweep" / "sweep_mismatch.json")
+    if dist is None and mis is None:
+        return ""
+    lines = [
+        "## Robustness sweeps",
+        "",
+        "`python evaluate.py --sweep all --controllers ... --episodes 30 --out results/sweep`",
+        "",
+    ]
+    if dist is not None:
+        keep(RESULTS / "sweep" / "sweep_disturbance.json", "data/sweep_disturbance.json")
+        scales = list(next(iter(dist.values())))
+        lines += [
+            "ISE on SyntheticJetDisturbed-v0 with k3* scaled (multiples of Table 3):",
+            "",
+            md_table(["controller", *scales], [[c, *(f"{r[s]:.4g}" for s in scales)] for c, r in dist.items()]),
+            "",
+            "Table 3 gives equal amplitudes and frequencies to each symmetric pair of arrays, whose B columns are opposite in roll and yaw: "
+            "the disturbance then acts on the strongly damped pitch axis only, which is why the amplitude barely matters here. "
+            "The randomized env draws each array's amplitude independently.",
+            "",
+        ]
+        if (RESULTS / "sweep" / "sweep_disturbance.png").is_file():
+            lines.append(
+                f"![disturbance sweep]({keep(RESULTS / 'sweep' / 'sweep_disturbance.png', 'figures/sweep_disturbance.png')})"
+            )
+    if mis is not None:
+        keep(RESULTS / "sweep" / "sweep_mismatch.json", "data/sweep_mismatch.json")
+        import numpy as np
+
+        names = list(dict.fromkeys(r["controller"] for r in mis))
+        rows = []
+        for n in names:
+            v = np.array([r["ise"] for r in mis if r["controller"] == n])
+            mm = np.array([r["mismatch"] for r in mis if r["controller"] == n])
+            rows.append(
+                [
+                    n,
+                    str(len(v)),
+                    f"{np.median(v):.4g}",
+                    f"{np.mean(v):.4g}",
+                    f"{np.corrcoef(mm, v)[0, 1]:+.2f}" if len(v) > 2 else "–",
+                ]
+            )
+        lines += [
+            "",
+            "SyntheticJetRandomized-v0, per-episode jet mismatch ‖theta* − theta(0)‖ / ‖theta(0)‖:",
+            "",
+            md_table(["controller", "episodes", "median ISE", "mean ISE", "corr(mismatch, ISE)"], rows),
+        ]
+        if (RESULTS / "sweep" / "sweep_mismatch.png").is_file():
+            lines += ["", f"![mismatch sweep]({keep(RESULTS / 'sweep' / 'sweep_mismatch.png', 'figures/sweep_mismatch.png')})"]
+    return "\n".join(lines)
+
+
+def benchmarks() -> str:
+    lines = [
+        "## Performance",
+        "",
+        "Measured by the scripts in `benchmarks/` (each prints its table; figures below are copied from `benchmarks/results/*.json`).",
+    ]
+    step, vec, ppo_b, rep, mem = (load(BENCH / f"{n}.json") for n in ("step", "vector", "ppo", "reproduction", "memory"))
+    anym = next((b for b in (step, vec, ppo_b, rep, mem) if b), None)
+    if anym:
+        m = anym["machine"]
+        lines += ["", f"Machine: {m['cpu']}, {m['cores']} cores, Python {m['python']}, numpy {m['numpy']}, {m['date']}."]
+    if step:
+        keep(BENCH / "step.json", "data/bench_step.json")
+        u = step["us_per_step"]
+        lines += [
+            "",
+            f"- Single env step through `gymnasium.make` (`bench_step.py`): {u['sj_gym/SyntheticJet-v0']:.2f} µs vs Pendulum-v1 {u['Pendulum-v1']:.2f} µs, "
+            f"ratio **{step['ratio_vs_pendulum']:.2f}** (targets ≤ 1.0 and ≤ 0.6).",
+        ]
+    if vec:
+        keep(BENCH / "vector.json", "data/bench_vector.json")
+        rows = [
+            [n, f"{r['sj_gym']:.3g}", f"{r['CartPoleVectorEnv']:.3g}", f"{r['ratio']:.2f}"]
+            for n, r in vec["env_steps_per_s"].items()
+        ]
+        lines += [
+            "",
+            "- Batched env-steps/s against Gymnasium's CartPoleVectorEnv (`bench_vector.py`; target ≥ 1.0 at N = 1024):",
+            "",
+            md_table(["N", "sj_gym", "CartPoleVectorEnv", "ratio"], rows),
+        ]
+    if ppo_b:
+        keep(BENCH / "ppo.json", "data/bench_ppo.json")
+        r = ppo_b["agent_steps_per_s"]
+        lines += [
+            "",
+            f"- PPO end to end at n_envs = {ppo_b['n_envs']} (`bench_ppo.py`): native adapter {r['native']:.0f} agent steps/s vs DummyVecEnv {r['dummy']:.0f}, "
+            f"**{ppo_b['ratio_native_vs_dummy']:.2f}x** (target ≥ 1.3x); each agent step is {ppo_b['action_repeat']} env steps.",
+        ]
+    if rep:
+        keep(BENCH / "reproduction.json", "data/bench_reproduction.json")
+        ivp = sum(rep["solve_ivp_s"].values()) / len(rep["solve_ivp_s"])
+        lines += [
+            "",
+            f"- Paper reproduction, 2 scenarios × 4 controllers × 100 s at dt = 0.01 (`bench_reproduction.py`): **{rep['wall_s']:.2f} s** wall (target ≤ 5 s); "
+            f"one closed-loop run {rep['per_run_s']:.2f} s vs {ivp:.2f} s for `solve_ivp` (RK45, rtol 1e-8) on the same continuous closed loop ({rep['speedup_vs_solve_ivp']:.1f}x).",
+        ]
+    if mem:
+        keep(BENCH / "memory.json", "data/bench_memory.json")
+        lines += [
+            "",
+            f"- Memory over {mem['rss_mib'][-1][0]:,} steps of the randomized env (`bench_memory.py`): RSS {mem['rss_mib'][1][1]:.1f} → {mem['rss_mib'][-1][1]:.1f} MiB "
+            f"({mem['growth_mib']:+.2f} MiB).",
+        ]
+    return "\n".join(lines)
+
+
+def main() -> None:
+    readme = (ROOT / "README.md").read_text()
+    for name, fn in (("reproduction", reproduction), ("ppo", ppo), ("sweep", sweep), ("benchmarks", benchmarks)):
+        pattern = re.compile(rf"(<!-- BEGIN generated:{name} -->\n).*?(<!-- END generated:{name} -->)", re.S)
+        body = fn()
+        readme = pattern.sub(lambda m, body=body: m.group(1) + (body + "\n" if body else "") + m.group(2), readme)
+    from agents.cli import atomic_write_text
+
+    atomic_write_text(ROOT / "README.md", readme)
+    print("README.md updated")
+
+
+if __name__ == "__main__":
+    import sys
+
+    sys.path.insert(0, str(ROOT))
+    main()
