@@ -102,7 +102,7 @@ def train(cfg: TrainConfig) -> Path:
     from stable_baselines3.common.vec_env import VecNormalize
 
     import sj_gym
-    from agents.ppo import load_hyperparams
+    from agents.ppo import LearningCurve, load_hyperparams
     from evaluate import parse_env_kwargs
 
     if cfg.env_id not in sj_gym.ENV_IDS:
@@ -163,7 +163,7 @@ def train(cfg: TrainConfig) -> Path:
     model.set_logger(configure(str(run_dir), ["csv", "tensorboard"] if _has_tensorboard() else ["csv"]))
 
     n_envs = spec.n_envs
-    curve = LearningCurve(run_dir / "learning_curve.csv")
+    curve = LearningCurve(run_dir / "learning_curve.csv")  # appends: a resumed run continues the same file
     eval_cb = EvalCallback(
         eval_env,
         best_model_save_path=str(run_dir),
@@ -225,29 +225,6 @@ def train(cfg: TrainConfig) -> Path:
         )
     atomic_write_text(run_dir / "COMPLETE", time.strftime("%Y-%m-%dT%H:%M:%S\n"))
     return run_dir
-
-
-class LearningCurve:
-    """EvalCallback's ``callback_after_eval``: append (timesteps, ISE of the evaluation) to a CSV."""
-
-    def __new__(cls, path: Path) -> Any:
-        from stable_baselines3.common.callbacks import BaseCallback
-
-        class _Curve(BaseCallback):
-            def _on_step(self) -> bool:
-                parent = self.parent
-                ise = -float(parent.last_mean_reward)
-                new = not path.exists()
-                with open(path, "a") as fh:
-                    if new:
-                        fh.write("timesteps,ise,wall_s\n")
-                    fh.write(f"{self.num_timesteps},{ise:.6g},{time.perf_counter() - self._t0:.1f}\n")
-                return True
-
-            def _init_callback(self) -> None:
-                self._t0 = time.perf_counter()
-
-        return _Curve()
 
 
 def _save_model(model: Any, path: Path) -> None:

@@ -25,11 +25,13 @@ reproduces ``ActionRepeat``'s schedule itself (hold each decision for ``action_r
 from __future__ import annotations
 
 import json
+import time
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
 
 from agents.base import Controller
 
@@ -354,3 +356,27 @@ class PPOController(Controller):
             tspec.action_scale,
             spec.get("obs_scale"),
         )
+
+
+class LearningCurve(BaseCallback):
+    """EvalCallback's ``callback_after_eval``: append (timesteps, ISE, wall s) of each evaluation to a CSV.
+
+    The eval env's return is -ISE (unnormalized rewards, full scenario), so this is the
+    paper-scenario learning curve.
+    """
+
+    def __init__(self, path: Path) -> None:
+        super().__init__()
+        self.path = Path(path)
+
+    def _init_callback(self) -> None:
+        self._t0 = time.perf_counter()
+
+    def _on_step(self) -> bool:
+        ise = -float(self.parent.last_mean_reward)
+        new = not self.path.exists()
+        with open(self.path, "a") as fh:
+            if new:
+                fh.write("timesteps,ise,wall_s\n")
+            fh.write(f"{self.num_timesteps},{ise:.6g},{time.perf_counter() - self._t0:.1f}\n")
+        return True
