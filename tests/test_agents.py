@@ -10,7 +10,6 @@ import sj_gym
 from agents import AdaptiveInverseController, FixedInverseController, PerfectInverseController, make_controller
 from agents.evaluation import run_episode
 from sj_gym.env import SyntheticJetEnv
-from sj_gym.model import TABLE2_THETA1, TABLE2_THETA2
 
 PAPER_IDS = ["sj_gym/SyntheticJet-v0", "sj_gym/SyntheticJetDisturbed-v0"]
 
@@ -92,16 +91,9 @@ def test_tracking_error_decays_tenfold(env_id: str) -> None:
     assert rms(e[-10 * n1 :]) * 10 <= rms(e[:n1])
 
 
-def test_controllers_never_read_truth() -> None:
+def test_controllers_never_read_truth(env_pair) -> None:  # noqa: ANN001 - fixture
     """Built from the prior, controllers act identically whatever the truth behind the env."""
-    a = SyntheticJetEnv("paper_disturbed")
-    b = SyntheticJetEnv(
-        "paper_disturbed",
-        theta1=np.array(TABLE2_THETA1) * 1.4,
-        theta2=np.array(TABLE2_THETA2) * 1.1,
-        k3=np.full(6, 0.1),
-        eta=np.full(6, 0.6),
-    )
+    a, b = env_pair
     for cls in (AdaptiveInverseController, FixedInverseController):
         ca, cb = cls(a.prior), cls(b.prior)
         oa, _ = a.reset(seed=0)

@@ -13,7 +13,6 @@ from scipy.integrate import solve_ivp
 
 import sj_gym
 from sj_gym.env import SJGymStateError, SyntheticJetEnv
-from sj_gym.model import TABLE2_THETA1, TABLE2_THETA2
 
 IDS = sorted(sj_gym.ENV_IDS)
 
@@ -97,16 +96,9 @@ def test_randomized_env_draws_truth_per_episode_and_keeps_prior_valid() -> None:
     np.testing.assert_array_equal(env.reveal_truth().theta1, truths[3])
 
 
-def test_truth_never_in_observation() -> None:
+def test_truth_never_in_observation(env_pair) -> None:  # noqa: ANN001 - fixture
     """Two envs differing only in theta*, eta and k3 give the same first observation and the same prior."""
-    a = SyntheticJetEnv("paper_disturbed")
-    b = SyntheticJetEnv(
-        "paper_disturbed",
-        theta1=np.array(TABLE2_THETA1) * 1.3,
-        theta2=np.array(TABLE2_THETA2) * 0.9,
-        k3=np.full(6, 0.05),
-        eta=np.full(6, 0.7),
-    )
+    a, b = env_pair
     np.testing.assert_array_equal(a.reset(seed=0)[0], b.reset(seed=0)[0])
     assert not any(k in dir(a.prior) for k in ("theta1", "theta2", "k3", "eta"))
 

@@ -301,3 +301,19 @@ def test_broken_run_dirs_are_refused(trained_run: Path, tmp_path: Path) -> None:
             check=False,
         )
         assert res.returncode == 2 and message in res.stderr and "Traceback" not in res.stderr, res.stderr
+
+
+def test_robustness_sweeps_write_tables_and_plots(tmp_path: Path) -> None:
+    out = tmp_path / "sw"
+    res = run(
+        "evaluate.py", "--sweep", "all", "--controllers", "adaptive-inverse,fixed-inverse", "--episodes", "3",
+        "--sweep-scales", "0,2", "--env-kwargs", '{"duration": 2.0}', "--out", str(out), cwd=tmp_path,
+    )  # fmt: skip
+    dist = json.loads((out / "sweep_disturbance.json").read_text())
+    assert set(dist) == {"adaptive-inverse", "fixed-inverse"} and set(dist["fixed-inverse"]) == {"0", "2"}
+    rows = json.loads((out / "sweep_mismatch.json").read_text())
+    assert len(rows) == 6 and all(r["mismatch"] > 0 and np.isfinite(r["ise"]) for r in rows)
+    # the same seeded episodes for every controller: identical jet draws
+    assert [r["mismatch"] for r in rows[:3]] == [r["mismatch"] for r in rows[3:]]
+    assert (out / "sweep_disturbance.png").stat().st_size > 1000 and (out / "sweep_mismatch.png").stat().st_size > 1000
+    assert "ISE against disturbance amplitude" in res.stdout

@@ -1,0 +1,23 @@
+"""Shared test helpers."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sj_gym.env import SyntheticJetEnv
+from sj_gym.model import TABLE2_THETA1, TABLE2_THETA2
+
+
+@pytest.fixture
+def env_pair() -> tuple[SyntheticJetEnv, SyntheticJetEnv]:
+    """Two disturbed-scenario envs that differ only in their hidden truth (theta*, k3*, eta)."""
+    a = SyntheticJetEnv("paper_disturbed")
+    b = SyntheticJetEnv(
+        "paper_disturbed",
+        theta1=np.array(TABLE2_THETA1) * 1.4,
+        theta2=np.array(TABLE2_THETA2) * 0.9,
+        k3=np.full(6, 0.05),
+        eta=np.full(6, 0.6),
+    )
+    return a, b
