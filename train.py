@@ -38,7 +38,7 @@ class TrainConfig:
     hyperparams: str = arg(DEFAULT_HYPERPARAMS, "YAML file in rl-baselines3-zoo's layout (env id -> settings)")
     run_dir: str = arg("", "run directory (default: runs/<env>__ppo__seed<seed>)")
     resume: bool = arg(False, "continue the run in --run-dir from its newest checkpoint")
-    vec_env: str = arg("dummy", "training VecEnv: dummy (DummyVecEnv), subproc (SubprocVecEnv) or native (sj_gym's batched env)")
+    vec_env: str = arg("native", "training VecEnv: native (sj_gym's batched env), dummy (DummyVecEnv) or subproc (SubprocVecEnv)")
     eval_episodes: int = arg(1, "episodes per comparison controller after training (and per EvalCallback evaluation)")
     compare: bool = arg(True, "after training, evaluate PPO against adaptive-inverse and fixed-inverse")
     torch_threads: int = arg(1, "torch CPU threads (1 is as fast for small nets and leaves a core for the envs)")

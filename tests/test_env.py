@@ -295,3 +295,22 @@ def test_info_arrays_are_copies() -> None:
     for key in ("e", "u", "v"):
         info[key][:] = 1e9
     np.testing.assert_array_equal(env._w, state)
+
+
+def test_record_video_works(tmp_path) -> None:
+    from gymnasium.wrappers import RecordVideo
+
+    env = RecordVideo(
+        gym.make("sj_gym/SyntheticJet-v0", render_mode="rgb_array", max_episode_steps=12),
+        str(tmp_path),
+        episode_trigger=lambda e: True,
+        disable_logger=True,
+    )
+    env.reset(seed=0)
+    for _ in range(12):
+        *_, term, trunc, _ = env.step(np.zeros(6, np.float32))
+        if term or trunc:
+            break
+    env.close()
+    videos = list(tmp_path.glob("*.mp4"))
+    assert len(videos) == 1 and videos[0].stat().st_size > 1000
