@@ -302,7 +302,7 @@ def test_record_video_works(tmp_path) -> None:
 
     env = RecordVideo(
         gym.make("sj_gym/SyntheticJet-v0", render_mode="rgb_array", max_episode_steps=12),
-        str(tmp_path),
+        str(tmp_path / "videos"),
         episode_trigger=lambda e: True,
         disable_logger=True,
     )
@@ -312,5 +312,5 @@ def test_record_video_works(tmp_path) -> None:
         if term or trunc:
             break
     env.close()
-    videos = list(tmp_path.glob("*.mp4"))
+    videos = list((tmp_path / "videos").glob("*.mp4"))
     assert len(videos) == 1 and videos[0].stat().st_size > 1000
