@@ -36,16 +36,17 @@ def check_action(action: Any, shape: tuple[int, ...]) -> tuple[np.ndarray, bool]
     Returns ``(action clipped into [-1, 1] as float64, clipped)`` where ``clipped`` is a
     bool for one action and a bool per row for a batch.
     """
-    a = np.asarray(action, dtype=np.float64)
-    if a.shape != shape:
-        raise SJGymValueError(f"action: expected shape {shape}, got {a.shape}")
-    if a.ndim == 1:  # the single env's hot path: Python floats beat numpy reductions on 6 numbers
-        lst = a.tolist()
+    raw = np.asarray(action)
+    if raw.shape != shape:
+        raise SJGymValueError(f"action: expected shape {shape}, got {raw.shape}")
+    if raw.ndim == 1:  # the single env's hot path: Python floats beat numpy reductions on 6 numbers
+        lst = raw.tolist()
         total = sum(lst)
         if total == total and min(lst) >= -1.0 and max(lst) <= 1.0:  # total != total: some NaN
-            return a, False
-    elif np.maximum.reduce(np.abs(a), axis=None) <= 1.0:
-        return a, np.zeros(a.shape[0], dtype=bool)
+            return raw.astype(np.float64), False
+    elif raw.dtype.kind == "f" and raw.max() <= 1.0 and raw.min() >= -1.0:  # NaN fails both; in the input's dtype
+        return raw.astype(np.float64), np.zeros(raw.shape[0], dtype=bool)
+    a = np.asarray(raw, dtype=np.float64)
     if not np.isfinite(a).all():
         bad = np.flatnonzero(~np.isfinite(a).all(-1)).tolist()
         raise SJGymValueError(

@@ -84,6 +84,7 @@ class SyntheticJetVectorEnv(VectorEnv):
         self._k = np.zeros(n, dtype=np.int64)
         self._steps = np.zeros(n, dtype=np.int64)
         self._prev_done = np.zeros(n, dtype=bool)
+        self._k_bound = 0
 
     # ------------------------------------------------------------------ public maps
 
@@ -149,6 +150,7 @@ class SyntheticJetVectorEnv(VectorEnv):
             self._w[i] = np.concatenate([x0, xm0])
             self._k[i] = k0
             self._steps[i] = 0
+        self._k_bound = int(self._k.max())  # an upper bound on every row's step index, kept without reductions
         self._k3 = self._amp[:, self._disc.n_ref :]
         self._disturbed = bool(np.any(self._k3 != 0))
         self._switching = bool(np.any(np.isfinite(self._t_switch)))
@@ -176,33 +178,36 @@ class SyntheticJetVectorEnv(VectorEnv):
             raise SJGymStateError("step() called before reset(): call env.reset() first")
         a, clipped = check_action(actions, (self.num_envs, N_ARRAYS))
         dt, k = self.scenario.dt, self._k
-        self._ensure_table(int(k.max()))
+        self._ensure_table(self._k_bound)
         v = self._action_map.to_voltage(a)
         eta = dynamics.gain(k * dt, self._eta, self._eta_after, self._t_switch) if self._switching else self._eta
         u = jet_deflection(v, self._theta1, self._theta2, eta)
-        exo = dynamics.exogenous_rows(self._T[k], self._Ud[k], self._k3, self._dist_map) if self._disturbed else self._T[k]
+        T = np.take(self._T, k, axis=0)
+        exo = dynamics.exogenous_rows(T, np.take(self._Ud, k, axis=0), self._k3, self._dist_map) if self._disturbed else T
         obs = dynamics.advance_observe(self._w, u, exo, self._obs_map)
         w = obs[:, : dynamics.N_AUG]
-        e = dynamics.tracking_error(w)
-        reward = -dt * np.sum(e * e, axis=-1)
-        inside = np.abs(w) <= self.scenario.x_max
-        terminated = ~inside[:, : dynamics.N_STATES].all(-1)
+        e = obs[:, dynamics.OBS_DIM - dynamics.N_STATES :]  # x - x_m, from the same matmul
+        reward = -dt * (e[:, 0] ** 2 + e[:, 1] ** 2 + e[:, 2] ** 2)
+        x_max = self.scenario.x_max
+        inside_all = np.abs(w).max() <= x_max  # the common case: no env left the envelope, no clipping
+        terminated = np.zeros(self.num_envs, dtype=bool) if inside_all else dynamics.diverged(w, x_max)
         if active is None:
             self._w, self._k, self._steps = w, k + 1, self._steps + 1
         else:
             self._w = np.where(active[:, None], w, self._w)
             self._k = k + active
             self._steps = self._steps + active
-            obs = np.where(active[:, None], obs, self._last_obs if hasattr(self, "_last_obs") else obs)
+            obs = np.where(active[:, None], obs, self._last_obs)
             reward = np.where(active, reward, 0.0)
             terminated &= active
+        self._k_bound += 1
         truncated = (self._steps >= self.max_episode_steps) & ~terminated
         if active is not None:
             truncated &= active
-        if not inside.all():
+        if not inside_all:
             obs = dynamics.clip_observation(obs, self._obs_low, self._obs_high)
         self._last_obs = obs
-        info = {"e": e, "u": u, "v": v, "t": self._k * dt, "action_clipped": clipped}
+        info = {"e": e.copy(), "u": u, "v": v, "t": self._k * dt, "action_clipped": clipped}
         return obs, reward, terminated, truncated, info
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
