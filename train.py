@@ -42,7 +42,7 @@ class TrainConfig:
     eval_episodes: int = arg(1, "episodes per comparison controller after training (and per EvalCallback evaluation)")
     compare: bool = arg(True, "after training, evaluate PPO against adaptive-inverse and fixed-inverse")
     torch_threads: int = arg(1, "torch CPU threads (1 is as fast for small nets and leaves a core for the envs)")
-    progress_bar: bool = arg(False, "show SB3's progress bar (needs tqdm and rich)")
+    progress_bar: str = arg("auto", "SB3's progress bar: auto (when stderr is a terminal), true or false")
 
 
 def default_run_dir(cfg: TrainConfig) -> Path:
@@ -109,6 +109,7 @@ def train(cfg: TrainConfig) -> Path:
         raise CLIError(f"--env-id: expected one of {sorted(sj_gym.ENV_IDS)}, got {cfg.env_id!r}")
     env_kwargs = parse_env_kwargs(cfg.env_kwargs)
     sj_gym.with_overrides(sj_gym.ENV_IDS[cfg.env_id], **env_kwargs)  # fail fast on bad kwargs
+    progress_bar = _progress_bar(cfg.progress_bar)
     run_dir = Path(cfg.run_dir) if cfg.run_dir else default_run_dir(cfg)
     spec = load_hyperparams(cfg.hyperparams, cfg.env_id)
     if cfg.total_timesteps < 0 or cfg.n_envs < 0:
@@ -184,7 +185,7 @@ def train(cfg: TrainConfig) -> Path:
             total_timesteps=remaining,
             callback=CallbackList([ckpt_cb, eval_cb]),
             reset_num_timesteps=resume_from is None,
-            progress_bar=cfg.progress_bar,
+            progress_bar=progress_bar,
         )
     except KeyboardInterrupt:
         path = checkpoints / f"ppo_{model.num_timesteps}_steps.zip"
@@ -225,6 +226,12 @@ def train(cfg: TrainConfig) -> Path:
         )
     atomic_write_text(run_dir / "COMPLETE", time.strftime("%Y-%m-%dT%H:%M:%S\n"))
     return run_dir
+
+
+def _progress_bar(setting: str) -> bool:
+    if setting not in ("auto", "true", "false"):
+        raise CLIError(f"--progress-bar: expected auto, true or false, got {setting!r}")
+    return sys.stderr.isatty() if setting == "auto" else setting == "true"
 
 
 def _save_model(model: Any, path: Path) -> None:
