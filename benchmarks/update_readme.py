@@ -124,6 +124,36 @@ def ppo() -> str:
         "",
         md_table(["controller", *cols], [[c, *(f"{r[k]:.4g}" if k in r else "–" for k in cols)] for c, r in rows.items()]),
     ]
+    metrics = load(PPO_RUN / "eval" / "metrics.json") or []
+    if metrics:
+        import numpy as np
+
+        lines += [
+            "",
+            "The same default-run comparison on SyntheticJet-v0, more metrics (`eval/metrics.json`):",
+            "",
+            md_table(
+                ["controller", "ISE", "RMS ‖e‖ last 10 s (deg/s)", "max abs(e) (deg/s)", "control effort (deg² s)"],
+                [
+                    [
+                        "ppo (default run)" if r["controller"].startswith("ppo:") else r["controller"],
+                        f"{r['ise']:.4g}",
+                        f"{float(np.sqrt(sum(v**2 for v in r['rms_error_last_10s'].values()))):.4g}",
+                        f"{r['max_abs_error']:.3g}",
+                        f"{r['control_effort']:.4g}",
+                    ]
+                    for r in metrics
+                ],
+            ),
+        ]
+    log = RESULTS / "train_default.log"
+    if log.is_file():
+        wall = re.search(r"Elapsed \(wall clock\) time \(h:mm:ss or m:ss\): (\S+)", log.read_text())
+        if wall:
+            lines += [
+                "",
+                f"Wall time of the whole main job (`/usr/bin/time -v python train.py`: training, evaluations, comparison): **{wall.group(1)}** (m:ss).",
+            ]
     if "ppo (default run)" in rows and "fixed-inverse" in rows and "SyntheticJet-v0" in rows["ppo (default run)"]:
         p, f, a = (
             rows["ppo (default run)"]["SyntheticJet-v0"],
