@@ -9,6 +9,7 @@ $PY evaluate.py --env-id sj_gym/SyntheticJet-v0 --controllers $C --out results/p
 $PY evaluate.py --env-id sj_gym/SyntheticJetDisturbed-v0 --controllers $C --out results/paper_disturbed
 $PY evaluate.py --env-id sj_gym/SyntheticJet-v0 --controllers $C --env-kwargs '{"dt": 0.001}' --figures false --out results/paper_dt0.001
 $PY evaluate.py --env-id sj_gym/SyntheticJetDisturbed-v0 --controllers $C --env-kwargs '{"dt": 0.001}' --figures false --out results/paper_disturbed_dt0.001
+$PY benchmarks/bench_accuracy.py
 $PY benchmarks/bench_step.py
 $PY benchmarks/bench_vector.py
 $PY benchmarks/bench_reproduction.py

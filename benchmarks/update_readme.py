@@ -240,11 +240,20 @@ def benchmarks() -> str:
         "",
         "Measured by the scripts in `benchmarks/` (each prints its table; figures below are copied from `benchmarks/results/*.json`).",
     ]
-    step, vec, ppo_b, rep, mem = (load(BENCH / f"{n}.json") for n in ("step", "vector", "ppo", "reproduction", "memory"))
-    anym = next((b for b in (step, vec, ppo_b, rep, mem) if b), None)
+    step, vec, ppo_b, rep, mem, acc = (
+        load(BENCH / f"{n}.json") for n in ("step", "vector", "ppo", "reproduction", "memory", "accuracy")
+    )
+    anym = next((b for b in (step, vec, ppo_b, rep, mem, acc) if b), None)
     if anym:
         m = anym["machine"]
         lines += ["", f"Machine: {m['cpu']}, {m['cores']} cores, Python {m['python']}, numpy {m['numpy']}, {m['date']}."]
+    if acc:
+        keep(BENCH / "accuracy.json", "data/bench_accuracy.json")
+        errs = ", ".join(f"{e:.1e} at dt = {dt}" for dt, e in acc["worst_relative_error"].items())
+        lines += [
+            "",
+            f"- Integration accuracy against `solve_ivp` (DOP853, rtol 1e-12), {acc['steps']} random ZOH steps (`bench_accuracy.py`): worst relative state error {errs} (target ≤ 1e-9).",
+        ]
     if step:
         keep(BENCH / "step.json", "data/bench_step.json")
         u = step["us_per_step"]

@@ -9,7 +9,6 @@ import warnings
 import gymnasium as gym
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
 
 import sj_gym
 from sj_gym.env import SJGymStateError, SyntheticJetEnv
@@ -103,17 +102,10 @@ def test_truth_never_in_observation(env_pair) -> None:  # noqa: ANN001 - fixture
     assert not any(k in dir(a.prior) for k in ("theta1", "theta2", "k3", "eta"))
 
 
-def _true_deflection(env: SyntheticJetEnv, action: np.ndarray, t: float) -> np.ndarray:
-    """Eq. 4 with eta, from the documented action map, written out independently of the env."""
-    tr = env.reveal_truth()
-    v = np.sqrt(env.prior.v_min * env.prior.v_max) * (env.prior.v_max / env.prior.v_min) ** (np.clip(action, -1, 1) / 2)
-    eta = tr.eta_after if (tr.eta_after is not None and t >= tr.eta_switch_time) else tr.eta
-    return eta * (tr.theta2 - tr.theta1 / v)
-
-
 def test_integration_matches_solve_ivp() -> None:
     """Exact discretization vs solve_ivp (rtol 1e-12) with disturbances, a gain switch and a reference switch."""
-    dt = 0.01
+    from sj_gym.testing import compare_with_solve_ivp
+
     ref = {
         "kind": "sines",
         "amplitudes": [0.5, 1.0, 0.3],
@@ -121,32 +113,12 @@ def test_integration_matches_solve_ivp() -> None:
         "phases": [0.0, 0.3, np.pi / 2],
         "t_on": [0.0, 0.5, 1.2],
     }
-    env = SyntheticJetEnv("paper_disturbed", dt=dt, reference=ref, eta_after=np.full(6, 0.8), eta_switch_time=0.8)
+    env = SyntheticJetEnv("paper_disturbed", dt=0.01, reference=ref, eta_after=np.full(6, 0.8), eta_switch_time=0.8)
     env.reset(seed=0)
-    tr, prior = env.reveal_truth(), env.prior
-    A, B, Am, Bk2 = tr.plant.A, tr.plant.B, prior.reference_model, prior.Bk2
-    reference = env.scenario.reference
-    rng = np.random.default_rng(1)
-    w = np.concatenate([env.scenario.x0, env.scenario.xm0])
-    worst = 0.0
-    for k in range(200):
-        t0 = k * dt
-        a = rng.uniform(-1.2, 1.2, 6)
-        u = _true_deflection(env, a, t0)
-        on = t0 >= reference.t_on  # gates switch at step boundaries (documented)
-
-        def rhs(t: float, y: np.ndarray, u: np.ndarray = u, on: np.ndarray = on) -> np.ndarray:
-            r = float(np.sum(on * reference.amplitude * np.sin(reference.omega * t + reference.phase)))
-            dx = A @ y[:3] + B @ u + B @ (tr.k3 * np.sin(prior.omega * t))
-            return np.concatenate([dx, Am @ y[3:] + Bk2 * r])
-
-        sol = solve_ivp(rhs, (t0, t0 + dt), w, method="DOP853", rtol=1e-12, atol=1e-15)
-        w = sol.y[:, -1]
-        obs, _, _, _, info = env.step(a)
-        got = env._w  # the env's float64 state (the observation is float32)
-        worst = max(worst, float(np.linalg.norm(got - w) / np.linalg.norm(w)))
-        np.testing.assert_allclose(info["u"], u, rtol=1e-13)
-    assert worst <= 1e-9, worst
+    actions = np.random.default_rng(1).uniform(-1.2, 1.2, (200, 6))
+    worst_state, worst_u = compare_with_solve_ivp(env, actions)
+    assert worst_state <= 1e-9, worst_state
+    assert worst_u <= 1e-13, worst_u
 
 
 def test_return_is_minus_sampled_ise() -> None:

@@ -1,0 +1,46 @@
+"""Integration accuracy: the env's exact step map against scipy solve_ivp (DOP853, rtol 1e-12) on the same episode.
+
+Random zero-order-hold actions, Table 3 disturbances, a gain switch and reference components
+switching on; at dt = 0.01 and 0.001. Usage: python benchmarks/bench_accuracy.py [--steps 300]
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import _common
+import numpy as np
+
+from sj_gym.env import SyntheticJetEnv
+from sj_gym.testing import compare_with_solve_ivp
+
+REF = {
+    "kind": "sines",
+    "amplitudes": [0.5, 1.0, 0.3],
+    "omegas": [1.0, 2.0, 0.0],
+    "phases": [0.0, 0.3, np.pi / 2],
+    "t_on": [0.0, 0.5, 1.2],
+}
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__)
+    p.add_argument("--steps", type=int, default=300)
+    args = p.parse_args()
+    rows, res = [], {}
+    for dt in (0.01, 0.001):
+        env = SyntheticJetEnv(
+            "paper_disturbed", dt=dt, reference=REF, eta_after=np.full(6, 0.8), eta_switch_time=0.8 * args.steps * dt
+        )
+        env.reset(seed=0)
+        actions = np.random.default_rng(1).uniform(-1.0, 1.0, (args.steps, 6))
+        worst, _ = compare_with_solve_ivp(env, actions)
+        rows.append([dt, args.steps, worst])
+        res[str(dt)] = worst
+    print(_common.table(rows, ["dt (s)", "steps", "worst relative state error vs solve_ivp"]))
+    print("issue target: <= 1e-9")
+    _common.save("accuracy", {"worst_relative_error": res, "steps": args.steps})
+
+
+if __name__ == "__main__":
+    main()
