@@ -77,11 +77,11 @@ class NativeVecEnv(VecEnv):
             self._rngs = [np.random.default_rng(s) for s in seeds]
         else:
             seeds = None
-        self.venv.reset(seed=seeds, options=self._start_times(np.ones(self.num_envs, dtype=bool)))
+        obs, _ = self.venv.reset(seed=seeds, options=self._start_times(np.ones(self.num_envs, dtype=bool)))
         self._seeds = []
         self._ret[:] = 0.0
         self._len[:] = 0
-        return self._observe(self.venv._last_obs)
+        return self._observe(obs)
 
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = actions
@@ -119,7 +119,6 @@ class NativeVecEnv(VecEnv):
             obs[dones] = self.venv.reset_rows(dones, self._start_times(dones))
             self._ret[dones] = 0.0
             self._len[dones] = 0
-            self.venv._last_obs = obs
         return self._observe(obs), total.astype(np.float32), dones, infos
 
     def close(self) -> None:

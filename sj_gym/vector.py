@@ -119,9 +119,8 @@ class SyntheticJetVectorEnv(VectorEnv):
                 raise SJGymValueError(f"seed: expected an int or {self.num_envs} seeds, got {len(seeds)}")
             self._rngs = [seeding.np_random(s)[0] for s in seeds]
         self._w = np.empty((self.num_envs, dynamics.N_AUG))
-        self._options = options
+        self._last_obs = np.empty((self.num_envs, dynamics.OBS_DIM))
         obs = self.reset_rows(np.ones(self.num_envs, dtype=bool), options)
-        self._last_obs = obs
         self._prev_done[:] = False
         return obs.astype(np.float32), {"t": self._k * self.scenario.dt}
 
@@ -155,7 +154,9 @@ class SyntheticJetVectorEnv(VectorEnv):
         self._disturbed = bool(np.any(self._k3 != 0))
         self._switching = bool(np.any(np.isfinite(self._t_switch)))
         obs = dynamics.initial_observation(self._w[mask], self._k[mask] * sc.dt, self._disc, self._amp[mask])
-        return dynamics.clip_observation(obs, self._obs_low, self._obs_high)
+        obs = dynamics.clip_observation(obs, self._obs_low, self._obs_high)
+        self._last_obs[mask] = obs  # what a row not stepped by advance(active=...) keeps showing
+        return obs
 
     def _ensure_table(self, k_needed: int) -> None:
         """Extend the shared tables when an episode runs past them (no time limit, or a late t0)."""
@@ -226,7 +227,6 @@ class SyntheticJetVectorEnv(VectorEnv):
             info["final_obs"] = obs.astype(np.float32)
             info["_final_obs"] = done
             obs[done] = self.reset_rows(done)
-        self._last_obs = obs
         return obs.astype(np.float32), reward, terminated, truncated, info
 
     def close_extras(self, **kwargs: Any) -> None:
