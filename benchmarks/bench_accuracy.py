@@ -12,15 +12,7 @@ import _common
 import numpy as np
 
 from sj_gym.env import SyntheticJetEnv
-from sj_gym.testing import compare_with_solve_ivp
-
-REF = {
-    "kind": "sines",
-    "amplitudes": [0.5, 1.0, 0.3],
-    "omegas": [1.0, 2.0, 0.0],
-    "phases": [0.0, 0.3, np.pi / 2],
-    "t_on": [0.0, 0.5, 1.2],
-}
+from sj_gym.testing import SWITCHING_REFERENCE, compare_with_solve_ivp
 
 
 def main() -> None:
@@ -30,7 +22,11 @@ def main() -> None:
     rows, res = [], {}
     for dt in (0.01, 0.001):
         env = SyntheticJetEnv(
-            "paper_disturbed", dt=dt, reference=REF, eta_after=np.full(6, 0.8), eta_switch_time=0.8 * args.steps * dt
+            "paper_disturbed",
+            dt=dt,
+            reference=SWITCHING_REFERENCE,
+            eta_after=np.full(6, 0.8),
+            eta_switch_time=0.8 * args.steps * dt,
         )
         env.reset(seed=0)
         actions = np.random.default_rng(1).uniform(-1.0, 1.0, (args.steps, 6))

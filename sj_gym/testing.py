@@ -12,6 +12,15 @@ from scipy.integrate import solve_ivp
 
 from sj_gym.env import SyntheticJetEnv
 
+# Reference components that switch on mid-episode (at 0.5 s and 1.2 s), a step among them.
+SWITCHING_REFERENCE = {
+    "kind": "sines",
+    "amplitudes": [0.5, 1.0, 0.3],
+    "omegas": [1.0, 2.0, 0.0],
+    "phases": [0.0, 0.3, np.pi / 2],
+    "t_on": [0.0, 0.5, 1.2],
+}
+
 
 def true_deflection(env: SyntheticJetEnv, action: np.ndarray, t: float) -> np.ndarray:
     """Eq. 4 with eta(t), through the documented logarithmic action map."""

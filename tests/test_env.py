@@ -104,16 +104,11 @@ def test_truth_never_in_observation(env_pair) -> None:  # noqa: ANN001 - fixture
 
 def test_integration_matches_solve_ivp() -> None:
     """Exact discretization vs solve_ivp (rtol 1e-12) with disturbances, a gain switch and a reference switch."""
-    from sj_gym.testing import compare_with_solve_ivp
+    from sj_gym.testing import SWITCHING_REFERENCE, compare_with_solve_ivp
 
-    ref = {
-        "kind": "sines",
-        "amplitudes": [0.5, 1.0, 0.3],
-        "omegas": [1.0, 2.0, 0.0],
-        "phases": [0.0, 0.3, np.pi / 2],
-        "t_on": [0.0, 0.5, 1.2],
-    }
-    env = SyntheticJetEnv("paper_disturbed", dt=0.01, reference=ref, eta_after=np.full(6, 0.8), eta_switch_time=0.8)
+    env = SyntheticJetEnv(
+        "paper_disturbed", dt=0.01, reference=SWITCHING_REFERENCE, eta_after=np.full(6, 0.8), eta_switch_time=0.8
+    )
     env.reset(seed=0)
     actions = np.random.default_rng(1).uniform(-1.2, 1.2, (200, 6))
     worst_state, worst_u = compare_with_solve_ivp(env, actions)

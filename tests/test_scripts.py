@@ -187,26 +187,17 @@ def test_evaluate_ppo_beside_paper_controller(trained_run: Path, tmp_path: Path)
     assert all(np.isfinite(r["ise"]) for r in records)
 
 
+def resume(run_dir: Path, hyperparams: Path, total: int, cwd: Path, *extra: str) -> None:
+    run("train.py", "--hyperparams", str(hyperparams), "--run-dir", str(run_dir), "--resume", "--total-timesteps", str(total),
+        "--compare", "false", *extra, cwd=cwd)  # fmt: skip
+
+
 def test_resume_continues_the_timestep_count(trained_run: Path, tiny_yaml: Path, tmp_path: Path) -> None:
     import shutil
 
     d = tmp_path / "r"
     shutil.copytree(trained_run, d)
-    run(
-        "train.py",
-        "--hyperparams",
-        str(tiny_yaml),
-        "--run-dir",
-        str(d),
-        "--resume",
-        "--total-timesteps",
-        "2048",
-        "--env-kwargs",
-        SHORT,
-        "--compare",
-        "false",
-        cwd=tmp_path,
-    )
+    resume(d, tiny_yaml, 2048, tmp_path, "--env-kwargs", SHORT)
     assert json.loads((d / "train_summary.json").read_text())["num_timesteps"] == 2048
     steps = [int(line.split(",")[0]) for line in (d / "learning_curve.csv").read_text().splitlines()[1:]]
     assert steps == sorted(steps) and steps[-1] == 2048
@@ -238,19 +229,7 @@ def test_ctrl_c_saves_a_checkpoint_and_resume_continues(tiny_yaml: Path, tmp_pat
     ckpts = sorted((d / "checkpoints").glob("ppo_*_steps.zip"))
     assert ckpts and not (d / "COMPLETE").exists()
     done = max(int(p.stem.split("_")[1]) for p in ckpts)
-    run(
-        "train.py",
-        "--hyperparams",
-        str(tiny_yaml),
-        "--run-dir",
-        str(d),
-        "--resume",
-        "--total-timesteps",
-        str(done + 512),
-        "--compare",
-        "false",
-        cwd=tmp_path,
-    )
+    resume(d, tiny_yaml, done + 512, tmp_path)
     assert json.loads((d / "train_summary.json").read_text())["num_timesteps"] >= done + 512
     assert (d / "COMPLETE").exists()
 
