@@ -23,4 +23,12 @@ RUN=runs/SyntheticJet-v0__ppo__seed0
 $PY evaluate.py --env-id sj_gym/SyntheticJetDisturbed-v0 --controllers ppo:$RUN,$C --figures false --out results/ppo_disturbed
 $PY evaluate.py --env-id sj_gym/SyntheticJetRandomized-v0 --controllers ppo:$RUN,$C --episodes 20 --seed 20000 --figures false --out results/ppo_randomized
 $PY evaluate.py --sweep all --controllers ppo:$RUN,$C --episodes 30 --seed 30000 --out results/sweep
+# A policy trained on the randomized env (about 9 minutes), compared on the same episodes as above.
+RRUN=runs/SyntheticJetRandomized-v0__ppo__seed0
+if [ ! -f $RRUN/COMPLETE ]; then
+  rm -rf $RRUN
+  $PY train.py --env-id sj_gym/SyntheticJetRandomized-v0 --eval-episodes 3
+fi
+$PY evaluate.py --env-id sj_gym/SyntheticJetRandomized-v0 --controllers ppo:$RRUN,ppo:$RUN,adaptive-inverse,fixed-inverse,perfect-inverse --episodes 20 --seed 20000 --figures false --out results/ppo_randomized_trained
+$PY evaluate.py --env-id sj_gym/SyntheticJet-v0 --controllers ppo:$RRUN,ppo:$RUN,adaptive-inverse --figures false --out results/ppo_randomized_trained_on_paper
 $PY benchmarks/update_readme.py

@@ -18,6 +18,7 @@ ROOT = Path(__file__).resolve().parents[1]
 RESULTS, RUNS, BENCH = ROOT / "results", ROOT / "runs", ROOT / "benchmarks" / "results"
 DOCS = ROOT / "docs"
 PPO_RUN = RUNS / "SyntheticJet-v0__ppo__seed0"
+RANDOM_RUN = RUNS / "SyntheticJetRandomized-v0__ppo__seed0"
 
 # What the paper states about each reproduced figure (Sec. VII).
 PAPER_SAYS = {

@@ -87,7 +87,7 @@ class SyntheticJetEnv(gym.Env[np.ndarray, np.ndarray]):
     """Rate tracking for a tailless aircraft (BANTAM) whose control surfaces are six synthetic jet arrays.
 
     ## Description
-    Deng, Tao, Burkholder et al., "Adaptive compensation control of synthetic jet actuator
+    From the paper "Adaptive compensation control of synthetic jet actuator
     arrays for airfoil virtual shaping" (Secs. II-VII). The aircraft is the 3-state
     linearized rate model ``x' = A x + B u + sum_i b_i k3_i* sin(omega_i t)`` (Eq. 23). Each
     array turns its input signal ``v_i`` into a virtual surface deflection
