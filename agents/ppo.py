@@ -332,10 +332,10 @@ class PPOController(Controller):
                 f"{env.observation_space.shape}/{env.action_space.shape}"
             )
         obs_rms, clip_obs, eps = None, 10.0, 1e-8
-        if spec.get("normalize"):
+        if spec.get("normalize") and spec["normalize"].get("norm_obs", True):  # the policy needs the observation statistics
             stats = run_dir / "vecnormalize.pkl"
             if not stats.is_file():
-                raise FileNotFoundError(f"ppo:{path}: the model was trained with VecNormalize but {stats} is missing")
+                raise FileNotFoundError(f"ppo:{path}: the model was trained on normalized observations but {stats} is missing")
             try:
                 with open(stats, "rb") as fh:
                     vn = pickle.load(fh)

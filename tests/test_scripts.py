@@ -267,7 +267,7 @@ def test_broken_run_dirs_are_refused(trained_run: Path, tmp_path: Path) -> None:
     shutil.copytree(trained_run, corrupt)
     for name in ("best_model.zip", "model.zip"):
         (corrupt / name).write_bytes(b"not a zip")
-    for d, message in ((no_stats, "vecnormalize.pkl is missing"), (corrupt, "cannot load model")):
+    for d, message in ((no_stats, "trained on normalized observations but"), (corrupt, "cannot load model")):
         res = run(
             "evaluate.py",
             "--controllers",
