@@ -95,12 +95,24 @@ class Jet:
     @property
     def theta1(self) -> float:
         """Eq. 3: ``theta1* = p2 p3 U_inf**3 / (f c p4)`` (volts-deg)."""
-        return self.p2 * self.p3 * self.u_inf**3 / (self.f * self.c * self.p4)
+        return float(jet_theta(self.p1, self.p2, self.p3, self.p4, self.f, self.c, self.u_inf)[0])
 
     @property
     def theta2(self) -> float:
         """Eq. 3: ``theta2* = p1`` (deg)."""
-        return self.p1
+        return float(jet_theta(self.p1, self.p2, self.p3, self.p4, self.f, self.c, self.u_inf)[1])
+
+
+def jet_theta(p1: Any, p2: Any, p3: Any, p4: Any, f: Any, c: Any, u_inf: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. 3 for one jet or arrays of jets: ``(theta1* = p2 p3 U_inf**3 / (f c p4), theta2* = p1)``."""
+    return np.asarray(p2 * p3 * u_inf**3 / (f * c * p4)), np.asarray(p1)
+
+
+def aggregate(theta_jets: np.ndarray, alpha: np.ndarray | None = None) -> np.ndarray:
+    """Eq. 4: ``theta_i* = sum_j alpha_ij theta_ij*`` over the last axis (jets); alpha defaults to 1 / n_i."""
+    n = theta_jets.shape[-1]
+    weights = np.full(n, 1.0 / n) if alpha is None else alpha
+    return theta_jets @ weights
 
 
 BASELINE_JET = Jet()
@@ -113,10 +125,10 @@ def array_parameters(jets: list[Jet] | tuple[Jet, ...], alpha: Any = None) -> tu
     """
     if len(jets) == 0:
         raise SJGymValueError("jets: expected at least one Jet per array, got 0")
-    a = np.full(len(jets), 1.0 / len(jets)) if alpha is None else check_array(alpha, "alpha", (len(jets),), positive=True)
-    theta1 = float(sum(ai * j.theta1 for ai, j in zip(a, jets, strict=True)))
-    theta2 = float(sum(ai * j.theta2 for ai, j in zip(a, jets, strict=True)))
-    return theta1, theta2
+    a = None if alpha is None else check_array(alpha, "alpha", (len(jets),), positive=True)
+    theta = np.array([[j.theta1 for j in jets], [j.theta2 for j in jets]])
+    theta1, theta2 = aggregate(theta, a)
+    return float(theta1), float(theta2)
 
 
 def jet_deflection(v: np.ndarray, theta1: np.ndarray, theta2: np.ndarray, eta: np.ndarray) -> np.ndarray:
@@ -423,8 +435,9 @@ class Randomization:
         """Draw (truth, x0, xm0) for one episode from ``rng``; other truth fields are kept."""
         shape = (N_ARRAYS, self.jets_per_array)
         p1, p2, p3, p4 = (rng.uniform(*getattr(self, n), size=shape) for n in ("p1", "p2", "p3", "p4"))
-        jets = [[Jet(p1[i, j], p2[i, j], p3[i, j], p4[i, j]) for j in range(shape[1])] for i in range(N_ARRAYS)]
-        theta = np.array([array_parameters(js) for js in jets])
+        base = BASELINE_JET  # f, c and U_inf of every jet
+        theta1_jets, theta2_jets = jet_theta(p1, p2, p3, p4, base.f, base.c, base.u_inf)
+        theta = np.stack([aggregate(theta1_jets), aggregate(theta2_jets)], axis=1)
         k3 = rng.uniform(*self.k3, size=N_ARRAYS)
         x0 = rng.uniform(-self.x0_halfwidth, self.x0_halfwidth, size=N_STATES)
         xm0 = rng.uniform(-self.xm0_halfwidth, self.xm0_halfwidth, size=N_STATES)

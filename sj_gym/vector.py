@@ -134,21 +134,21 @@ class SyntheticJetVectorEnv(VectorEnv):
         if self._w is None:
             raise SJGymStateError("reset_rows() called before reset(): call env.reset() first")
         sc = self.scenario
-        for i in np.flatnonzero(mask):
-            truth, x0, xm0 = sc.truth, sc.x0, sc.xm0
-            if sc.randomization is not None:
+        rows = np.flatnonzero(mask)
+        opts = dict(options or {})
+        t0_rows = opts.pop("t0") if np.ndim(opts.get("t0", 0.0)) == 1 else None  # one start time per sub-env
+        if sc.randomization is None:  # every row starts the same episode: assign at once
+            x0, xm0, k0 = parse_reset_options(opts, sc.x0, sc.xm0, sc.dt)
+            self._set_rows(rows, sc.truth, np.concatenate([x0, xm0]), k0)
+        else:
+            for i in rows:
                 truth, x0, xm0 = sc.randomization.sample(self._rngs[i], sc.truth)
-            opts = options
-            if options is not None and np.ndim(options.get("t0", 0.0)) == 1:
-                opts = {**options, "t0": options["t0"][i]}
-            x0, xm0, k0 = parse_reset_options(opts, x0, xm0, sc.dt)
-            self._theta1[i], self._theta2[i], self._eta[i] = truth.theta1, truth.theta2, truth.eta
-            self._eta_after[i] = truth.eta if truth.eta_after is None else truth.eta_after
-            self._t_switch[i] = truth.eta_switch_time
-            self._amp[i] = dynamics.signal_amplitudes(sc.reference, truth.k3)
-            self._w[i] = np.concatenate([x0, xm0])
-            self._k[i] = k0
-            self._steps[i] = 0
+                x0, xm0, k0 = parse_reset_options(opts, x0, xm0, sc.dt)
+                self._set_rows(np.array([i]), truth, np.concatenate([x0, xm0]), k0)
+        if t0_rows is not None:
+            for i in rows:
+                self._k[i] = parse_reset_options({"t0": t0_rows[i]}, sc.x0, sc.xm0, sc.dt)[2]
+        self._steps[rows] = 0
         self._k_bound = int(self._k.max())  # an upper bound on every row's step index, kept without reductions
         self._k3 = self._amp[:, self._disc.n_ref :]
         self._disturbed = bool(np.any(self._k3 != 0))
@@ -157,6 +157,14 @@ class SyntheticJetVectorEnv(VectorEnv):
         obs = dynamics.clip_observation(obs, self._obs_low, self._obs_high)
         self._last_obs[mask] = obs  # what a row not stepped by advance(active=...) keeps showing
         return obs
+
+    def _set_rows(self, rows: np.ndarray, truth: Truth, w0: np.ndarray, k0: int) -> None:
+        self._theta1[rows], self._theta2[rows], self._eta[rows] = truth.theta1, truth.theta2, truth.eta
+        self._eta_after[rows] = truth.eta if truth.eta_after is None else truth.eta_after
+        self._t_switch[rows] = truth.eta_switch_time
+        self._amp[rows] = dynamics.signal_amplitudes(self.scenario.reference, truth.k3)
+        self._w[rows] = w0
+        self._k[rows] = k0
 
     def _ensure_table(self, k_needed: int) -> None:
         """Extend the shared tables when an episode runs past them (no time limit, or a late t0)."""
