@@ -304,7 +304,10 @@ class PPOController(Controller):
         """From a run directory (best model, else final model) or a model file inside one."""
         import pickle
 
+        import torch
         from stable_baselines3 import PPO
+
+        torch.set_num_threads(1)  # small nets: as fast, and the same summation order on every run
 
         p = Path(path)
         if p.is_dir():

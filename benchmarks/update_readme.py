@@ -176,7 +176,53 @@ def ppo() -> str:
             "",
             md_table(["agent steps", "ISE", "wall s"], [[f"{int(t):,}", f"{float(i):.4g}", w] for t, i, w in sample]),
         ]
+        from agents.plots import bar_plot
+
+        png = bar_plot(
+            {"ppo (default run)": {t: float(i) for t, i, _ in pts}},
+            DOCS / "figures" / "ppo_learning_curve.png",
+            "agent steps",
+            "PPO: paper-scenario ISE against agent steps (EvalCallback, deterministic policy)",
+        )
+        lines += ["", f"![learning curve]({png.relative_to(ROOT).as_posix()})"]
+    fig = PPO_RUN / "eval" / "figures" / "tracking_errors_SyntheticJet-v0.png"
+    if fig.is_file():
+        lines += [
+            "",
+            "Tracking errors of the three controllers on the paper scenario (PPO's small fast oscillations are visible in pitch):",
+            "",
+            f"![ppo tracking errors]({keep(fig, 'figures/ppo_tracking_errors_SyntheticJet-v0.png')})",
+        ]
+    lines += randomized_training()
     return "\n".join(lines)
+
+
+def randomized_training() -> list[str]:
+    """The policy trained on the randomized env, on the same 20 randomized episodes and on the paper scenario."""
+    rr = load(RESULTS / "ppo_randomized_trained" / "summary.json")
+    rp = load(RESULTS / "ppo_randomized_trained_on_paper" / "summary.json")
+    rsum = load(RANDOM_RUN / "train_summary.json")
+    if not (rr and rsum):
+        return []
+    keep(RESULTS / "ppo_randomized_trained" / "summary.json", "data/ppo_randomized_trained_summary.json")
+    if rp:
+        keep(RESULTS / "ppo_randomized_trained_on_paper" / "summary.json", "data/ppo_randomized_trained_on_paper_summary.json")
+    rows = []
+    for name, st in rr["controllers"].items():
+        label = (
+            "ppo trained on randomized" if "Randomized" in name else ("ppo (default run)" if name.startswith("ppo:") else name)
+        )
+        paper = rp["controllers"].get(name, {}).get("mean") if rp else None
+        ci = f"[{st['ci95_low']:.4g}, {st['ci95_high']:.4g}]"
+        rows.append([label, f"{st['mean']:.4g}", f"{st['iqm']:.4g}", ci, f"{paper:.4g}" if paper is not None else "–"])
+    return [
+        "",
+        "A policy trained on SyntheticJetRandomized-v0 instead (`python train.py --env-id sj_gym/SyntheticJetRandomized-v0 "
+        f"--eval-episodes 3`, {rsum['num_timesteps']:,} agent steps in {rsum['train_wall_s'] / 60:.1f} min), "
+        "ISE on the same 20 randomized episodes (seeds 20000-20019) and on the paper scenario:",
+        "",
+        md_table(["controller", "randomized: mean", "IQM", "95% CI of the mean", "SyntheticJet-v0"], rows),
+    ]
 
 
 def sweep() -> str:
