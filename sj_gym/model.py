@@ -215,10 +215,6 @@ class ControlDesign:
     P: np.ndarray
     P1: np.ndarray
 
-    @property
-    def n(self) -> int:
-        return N_STATES
-
 
 def design_control(
     plant: Plant,
