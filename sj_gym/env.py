@@ -39,6 +39,8 @@ def check_action(action: Any, shape: tuple[int, ...]) -> tuple[np.ndarray, bool]
     raw = np.asarray(action)
     if raw.shape != shape:
         raise SJGymValueError(f"action: expected shape {shape}, got {raw.shape}")
+    if raw.dtype.kind not in "fiub":
+        raise SJGymTypeError(f"action: expected real numbers, got dtype {raw.dtype}")
     if raw.ndim == 1:  # the single env's hot path: Python floats beat numpy reductions on 6 numbers
         lst = raw.tolist()
         total = sum(lst)

@@ -216,6 +216,13 @@ def test_bad_actions_raise(action: np.ndarray, match: str) -> None:
         env.step(action)
 
 
+def test_non_numeric_action_raises() -> None:
+    env = SyntheticJetEnv()
+    env.reset(seed=0)
+    with pytest.raises(TypeError, match=r"action: expected real numbers, got dtype <U1"):
+        env.step(np.array(list("abcdef")))
+
+
 def test_step_before_reset() -> None:
     with pytest.raises(SJGymStateError, match=r"before reset"):
         SyntheticJetEnv().step(np.zeros(6))
