@@ -285,7 +285,7 @@ def benchmarks() -> str:
     lines = [
         "## Performance",
         "",
-        "Measured by the scripts in `benchmarks/` (each prints its table; figures below are copied from `benchmarks/results/*.json`).",
+        "Measured by the scripts in `benchmarks/` (each prints its table and writes `benchmarks/results/*.json`; the figures below come from those files, copied into `docs/data/`).",
     ]
     step, vec, ppo_b, rep, mem, acc = (
         load(BENCH / f"{n}.json") for n in ("step", "vector", "ppo", "reproduction", "memory", "accuracy")
