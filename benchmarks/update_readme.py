@@ -193,8 +193,27 @@ def ppo() -> str:
             "",
             f"![ppo tracking errors]({keep(fig, 'figures/ppo_tracking_errors_SyntheticJet-v0.png')})",
         ]
+    lines += other_seeds()
     lines += randomized_training()
     return "\n".join(lines)
+
+
+def other_seeds() -> list[str]:
+    """The default config at every seed that has a complete run (`python train.py --seed S`)."""
+    rows = []
+    for run in sorted(RUNS.glob("SyntheticJet-v0__ppo__seed*")):
+        summary, ts = load(run / "eval" / "summary.json"), load(run / "train_summary.json")
+        if not (summary and ts and (run / "COMPLETE").is_file()):
+            continue
+        keep(run / "eval" / "summary.json", f"data/{run.name}_eval_summary.json")
+        c = summary["controllers"]
+        ppo = next(v["mean"] for k, v in c.items() if k.startswith("ppo:"))
+        rows.append([run.name.rsplit("seed", 1)[1], f"{ppo:.4g}", f"1/{c['fixed-inverse']['mean'] / ppo:.0f}", f"{ppo / c['adaptive-inverse']['mean']:.2f}x",
+                     f"{ts['train_wall_s'] / 60:.1f}"])  # fmt: skip
+    if len(rows) < 2:
+        return []
+    return ["", "The default configuration across seeds (paper-scenario ISE of each run's best model):", "",
+            md_table(["seed", "PPO ISE", "vs fixed inverse", "vs adaptive inverse", "training min"], rows)]  # fmt: skip
 
 
 def randomized_training() -> list[str]:
