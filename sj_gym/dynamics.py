@@ -85,11 +85,6 @@ def discretize(
     return Discretization(HT=HT, omega=omega, phase=phase, t_on=t_on, n_ref=n_ref, dt=float(dt))
 
 
-def signal_amplitudes(reference: Reference, k3: np.ndarray) -> np.ndarray:
-    """Amplitudes a_j of the exogenous signals: reference components, then k3* per array."""
-    return np.concatenate([reference.amplitude, np.broadcast_to(k3, np.shape(k3))], axis=-1)
-
-
 def unit_forcing(t: np.ndarray | float, disc: Discretization) -> np.ndarray:
     """Gated unit-amplitude sinusoids ``([t >= t_on] sin(omega t + phi), [t >= t_on] cos(.))``, shape (..., 2S). Batch-safe."""
     tt = np.asarray(t)[..., None]
@@ -98,19 +93,10 @@ def unit_forcing(t: np.ndarray | float, disc: Discretization) -> np.ndarray:
     return np.concatenate((gate * np.sin(ph), gate * np.cos(ph)), axis=-1)
 
 
-def split_exogenous(unit: np.ndarray, amp: np.ndarray, disc: Discretization) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """From :func:`unit_forcing` rows and amplitudes (..., S): ``(forcing (..., 2S), r (...,), d (..., 6))``.
-
-    ``d_i = sin(omega_i t)`` are the disturbances' known functional components (Eq. 23).
-    """
-    S = disc.n_signals
-    forcing = unit * np.concatenate((amp, amp), axis=-1)
-    return forcing, forcing[..., : disc.n_ref].sum(-1), unit[..., disc.n_ref : S]
-
-
-def exogenous(t: np.ndarray | float, disc: Discretization, amp: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Forcing input for the step starting at t, and the observed r(t), d(t). Batch-safe in t and amp."""
-    return split_exogenous(unit_forcing(t, disc), amp, disc)
+def observed_signals(t: np.ndarray | float, disc: Discretization, ref_amp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The observed ``r(t)`` and ``d(t)`` (``d_i = sin(omega_i t)``, Eq. 23), as :func:`exogenous_tables` forms them."""
+    gs = unit_forcing(t, disc)[..., : disc.n_signals]
+    return (gs[..., : disc.n_ref] * ref_amp).sum(-1), gs[..., disc.n_ref :]
 
 
 def observation_map(disc: Discretization) -> np.ndarray:
@@ -170,9 +156,9 @@ def advance_observe(w: np.ndarray, u: np.ndarray, exo_row: np.ndarray, obs_map: 
     return np.concatenate((w, u), axis=-1) @ obs_map + exo_row
 
 
-def initial_observation(w0: np.ndarray, t0: np.ndarray | float, disc: Discretization, amp: np.ndarray) -> np.ndarray:
+def initial_observation(w0: np.ndarray, t0: np.ndarray | float, disc: Discretization, ref_amp: np.ndarray) -> np.ndarray:
     """The observation at a reset, in float64 (same layout as :func:`advance_observe`)."""
-    _, r, d = exogenous(t0, disc, amp)
+    r, d = observed_signals(t0, disc, ref_amp)
     return np.concatenate((w0, np.asarray(r)[..., None], d, tracking_error(w0)), axis=-1)
 
 

@@ -206,12 +206,11 @@ class SyntheticJetEnv(gym.Env[np.ndarray, np.ndarray]):
         x0, xm0, self._k = parse_reset_options(options, x0, xm0, sc.dt)
         self._truth = truth
         self._eta_after = truth.eta if truth.eta_after is None else truth.eta_after
-        self._amp = dynamics.signal_amplitudes(sc.reference, truth.k3)
         k = self._k
         self._exo_start, self._exo = k, self._exogenous_chunk(k)
         self._w = np.concatenate([x0, xm0])
         self._history.clear()
-        obs = dynamics.initial_observation(self._w, k * sc.dt, self._disc, self._amp)
+        obs = dynamics.initial_observation(self._w, k * sc.dt, self._disc, sc.reference.amplitude)
         obs, self._terminated, _ = self._envelope(obs)
         return obs.astype(np.float32), {"t": k * sc.dt}
 

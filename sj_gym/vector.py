@@ -75,11 +75,11 @@ class SyntheticJetVectorEnv(VectorEnv):
         self._dist_map = dynamics.disturbance_map(self._disc)
         # Exogenous parts of every step on the grid, shared by all envs; rows gathered by step index.
         self._T, self._Ud = dynamics.exogenous_tables(0, self.max_episode_steps + 1, self._disc, sc.reference.amplitude)
-        n, S = num_envs, self._disc.n_signals
+        n = num_envs
         self._rngs = [seeding.np_random()[0] for _ in range(n)]
         self._theta1, self._theta2 = np.empty((n, N_ARRAYS)), np.empty((n, N_ARRAYS))
         self._eta, self._eta_after, self._t_switch = np.empty((n, N_ARRAYS)), np.empty((n, N_ARRAYS)), np.empty(n)
-        self._amp = np.empty((n, S))
+        self._k3 = np.empty((n, N_ARRAYS))
         self._w: np.ndarray | None = None
         self._k = np.zeros(n, dtype=np.int64)
         self._steps = np.zeros(n, dtype=np.int64)
@@ -105,7 +105,7 @@ class SyntheticJetVectorEnv(VectorEnv):
             eta=self._eta[index],
             eta_after=self._eta_after[index],
             eta_switch_time=float(self._t_switch[index]),
-            k3=self._amp[index, self._disc.n_ref :],
+            k3=self._k3[index],
         )
 
     # ------------------------------------------------------------------ resets
@@ -150,10 +150,9 @@ class SyntheticJetVectorEnv(VectorEnv):
                 self._k[i] = parse_reset_options({"t0": t0_rows[i]}, sc.x0, sc.xm0, sc.dt)[2]
         self._steps[rows] = 0
         self._k_bound = int(self._k.max())  # an upper bound on every row's step index, kept without reductions
-        self._k3 = self._amp[:, self._disc.n_ref :]
         self._disturbed = bool(np.any(self._k3 != 0))
         self._switching = bool(np.any(np.isfinite(self._t_switch)))
-        obs = dynamics.initial_observation(self._w[mask], self._k[mask] * sc.dt, self._disc, self._amp[mask])
+        obs = dynamics.initial_observation(self._w[mask], self._k[mask] * sc.dt, self._disc, sc.reference.amplitude)
         obs = dynamics.clip_observation(obs, self._obs_low, self._obs_high)
         self._last_obs[mask] = obs  # what a row not stepped by advance(active=...) keeps showing
         return obs
@@ -162,7 +161,7 @@ class SyntheticJetVectorEnv(VectorEnv):
         self._theta1[rows], self._theta2[rows], self._eta[rows] = truth.theta1, truth.theta2, truth.eta
         self._eta_after[rows] = truth.eta if truth.eta_after is None else truth.eta_after
         self._t_switch[rows] = truth.eta_switch_time
-        self._amp[rows] = dynamics.signal_amplitudes(self.scenario.reference, truth.k3)
+        self._k3[rows] = truth.k3
         self._w[rows] = w0
         self._k[rows] = k0
 
