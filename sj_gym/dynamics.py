@@ -3,13 +3,15 @@
 The single env calls these with arrays of shape ``(k,)``; the vector env with
 ``(num_envs, k)``. There is one copy of the physics, here.
 
-Augmented state ``w = (x, x_m)`` (6): plant Eq. 23 and reference model Eq. 13,
+Augmented state ``w = (x, x_m[, delta])``: plant Eq. 23 and reference model Eq. 13,
+and, with actuator lag, the six surface deflections ``delta' = (u - delta) / tau``:
 
     w' = F w + G u + sum_j g_j a_j [t >= t_on_j] sin(omega_j t + phi_j),
 
-with ``F = blockdiag(A*, A_m)``, ``G = (B*; 0)``, unit forcing directions ``g_j`` being
-``(0; B k2)`` for the reference components and ``(b_i*; 0)`` for the disturbance of
-array i. Over one step ``[t_k, t_k + dt]`` the input u is held and every sinusoid is
+with ``F = blockdiag(A*, A_m)``, ``G = (B*; 0)`` (with lag, x is driven by B* delta and
+delta by u / tau), unit forcing directions ``g_j`` being ``(0; B k2)`` for the reference
+components and ``(b_i*; 0)`` for the disturbance of array i. Over one step
+``[t_k, t_k + dt]`` the input u is held and every sinusoid is
 ``sin(omega t_k + phi) cos(omega s) + cos(omega t_k + phi) sin(omega s)``, so
 
     w_{k+1} = Phi w_k + Gamma u_k + sum_j a_j gate_j (Mc_j sin(.) + Ms_j cos(.)),
@@ -17,6 +19,11 @@ array i. Over one step ``[t_k, t_k + dt]`` the input u is held and every sinusoi
 where Phi, Gamma, Mc, Ms come from ONE matrix exponential of an augmented system
 carrying (cos omega s, sin omega s) oscillators (Van Loan's construction). This is
 exact for the ZOH input; gates switch at step boundaries.
+
+The step functions return the *step-end vector* ``(observation (16), hidden states)``:
+the observation layout of the env (x, x_m, r, d, e) followed by the states that are not
+observed (the lagged deflections, if any). The jets (Eq. 4 with the fault schedule) and
+the sensor noise are here too, so that every env and every realism option share them.
 """
 
 from __future__ import annotations
@@ -26,7 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from sj_gym.model import N_ARRAYS, N_STATES, Plant, Reference
+from sj_gym.model import N_ARRAYS, N_STATES, Plant, Reference, Truth, jet_deflection
 
 N_AUG = 2 * N_STATES  # (x, x_m)
 OBS_DIM = N_AUG + 1 + N_ARRAYS + N_STATES  # (x, x_m, r, d, e)
@@ -36,37 +43,64 @@ OBS_DIM = N_AUG + 1 + N_ARRAYS + N_STATES  # (x, x_m, r, d, e)
 class Discretization:
     """Precomputed exact step map. ``HT`` maps ``concat(w, u, forcing)`` to ``w_next``."""
 
-    HT: np.ndarray  # (N_AUG + N_ARRAYS + 2 S, N_AUG)
+    HT: np.ndarray  # (n_state + N_ARRAYS + 2 S, n_state)
     omega: np.ndarray  # (S,) reference components first, then the 6 disturbance frequencies
     phase: np.ndarray  # (S,)
     t_on: np.ndarray  # (S,)
     n_ref: int
     dt: float
+    n_state: int = N_AUG  # N_AUG, plus N_ARRAYS lagged deflections with actuator lag
 
     @property
     def n_signals(self) -> int:
         return len(self.omega)
 
+    @property
+    def n_hidden(self) -> int:
+        """States after x and x_m (not observed): the lagged deflections."""
+        return self.n_state - N_AUG
+
+    @property
+    def out_dim(self) -> int:
+        """Width of the step-end vector: the observation, then the hidden states."""
+        return OBS_DIM + self.n_hidden
+
 
 def discretize(
-    plant: Plant, A_m: np.ndarray, Bk2: np.ndarray, reference: Reference, omega_d: np.ndarray, dt: float
+    plant: Plant,
+    A_m: np.ndarray,
+    Bk2: np.ndarray,
+    reference: Reference,
+    omega_d: np.ndarray,
+    dt: float,
+    lag_tau: np.ndarray | None = None,
 ) -> Discretization:
-    """Build the exact step map for the true ``plant``, reference model ``A_m`` and input ``Bk2``."""
-    n, m = N_AUG, N_ARRAYS
+    """Build the exact step map for the true ``plant``, reference model ``A_m`` and input ``Bk2``.
+
+    ``lag_tau`` (s, all > 0) adds the first-order actuator lag ``delta' = (u - delta) / tau``.
+    """
+    lagged = lag_tau is not None and bool(np.any(np.asarray(lag_tau) > 0))
+    n, m = N_AUG + (N_ARRAYS if lagged else 0), N_ARRAYS
     n_ref = len(reference.amplitude)
     omega = np.concatenate([reference.omega, omega_d])
     phase = np.concatenate([reference.phase, np.zeros(N_ARRAYS)])
     t_on = np.concatenate([reference.t_on, np.zeros(N_ARRAYS)])
     S = len(omega)
     g = np.zeros((S, n))
-    g[:n_ref, N_STATES:] = Bk2
+    g[:n_ref, N_STATES:N_AUG] = Bk2
     g[n_ref:, :N_STATES] = plant.B.T  # b_i for array i
 
     size = n + m + 2 * S
     M = np.zeros((size, size))
     M[:N_STATES, :N_STATES] = plant.A
-    M[N_STATES:n, N_STATES:n] = A_m
-    M[:N_STATES, n : n + m] = plant.B
+    M[N_STATES:N_AUG, N_STATES:N_AUG] = A_m
+    if lagged:
+        inv_tau = 1.0 / np.asarray(lag_tau, dtype=np.float64)
+        M[:N_STATES, N_AUG:n] = plant.B  # x' = A x + B delta
+        M[N_AUG:n, N_AUG:n] = -np.diag(inv_tau)  # delta' = (u - delta) / tau
+        M[N_AUG:n, n : n + m] = np.diag(inv_tau)
+    else:
+        M[:N_STATES, n : n + m] = plant.B
     for j in range(S):
         o = n + m + 2 * j
         M[o, o + 1] = -omega[j]  # y1 = cos(omega s): y1' = -omega y2
@@ -82,7 +116,7 @@ def discretize(
     HT = np.ascontiguousarray(H.T)
     for a in (HT, omega, phase, t_on):
         a.setflags(write=False)
-    return Discretization(HT=HT, omega=omega, phase=phase, t_on=t_on, n_ref=n_ref, dt=float(dt))
+    return Discretization(HT=HT, omega=omega, phase=phase, t_on=t_on, n_ref=n_ref, dt=float(dt), n_state=n)
 
 
 def unit_forcing(t: np.ndarray | float, disc: Discretization) -> np.ndarray:
@@ -99,28 +133,37 @@ def observed_signals(t: np.ndarray | float, disc: Discretization, ref_amp: np.nd
     return (gs[..., : disc.n_ref] * ref_amp).sum(-1), gs[..., disc.n_ref :]
 
 
-def observation_map(disc: Discretization) -> np.ndarray:
-    """Matrix taking ``concat(w, u)`` to the observation's state part ``(x, x_m, 0, ..., 0, e)`` at the step end.
+def _step_end_columns(rows: np.ndarray, disc: Discretization) -> np.ndarray:
+    """Rows of the step map (columns: next state) -> the same rows in the step-end layout."""
+    out = np.zeros((rows.shape[0], disc.out_dim))
+    out[:, :N_AUG] = rows[:, :N_AUG]
+    out[:, OBS_DIM - N_STATES : OBS_DIM] = rows[:, :N_STATES] - rows[:, N_STATES:N_AUG]
+    out[:, OBS_DIM:] = rows[:, N_AUG:]
+    return out
 
-    Rows of the step map for x and x_m, zero columns where r and d go, and x - x_m
+
+def observation_map(disc: Discretization) -> np.ndarray:
+    """Matrix taking ``concat(w, u)`` to the step-end vector's state part ``(x, x_m, 0, ..., 0, e, hidden)``.
+
+    Rows of the step map for the states, zero columns where r and d go, and x - x_m
     for e, so a single matmul gives state and tracking error together.
     """
-    n = N_AUG + N_ARRAYS
-    step_T = disc.HT[:n]
-    out = np.zeros((n, OBS_DIM))
-    out[:, :N_AUG] = step_T
-    out[:, OBS_DIM - N_STATES :] = step_T[:, :N_STATES] - step_T[:, N_STATES:N_AUG]
+    out = _step_end_columns(disc.HT[: disc.n_state + N_ARRAYS], disc)
     out.setflags(write=False)
     return out
 
 
+def _signal_rows(disc: Discretization) -> tuple[np.ndarray, np.ndarray]:
+    """The Mc and Ms rows of the step map (one per signal: reference components, then disturbances)."""
+    o, S = disc.n_state + N_ARRAYS, disc.n_signals
+    return disc.HT[o : o + S], disc.HT[o + S : o + 2 * S]
+
+
 def disturbance_map(disc: Discretization) -> np.ndarray:
-    """Matrix taking ``(k3 * sin(omega t_k), k3 * cos(omega t_k))`` (12) to its part of the step-end observation."""
-    n, m, R, S = N_AUG, N_ARRAYS, disc.n_ref, disc.n_signals
-    rows = np.concatenate([disc.HT[n + m + R : n + m + S], disc.HT[n + m + S + R :]])  # Mc, Ms rows of the disturbances
-    out = np.zeros((2 * N_ARRAYS, OBS_DIM))
-    out[:, :N_AUG] = rows
-    out[:, OBS_DIM - N_STATES :] = rows[:, :N_STATES] - rows[:, N_STATES:N_AUG]
+    """Matrix taking ``(k3 * sin(omega t_k), k3 * cos(omega t_k))`` (12) to its part of the step-end vector."""
+    Mc, Ms = _signal_rows(disc)
+    R = disc.n_ref
+    out = _step_end_columns(np.concatenate([Mc[R:], Ms[R:]]), disc)
     out.setflags(write=False)
     return out
 
@@ -128,43 +171,165 @@ def disturbance_map(disc: Discretization) -> np.ndarray:
 def exogenous_tables(k_start: int, k_stop: int, disc: Discretization, ref_amp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The amplitude-independent exogenous parts for steps ``k_start..k_stop-1`` (t_k = k dt).
 
-    Returns ``(T, Ud)``: ``T[k]`` (OBS_DIM) is the reference's drive over the step, the
+    Returns ``(T, Ud)``: ``T[k]`` (out_dim) is the reference's drive over the step, the
     observed r(t_{k+1}) and d(t_{k+1}), and the reference's part of e; ``Ud[k]`` (12) are
     the disturbances' unit sinusoids at the step start, to be scaled by k3 (per episode).
     """
-    n, m, R, S = N_AUG, N_ARRAYS, disc.n_ref, disc.n_signals
+    R, S = disc.n_ref, disc.n_signals
+    Mc, Ms = _signal_rows(disc)
     unit = unit_forcing(np.arange(k_start, k_stop + 1) * disc.dt, disc)
     gs, gc = unit[:, :S], unit[:, S:]
     ref = np.concatenate((gs[:-1, :R] * ref_amp, gc[:-1, :R] * ref_amp), axis=-1)
-    drive = ref @ np.concatenate([disc.HT[n + m : n + m + R], disc.HT[n + m + S : n + m + S + R]])
-    r_next = (gs[1:, :R] * ref_amp).sum(-1)
-    T = np.concatenate((drive, r_next[:, None], gs[1:, R:], drive[:, :N_STATES] - drive[:, N_STATES:N_AUG]), axis=-1)
+    T = ref @ _step_end_columns(np.concatenate([Mc[:R], Ms[:R]]), disc)
+    T[:, OBS_DIM - N_STATES : OBS_DIM] = T[:, :N_STATES] - T[:, N_STATES:N_AUG]  # e's part, as x - x_m of the drive
+    T[:, N_AUG] = (gs[1:, :R] * ref_amp).sum(-1)  # r(t_{k+1})
+    T[:, N_AUG + 1 : N_AUG + 1 + N_ARRAYS] = gs[1:, R:]  # d(t_{k+1})
     Ud = np.concatenate((gs[:-1, R:], gc[:-1, R:]), axis=-1)
     return T, Ud
 
 
 def exogenous_rows(T: np.ndarray, Ud: np.ndarray, k3: np.ndarray, dist_map: np.ndarray) -> np.ndarray:
-    """The input-independent part of the step-end observation for disturbance amplitudes k3. Batch-safe."""
+    """The input-independent part of the step-end vector for disturbance amplitudes k3. Batch-safe."""
     return T + (Ud * np.concatenate((k3, k3), axis=-1)) @ dist_map
 
 
 def advance_observe(w: np.ndarray, u: np.ndarray, exo_row: np.ndarray, obs_map: np.ndarray) -> np.ndarray:
-    """One exact step under the held deflection u: the step-end observation in float64. Batch-safe.
+    """One exact step under the held deflection u: the step-end vector in float64. Batch-safe.
 
-    Its first 6 entries are the new state ``w = (x, x_m)``, its last 3 the tracking error.
+    Entries 0-15 are the (true, noise-free) observation: 0-5 the new x and x_m, 13-15 the
+    tracking error; the entries after 16 are the hidden states. See :func:`next_state`.
     """
     return np.concatenate((w, u), axis=-1) @ obs_map + exo_row
 
 
+def next_state(out: np.ndarray) -> np.ndarray:
+    """The state ``w`` from a step-end vector: (x, x_m) and the hidden states after them."""
+    if out.shape[-1] == OBS_DIM:
+        return out[..., :N_AUG]
+    return np.concatenate((out[..., :N_AUG], out[..., OBS_DIM:]), axis=-1)
+
+
 def initial_observation(w0: np.ndarray, t0: np.ndarray | float, disc: Discretization, ref_amp: np.ndarray) -> np.ndarray:
-    """The observation at a reset, in float64 (same layout as :func:`advance_observe`)."""
+    """The (noise-free) observation at a reset, in float64 (the layout of :func:`advance_observe`, without hidden states)."""
     r, d = observed_signals(t0, disc, ref_amp)
-    return np.concatenate((w0, np.asarray(r)[..., None], d, tracking_error(w0)), axis=-1)
+    return np.concatenate((w0[..., :N_AUG], np.asarray(r)[..., None], d, tracking_error(w0)), axis=-1)
 
 
-def gain(t: np.ndarray | float, eta: np.ndarray, eta_after: np.ndarray, t_switch: float | np.ndarray) -> np.ndarray:
-    """Gain uncertainty eta(t) (Fig. 7), switching at the first step boundary t >= t_switch."""
-    return np.where(np.asarray(t)[..., None] >= np.asarray(t_switch)[..., None], eta_after, eta)
+def add_sensor_noise(obs: np.ndarray, noise: np.ndarray) -> np.ndarray:
+    """The measured observation: rate-gyro noise ``n`` (deg/s) on x, and so on e = x + n - x_m. Batch-safe."""
+    out = obs.copy()
+    out[..., :N_STATES] += noise
+    out[..., OBS_DIM - N_STATES : OBS_DIM] += noise
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class FaultSchedule:
+    """The fault events of a :class:`~sj_gym.model.Truth` as arrays, for batch-safe look-ups at step times.
+
+    Gains: after the j-th distinct event time ``gain_times[j-1]`` the arrays where
+    ``gain_set[j]`` take the gain ``gain_value[j]``. Drift: event e adds
+    ``rate_e * clip(t - t0_e, 0, t1_e - t0_e)`` to the relative theta1*/theta2* of its array.
+    Stuck: array i freezes from ``stuck_time[i]`` at ``stuck_value[i]`` (NaN: its last deflection).
+    """
+
+    gain_times: np.ndarray  # (G,)
+    gain_set: np.ndarray  # (G + 1, 6) bool
+    gain_value: np.ndarray  # (G + 1, 6)
+    drift_t0: np.ndarray  # (E,)
+    drift_t1: np.ndarray  # (E,)
+    drift_rates: np.ndarray  # (E, 2, 6): rows theta1, theta2; one-hot over the arrays
+    stuck_time: np.ndarray  # (6,)
+    stuck_value: np.ndarray  # (6,)
+
+    @property
+    def has_gain(self) -> bool:
+        return len(self.gain_times) > 0
+
+    @property
+    def has_drift(self) -> bool:
+        return len(self.drift_t0) > 0
+
+    @property
+    def has_stuck(self) -> bool:
+        return bool(np.isfinite(self.stuck_time).any())
+
+    @property
+    def empty(self) -> bool:
+        return not (self.has_gain or self.has_drift or self.has_stuck)
+
+
+def fault_schedule(truth: Truth, duration: float) -> FaultSchedule:
+    """Compile ``truth.faults`` and its ``eta_after``/``eta_switch_time`` switch (drifts end at ``duration`` unless told)."""
+    events = [f for f in truth.faults if f.kind in ("loss", "dead")]
+    gain = [(f.time, f.array, 0.0 if f.kind == "dead" else f.value) for f in events]
+    if truth.eta_after is not None and np.isfinite(truth.eta_switch_time):
+        gain += [(truth.eta_switch_time, i, float(truth.eta_after[i])) for i in range(N_ARRAYS)]
+    times = sorted({t for t, _, _ in gain})
+    gain_set = np.zeros((len(times) + 1, N_ARRAYS), dtype=bool)
+    gain_value = np.zeros((len(times) + 1, N_ARRAYS))
+    for j, t in enumerate(times, start=1):
+        gain_set[j], gain_value[j] = gain_set[j - 1], gain_value[j - 1]
+        for te, i, val in gain:  # in schedule order: a later-listed event at the same time wins
+            if te == t:
+                gain_set[j, i], gain_value[j, i] = True, val
+    drifts = [f for f in truth.faults if f.kind == "drift"]
+    rates = np.zeros((len(drifts), 2, N_ARRAYS))
+    for e, f in enumerate(drifts):
+        rates[e, 0, f.array], rates[e, 1, f.array] = f.theta1_rate, f.theta2_rate
+    stuck_time, stuck_value = np.full(N_ARRAYS, np.inf), np.full(N_ARRAYS, np.nan)
+    for f in sorted((f for f in truth.faults if f.kind == "stuck"), key=lambda f: f.time, reverse=True):
+        stuck_time[f.array] = f.time  # the earliest event of an array wins
+        stuck_value[f.array] = np.nan if f.value is None else f.value
+    return FaultSchedule(
+        gain_times=np.array(times, dtype=np.float64),
+        gain_set=gain_set,
+        gain_value=gain_value,
+        drift_t0=np.array([f.time for f in drifts], dtype=np.float64),
+        drift_t1=np.array([max(f.time, duration) if f.until is None else f.until for f in drifts], dtype=np.float64),
+        drift_rates=rates,
+        stuck_time=stuck_time,
+        stuck_value=stuck_value,
+    )
+
+
+def effective_gain(t: np.ndarray | float, eta: np.ndarray, sched: FaultSchedule) -> np.ndarray:
+    """eta(t): the base gain with the loss/dead events that have taken effect by t. Batch-safe."""
+    if not sched.has_gain:
+        return eta
+    j = np.searchsorted(sched.gain_times, t, side="right")
+    return np.where(sched.gain_set[j], sched.gain_value[j], eta)
+
+
+def drift_factors(t: np.ndarray | float, sched: FaultSchedule) -> np.ndarray:
+    """Relative theta1*(t)/theta1*(0) and theta2*(t)/theta2*(0), shape (..., 2, 6). Batch-safe."""
+    tt = np.asarray(t, dtype=np.float64)[..., None]
+    elapsed = np.clip(tt - sched.drift_t0, 0.0, sched.drift_t1 - sched.drift_t0)  # (..., E)
+    return 1.0 + np.einsum("...e,eqa->...qa", elapsed, sched.drift_rates)
+
+
+def jet_output(
+    v: np.ndarray,
+    t: np.ndarray | float,
+    theta1: np.ndarray,
+    theta2: np.ndarray,
+    eta: np.ndarray,
+    sched: FaultSchedule,
+    u_prev: np.ndarray,
+) -> np.ndarray:
+    """The static deflections over the step from t (Eq. 4 with the faults): ``eta(t) (theta2*(t) - theta1*(t) / v)``,
+    frozen where an array is stuck (at its given value, else at ``u_prev``, the previous step's). Batch-safe."""
+    if sched.empty:
+        return jet_deflection(v, theta1, theta2, eta)
+    if sched.has_drift:
+        f = drift_factors(t, sched)
+        theta1, theta2 = theta1 * f[..., 0, :], theta2 * f[..., 1, :]
+    u = jet_deflection(v, theta1, theta2, effective_gain(t, eta, sched))
+    if sched.has_stuck:
+        stuck = np.asarray(t)[..., None] >= sched.stuck_time
+        if stuck.any():
+            u = np.where(stuck, np.where(np.isnan(sched.stuck_value), u_prev, sched.stuck_value), u)
+    return u
 
 
 def clip_observation(obs: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:

@@ -161,13 +161,22 @@ class SyntheticJetEnv(gym.Env[np.ndarray, np.ndarray]):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise SJGymValueError(f"render_mode: expected None or one of {self.metadata['render_modes']}, got {render_mode!r}")
         sc = with_overrides(scenario, **overrides)
-        self.scenario = sc
+        self._scenario = sc
+        self.scenario = sc.public()  # the truth (jets, faults, lag) stays private: reveal_truth()
         self.prior: Prior = sc.prior
         self.render_mode = render_mode
         self._truth: Truth = sc.truth
         self._disc = dynamics.discretize(
-            sc.truth.plant, sc.prior.reference_model, sc.prior.Bk2, sc.reference, sc.prior.omega, sc.dt
+            sc.truth.plant,
+            sc.prior.reference_model,
+            sc.prior.Bk2,
+            sc.reference,
+            sc.prior.omega,
+            sc.dt,
+            lag_tau=sc.truth.actuator_lag,
         )
+        self._faults = dynamics.fault_schedule(sc.truth, sc.duration)
+        self._noise = sc.sensor_noise if np.any(sc.sensor_noise > 0) else None
         self._obs_low, self._obs_high = observation_bounds(sc)
         self._obs_map = dynamics.observation_map(self._disc)
         self._dist_map = dynamics.disturbance_map(self._disc)
@@ -176,6 +185,7 @@ class SyntheticJetEnv(gym.Env[np.ndarray, np.ndarray]):
         self._dt = sc.dt
         self._action_map = sc.prior.action_map
         self._w: np.ndarray | None = None
+        self._u_prev = np.zeros(N_ARRAYS)
         self._terminated = False
         self._k = 0
         self._history: deque[tuple[float, np.ndarray, np.ndarray]] = deque(maxlen=max(2, round(10.0 / sc.dt)))
@@ -199,37 +209,41 @@ class SyntheticJetEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
-        sc = self.scenario
+        sc = self._scenario
         truth, x0, xm0 = sc.truth, sc.x0, sc.xm0
         if sc.randomization is not None:
             truth, x0, xm0 = sc.randomization.sample(self.np_random, sc.truth)
         x0, xm0, self._k = parse_reset_options(options, x0, xm0, sc.dt)
         self._truth = truth
-        self._eta_after = truth.eta if truth.eta_after is None else truth.eta_after
         k = self._k
         self._exo_start, self._exo = k, self._exogenous_chunk(k)
-        self._w = np.concatenate([x0, xm0])
+        self._w = np.concatenate([x0, xm0, np.zeros(self._disc.n_hidden)])  # lagged surfaces start at 0 deg
+        self._u_prev = np.zeros(N_ARRAYS)
         self._history.clear()
         obs = dynamics.initial_observation(self._w, k * sc.dt, self._disc, sc.reference.amplitude)
-        obs, self._terminated, _ = self._envelope(obs)
+        obs, self._terminated, _ = self._measure(obs)
         return obs.astype(np.float32), {"t": k * sc.dt}
 
     def _exogenous_chunk(self, k: int) -> np.ndarray:
-        """The exogenous part of the next EXO_CHUNK step-end observations, in one vectorized call."""
-        T, Ud = dynamics.exogenous_tables(k, k + EXO_CHUNK, self._disc, self.scenario.reference.amplitude)
+        """The exogenous part of the next EXO_CHUNK step-end vectors, in one vectorized call."""
+        T, Ud = dynamics.exogenous_tables(k, k + EXO_CHUNK, self._disc, self._scenario.reference.amplitude)
         return dynamics.exogenous_rows(T, Ud, self._truth.k3, self._dist_map)
 
-    def _envelope(self, obs: np.ndarray) -> tuple[np.ndarray, bool, float]:
-        """(obs clipped into the Box, terminated, ||x - x_m||^2).
+    def _measure(self, out: np.ndarray) -> tuple[np.ndarray, bool, float]:
+        """(the observation as measured and clipped into the Box, terminated, true ||x - x_m||^2).
 
-        Clipping binds only once |x| or |x_m| > x_max. Plain floats: cheaper than numpy on 6 numbers.
+        Reward and termination use the true state; sensor noise (if on) enters only the
+        observation. Clipping binds only once |x| or |x_m| > x_max. Plain floats: cheaper
+        than numpy on 6 numbers.
         """
-        x1, x2, x3, m1, m2, m3 = obs[: dynamics.N_AUG].tolist()
+        x1, x2, x3, m1, m2, m3 = out[: dynamics.N_AUG].tolist()
         sq_error = (x1 - m1) ** 2 + (x2 - m2) ** 2 + (x3 - m3) ** 2
-        x_max = self.scenario.x_max
-        if max(abs(x1), abs(x2), abs(x3), abs(m1), abs(m2), abs(m3)) <= x_max:
-            return obs, False, sq_error
-        terminated = not max(abs(x1), abs(x2), abs(x3)) <= x_max
+        terminated = not max(abs(x1), abs(x2), abs(x3)) <= self._scenario.x_max
+        obs = out[: dynamics.OBS_DIM]
+        if self._noise is not None:
+            obs = dynamics.add_sensor_noise(obs, self._noise * self.np_random.standard_normal(N_STATES))
+        elif max(abs(x1), abs(x2), abs(x3), abs(m1), abs(m2), abs(m3)) <= self._scenario.x_max:
+            return obs, terminated, sq_error
         return dynamics.clip_observation(obs, self._obs_low, self._obs_high), terminated, sq_error
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
@@ -240,20 +254,21 @@ class SyntheticJetEnv(gym.Env[np.ndarray, np.ndarray]):
         a, clipped = check_action(action, (N_ARRAYS,))
         truth, k = self._truth, self._k
         j = k - self._exo_start
-        if j >= EXO_CHUNK:  # the exogenous part of the next EXO_CHUNK step-end observations, in one call
+        if j >= EXO_CHUNK:  # the exogenous part of the next EXO_CHUNK step-end vectors, in one call
             self._exo_start, self._exo, j = k, self._exogenous_chunk(k), 0
-        t = k * self._dt
-        eta = self._eta_after if t >= truth.eta_switch_time else truth.eta
         v = self._action_map.to_voltage(a)
-        u = jet_deflection(v, truth.theta1, truth.theta2, eta)
-        obs = dynamics.advance_observe(self._w, u, self._exo[j], self._obs_map)
-        self._w = obs[: dynamics.N_AUG]
+        u = dynamics.jet_output(v, k * self._dt, truth.theta1, truth.theta2, truth.eta, self._faults, self._u_prev)
+        out = dynamics.advance_observe(self._w, u, self._exo[j], self._obs_map)
+        self._w = dynamics.next_state(out)
+        self._u_prev = u
         self._k = k = k + 1
-        obs, self._terminated, sq_error = self._envelope(obs)
+        obs, self._terminated, sq_error = self._measure(out)
         if self.render_mode is not None:
-            self._history.append((k * self._dt, self._w.copy(), v))
-        e = obs[dynamics.N_AUG + 1 + N_ARRAYS :].copy()
+            self._history.append((k * self._dt, self._w[: dynamics.N_AUG].copy(), v))
+        e = out[dynamics.OBS_DIM - N_STATES : dynamics.OBS_DIM].copy()  # the true error (the reward's), not the measured
         info = {"e": e, "u": u, "v": v, "t": k * self._dt, "action_clipped": clipped}
+        if self._disc.n_hidden:
+            info["deflection"] = self._w[dynamics.N_AUG :].copy()
         return obs.astype(np.float32), -self._dt * sq_error, self._terminated, False, info
 
     def render(self) -> np.ndarray | None:

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 
-from sj_gym._validation import SJGymValueError, check_array, check_scalar, frozen_set
+from sj_gym._validation import SJGymTypeError, SJGymValueError, check_array, check_scalar, frozen_set
 
 N_STATES = 3
 N_ARRAYS = 6
@@ -167,6 +167,95 @@ class ActionMap:
         return np.log(np.asarray(v, dtype=np.float64) / self._mid) / self._half_log_ratio
 
 
+# --------------------------------------------------------------------------- faults and realism
+
+# A MEMS rate gyro of the ADXRS290 class: rate noise density about 0.004 deg/s/sqrt(Hz);
+# sampled at 1/dt = 100 Hz its white noise over the 50 Hz Nyquist band has
+# sigma = 0.004 sqrt(50) = 0.028 deg/s, rounded to 0.03 deg/s per axis.
+GYRO_NOISE_SIGMA = 0.03
+# Synthetic jets form their flow structures within a few actuation cycles; at the
+# baseline jet's f = 60 Hz (Sec. II.D) three cycles take 0.05 s: the default lag time constant.
+JET_LAG_TAU = 0.05
+
+FAULT_KINDS = ("loss", "dead", "stuck", "drift")
+
+
+@dataclass(frozen=True)
+class Fault:
+    """One in-flight event of array ``array`` (0-based index into the six arrays) from ``time`` (s) on.
+
+    * ``loss``: the gain drops to ``value`` (eta_i = value >= 0, e.g. 0.4 for a 60 % loss);
+    * ``dead``: eta_i = 0 (the array produces no deflection);
+    * ``stuck``: the array's deflection is frozen at ``value`` deg, or (``value`` None) at the
+      deflection it had on the step before (0 deg if it sticks before the first step);
+    * ``drift``: theta1_i* and theta2_i* change by the relative rates ``theta1_rate`` and
+      ``theta2_rate`` (1/s) from ``time`` until ``until`` (default: the episode's end), held after.
+
+    Every event takes effect at the first step boundary t_k >= ``time``; later loss/dead events
+    of an array replace earlier ones. The events are part of the hidden truth.
+    """
+
+    kind: str
+    array: int
+    time: float
+    value: float | None = None
+    theta1_rate: float = 0.0
+    theta2_rate: float = 0.0
+    until: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.kind not in FAULT_KINDS:
+            raise SJGymValueError(f"fault.kind: expected one of {list(FAULT_KINDS)}, got {self.kind!r}")
+        if isinstance(self.array, bool) or not isinstance(self.array, (int, np.integer)) or not 0 <= self.array < N_ARRAYS:
+            raise SJGymValueError(f"fault.array: expected an int in [0, {N_ARRAYS - 1}], got {self.array!r}")
+        frozen_set(self, "array", int(self.array))
+        frozen_set(self, "time", check_scalar(self.time, "fault.time", nonnegative=True))
+        if self.kind == "loss":
+            if self.value is None:
+                raise SJGymValueError("fault.value: a 'loss' fault needs the remaining gain eta >= 0, got None")
+            frozen_set(self, "value", check_scalar(self.value, "fault.value", nonnegative=True))
+        elif self.kind == "stuck" and self.value is not None:
+            frozen_set(self, "value", check_scalar(self.value, "fault.value"))
+        elif self.kind in ("dead", "drift") and self.value is not None:
+            raise SJGymValueError(f"fault.value: a {self.kind!r} fault takes no value, got {self.value!r}")
+        for name in ("theta1_rate", "theta2_rate"):
+            rate = check_scalar(getattr(self, name), f"fault.{name}")
+            if rate != 0 and self.kind != "drift":
+                raise SJGymValueError(f"fault.{name}: only a 'drift' fault drifts, got {rate} for a {self.kind!r} fault")
+            frozen_set(self, name, rate)
+        if self.until is not None:
+            if self.kind != "drift":
+                raise SJGymValueError(f"fault.until: only a 'drift' fault has an end, got {self.until!r}")
+            until = check_scalar(self.until, "fault.until", nonnegative=True)
+            if until < self.time:
+                raise SJGymValueError(f"fault.until: expected >= fault.time = {self.time}, got {until}")
+            frozen_set(self, "until", until)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-friendly form (what suites store); ``Fault(**d)`` rebuilds it."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+
+def make_faults(spec: Any) -> tuple[Fault, ...]:
+    """A tuple of :class:`Fault` from Faults or JSON-friendly dicts (``{"kind": "loss", "array": 2, ...}``)."""
+    if spec is None:
+        return ()
+    if isinstance(spec, (Fault, dict)) or not isinstance(spec, (list, tuple)):
+        raise SJGymTypeError(f"faults: expected a list of Fault or dicts, got {type(spec).__name__}")
+    out = []
+    for i, item in enumerate(spec):
+        if isinstance(item, Fault):
+            out.append(item)
+        elif isinstance(item, dict):
+            try:
+                out.append(Fault(**item))
+            except TypeError as exc:
+                raise SJGymTypeError(f"faults[{i}]: {exc}") from None
+        else:
+            raise SJGymTypeError(f"faults[{i}]: expected a Fault or a dict, got {type(item).__name__}")
+    return tuple(out)
+
+
 # --------------------------------------------------------------------------- truth
 
 
@@ -176,8 +265,11 @@ class Truth:
 
     ``eta`` is the gain uncertainty of Fig. 7; ``eta_after`` (if given) replaces it
     from the first step boundary at or after ``eta_switch_time`` (an actuator turned
-    on/off or its power level changed). ``k3`` are the disturbance amplitudes of Eq. 23
-    (zero: no disturbance).
+    on/off or its power level changed; the same as a ``loss`` :class:`Fault` of every
+    array). ``k3`` are the disturbance amplitudes of Eq. 23 (zero: no disturbance).
+    ``faults`` is the schedule of in-flight events (:class:`Fault`). ``actuator_lag`` (s) are
+    the time constants of a first-order lag between each array's static deflection and
+    the surface (unmodelled dynamics the paper ignores; all zero: no lag).
     """
 
     plant: Plant = field(default_factory=Plant)
@@ -187,8 +279,16 @@ class Truth:
     eta_after: np.ndarray | None = None
     eta_switch_time: float = float("inf")
     k3: np.ndarray = field(default_factory=lambda: np.zeros(N_ARRAYS))
+    faults: tuple[Fault, ...] = ()
+    actuator_lag: np.ndarray = field(default_factory=lambda: np.zeros(N_ARRAYS))
 
     def __post_init__(self) -> None:
+        frozen_set(self, "faults", make_faults(self.faults))
+        tau = self.actuator_lag
+        tau = _six([tau] * N_ARRAYS if np.ndim(tau) == 0 and not isinstance(tau, str) else tau, "actuator_lag", nonnegative=True)
+        if np.any(tau > 0) and not np.all(tau > 0):
+            raise SJGymValueError(f"actuator_lag: expected all zero (no lag) or all > 0 s, got {tau.tolist()}")
+        frozen_set(self, "actuator_lag", tau)
         frozen_set(self, "theta1", _six(self.theta1, "theta1", positive=True))
         frozen_set(self, "theta2", _six(self.theta2, "theta2", positive=True))
         frozen_set(self, "eta", _six(self.eta, "eta", positive=True))
@@ -421,11 +521,25 @@ class Randomization:
 
     def __post_init__(self) -> None:
         for name in ("p1", "p2", "p3", "p4", "k3"):
-            lo, hi = getattr(self, name)
+            rng = getattr(self, name)
+            if isinstance(rng, (str, bytes)) or not hasattr(rng, "__len__") or len(rng) != 2:
+                raise SJGymTypeError(f"randomization.{name}: expected a (low, high) pair of numbers, got {rng!r}")
+            lo = check_scalar(rng[0], f"randomization.{name}[0]")
+            hi = check_scalar(rng[1], f"randomization.{name}[1]")
             if not (0 <= lo <= hi) or (name != "k3" and lo <= 0):
-                raise SJGymValueError(f"randomization.{name}: expected 0 < low <= high, got {(lo, hi)}")
-        if self.jets_per_array < 1:
-            raise SJGymValueError(f"randomization.jets_per_array: expected >= 1, got {self.jets_per_array}")
+                raise SJGymValueError(f"randomization.{name}: expected 0 {'<=' if name == 'k3' else '<'} low <= high, got {(lo, hi)}")
+            frozen_set(self, name, (lo, hi))
+        n = self.jets_per_array
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+            raise SJGymValueError(f"randomization.jets_per_array: expected an int >= 1, got {n!r}")
+        for name in ("x0_halfwidth", "xm0_halfwidth"):
+            frozen_set(self, name, check_scalar(getattr(self, name), f"randomization.{name}", nonnegative=True))
+
+    def theta_lower_bounds(self) -> tuple[float, float]:
+        """The smallest theta1*, theta2* any draw can give (Eqs. 3-4: the mean of jets at their extremes)."""
+        base = BASELINE_JET
+        theta1_min = self.p2[0] * self.p3[0] * base.u_inf**3 / (base.f * base.c * self.p4[1])
+        return float(theta1_min), float(self.p1[0])
 
     def sample(self, rng: np.random.Generator, truth: Truth) -> tuple[Truth, np.ndarray, np.ndarray]:
         """Draw (truth, x0, xm0) for one episode from ``rng``; other truth fields are kept."""

@@ -44,18 +44,99 @@ class Scenario:
     x_max: float = 10.0  # safe envelope |x_i| <= x_max deg/s; beyond it the episode terminates
     duration: float = 100.0  # s; the registered time limit is round(duration / dt) steps
     randomization: Randomization | None = None
+    sensor_noise: np.ndarray = field(default_factory=lambda: np.zeros(N_STATES))  # rate-gyro sigma per axis, deg/s
 
     def __post_init__(self) -> None:
         frozen_set(self, "x0", check_array(self.x0, "x0", (N_STATES,)))
         frozen_set(self, "xm0", check_array(self.xm0, "xm0", (N_STATES,)))
         frozen_set(self, "x_max", check_scalar(self.x_max, "x_max", positive=True))
         frozen_set(self, "duration", check_scalar(self.duration, "duration", positive=True))
+        noise = self.sensor_noise
+        noise = [noise] * N_STATES if np.ndim(noise) == 0 and not isinstance(noise, str) else noise
+        frozen_set(self, "sensor_noise", check_array(noise, "sensor_noise", (N_STATES,), nonnegative=True))
         if not isinstance(self.reference, Reference):
             raise SJGymTypeError(f"reference: expected a Reference, got {type(self.reference).__name__}")
+        if self.randomization is not None and not isinstance(self.randomization, Randomization):
+            raise SJGymTypeError(f"randomization: expected a Randomization, a dict or None, got {type(self.randomization).__name__}")
         validate_truth_against_prior(self.truth, self.prior)
         for name, val in (("x0", self.x0), ("xm0", self.xm0)):
             if np.any(np.abs(val) > self.x_max):
                 raise SJGymValueError(f"{name}: expected |{name}| <= x_max = {self.x_max}, got {val.tolist()}")
+        self._validate_randomization()
+        self._validate_drift()
+
+    def _validate_randomization(self) -> None:
+        """Every draw must keep the prior valid (theta^a <= theta*) and start inside the envelope."""
+        rz = self.randomization
+        if rz is None:
+            return
+        t1_min, t2_min = rz.theta_lower_bounds()
+        for name, low in (("theta1", t1_min), ("theta2", t2_min)):
+            lower = getattr(self.prior, f"{name}_lower")
+            if np.any(lower > low):
+                raise SJGymValueError(
+                    f"randomization: expected every draw of {name}* >= {name}_lower {lower.tolist()}, "
+                    f"but the ranges allow {name}* = {low:.4g}"
+                )
+        for name in ("x0_halfwidth", "xm0_halfwidth"):
+            if getattr(rz, name) > self.x_max:
+                raise SJGymValueError(f"randomization.{name}: expected <= x_max = {self.x_max}, got {getattr(rz, name)}")
+
+    def _validate_drift(self) -> None:
+        """A drifting theta* must stay positive and above the prior's lower bound over the episode."""
+        from sj_gym.dynamics import drift_factors, fault_schedule
+
+        sched = fault_schedule(self.truth, self.duration)
+        if not sched.has_drift:
+            return
+        times = np.concatenate([[0.0, self.duration], sched.drift_t0, sched.drift_t1])
+        low = drift_factors(times, sched).min(axis=0)  # factors are piecewise linear in t: extremes at breakpoints
+        t_min = self.randomization.theta_lower_bounds() if self.randomization is not None else None
+        for q, name in enumerate(("theta1", "theta2")):
+            base = getattr(self.truth, name) if t_min is None else np.full(6, t_min[q])
+            lower = getattr(self.prior, f"{name}_lower")
+            if np.any(low[q] <= 0) or np.any(base * low[q] < lower):
+                raise SJGymValueError(
+                    f"faults: a drift takes {name}* to {(base * low[q]).round(4).tolist()}, expected > 0 and >= "
+                    f"{name}_lower {lower.tolist()} over the episode"
+                )
+
+    def public(self) -> ScenarioInfo:
+        """What may be shown to anyone (controllers included): everything but the truth."""
+        return ScenarioInfo(
+            name=self.name,
+            prior=self.prior,
+            reference=self.reference,
+            x0=self.x0,
+            xm0=self.xm0,
+            x_max=self.x_max,
+            duration=self.duration,
+            randomization=self.randomization,
+            sensor_noise=self.sensor_noise,
+        )
+
+    @property
+    def dt(self) -> float:
+        return self.prior.dt
+
+    @property
+    def max_episode_steps(self) -> int:
+        return max(1, round(self.duration / self.dt))
+
+
+@dataclass(frozen=True, eq=False)
+class ScenarioInfo:
+    """The public part of a :class:`Scenario` (``env.unwrapped.scenario``): no truth, no faults, no lag."""
+
+    name: str
+    prior: Prior
+    reference: Reference
+    x0: np.ndarray
+    xm0: np.ndarray
+    x_max: float
+    duration: float
+    randomization: Randomization | None
+    sensor_noise: np.ndarray
 
     @property
     def dt(self) -> float:
@@ -93,8 +174,8 @@ SCENARIOS = {
 }
 
 _PRIOR_KEYS = {f.name for f in dataclasses.fields(Prior)} - {"plant", "design"}
-_TRUTH_KEYS = {"theta1", "theta2", "eta", "eta_after", "eta_switch_time", "k3"}
-_SCENARIO_KEYS = {"reference", "x0", "xm0", "x_max", "duration", "randomization"}
+_TRUTH_KEYS = {"theta1", "theta2", "eta", "eta_after", "eta_switch_time", "k3", "faults", "actuator_lag"}
+_SCENARIO_KEYS = {"reference", "x0", "xm0", "x_max", "duration", "randomization", "sensor_noise"}
 _SPECIAL_KEYS = {"disturbance", "A", "B", "true_A", "true_B"}
 OVERRIDE_KEYS = frozenset(_PRIOR_KEYS | _TRUTH_KEYS | _SCENARIO_KEYS | _SPECIAL_KEYS)
 
@@ -112,7 +193,9 @@ def with_overrides(scenario: str | Scenario, **kwargs: Any) -> Scenario:
 
     Keys: any :class:`Prior` field (``dt``, ``v_min``, ``v_max``, ``gamma1``, ...),
     truth fields (``theta1``, ``theta2``, ``eta``, ``eta_after``, ``eta_switch_time``,
-    ``k3``), ``reference`` (name, dict or Reference), ``x0``, ``xm0``, ``x_max``,
+    ``k3``), realism options (``faults``: a list of :class:`~sj_gym.model.Fault` or dicts;
+    ``actuator_lag``: lag time constant(s) in s; ``sensor_noise``: rate-gyro sigma(s) in
+    deg/s), ``reference`` (name, dict or Reference), ``x0``, ``xm0``, ``x_max``,
     ``duration``, ``randomization`` (dict of :class:`Randomization` fields, or None),
     ``disturbance`` (bool: Table 3 amplitudes and a prior that models them, or none),
     ``A``/``B`` (nominal and true plant, design recomputed) and ``true_A``/``true_B``

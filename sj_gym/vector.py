@@ -19,7 +19,7 @@ from gymnasium.vector.utils import batch_space
 from sj_gym import dynamics
 from sj_gym._validation import SJGymValueError
 from sj_gym.env import SJGymStateError, check_action, observation_bounds, parse_reset_options
-from sj_gym.model import N_ARRAYS, Truth, jet_deflection
+from sj_gym.model import N_ARRAYS, Truth
 from sj_gym.scenarios import Scenario, with_overrides
 
 
@@ -55,14 +55,23 @@ class SyntheticJetVectorEnv(VectorEnv):
             raise SJGymValueError(f"autoreset_mode: expected NEXT_STEP or SAME_STEP, got {mode}")
         self.metadata = {**self.metadata, "autoreset_mode": mode}
         sc = with_overrides(scenario, **overrides)
-        self.scenario = sc
+        self._scenario = sc
+        self.scenario = sc.public()  # the truth stays private: reveal_truth(i)
         self.prior = sc.prior
         self.num_envs = num_envs
         self.max_episode_steps = sc.max_episode_steps if max_episode_steps is None else int(max_episode_steps)
         self.render_mode = None
         self._disc = dynamics.discretize(
-            sc.truth.plant, sc.prior.reference_model, sc.prior.Bk2, sc.reference, sc.prior.omega, sc.dt
+            sc.truth.plant,
+            sc.prior.reference_model,
+            sc.prior.Bk2,
+            sc.reference,
+            sc.prior.omega,
+            sc.dt,
+            lag_tau=sc.truth.actuator_lag,
         )
+        self._faults = dynamics.fault_schedule(sc.truth, sc.duration)
+        self._noise = sc.sensor_noise if np.any(sc.sensor_noise > 0) else None
         self._obs_map = dynamics.observation_map(self._disc)
         self._obs_low, self._obs_high = observation_bounds(sc)
         self._action_map = sc.prior.action_map
@@ -78,8 +87,8 @@ class SyntheticJetVectorEnv(VectorEnv):
         n = num_envs
         self._rngs = [seeding.np_random()[0] for _ in range(n)]
         self._theta1, self._theta2 = np.empty((n, N_ARRAYS)), np.empty((n, N_ARRAYS))
-        self._eta, self._eta_after, self._t_switch = np.empty((n, N_ARRAYS)), np.empty((n, N_ARRAYS)), np.empty(n)
-        self._k3 = np.empty((n, N_ARRAYS))
+        self._eta, self._k3 = np.empty((n, N_ARRAYS)), np.empty((n, N_ARRAYS))
+        self._u_prev = np.zeros((n, N_ARRAYS))
         self._w: np.ndarray | None = None
         self._k = np.zeros(n, dtype=np.int64)
         self._steps = np.zeros(n, dtype=np.int64)
@@ -99,13 +108,11 @@ class SyntheticJetVectorEnv(VectorEnv):
         import dataclasses
 
         return dataclasses.replace(
-            self.scenario.truth,
-            theta1=self._theta1[index],
-            theta2=self._theta2[index],
-            eta=self._eta[index],
-            eta_after=self._eta_after[index],
-            eta_switch_time=float(self._t_switch[index]),
-            k3=self._k3[index],
+            self._scenario.truth,
+            theta1=self._theta1[index].copy(),
+            theta2=self._theta2[index].copy(),
+            eta=self._eta[index].copy(),
+            k3=self._k3[index].copy(),
         )
 
     # ------------------------------------------------------------------ resets
@@ -118,7 +125,7 @@ class SyntheticJetVectorEnv(VectorEnv):
             if len(seeds) != self.num_envs:
                 raise SJGymValueError(f"seed: expected an int or {self.num_envs} seeds, got {len(seeds)}")
             self._rngs = [seeding.np_random(s)[0] for s in seeds]
-        self._w = np.empty((self.num_envs, dynamics.N_AUG))
+        self._w = np.empty((self.num_envs, self._disc.n_state))
         self._last_obs = np.empty((self.num_envs, dynamics.OBS_DIM))
         obs = self.reset_rows(np.ones(self.num_envs, dtype=bool), options)
         self._prev_done[:] = False
@@ -133,7 +140,7 @@ class SyntheticJetVectorEnv(VectorEnv):
         """
         if self._w is None:
             raise SJGymStateError("reset_rows() called before reset(): call env.reset() first")
-        sc = self.scenario
+        sc = self._scenario
         rows = np.flatnonzero(mask)
         opts = dict(options or {})
         t0_rows = opts.pop("t0") if np.ndim(opts.get("t0", 0.0)) == 1 else None  # one start time per sub-env
@@ -149,27 +156,31 @@ class SyntheticJetVectorEnv(VectorEnv):
             for i in rows:
                 self._k[i] = parse_reset_options({"t0": t0_rows[i]}, sc.x0, sc.xm0, sc.dt)[2]
         self._steps[rows] = 0
+        self._u_prev[rows] = 0.0
         self._k_bound = int(self._k.max())  # an upper bound on every row's step index, kept without reductions
         self._disturbed = bool(np.any(self._k3 != 0))
-        self._switching = bool(np.any(np.isfinite(self._t_switch)))
         obs = dynamics.initial_observation(self._w[mask], self._k[mask] * sc.dt, self._disc, sc.reference.amplitude)
+        if self._noise is not None:
+            obs = dynamics.add_sensor_noise(obs, self._draw_noise(rows))
         obs = dynamics.clip_observation(obs, self._obs_low, self._obs_high)
         self._last_obs[mask] = obs  # what a row not stepped by advance(active=...) keeps showing
         return obs
 
     def _set_rows(self, rows: np.ndarray, truth: Truth, w0: np.ndarray, k0: int) -> None:
         self._theta1[rows], self._theta2[rows], self._eta[rows] = truth.theta1, truth.theta2, truth.eta
-        self._eta_after[rows] = truth.eta if truth.eta_after is None else truth.eta_after
-        self._t_switch[rows] = truth.eta_switch_time
         self._k3[rows] = truth.k3
-        self._w[rows] = w0
+        self._w[rows] = np.concatenate([w0, np.zeros(self._disc.n_hidden)])  # lagged surfaces start at 0 deg
         self._k[rows] = k0
+
+    def _draw_noise(self, rows: np.ndarray) -> np.ndarray:
+        """Rate-gyro noise for ``rows``, each from its own generator (as the single env draws it)."""
+        return self._noise * np.stack([self._rngs[i].standard_normal(3) for i in rows])
 
     def _ensure_table(self, k_needed: int) -> None:
         """Extend the shared tables when an episode runs past them (no time limit, or a late t0)."""
         if k_needed >= len(self._T):
             n = max(2 * len(self._T), k_needed + 1)
-            T, Ud = dynamics.exogenous_tables(len(self._T), n, self._disc, self.scenario.reference.amplitude)
+            T, Ud = dynamics.exogenous_tables(len(self._T), n, self._disc, self._scenario.reference.amplitude)
             self._T, self._Ud = np.concatenate([self._T, T]), np.concatenate([self._Ud, Ud])
 
     # ------------------------------------------------------------------ stepping
@@ -188,21 +199,27 @@ class SyntheticJetVectorEnv(VectorEnv):
         dt, k = self.scenario.dt, self._k
         self._ensure_table(self._k_bound)
         v = self._action_map.to_voltage(a)
-        eta = dynamics.gain(k * dt, self._eta, self._eta_after, self._t_switch) if self._switching else self._eta
-        u = jet_deflection(v, self._theta1, self._theta2, eta)
+        u = dynamics.jet_output(v, k * dt, self._theta1, self._theta2, self._eta, self._faults, self._u_prev)
         T = np.take(self._T, k, axis=0)
         exo = dynamics.exogenous_rows(T, np.take(self._Ud, k, axis=0), self._k3, self._dist_map) if self._disturbed else T
-        obs = dynamics.advance_observe(self._w, u, exo, self._obs_map)
-        w = obs[:, : dynamics.N_AUG]
-        e = obs[:, dynamics.OBS_DIM - dynamics.N_STATES :]  # x - x_m, from the same matmul
+        out = dynamics.advance_observe(self._w, u, exo, self._obs_map)
+        w = dynamics.next_state(out)
+        obs = out[:, : dynamics.OBS_DIM]
+        e = obs[:, dynamics.OBS_DIM - dynamics.N_STATES :]  # the true x - x_m, from the same matmul
         reward = -dt * (e[:, 0] ** 2 + e[:, 1] ** 2 + e[:, 2] ** 2)
         x_max = self.scenario.x_max
-        inside_all = np.abs(w).max() <= x_max  # the common case: no env left the envelope, no clipping
+        inside_all = np.abs(obs[:, : dynamics.N_AUG]).max() <= x_max  # the common case: no env left the envelope
         terminated = np.zeros(self.num_envs, dtype=bool) if inside_all else dynamics.diverged(w, x_max)
+        if self._noise is not None:
+            rows = np.arange(self.num_envs) if active is None else np.flatnonzero(active)
+            noise = np.zeros((self.num_envs, dynamics.N_STATES))
+            noise[rows] = self._draw_noise(rows)
+            obs = dynamics.add_sensor_noise(obs, noise)
         if active is None:
-            self._w, self._k, self._steps = w, k + 1, self._steps + 1
+            self._w, self._k, self._steps, self._u_prev = w, k + 1, self._steps + 1, u
         else:
             self._w = np.where(active[:, None], w, self._w)
+            self._u_prev = np.where(active[:, None], u, self._u_prev)
             self._k = k + active
             self._steps = self._steps + active
             obs = np.where(active[:, None], obs, self._last_obs)
@@ -212,23 +229,24 @@ class SyntheticJetVectorEnv(VectorEnv):
         truncated = (self._steps >= self.max_episode_steps) & ~terminated
         if active is not None:
             truncated &= active
-        if not inside_all:
+        if not inside_all or self._noise is not None:
             obs = dynamics.clip_observation(obs, self._obs_low, self._obs_high)
         self._last_obs = obs
         info = {"e": e.copy(), "u": u, "v": v, "t": self._k * dt, "action_clipped": clipped}
+        if self._disc.n_hidden:
+            info["deflection"] = w[:, dynamics.N_AUG :].copy()
         return obs, reward, terminated, truncated, info
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         prev_done = self._prev_done
-        obs, reward, terminated, truncated, info = self.advance(actions)
+        next_step = self.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
+        if next_step and prev_done.any():  # rows that ended last step are reset, not stepped
+            obs, reward, terminated, truncated, info = self.advance(actions, active=~prev_done)
+            obs[prev_done] = self.reset_rows(prev_done)
+        else:
+            obs, reward, terminated, truncated, info = self.advance(actions)
         done = terminated | truncated
-        if self.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP:
-            if prev_done.any():
-                obs[prev_done] = self.reset_rows(prev_done)
-                reward[prev_done] = 0.0
-                terminated[prev_done] = False
-                truncated[prev_done] = False
-                done = terminated | truncated
+        if next_step:
             self._prev_done = done
         elif done.any():
             info["final_obs"] = obs.astype(np.float32)
