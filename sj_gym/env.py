@@ -11,7 +11,7 @@ from gymnasium import spaces
 
 from sj_gym import dynamics
 from sj_gym._validation import SJGymTypeError, SJGymValueError, check_array, check_scalar
-from sj_gym.model import N_ARRAYS, N_STATES, Prior, Truth, jet_deflection
+from sj_gym.model import N_ARRAYS, N_STATES, Prior, Truth
 from sj_gym.scenarios import Scenario, with_overrides
 
 EXO_CHUNK = 256  # steps of r(t), d(t) and their forcing computed per vectorized call

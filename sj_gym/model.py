@@ -527,7 +527,9 @@ class Randomization:
             lo = check_scalar(rng[0], f"randomization.{name}[0]")
             hi = check_scalar(rng[1], f"randomization.{name}[1]")
             if not (0 <= lo <= hi) or (name != "k3" and lo <= 0):
-                raise SJGymValueError(f"randomization.{name}: expected 0 {'<=' if name == 'k3' else '<'} low <= high, got {(lo, hi)}")
+                raise SJGymValueError(
+                    f"randomization.{name}: expected 0 {'<=' if name == 'k3' else '<'} low <= high, got {(lo, hi)}"
+                )
             frozen_set(self, name, (lo, hi))
         n = self.jets_per_array
         if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:

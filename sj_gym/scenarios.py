@@ -57,7 +57,9 @@ class Scenario:
         if not isinstance(self.reference, Reference):
             raise SJGymTypeError(f"reference: expected a Reference, got {type(self.reference).__name__}")
         if self.randomization is not None and not isinstance(self.randomization, Randomization):
-            raise SJGymTypeError(f"randomization: expected a Randomization, a dict or None, got {type(self.randomization).__name__}")
+            raise SJGymTypeError(
+                f"randomization: expected a Randomization, a dict or None, got {type(self.randomization).__name__}"
+            )
         validate_truth_against_prior(self.truth, self.prior)
         for name, val in (("x0", self.x0), ("xm0", self.xm0)):
             if np.any(np.abs(val) > self.x_max):
