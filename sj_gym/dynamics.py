@@ -261,10 +261,10 @@ class FaultSchedule:
 
 def fault_schedule(truth: Truth, duration: float) -> FaultSchedule:
     """Compile ``truth.faults`` and its ``eta_after``/``eta_switch_time`` switch (drifts end at ``duration`` unless told)."""
-    events = [f for f in truth.faults if f.kind in ("loss", "dead")]
-    gain = [(f.time, f.array, 0.0 if f.kind == "dead" else f.value) for f in events]
-    if truth.eta_after is not None and np.isfinite(truth.eta_switch_time):
+    gain: list[tuple[float, int, float]] = []
+    if truth.eta_after is not None and np.isfinite(truth.eta_switch_time):  # first: faults at the same time override it
         gain += [(truth.eta_switch_time, i, float(truth.eta_after[i])) for i in range(N_ARRAYS)]
+    gain += [(f.time, f.array, 0.0 if f.kind == "dead" else f.value) for f in truth.faults if f.kind in ("loss", "dead")]
     times = sorted({t for t, _, _ in gain})
     gain_set = np.zeros((len(times) + 1, N_ARRAYS), dtype=bool)
     gain_value = np.zeros((len(times) + 1, N_ARRAYS))

@@ -174,7 +174,7 @@ class SyntheticJetVectorEnv(VectorEnv):
 
     def _draw_noise(self, rows: np.ndarray) -> np.ndarray:
         """Rate-gyro noise for ``rows``, each from its own generator (as the single env draws it)."""
-        return self._noise * np.stack([self._rngs[i].standard_normal(3) for i in rows])
+        return self._noise * np.array([self._rngs[i].standard_normal(3) for i in rows]).reshape(len(rows), 3)
 
     def _ensure_table(self, k_needed: int) -> None:
         """Extend the shared tables when an episode runs past them (no time limit, or a late t0)."""
