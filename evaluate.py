@@ -43,6 +43,12 @@ class EvalConfig:
         "mismatch (ISE vs jet-parameter mismatch on SyntheticJetRandomized-v0), all, or none",
     )
     sweep_scales: str = arg("0,0.5,1,2,4", "disturbance sweep: multiples of Table 3's k3*")
+    suite: str = arg(
+        "none",
+        "benchmark instead of the plain evaluation: 'all' or comma-separated frozen suites (paper, paper-disturbed, "
+        "unknown-jets, jet-damage, array-failure, noisy-sensors, lagged-actuators); writes a leaderboard paired against "
+        "adaptive-inverse (which must be among --controllers). --env-id, --episodes, --seed and --env-kwargs are the suites' own then",
+    )
 
 
 def parse_env_kwargs(text: str) -> dict[str, Any]:
@@ -210,9 +216,73 @@ def run_sweeps(cfg: EvalConfig) -> None:
     atomic_write_json(out / "config.json", dataclasses.asdict(cfg))
 
 
+def ensure_writable(out: Path) -> None:
+    """Fail before any work if ``out`` cannot be created or written."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".write-test"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise CLIError(f"--out: cannot write to {out} ({exc.strerror or exc})") from None
+
+
+def run_benchmark(cfg: EvalConfig, verbose: bool = True) -> dict[str, Any]:
+    """Every controller on the frozen suites; writes metrics.json, leaderboard.{json,md}, figures; returns the board."""
+    import time
+
+    from agents.benchmark import parse_controllers, run_suite
+    from agents.report import figures, finite_board, leaderboard, markdown
+    from agents.statistics import BASELINE
+    from sj_gym.suites import load_suite, suite_names
+
+    names = suite_names(cfg.suite)
+    specs = parse_controllers(cfg.controllers)
+    if BASELINE not in [s.label for s in specs]:
+        raise CLIError(f"--controllers: the leaderboard is paired against {BASELINE!r}; include it")
+    suites = [load_suite(n) for n in names]
+    out = Path(cfg.out)
+    ensure_writable(out)
+    from agents import make_controller
+
+    probe_env = suites[0].episodes[0].make_env()
+    for spec in specs:  # fail before running anything: every policy loads
+        for name in spec.runs:
+            make_controller(name, probe_env)
+    start = time.perf_counter()
+    results = []
+    for suite in suites:
+        if verbose:
+            print(f"{suite.id}: {len(suite.episodes)} episodes x {sum(s.n_runs for s in specs)} controller runs", flush=True)
+        results.append(run_suite(suite, specs, verbose=verbose))
+    board = leaderboard(results, specs)
+    board["wall_s"] = time.perf_counter() - start
+    board["command"] = "python evaluate.py " + " ".join(
+        f"--{k.replace('_', '-')} {v}" for k, v in (("suite", cfg.suite), ("controllers", cfg.controllers), ("out", cfg.out))
+    )
+    records = [r for res in results for r in res.records]
+    atomic_write_json(out / "config.json", dataclasses.asdict(cfg))
+    atomic_write_json(out / "metrics.json", records)
+    atomic_write_json(out / "leaderboard.json", finite_board(board))
+    text = markdown(board)
+    from agents.cli import atomic_write_text
+
+    atomic_write_text(out / "leaderboard.md", text)
+    if cfg.figures:
+        figures(board, results, specs, out / "figures")
+    if verbose:
+        print(text)
+        print(f"wall time {board['wall_s']:.0f} s; written to {out}")
+    return board
+
+
 def main(argv: list[str] | None = None) -> None:
     cfg = parse_config(EvalConfig, argv)
-    if cfg.sweep != "none":
+    if cfg.suite != "none" and cfg.sweep != "none":
+        raise CLIError("--suite and --sweep: expected one of them, got both")
+    if cfg.suite != "none":
+        run_benchmark(cfg)
+    elif cfg.sweep != "none":
         run_sweeps(cfg)
     else:
         evaluate(cfg)

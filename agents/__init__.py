@@ -39,7 +39,7 @@ def make_controller(name: str, env: Any) -> Controller:
     if name in PRIOR_CONTROLLERS:
         return PRIOR_CONTROLLERS[name](base.prior)
     if name in ORACLE_CONTROLLERS:
-        return ORACLE_CONTROLLERS[name](base.prior, truth=base.reveal_truth)
+        return ORACLE_CONTROLLERS[name](base.prior, truth=base.reveal_truth, duration=base.scenario.duration)
     if name.startswith("ppo:"):
         from agents.ppo import PPOController
 

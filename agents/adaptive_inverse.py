@@ -176,32 +176,43 @@ class BaselineInverseController(AdaptiveInverseController):
 
 
 class PerfectInverseController(InverseController):
-    """ORACLE: the exact inverse of the true jets, gains and disturbances, handed the truth explicitly.
+    """ORACLE: the exact inverse of the true jets, gains, drifts and disturbances, handed the truth explicitly.
 
     An upper bound on what inverse compensation can do, not a realizable controller.
     ``truth`` is a :class:`sj_gym.Truth` or a callable returning the current episode's
-    (e.g. ``env.unwrapped.reveal_truth``), read at each ``reset``.
+    (e.g. ``env.unwrapped.reveal_truth``), read at each ``reset``; ``duration`` is the
+    episode length (where a drift without an end stops). It knows the fault schedule's
+    gains and drifts, but no inverse can move a stuck array or undo a lag.
     """
 
     name = "perfect-inverse"
 
-    def __init__(self, prior: Prior, truth: Truth | Callable[[], Truth]) -> None:
+    def __init__(self, prior: Prior, truth: Truth | Callable[[], Truth], duration: float = 100.0) -> None:
         super().__init__(prior)
         self._truth_source = truth
+        self._duration = duration
         self.reset()
 
     def reset(self, seed: int | None = None) -> None:
+        from sj_gym.dynamics import fault_schedule
+
         super().reset(seed)
         src = self._truth_source
         self.truth = src() if callable(src) else src
+        self._faults = fault_schedule(self.truth, self._duration)
         self._k = 0
 
     def act(self, obs: np.ndarray) -> np.ndarray:
+        from sj_gym.dynamics import drift_factors, effective_gain
+
         obs = np.asarray(obs, dtype=np.float64)
-        tr = self.truth
-        after = tr.eta_after is not None and self._k * self._dt >= tr.eta_switch_time
-        eta = tr.eta_after if after else tr.eta
+        tr, t = self.truth, self._k * self._dt
         self._k += 1
+        eta = effective_gain(t, tr.eta, self._faults)
+        theta1, theta2 = tr.theta1, tr.theta2
+        if self._faults.has_drift:
+            f = drift_factors(t, self._faults)
+            theta1, theta2 = theta1 * f[0], theta2 * f[1]
         ud = self.desired_control(obs[X], float(obs[R]), obs[D], tr.k3)
-        # u = eta (theta2* - theta1* / v) = u_d  <=>  v = eta theta1* / (eta theta2* - u_d)
-        return self.to_action(self.inverse(ud, eta * tr.theta1, eta * tr.theta2))
+        # u = eta (theta2* - theta1* / v) = u_d  <=>  v = eta theta1* / (eta theta2* - u_d); a dead array (eta = 0) gets v_max
+        return self.to_action(self.inverse(ud, eta * theta1, eta * theta2))

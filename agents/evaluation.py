@@ -34,6 +34,7 @@ class EpisodeRecord:
     truth: Any = None
     dt: float = 0.01
     wall_s: float = 0.0
+    v_bounds: tuple[float, float] = (1.0, 10.0)  # the env's (v_min, v_max)
 
 
 def run_episode(env: Any, controller: Controller, seed: int, record_estimates: bool = True) -> EpisodeRecord:
@@ -78,17 +79,47 @@ def run_episode(env: Any, controller: Controller, seed: int, record_estimates: b
         truth=base.reveal_truth(),
         dt=base.scenario.dt,
         wall_s=wall,
+        v_bounds=(base.prior.v_min, base.prior.v_max),
     )
 
 
+RECOVERY_BAND = 0.05  # deg/s: after a fault, recovered once every |e_i| stays within this band
+TRANSIENT_S = 10.0  # s: the initial transient, and the steady-state window at the end
+
+
 def _rms(e: np.ndarray) -> list[float]:
-    return np.sqrt(np.mean(e**2, axis=0)).tolist() if len(e) else [float("nan")] * 3
+    return np.sqrt(np.mean(e**2, axis=0)).tolist() if len(e) else [0.0] * 3
 
 
-def episode_metrics(rec: EpisodeRecord, controller: Controller, env_id: str, seed: int, episode: int) -> dict[str, Any]:
-    """The metrics.json record of one episode (schema in the README)."""
+def _smoothness(y: np.ndarray, dt: float) -> float:
+    """Mean |dy/dt| over steps and arrays (finite differences of the held values)."""
+    return float(np.abs(np.diff(y, axis=0)).mean() / dt) if len(y) > 1 else 0.0
+
+
+def recovery_time(t: np.ndarray, e: np.ndarray, fault_time: float, band: float = RECOVERY_BAND) -> float | None:
+    """Seconds from ``fault_time`` until every |e_i| is within ``band`` and stays there; None if it never settles.
+
+    0 when the error never leaves the band after the fault.
+    """
+    after = t > fault_time
+    outside = np.flatnonzero(after & (np.abs(e).max(axis=1) > band))
+    if len(outside) == 0:
+        return 0.0
+    last = outside[-1]
+    if last == len(t) - 1:
+        return None
+    return float(t[last] - fault_time)
+
+
+def episode_metrics(
+    rec: EpisodeRecord, controller: Controller, env_id: str, seed: int, episode: int, fault_time: float | None = None
+) -> dict[str, Any]:
+    """The metrics.json record of one episode (schema in the README). Every number is finite."""
     dt = rec.dt
-    n_last = min(len(rec.e), max(1, round(10.0 / dt)))
+    n_tr = min(len(rec.e), max(1, round(TRANSIENT_S / dt)))
+    sq = (rec.e**2).sum(axis=1)
+    lo, hi = rec.v_bounds
+    at_bound = (np.abs(rec.v - lo) <= 1e-9 * lo) | (np.abs(rec.v - hi) <= 1e-9 * hi)
     out: dict[str, Any] = {
         "controller": controller.name,
         "env_id": env_id,
@@ -98,17 +129,42 @@ def episode_metrics(rec: EpisodeRecord, controller: Controller, env_id: str, see
         "duration_s": float(rec.t[-1]) if len(rec.t) else 0.0,
         "terminated": rec.terminated,
         "return": float(rec.rewards.sum()),
-        "ise": float((rec.e**2).sum() * dt),
+        "ise": float(sq.sum() * dt),
+        "ise_transient": float(sq[:n_tr].sum() * dt),
+        "ise_rest": float(sq[n_tr:].sum() * dt),
         "rms_error": dict(zip(AXES, _rms(rec.e), strict=True)),
-        "rms_error_last_10s": dict(zip(AXES, _rms(rec.e[-n_last:]), strict=True)),
-        "max_abs_error": float(np.abs(rec.e).max()) if len(rec.e) else float("nan"),
+        "rms_error_last_10s": dict(zip(AXES, _rms(rec.e[-n_tr:]), strict=True)),
+        "rms_norm_last_10s": float(np.sqrt(sq[-n_tr:].mean())) if len(sq) else 0.0,
+        "max_abs_error": float(np.abs(rec.e).max()) if len(rec.e) else 0.0,
         "control_effort": float((rec.u**2).sum() * dt),
+        "smoothness_u": _smoothness(rec.u, dt),
+        "smoothness_v": _smoothness(rec.v, dt),
+        "saturated_steps": int(at_bound.sum()),
         "clipped_fraction": float(rec.clipped.mean()) if len(rec.clipped) else 0.0,
         "wall_s": rec.wall_s,
     }
+    if fault_time is not None:
+        rt = recovery_time(rec.t, rec.e, fault_time)
+        out["fault_time_s"] = float(fault_time)
+        out["recovery_time_s"] = rt  # None (null): not back within the band by the episode's end
+        out["recovered"] = rt is not None
+        out["ise_after_fault"] = float(sq[rec.t > fault_time].sum() * dt)
     out.update({k: int(v) for k, v in controller.diagnostics().items()})
     out["final_estimates"] = {k: v[-1].tolist() for k, v in rec.estimates.items()}
+    check_finite(out)
     return out
+
+
+def check_finite(record: Any, path: str = "metrics") -> None:
+    """Raise if any number in a (nested) metrics record is NaN or infinite: such a file is never written."""
+    if isinstance(record, dict):
+        for k, v in record.items():
+            check_finite(v, f"{path}.{k}")
+    elif isinstance(record, (list, tuple)):
+        for i, v in enumerate(record):
+            check_finite(v, f"{path}[{i}]")
+    elif isinstance(record, float) and not np.isfinite(record):
+        raise ValueError(f"{path}: expected a finite number, got {record}")
 
 
 def bootstrap_summary(values: np.ndarray, seed: int = 0) -> dict[str, float]:

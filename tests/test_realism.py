@@ -118,7 +118,9 @@ def test_batched_env_equals_single_envs_with_every_realism_option() -> None:
     """Randomized jets, noise, lag and every fault, with next-step autoreset: batch == single envs, row by row."""
     kw = {"sensor_noise": [0.03, 0.02, 0.01], "actuator_lag": 0.05, "faults": EVERY_FAULT}
     N, T = 3, 150
-    venv = gym.make_vec("sj_gym/SyntheticJetRandomized-v0", num_envs=N, vectorization_mode="vector_entry_point", max_episode_steps=T, **kw)
+    venv = gym.make_vec(
+        "sj_gym/SyntheticJetRandomized-v0", num_envs=N, vectorization_mode="vector_entry_point", max_episode_steps=T, **kw
+    )
     envs = [gym.make("sj_gym/SyntheticJetRandomized-v0", max_episode_steps=T, **kw) for _ in range(N)]
     ov, _ = venv.reset(seed=5)
     np.testing.assert_array_equal(ov, np.array([e.reset(seed=5 + i)[0] for i, e in enumerate(envs)]))
@@ -147,7 +149,11 @@ def test_batched_env_equals_single_envs_with_every_realism_option() -> None:
     ("kwargs", "exc", "match"),
     [
         ({"faults": [{"kind": "melt", "array": 0, "time": 1.0}]}, ValueError, "fault.kind: expected one of"),
-        ({"faults": [{"kind": "loss", "array": 6, "time": 1.0, "value": 0.5}]}, ValueError, r"fault.array: expected an int in \[0, 5\]"),
+        (
+            {"faults": [{"kind": "loss", "array": 6, "time": 1.0, "value": 0.5}]},
+            ValueError,
+            r"fault.array: expected an int in \[0, 5\]",
+        ),
         ({"faults": [{"kind": "loss", "array": 0, "time": 1.0}]}, ValueError, "needs the remaining gain"),
         ({"faults": [{"kind": "dead", "array": 0, "time": -1.0}]}, ValueError, "fault.time: expected >= 0"),
         ({"faults": [{"kind": "dead", "array": 0, "time": 1.0, "rate": 2}]}, TypeError, "faults\\[0\\]"),

@@ -1,0 +1,238 @@
+"""The benchmark report: leaderboard (markdown + JSON), performance profiles, ISE-effort Pareto plots, a fault response.
+
+Every number comes from the per-episode records of :mod:`agents.benchmark` through
+:mod:`agents.statistics` (rliable); nothing is typed in.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agents.benchmark import ControllerSpec, SuiteResult
+from agents.statistics import BASELINE, finite, iqm_ci, paired_ratio, probability_of_improvement, score_matrix
+
+RATIO_METRICS = {
+    "ise": "ISE",
+    "ise_transient": "transient ISE (first 10 s)",
+    "rms_norm_last_10s": "steady-state RMS ||e|| (last 10 s)",
+    "control_effort": "control effort",
+    "smoothness_u": "smoothness (mean |du/dt|)",
+}
+
+
+def _fmt(x: float | None, digits: int = 3) -> str:
+    return "–" if x is None else f"{x:.{digits}g}"
+
+
+def _ci(cell: dict[str, float]) -> str:
+    return f"{_fmt(cell['iqm'])} [{_fmt(cell['ci_low'])}, {_fmt(cell['ci_high'])}]"
+
+
+def pareto_front(points: dict[str, tuple[float, float]]) -> list[str]:
+    """Labels not dominated in (ISE, effort), both lower-is-better."""
+    front = []
+    for a, (ia, ea) in points.items():
+        dominated = any((ib <= ia and eb <= ea) and (ib < ia or eb < ea) for b, (ib, eb) in points.items() if b != a)
+        if not dominated:
+            front.append(a)
+    return front
+
+
+def leaderboard(results: list[SuiteResult], specs: list[ControllerSpec]) -> dict[str, Any]:
+    """Per (controller, suite): IQM [CI] of each paired ratio to the adaptive inverse, absolute IQMs, P(improvement)."""
+    labels = [s.label for s in specs]
+    if BASELINE not in labels:
+        raise ValueError(f"--controllers: the leaderboard is paired against {BASELINE!r}; include it")
+    cells: dict[str, dict[str, Any]] = {lab: {} for lab in labels}
+    fronts: dict[str, list[str]] = {}
+    for res in results:
+        recs, sid = res.records, res.suite.id
+        base_ise = score_matrix(recs, BASELINE, "ise")
+        points = {}
+        for spec in specs:
+            lab = spec.label
+            ise = score_matrix(recs, lab, "ise")
+            cell: dict[str, Any] = {
+                "n_runs": int(ise.shape[0]),
+                "n_episodes": int(ise.shape[1]),
+                "ise": iqm_ci(ise),
+                "effort": float(np.median(score_matrix(recs, lab, "control_effort"))),
+                "terminated": int(sum(r["terminated"] for r in recs if r["controller"] == lab)),
+                "p_better_ise": probability_of_improvement(ise, base_ise),
+            }
+            for metric in RATIO_METRICS:
+                cell[f"{metric}_ratio"] = iqm_ci(paired_ratio(recs, lab, metric))
+            faulty = [r for r in recs if r["controller"] == lab and "fault_time_s" in r]
+            if faulty:
+                times = [r["recovery_time_s"] for r in faulty if r["recovery_time_s"] is not None]
+                cell["recovered_fraction"] = len(times) / len(faulty)
+                cell["median_recovery_s"] = float(np.median(times)) if times else None
+                cell["ise_after_fault_ratio"] = iqm_ci(paired_ratio(recs, lab, "ise_after_fault"))
+            cells[lab][sid] = cell
+            points[lab] = (cell["ise"]["iqm"], float(np.median(score_matrix(recs, lab, "control_effort"))))
+        fronts[sid] = pareto_front(points)
+    return {
+        "baseline": BASELINE,
+        "suites": [r.suite.id for r in results],
+        "suite_wall_s": {r.suite.id: r.wall_s for r in results},
+        "controllers": [{"label": s.label, "runs": list(s.runs), "n_runs": s.n_runs, "learned": s.learned} for s in specs],
+        "cells": cells,
+        "pareto_front": fronts,
+        "statistics": "IQM over runs x episodes; 95 % CIs: rliable stratified bootstrap (task_bootstrap=True, 2000 resamples); "
+        "ratios paired per episode against the adaptive inverse",
+    }
+
+
+def markdown(board: dict[str, Any]) -> str:
+    """The leaderboard as markdown tables (what the README's benchmark section shows)."""
+    suites = board["suites"]
+    short = [s.rsplit("-v", 1)[0] for s in suites]
+    rows = board["controllers"]
+
+    def label(c: dict[str, Any]) -> str:
+        n = c["n_runs"]
+        return f"{c['label']} ({n} seed{'s' if n > 1 else ''})" if c["learned"] else c["label"]
+
+    def table(title: str, fn: Any) -> list[str]:
+        out = [f"**{title}**", "", "| controller | " + " | ".join(short) + " |", "|---" * (len(suites) + 1) + "|"]
+        for c in rows:
+            out.append(f"| {label(c)} | " + " | ".join(fn(board["cells"][c["label"]][s]) for s in suites) + " |")
+        return [*out, ""]
+
+    eps = board["cells"][rows[0]["label"]]
+    lines = [
+        "Episodes per suite: " + ", ".join(f"{s} {eps[sid]['n_episodes']}" for s, sid in zip(short, suites, strict=True)) + ".",
+        "Cells: IQM [95 % CI] over runs x episodes of the per-episode ratio to the adaptive inverse on the same episode "
+        "(< 1: better than the paper's controller). CIs by rliable's stratified bootstrap over episodes and seeds; "
+        "a learned row with 1 seed has CIs over episodes only.",
+        "",
+    ]
+    lines += table("ISE ratio", lambda c: _ci(c["ise_ratio"]))
+    lines += table(
+        "Steady-state RMS ratio (last 10 s) / transient ISE ratio (first 10 s), IQM",
+        lambda c: f"{_fmt(c['rms_norm_last_10s_ratio']['iqm'])} / {_fmt(c['ise_transient_ratio']['iqm'])}",
+    )
+    lines += table(
+        "Control effort ratio / smoothness ratio (mean |du/dt|), IQM",
+        lambda c: f"{_fmt(c['control_effort_ratio']['iqm'])} / {_fmt(c['smoothness_u_ratio']['iqm'])}",
+    )
+    lines += table(
+        "Absolute ISE, IQM [95 % CI] / P(lower ISE than the adaptive inverse) / episodes that left the envelope",
+        lambda c: f"{_ci(c['ise'])} / {_fmt(c['p_better_ise'], 2)} / {c['terminated']}",
+    )
+    fault = [s for s in suites if "fault_time" in s or any("recovered_fraction" in board["cells"][r["label"]][s] for r in rows)]
+    if fault:
+        out = ["**After the fault: ISE-after-fault ratio IQM / recovered within 0.05 deg/s / median recovery time (s)**", ""]
+        out += ["| controller | " + " | ".join(s.rsplit("-v", 1)[0] for s in fault) + " |", "|---" * (len(fault) + 1) + "|"]
+        for c in rows:
+            cl = board["cells"][c["label"]]
+            out.append(
+                f"| {label(c)} | "
+                + " | ".join(
+                    f"{_fmt(cl[s]['ise_after_fault_ratio']['iqm'])} / {100 * cl[s]['recovered_fraction']:.0f} % / "
+                    f"{_fmt(cl[s]['median_recovery_s'])}"
+                    for s in fault
+                )
+                + " |"
+            )
+        lines += [*out, ""]
+    lines.append(
+        "Pareto front in (IQM ISE, median effort) per suite: "
+        + "; ".join(f"{s}: {', '.join(board['pareto_front'][sid])}" for s, sid in zip(short, suites, strict=True))
+        + "."
+    )
+    return "\n".join(lines) + "\n"
+
+
+def figures(board: dict[str, Any], results: list[SuiteResult], specs: list[ControllerSpec], out: Path) -> list[Path]:
+    """performance_profile.png, pareto.png and (with a fault suite) fault_response.png under ``out``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from agents.statistics import performance_profile
+
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    labels = [s.label for s in specs]
+    colors = {lab: plt.cm.tab10(i % 10) for i, lab in enumerate(labels)}
+    pooled = [r for r in results if len(r.suite.episodes) > 1]
+    if pooled:
+        ratios = {lab: np.concatenate([paired_ratio(r.records, lab, "ise") for r in pooled], axis=1) for lab in labels}
+        taus = np.logspace(-2, 3, 121)
+        prof, cis = performance_profile(ratios, taus)
+        fig, ax = plt.subplots(figsize=(7, 4.5))
+        for lab in labels:
+            ax.plot(taus, prof[lab], color=colors[lab], label=lab)
+            ax.fill_between(taus, cis[lab][0], cis[lab][1], color=colors[lab], alpha=0.2)
+        ax.axvline(1.0, color="k", lw=0.8, ls=":")
+        ax.set_xscale("log")
+        ax.set_xlabel("tau: ISE ratio to the adaptive inverse on the same episode")
+        ax.set_ylabel("fraction of episodes with ratio <= tau")
+        ax.set_title("Performance profiles over " + ", ".join(r.suite.name for r in pooled), fontsize=8)
+        ax.legend(fontsize=7)
+        fig.tight_layout()
+        fig.savefig(out / "performance_profile.png", dpi=110)
+        plt.close(fig)
+        written.append(out / "performance_profile.png")
+    n = len(results)
+    cols = min(4, n)
+    fig, axes = plt.subplots(int(np.ceil(n / cols)), cols, figsize=(3.6 * cols, 3.2 * int(np.ceil(n / cols))), squeeze=False)
+    for ax, res in zip(axes.flat, results, strict=False):
+        sid = res.suite.id
+        for lab in labels:
+            ise = board["cells"][lab][sid]["ise"]["iqm"]
+            eff = board["cells"][lab][sid]["effort"]
+            on_front = lab in board["pareto_front"][sid]
+            ax.scatter(eff, ise, color=colors[lab], s=50 if on_front else 20, edgecolors="k" if on_front else "none", label=lab)
+        ax.set_yscale("log")
+        ax.set_title(res.suite.name, fontsize=9)
+        ax.set_xlabel("median control effort (deg^2 s)", fontsize=7)
+        ax.set_ylabel("IQM ISE", fontsize=7)
+        ax.tick_params(labelsize=7)
+    for ax in list(axes.flat)[n:]:
+        ax.axis("off")
+    axes.flat[0].legend(fontsize=6)
+    fig.suptitle("ISE against control effort (outlined: Pareto front)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(out / "pareto.png", dpi=110)
+    plt.close(fig)
+    written.append(out / "pareto.png")
+    damage = [r for r in results if r.suite.name in ("jet-damage", "array-failure")]
+    if damage:
+        res = damage[0]
+        t_fault = res.suite.episodes[0].fault_time
+        fig, ax = plt.subplots(figsize=(8, 4))
+        for lab in labels:
+            rec = res.examples[lab]
+            ax.plot(rec.t, np.linalg.norm(rec.e, axis=1), color=colors[lab], lw=0.8, label=lab)
+        ax.axvline(t_fault, color="k", ls="--", lw=0.8, label="fault")
+        ax.set_yscale("log")
+        ax.set_xlabel("t (s)")
+        ax.set_ylabel("||e|| (deg/s)")
+        faults = res.suite.episodes[0].overrides["faults"]
+        what = ", ".join(
+            f"array {f['array']} {f['kind']}" + (f" to eta = {f['value']}" if f.get("value") is not None else "") for f in faults
+        )
+        ax.set_title(f"{res.suite.id} episode 0: {what} at t = {t_fault} s", fontsize=9)
+        ax.legend(fontsize=7)
+        fig.tight_layout()
+        fig.savefig(out / "fault_response.png", dpi=110)
+        plt.close(fig)
+        written.append(out / "fault_response.png")
+    return written
+
+
+def finite_board(board: Any) -> Any:
+    """The board with every float finite (None where a statistic does not exist)."""
+    if isinstance(board, dict):
+        return {k: finite_board(v) for k, v in board.items()}
+    if isinstance(board, list):
+        return [finite_board(v) for v in board]
+    if isinstance(board, float):
+        return finite(board)
+    return board
