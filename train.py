@@ -104,7 +104,10 @@ def train(cfg: TrainConfig) -> Path:
     import sj_gym
     from agents.ppo import LearningCurve, load_hyperparams
     from evaluate import parse_env_kwargs
+    from sj_gym.suites import MAX_TRAIN_SEED
 
+    if not 0 <= cfg.seed < MAX_TRAIN_SEED:
+        raise CLIError(f"--seed: expected an int in [0, {MAX_TRAIN_SEED}) (seeds above are the test suites'), got {cfg.seed}")
     if cfg.env_id not in sj_gym.ENV_IDS:
         raise CLIError(f"--env-id: expected one of {sorted(sj_gym.ENV_IDS)}, got {cfg.env_id!r}")
     env_kwargs = parse_env_kwargs(cfg.env_kwargs)

@@ -312,10 +312,11 @@ class PPOController(Controller):
         p = Path(path)
         if p.is_dir():
             run_dir = p
-            candidates = [p / "best_model.zip", p / "model.zip"]
+            named = p / f"{p.name.rsplit('_', 1)[0]}.zip"  # rl-trained-agents' <EnvName>_<n>/<EnvName>.zip
+            candidates = [p / "best_model.zip", p / "model.zip", named]
             model_path = next((c for c in candidates if c.is_file()), None)
             if model_path is None:
-                raise FileNotFoundError(f"ppo:{path}: no best_model.zip or model.zip in the run directory")
+                raise FileNotFoundError(f"ppo:{path}: no best_model.zip, model.zip or {named.name} in the run directory")
         elif p.is_file():
             model_path, run_dir = p, p.parent if (p.parent / "config.json").is_file() else p.parent.parent
         else:

@@ -23,7 +23,7 @@ TINY = 1e-300
 
 def _seeded(seed: int) -> None:
     # rliable's StratifiedBootstrap draws its indices from numpy's global generator.
-    np.random.seed(seed)
+    np.random.seed(seed)  # noqa: NPY002 - rliable reads the global generator
 
 
 def score_matrix(records: list[dict[str, Any]], label: str, metric: str) -> np.ndarray:

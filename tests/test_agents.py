@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
@@ -109,6 +111,41 @@ def test_controllers_never_read_truth(env_pair) -> None:  # noqa: ANN001 - fixtu
     # the truth is really different: the oracle, which is handed it, acts differently
     pa, pb = PerfectInverseController(a.prior, a.reveal_truth()), PerfectInverseController(b.prior, b.reveal_truth())
     assert not np.allclose(pa.act(oa), pb.act(ob))
+
+
+@pytest.mark.parametrize("name", ["adaptive-inverse", "fixed-inverse", "baseline-inverse", "ppo:policies/ppo/SyntheticJet-v0_1"])
+def test_make_controller_never_reads_truth(name: str) -> None:
+    """The path every reported number takes: a controller from ``make_controller`` acts bit-identically on a
+    given observation sequence after the env's hidden truth is replaced; the oracle's actions change."""
+    import agents
+
+    obs_seq = []
+    env = sj_gym.make("sj_gym/SyntheticJetDisturbed-v0", faults=[{"kind": "loss", "array": 1, "time": 0.5, "value": 0.3}])
+    obs, _ = env.reset(seed=0)
+    ref = agents.make_controller("adaptive-inverse", env)
+    for _ in range(200):
+        obs_seq.append(obs)
+        obs, *_ = env.step(ref.act(obs))
+
+    def actions(controller: str, swap: bool) -> np.ndarray:
+        env.reset(seed=0)
+        ctrl = agents.make_controller(controller, env)
+        if swap:  # another world behind the same prior: other jets, gains, disturbances and faults
+            base = env.unwrapped
+            base._truth = dataclasses.replace(
+                base._truth,
+                theta1=base._truth.theta1 * 1.3,
+                theta2=base._truth.theta2 * 0.8,
+                eta=np.full(6, 0.7),
+                k3=np.full(6, 0.1),
+                faults=(),
+            )
+        ctrl.reset(seed=0)
+        return np.array([ctrl.act(o) for o in obs_seq])
+
+    np.testing.assert_array_equal(actions(name, False), actions(name, True))
+    if name == "adaptive-inverse":  # the swap is real: the oracle, handed the truth, acts differently
+        assert not np.array_equal(actions("perfect-inverse", False), actions("perfect-inverse", True))
 
 
 def test_assumption_7_violation_is_handled_and_counted() -> None:

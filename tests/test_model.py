@@ -122,7 +122,17 @@ def test_action_map_round_trip_and_endpoints() -> None:
     np.testing.assert_allclose(m.to_action(m.to_voltage(a)), a, atol=1e-14)
 
 
-def test_design_recomputes_for_another_plant() -> None:
-    plant = Plant(A=np.diag([-1.0, -2.0, 0.5]))
+@pytest.mark.parametrize("a", [-1.0, 0.5, 3.0])
+def test_design_matches_the_closed_form_for_a_decoupled_plant(a: float) -> None:
+    """A = a I, B = [I 0] (so B R^-1 B^T = 2 I): the CARE 2 a p - 2 p^2 + 1 = 0 per axis gives
+    p = (a + sqrt(a^2 + 2)) / 2, K1 = R^-1 B^T P1 = 2 [p I; 0], A_m = (a - 2 p) I and, from Eq. 15
+    with Q = 10 I, P = 10 / (2 (2 p - a)) I; the prior's reference model is that A_m."""
+    B = np.hstack([np.eye(3), np.zeros((3, 3))])
+    plant = Plant(A=a * np.eye(3), B=B)
+    p = (a + np.sqrt(a**2 + 2)) / 2
     design = design_control(plant)
-    assert np.all(np.linalg.eigvals(plant.A - plant.B @ design.K1).real < 0)
+    np.testing.assert_allclose(design.P1, p * np.eye(3), rtol=1e-10)
+    np.testing.assert_allclose(design.K1, np.vstack([2 * p * np.eye(3), np.zeros((3, 3))]), rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(design.P, 10 / (2 * (2 * p - a)) * np.eye(3), rtol=1e-10)
+    prior = Prior(plant=plant)
+    np.testing.assert_allclose(prior.reference_model, (a - 2 * p) * np.eye(3), rtol=1e-10, atol=1e-12)

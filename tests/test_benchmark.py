@@ -1,0 +1,163 @@
+"""The benchmark: frozen suites, per-episode metrics, rliable statistics, the leaderboard, committed policies."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy import stats
+
+import sj_gym
+from agents.evaluation import EpisodeRecord, episode_metrics, recovery_time
+from agents.report import pareto_front
+from agents.statistics import iqm_ci, paired_ratio, probability_of_improvement
+from sj_gym import suites
+from sj_gym.suites import SUITES, TEST_SEED_BASE, load_suite
+
+ROOT = Path(__file__).resolve().parents[1]
+POLICIES = ROOT / "policies" / "ppo"
+
+
+@pytest.mark.parametrize("name", sorted(SUITES))
+def test_suite_files_are_pinned_and_complete(name: str) -> None:
+    version, digest = SUITES[name]
+    path = suites.suite_path(name, version)
+    assert hashlib.sha256(path.read_bytes()).hexdigest() == digest
+    suite = load_suite(name)
+    assert suite.id == f"{name}-v{version}"
+    assert len(suite.episodes) >= (50 if name not in ("paper", "paper-disturbed") else 1)
+    assert all(ep.seed >= TEST_SEED_BASE for ep in suite.episodes)  # the test stream: no training seed reaches it
+    env = suite.episodes[-1].make_env()  # every override is accepted
+    obs, _ = env.reset(seed=suite.episodes[-1].seed)
+    assert np.all(np.isfinite(obs))
+
+
+def test_a_changed_suite_file_is_refused(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    src = suites.suite_path("paper", SUITES["paper"][0])
+    (tmp_path / src.name).write_bytes(src.read_bytes().replace(b"1000500000", b"1000500001"))
+    monkeypatch.setattr(suites, "DATA", tmp_path)
+    with pytest.raises(ValueError, match="a frozen suite never changes: give the new episode list a new version"):
+        load_suite("paper")
+
+
+def test_generation_reproduces_the_frozen_files() -> None:
+    """The files are what the documented generator draws (randomized env with the test seeds, then the fault stream)."""
+    for name, content in suites.generate().items():
+        assert suites._serialize(content) == suites.suite_path(name, SUITES[name][0]).read_bytes(), name
+
+
+def test_unknown_jet_episodes_are_the_randomized_env_at_their_seeds() -> None:
+    rand = sj_gym.make("sj_gym/SyntheticJetRandomized-v0")
+    for ep in load_suite("unknown-jets").episodes[:5]:
+        env = ep.make_env()
+        o1, _ = env.reset(seed=ep.seed)
+        o2, _ = rand.reset(seed=ep.seed)
+        np.testing.assert_array_equal(o1, o2)
+        for _ in range(50):
+            a = np.full(6, 0.1, np.float32)
+            s1, s2 = env.step(a), rand.step(a)
+            np.testing.assert_array_equal(s1[0], s2[0])
+            assert s1[1] == s2[1]
+
+
+def test_fault_suites_follow_their_definitions() -> None:
+    jets = load_suite("unknown-jets").episodes
+    for suite_name, check in (
+        ("jet-damage", lambda f: f["kind"] == "loss" and 0.3 <= f["value"] <= 0.8),
+        ("array-failure", lambda f: f["kind"] in ("dead", "stuck") and f.get("value") is None),
+    ):
+        suite = load_suite(suite_name)
+        kinds = set()
+        for ep, base in zip(suite.episodes, jets, strict=True):
+            faults = ep.overrides["faults"]
+            assert {k: v for k, v in ep.overrides.items() if k != "faults"} == base.overrides  # same jets
+            assert 1 <= len(faults) <= (2 if suite_name == "jet-damage" else 1)
+            assert len({f["time"] for f in faults}) == 1 and 20 <= faults[0]["time"] <= 60
+            assert all(check(f) for f in faults)
+            kinds |= {f["kind"] for f in faults}
+        assert suite_name == "jet-damage" or kinds == {"dead", "stuck"}
+    noisy, lagged = load_suite("noisy-sensors").episodes, load_suite("lagged-actuators").episodes
+    assert all(e.overrides["sensor_noise"] == sj_gym.model.GYRO_NOISE_SIGMA for e in noisy)
+    assert all(e.overrides["actuator_lag"] == sj_gym.model.JET_LAG_TAU for e in lagged)
+
+
+def _record(e: np.ndarray, u: np.ndarray, dt: float = 0.5) -> EpisodeRecord:
+    n = len(e)
+    return EpisodeRecord(
+        t=dt * np.arange(1, n + 1), e=e, x=e, xm=0 * e, v=np.full((n, 6), 3.0), u=u, ud=None,
+        rewards=-dt * (e**2).sum(1), clipped=np.zeros(n, bool), terminated=False, dt=dt,
+    )  # fmt: skip
+
+
+def test_episode_metrics_closed_forms() -> None:
+    class C:
+        name = "c"
+
+        def diagnostics(self) -> dict:
+            return {}
+
+    n, dt = 100, 0.5  # 50 s; transient = first 20 steps
+    e = np.zeros((n, 3))
+    e[:, 0] = np.arange(n) * 0.01
+    u = np.outer(np.arange(n), np.arange(1, 7)) * 0.2  # du/dt = 0.2 j / dt for array j
+    m = episode_metrics(_record(e, u, dt), C(), "id", 0, 0, fault_time=30.0)
+    ise = dt * np.sum((np.arange(n) * 0.01) ** 2)
+    assert m["ise"] == pytest.approx(ise)
+    assert m["ise_transient"] == pytest.approx(dt * np.sum((np.arange(20) * 0.01) ** 2))
+    assert m["ise_transient"] + m["ise_rest"] == pytest.approx(ise)
+    assert m["smoothness_u"] == pytest.approx(0.2 * 3.5 / dt)  # mean of 0.2 j / dt over j = 1..6
+    assert m["rms_norm_last_10s"] == pytest.approx(np.sqrt(np.mean((np.arange(80, 100) * 0.01) ** 2)))
+    assert m["ise_after_fault"] == pytest.approx(dt * np.sum((np.arange(60, 100) * 0.01) ** 2))
+    assert m["recovery_time_s"] is None and m["recovered"] is False  # |e| grows past the band to the end
+
+
+def test_recovery_time_closed_form() -> None:
+    t = 0.1 * np.arange(1, 101)  # 0.1 .. 10 s
+    e = np.zeros((100, 3))
+    e[(t > 2.0) & (t < 4.05), 1] = 0.2  # out of the band until t = 4.0
+    assert recovery_time(t, e, fault_time=2.0) == pytest.approx(2.0)
+    assert recovery_time(t, np.zeros((100, 3)), fault_time=2.0) == 0.0
+
+
+def test_paired_ratios_pair_by_episode_and_iqm_is_the_interquartile_mean() -> None:
+    rng = np.random.default_rng(0)
+    base, other = rng.lognormal(size=40), rng.lognormal(size=40)
+    records = [{"controller": "adaptive-inverse", "run": 0, "episode": i, "ise": base[i]} for i in range(40)]
+    records += [{"controller": "x", "run": 0, "episode": i, "ise": other[i]} for i in rng.permutation(40)]
+    ratio = paired_ratio(records, "x", "ise")
+    np.testing.assert_allclose(ratio[0], other / base)
+    cell = iqm_ci(ratio)
+    assert cell["iqm"] == pytest.approx(stats.trim_mean(other / base, 0.25))  # 40 scores: exactly the middle 20
+    assert cell["ci_low"] < cell["iqm"] < cell["ci_high"]
+    assert iqm_ci(ratio) == cell  # reproducible
+    # one run each: P(X better) is the fraction of episodes with lower ISE (ties count half)
+    assert probability_of_improvement(other[None], base[None]) == pytest.approx(np.mean(other < base))
+
+
+def test_pareto_front() -> None:
+    pts = {"a": (1.0, 5.0), "b": (2.0, 2.0), "c": (3.0, 3.0), "d": (0.5, 9.0)}
+    assert sorted(pareto_front(pts)) == ["a", "b", "d"]
+
+
+@pytest.mark.parametrize("folder", sorted(p.name for p in POLICIES.iterdir()) if POLICIES.is_dir() else [])
+def test_committed_policy_loads_acts_and_reproduces_its_recorded_ise(folder: str) -> None:
+    """rl-trained-agents style folders: model, config, hyperparameters; evaluate.py's path loads them as they are."""
+    from agents import make_controller
+    from agents.evaluation import run_episode
+
+    path = POLICIES / folder
+    recorded = json.loads((path / "paper_ise.json").read_text())
+    env = sj_gym.make("sj_gym/SyntheticJet-v0")
+    ctrl = make_controller(f"ppo:{path}", env)
+    rec = run_episode(env, ctrl, seed=0, record_estimates=False)
+    assert np.all(np.isfinite(rec.u)) and not rec.terminated
+    assert math.isclose(float((rec.e**2).sum() * rec.dt), recorded["ise"], rel_tol=1e-6)
+    from agents.ppo import load_hyperparams
+
+    env_id = json.loads((path / "config.json").read_text())["env_id"]
+    spec = load_hyperparams(path / "config.yml", env_id)  # train.py --hyperparams takes the committed file
+    assert spec.to_json() == json.loads((path / "config.json").read_text())["hyperparams_resolved"]
