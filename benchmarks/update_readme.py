@@ -366,11 +366,63 @@ def benchmarks() -> str:
     return "\n".join(lines)
 
 
-def main() -> None:
+BENCHMARK = RESULTS / "benchmark"
+
+
+def leaderboard() -> str | None:
+    """The benchmark section: evaluate.py --suite all's leaderboard, verbatim, and its figures."""
+    board = load(BENCHMARK / "leaderboard.json")
+    if board is None:
+        return None
+    keep(BENCHMARK / "leaderboard.json", "data/leaderboard.json")
+    keep(BENCHMARK / "leaderboard.md", "data/leaderboard.md")
+    figs = {
+        n: keep(BENCHMARK / "figures" / f"{n}.png", f"figures/benchmark_{n}.png")
+        for n in ("performance_profile", "pareto", "fault_response")
+    }
+    cells, base = board["cells"], board["baseline"]
+    learned = [c for c in board["controllers"] if c["learned"]]
+    lines = [
+        "## Benchmark: the frozen suites",
+        "",
+        f"`{board['command']}` — **{board['wall_s'] / 60:.1f} min** wall on this 2-core machine "
+        f"({sum(len(c['runs']) for c in board['controllers'])} controller runs x {sum(cells[base][s]['n_episodes'] for s in board['suites'])} episodes).",
+        "",
+        (BENCHMARK / "leaderboard.md").read_text().strip(),
+        "",
+    ]
+    for c in learned:
+        wins = [s.rsplit("-v", 1)[0] for s in board["suites"] if cells[c["label"]][s]["ise_ratio"]["ci_high"] < 1]
+        loses = [s.rsplit("-v", 1)[0] for s in board["suites"] if cells[c["label"]][s]["ise_ratio"]["ci_low"] > 1]
+        eff = [s.rsplit("-v", 1)[0] for s in board["suites"] if cells[c["label"]][s]["control_effort_ratio"]["iqm"] > 1]
+        lines.append(
+            f"- `{c['label']}` ({c['n_runs']} seed{'s' if c['n_runs'] > 1 else ''}): ISE below the adaptive inverse's with the whole 95 % CI on "
+            f"{', '.join(wins) or 'no suite'}; above it on {', '.join(loses) or 'no suite'}; more control effort (IQM ratio > 1) on {', '.join(eff) or 'no suite'}."
+        )
+    lines += [
+        "",
+        "| performance profiles (ISE ratio, all multi-episode suites pooled) | ISE against effort per suite |",
+        "|---|---|",
+        f"| ![profiles]({figs['performance_profile']}) | ![pareto]({figs['pareto']}) |",
+        "",
+        f"![fault response]({figs['fault_response']})",
+    ]
+    return "\n".join(lines)
+
+
+SECTIONS = {"reproduction": reproduction, "ppo": ppo, "sweep": sweep, "benchmarks": benchmarks, "leaderboard": leaderboard}
+
+
+def main(only: list[str] | None = None) -> None:
+    """Regenerate the README's sections (``only``: just these); a section whose sources are absent is left as it is."""
     readme = (ROOT / "README.md").read_text()
-    for name, fn in (("reproduction", reproduction), ("ppo", ppo), ("sweep", sweep), ("benchmarks", benchmarks)):
+    for name, fn in SECTIONS.items():
+        if only and name not in only:
+            continue
         pattern = re.compile(rf"(<!-- BEGIN generated:{name} -->\n).*?(<!-- END generated:{name} -->)", re.S)
         body = fn()
+        if body is None:
+            continue
         readme = pattern.sub(lambda m, body=body: m.group(1) + (body + "\n" if body else "") + m.group(2), readme)
     from agents.cli import atomic_write_text
 
@@ -382,4 +434,4 @@ if __name__ == "__main__":
     import sys
 
     sys.path.insert(0, str(ROOT))
-    main()
+    main(sys.argv[1:] or None)

@@ -137,8 +137,19 @@ class SyntheticJetEnv(gym.Env[np.ndarray, np.ndarray]):
     10 000 steps = 100 s); the env never truncates itself.
 
     ## Information
-    ``info``: ``e`` (deg/s), ``u`` true deflections (deg), ``v`` applied signals, ``t`` (s) at
-    the end of the step, ``action_clipped`` (bool).
+    ``info``: ``e`` the true tracking error (deg/s; the reward's, noise-free), ``u`` the jets'
+    deflections (deg), ``v`` applied signals, ``t`` (s) at the end of the step,
+    ``action_clipped`` (bool); with actuator lag also ``deflection``, the lagged surfaces (deg).
+
+    ## Realism options (off by default)
+
+    | keyword | model | unit |
+    |---------|-------|------|
+    | ``sensor_noise`` | x (and so e) in the observation carry Gaussian white noise of this sigma per axis, drawn from ``np_random``; reward, termination and ``info["e"]`` stay true | deg/s |
+    | ``actuator_lag`` | each surface follows its static deflection: ``delta' = (u - delta) / tau``, delta(0) = 0, and the plant sees delta | s |
+    | ``faults`` | per-array events (:class:`sj_gym.model.Fault`): ``loss`` (eta -> value), ``dead`` (eta = 0), ``stuck`` (deflection frozen), ``drift`` (theta* drifting linearly) | s |
+
+    All three go through the same exact step (lag augments the matrix exponential's state).
 
     ## Arguments
     ``scenario``: ``"paper"`` (Sec. VII.A), ``"paper_disturbed"`` (Sec. VII.B), ``"randomized"``
@@ -152,7 +163,7 @@ class SyntheticJetEnv(gym.Env[np.ndarray, np.ndarray]):
     model, reference and disturbances together (``sj_gym.dynamics``).
 
     ## Version History
-    * v0: initial release.
+    * v0: initial release; sensor noise, actuator lag and faults added as options (off by default, v0 unchanged).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 25}

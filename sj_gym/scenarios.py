@@ -206,7 +206,12 @@ def with_overrides(scenario: str | Scenario, **kwargs: Any) -> Scenario:
     sc = get_scenario(scenario)
     unknown = sorted(set(kwargs) - OVERRIDE_KEYS)
     if unknown:
-        raise SJGymTypeError(f"unknown env keyword(s) {unknown}; expected some of {sorted(OVERRIDE_KEYS)}")
+        # Python's own wording (TorchRL, among others, parses it to drop keywords such as frameskip).
+        raise SJGymTypeError(
+            f"SyntheticJetEnv.__init__() got an unexpected keyword argument {unknown[0]!r}"
+            + (f" (and {unknown[1:]})" if len(unknown) > 1 else "")
+            + f"; expected some of {sorted(OVERRIDE_KEYS)}"
+        )
     truth, prior = sc.truth, sc.prior
     if "disturbance" in kwargs:
         on = kwargs["disturbance"]

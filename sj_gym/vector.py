@@ -17,7 +17,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from sj_gym import dynamics
-from sj_gym._validation import SJGymValueError
+from sj_gym._validation import SJGymTypeError, SJGymValueError
 from sj_gym.env import SJGymStateError, check_action, observation_bounds, parse_reset_options
 from sj_gym.model import N_ARRAYS, Truth
 from sj_gym.scenarios import Scenario, with_overrides
@@ -28,10 +28,14 @@ class SyntheticJetVectorEnv(VectorEnv):
 
     Spaces, reward, termination and ``info`` keys are the single env's, batched (info
     values are arrays over envs, present for every env). Truncation after
-    ``max_episode_steps`` steps of an episode. Autoreset: ``AutoresetMode.NEXT_STEP``
-    (Gymnasium's default: the step after an episode ends returns the reset observation
-    with reward 0) or ``SAME_STEP`` (the reset happens in the ending step; the final
-    observations are in ``info["final_obs"]`` with mask ``info["_final_obs"]``).
+    ``max_episode_steps`` steps of an episode. Autoreset, as Gymnasium's ``SyncVectorEnv``
+    does it (``autoreset_mode`` attribute and metadata): ``NEXT_STEP`` (the default: the
+    step after an episode ends returns the reset observation with reward 0), ``SAME_STEP``
+    (the reset happens in the ending step: the top-level info holds the reset's info for
+    those sub-envs, the final step's observation and info are in ``info["final_obs"]``
+    and ``info["final_info"]``) or ``DISABLED`` (reset ended sub-envs yourself with
+    ``reset(options={"reset_mask": mask})``). Info values are arrays over sub-envs, each key
+    with its ``_key`` mask of the sub-envs that carry it, exactly Gymnasium's layout.
     Per-env parameters: in the randomized scenario each sub-env draws its own truth.
     """
 
@@ -50,9 +54,12 @@ class SyntheticJetVectorEnv(VectorEnv):
             raise SJGymValueError(f"num_envs: expected an int >= 1, got {num_envs!r}")
         if render_mode is not None:
             raise SJGymValueError(f"render_mode: the vector env does not render, got {render_mode!r}")
-        mode = AutoresetMode(autoreset_mode)
-        if mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
-            raise SJGymValueError(f"autoreset_mode: expected NEXT_STEP or SAME_STEP, got {mode}")
+        try:
+            mode = AutoresetMode(autoreset_mode)
+        except ValueError:
+            raise SJGymValueError(
+                f"autoreset_mode: expected one of {[m.value for m in AutoresetMode]}, got {autoreset_mode!r}"
+            ) from None
         self.metadata = {**self.metadata, "autoreset_mode": mode}
         sc = with_overrides(scenario, **overrides)
         self._scenario = sc
@@ -95,6 +102,11 @@ class SyntheticJetVectorEnv(VectorEnv):
         self._prev_done = np.zeros(n, dtype=bool)
         self._k_bound = 0
 
+    @property
+    def autoreset_mode(self) -> AutoresetMode:
+        """How ended sub-envs are reset (Gymnasium's ``SyncVectorEnv`` attribute, read by TorchRL among others)."""
+        return self.metadata["autoreset_mode"]
+
     # ------------------------------------------------------------------ public maps
 
     def action_to_voltage(self, a: Any) -> np.ndarray:
@@ -120,16 +132,38 @@ class SyntheticJetVectorEnv(VectorEnv):
     def reset(
         self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
+        opts = dict(options or {})
+        mask = self._reset_mask(opts.pop("reset_mask")) if "reset_mask" in opts else None
         if seed is not None:
-            seeds = [seed + i for i in range(self.num_envs)] if isinstance(seed, int) else list(seed)
+            seeds = [seed + i for i in range(self.num_envs)] if isinstance(seed, (int, np.integer)) else list(seed)
             if len(seeds) != self.num_envs:
                 raise SJGymValueError(f"seed: expected an int or {self.num_envs} seeds, got {len(seeds)}")
-            self._rngs = [seeding.np_random(s)[0] for s in seeds]
-        self._w = np.empty((self.num_envs, self._disc.n_state))
-        self._last_obs = np.empty((self.num_envs, dynamics.OBS_DIM))
-        obs = self.reset_rows(np.ones(self.num_envs, dtype=bool), options)
-        self._prev_done[:] = False
-        return obs.astype(np.float32), {"t": self._k * self.scenario.dt}
+            for i, s in enumerate(seeds):
+                if mask is None or mask[i]:
+                    self._rngs[i] = seeding.np_random(None if s is None else int(s))[0]
+        if mask is None:
+            self._w = np.empty((self.num_envs, self._disc.n_state))
+            self._last_obs = np.empty((self.num_envs, dynamics.OBS_DIM))
+            mask = np.ones(self.num_envs, dtype=bool)
+        self.reset_rows(mask, opts or None)
+        self._prev_done[mask] = False
+        return self._last_obs.astype(np.float32), masked_info({"t": self._k * self.scenario.dt}, mask)
+
+    def _reset_mask(self, mask: Any) -> np.ndarray:
+        """Gymnasium's checks of ``options["reset_mask"]``, in its words."""
+        if self._w is None:
+            raise SJGymStateError("reset(options={'reset_mask': ...}) called before reset(): call env.reset() first")
+        if not isinstance(mask, np.ndarray):
+            raise SJGymTypeError(f"`options['reset_mask']` must be a numpy array, got {type(mask)}")
+        if mask.shape != (self.num_envs,):
+            raise SJGymValueError(f"`options['reset_mask']` must have shape `({self.num_envs},)`, got {mask.shape}")
+        if mask.dtype != np.bool_:
+            raise SJGymTypeError(f"`options['reset_mask']` must have `dtype=np.bool_`, got {mask.dtype}")
+        if not mask.any():
+            raise SJGymValueError(
+                f"`options['reset_mask']` must contain a boolean array with at least one True value, got reset_mask={mask}"
+            )
+        return mask.copy()
 
     def reset_rows(self, mask: np.ndarray, options: dict[str, Any] | None = None) -> np.ndarray:
         """Start new episodes in the sub-envs where ``mask`` is set (each from its own generator).
@@ -238,24 +272,49 @@ class SyntheticJetVectorEnv(VectorEnv):
         return obs, reward, terminated, truncated, info
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
-        prev_done = self._prev_done
-        next_step = self.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
-        if next_step and prev_done.any():  # rows that ended last step are reset, not stepped
-            obs, reward, terminated, truncated, info = self.advance(actions, active=~prev_done)
-            obs[prev_done] = self.reset_rows(prev_done)
+        mode, prev_done = self.autoreset_mode, self._prev_done
+        if mode == AutoresetMode.DISABLED and prev_done.any():
+            raise SJGymStateError(
+                f"step() on sub-env(s) {np.flatnonzero(prev_done).tolist()} whose episode ended: with autoreset_mode DISABLED "
+                "reset them first, reset(options={'reset_mask': mask})"
+            )
+        starting = prev_done & (mode == AutoresetMode.NEXT_STEP)  # rows that ended last step are reset, not stepped
+        if starting.any():
+            obs, reward, terminated, truncated, step_info = self.advance(actions, active=~starting)
+            obs[starting] = self.reset_rows(starting)
         else:
-            obs, reward, terminated, truncated, info = self.advance(actions)
+            obs, reward, terminated, truncated, step_info = self.advance(actions)
         done = terminated | truncated
-        if next_step:
-            self._prev_done = done
-        elif done.any():
-            info["final_obs"] = obs.astype(np.float32)
-            info["_final_obs"] = done
-            obs[done] = self.reset_rows(done)
+        ending = done & (mode == AutoresetMode.SAME_STEP)
+        info = masked_info(step_info, ~starting & ~ending)
+        if ending.any():
+            final_obs = np.full(self.num_envs, None, dtype=object)
+            for i in np.flatnonzero(ending):
+                final_obs[i] = obs[i].astype(np.float32)
+            info["final_obs"], info["_final_obs"] = final_obs, ending.copy()
+            info["final_info"], info["_final_info"] = masked_info(step_info, ending), ending.copy()
+            obs[ending] = self.reset_rows(ending)
+        restarted = starting | ending
+        if restarted.any():  # the reset's info (t) for those rows, as SyncVectorEnv merges it
+            info["t"] = np.where(restarted, self._k * self.scenario.dt, info.get("t", 0.0))
+            info["_t"] = info.get("_t", np.zeros(self.num_envs, dtype=bool)) | restarted
+        self._prev_done = done & (mode != AutoresetMode.SAME_STEP)
         return obs.astype(np.float32), reward, terminated, truncated, info
 
     def close_extras(self, **kwargs: Any) -> None:
         pass
+
+
+def masked_info(info: dict[str, np.ndarray], mask: np.ndarray) -> dict[str, Any]:
+    """Gymnasium's vector info layout: each key's values where ``mask`` is set (zeros elsewhere) and its ``_key`` mask."""
+    out: dict[str, Any] = {}
+    if not mask.any():  # no sub-env carries a key: SyncVectorEnv has none
+        return out
+    for key, value in info.items():
+        arr = np.zeros_like(value)
+        arr[mask] = value[mask]
+        out[key], out[f"_{key}"] = arr, mask.copy()
+    return out
 
 
 def make_vec(env_id: str, num_envs: int = 1, **kwargs: Any) -> gym.vector.VectorEnv:

@@ -245,7 +245,7 @@ def test_step_before_reset() -> None:
         ({"true_B": np.ones((3, 5))}, ValueError, r"B: expected shape \(3, 6\), got \(3, 5\)"),
         ({"v_max": 0.5}, ValueError, r"v_max: expected > v_min"),
         ({"x0": [100.0, 0, 0]}, ValueError, r"x0: expected \|x0\| <= x_max"),
-        ({"wind": 3}, TypeError, r"unknown env keyword\(s\) \['wind'\]"),
+        ({"wind": 3}, TypeError, r"__init__\(\) got an unexpected keyword argument 'wind'; expected some of \['A', 'B'"),
     ],
 )
 def test_invalid_scenarios_raise_at_construction(kwargs: dict, exc: type, match: str) -> None:

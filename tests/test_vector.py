@@ -52,9 +52,9 @@ def test_metadata_and_same_step_autoreset() -> None:
     obs0, _ = venv.reset(seed=0)
     for _ in range(5):
         obs, _, _, trunc, info = venv.step(np.zeros((2, 6), np.float32))
-    assert trunc.all() and info["_final_obs"].all()
+    assert trunc.all() and info["_final_obs"].all() and info["_final_info"].all()
     np.testing.assert_allclose(obs, obs0)  # reset in the same step
-    assert not np.allclose(info["final_obs"], obs0)
+    assert not np.allclose(np.stack(info["final_obs"]), obs0)
 
 
 def test_per_env_parameters_in_randomized_batch() -> None:

@@ -1,0 +1,111 @@
+"""Conformance with the ecosystem: Gymnasium's vector conventions (side by side with SyncVectorEnv) and TorchRL."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode
+
+import sj_gym
+
+IDS = sorted(sj_gym.ENV_IDS)
+
+
+def _assert_same_info(native: dict, sync: dict, path: str = "info") -> None:
+    assert set(native) == set(sync), f"{path}: keys {sorted(native)} vs SyncVectorEnv's {sorted(sync)}"
+    for key, ref in sync.items():
+        got = native[key]
+        if isinstance(ref, dict):
+            _assert_same_info(got, ref, f"{path}[{key!r}]")
+        elif ref.dtype == object:  # final_obs: one entry per sub-env, None where it did not end
+            assert got.dtype == object and got.shape == ref.shape, f"{path}[{key!r}]"
+            for g, r in zip(got, ref, strict=True):
+                assert (g is None) == (r is None), f"{path}[{key!r}]"
+                if r is not None:
+                    np.testing.assert_allclose(g, r, rtol=0, atol=1e-6)
+        else:
+            assert got.dtype == ref.dtype and got.shape == ref.shape, (
+                f"{path}[{key!r}]: {got.dtype}{got.shape} vs {ref.dtype}{ref.shape}"
+            )
+            np.testing.assert_allclose(got, ref, rtol=0, atol=1e-6 if key != "t" else 1e-12, err_msg=f"{path}[{key!r}]")
+
+
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
+@pytest.mark.parametrize("env_id", IDS)
+def test_native_batched_env_matches_sync_vector_env(env_id: str, mode: AutoresetMode) -> None:
+    """Same seeds, same actions: identical observations, flags, rewards (round-off) and info layout at every step."""
+    N, T = 3, 40
+    kw = {"num_envs": N, "max_episode_steps": T}
+    native = gym.make_vec(env_id, vectorization_mode="vector_entry_point", autoreset_mode=mode, **kw)  # its own kwargs
+    sync = gym.make_vec(env_id, vectorization_mode="sync", vector_kwargs={"autoreset_mode": mode}, **kw)
+    assert native.autoreset_mode == sync.autoreset_mode == mode
+    o1, i1 = native.reset(seed=7)
+    o2, i2 = sync.reset(seed=7)
+    np.testing.assert_allclose(o1, o2, rtol=0, atol=1e-6)
+    _assert_same_info(i1, i2)
+    rng = np.random.default_rng(0)
+    endings = 0
+    for _ in range(3 * T):
+        a = (rng.uniform(-1, 1, (N, 6)) * rng.uniform(0, 1.5)).astype(np.float32)  # some leave the envelope
+        o1, r1, te1, tr1, i1 = native.step(a)
+        o2, r2, te2, tr2, i2 = sync.step(a)
+        np.testing.assert_allclose(o1, o2, rtol=0, atol=1e-6)
+        np.testing.assert_allclose(r1, r2, rtol=1e-12, atol=1e-15)
+        np.testing.assert_array_equal(te1, te2)
+        np.testing.assert_array_equal(tr1, tr2)
+        _assert_same_info(i1, i2)
+        endings += int((te1 | tr1).sum())
+    assert endings > N  # ending steps (terminations and truncations) were covered
+
+
+def test_disabled_autoreset_with_reset_mask() -> None:
+    N = 2
+    native = gym.make_vec("sj_gym/SyntheticJet-v0", num_envs=N, vectorization_mode="vector_entry_point", max_episode_steps=3,
+                          autoreset_mode=AutoresetMode.DISABLED)  # fmt: skip
+    sync = gym.make_vec("sj_gym/SyntheticJet-v0", num_envs=N, vectorization_mode="sync", max_episode_steps=3,
+                        vector_kwargs={"autoreset_mode": AutoresetMode.DISABLED})  # fmt: skip
+    native.reset(seed=0)
+    sync.reset(seed=0)
+    a = np.zeros((N, 6), np.float32)
+    for _ in range(3):
+        native.step(a)
+        sync.step(a)
+    with pytest.raises(RuntimeError, match="reset them first"):
+        native.step(a)
+    mask = np.array([True, False])
+    o1, i1 = native.reset(options={"reset_mask": mask})
+    o2, i2 = sync.reset(options={"reset_mask": mask})
+    np.testing.assert_allclose(o1, o2, atol=1e-6)
+    _assert_same_info(i1, i2)
+    with pytest.raises(TypeError, match=r"`options\['reset_mask'\]` must have `dtype=np.bool_`"):
+        native.reset(options={"reset_mask": np.array([1, 0])})
+
+
+def test_unknown_keyword_reads_like_pythons_own() -> None:
+    """TorchRL drops ``frameskip`` only when the TypeError reads like Python's; the valid keys are still listed."""
+    with pytest.raises(TypeError, match=r"got an unexpected keyword argument 'frameskip'; expected some of \[.*'dt'"):
+        gym.make("sj_gym/SyntheticJet-v0", frameskip=1)
+
+
+torchrl = pytest.importorskip("torchrl", reason="the TorchRL conformance tests run where torchrl is installed (the test extra)")
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_torchrl_gym_env_single_and_batched(env_id: str) -> None:
+    from torchrl.envs import GymEnv, GymWrapper
+    from torchrl.envs.utils import check_env_specs
+
+    env = GymEnv(env_id)
+    check_env_specs(env)
+    td = env.rollout(50)
+    assert td["next", "observation"].shape == (50, 16)
+    batched = GymEnv(f"sj_gym:{env_id}", num_envs=4)  # AsyncVectorEnv workers import sj_gym through the module prefix
+    check_env_specs(batched)
+    assert batched.rollout(20)["next", "reward"].shape == (4, 20, 1)
+    batched.close()
+    native = GymWrapper(
+        gym.make_vec(env_id, num_envs=4, vectorization_mode="vector_entry_point", autoreset_mode=AutoresetMode.SAME_STEP)
+    )
+    check_env_specs(native)
+    assert native.rollout(20)["next", "observation"].shape == (4, 20, 16)
