@@ -35,8 +35,8 @@ def _assert_same_info(native: dict, sync: dict, path: str = "info") -> None:
 @pytest.mark.parametrize("env_id", IDS)
 def test_native_batched_env_matches_sync_vector_env(env_id: str, mode: AutoresetMode) -> None:
     """Same seeds, same actions: identical observations, flags, rewards (round-off) and info layout at every step."""
-    N, T = 3, 40
-    kw = {"num_envs": N, "max_episode_steps": T}
+    N, T = 4, 150
+    kw = {"num_envs": N, "max_episode_steps": T, "x_max": 0.6}  # a tight envelope: sub-envs end at different steps
     native = gym.make_vec(env_id, vectorization_mode="vector_entry_point", autoreset_mode=mode, **kw)  # its own kwargs
     sync = gym.make_vec(env_id, vectorization_mode="sync", vector_kwargs={"autoreset_mode": mode}, **kw)
     assert native.autoreset_mode == sync.autoreset_mode == mode
@@ -45,9 +45,9 @@ def test_native_batched_env_matches_sync_vector_env(env_id: str, mode: Autoreset
     np.testing.assert_allclose(o1, o2, rtol=0, atol=1e-6)
     _assert_same_info(i1, i2)
     rng = np.random.default_rng(0)
-    endings = 0
+    endings = partial = 0
     for _ in range(3 * T):
-        a = (rng.uniform(-1, 1, (N, 6)) * rng.uniform(0, 1.5)).astype(np.float32)  # some leave the envelope
+        a = rng.uniform(-1, 1, (N, 6)).astype(np.float32)  # some leave the envelope
         o1, r1, te1, tr1, i1 = native.step(a)
         o2, r2, te2, tr2, i2 = sync.step(a)
         np.testing.assert_allclose(o1, o2, rtol=0, atol=1e-6)
@@ -56,7 +56,8 @@ def test_native_batched_env_matches_sync_vector_env(env_id: str, mode: Autoreset
         np.testing.assert_array_equal(tr1, tr2)
         _assert_same_info(i1, i2)
         endings += int((te1 | tr1).sum())
-    assert endings > N  # ending steps (terminations and truncations) were covered
+        partial += 0 < int((te1 | tr1).sum()) < N
+    assert endings > N and partial > 0  # ending steps, some of only part of the batch, were covered
 
 
 def test_disabled_autoreset_with_reset_mask() -> None:
