@@ -38,10 +38,11 @@ def load(path: Path) -> Any:
 
 
 def keep(src: Path, name: str) -> str:
-    """Copy a source file into docs/ and return its README-relative path."""
+    """Copy a source file into docs/ (when it exists: else the committed copy stays) and return its README-relative path."""
     dst = DOCS / name
     dst.parent.mkdir(parents=True, exist_ok=True)
-    shutil.copyfile(src, dst)
+    if src.is_file():
+        shutil.copyfile(src, dst)
     return dst.relative_to(ROOT).as_posix()
 
 
@@ -300,16 +301,24 @@ def sweep() -> str:
     return "\n".join(lines)
 
 
-def benchmarks() -> str:
+def bench(name: str) -> Any:
+    """A benchmark's latest result: benchmarks/results/ if measured here, else the committed copy in docs/data/."""
+    fresh = load(BENCH / f"{name}.json")
+    return fresh if fresh is not None else load(DOCS / "data" / f"bench_{name}.json")
+
+
+def benchmarks() -> str | None:
     lines = [
         "## Performance",
         "",
         "Measured by the scripts in `benchmarks/` (each prints its table and writes `benchmarks/results/*.json`; the figures below come from those files, copied into `docs/data/`).",
     ]
-    step, vec, ppo_b, rep, mem, acc = (
-        load(BENCH / f"{n}.json") for n in ("step", "vector", "ppo", "reproduction", "memory", "accuracy")
+    step, vec, ppo_b, rep, mem, acc, render = (
+        bench(n) for n in ("step", "vector", "ppo", "reproduction", "memory", "accuracy", "render")
     )
-    anym = next((b for b in (step, vec, ppo_b, rep, mem, acc) if b), None)
+    if not any((step, vec, ppo_b, rep, mem, acc, render)):
+        return None
+    anym = next((b for b in (step, vec, ppo_b, rep, mem, acc, render) if b), None)
     if anym:
         m = anym["machine"]
         lines += ["", f"Machine: {m['cpu']}, {m['cores']} cores, Python {m['python']}, numpy {m['numpy']}, {m['date']}."]
@@ -355,6 +364,14 @@ def benchmarks() -> str:
             "",
             f"- Paper reproduction, 2 scenarios × 4 controllers × 100 s at dt = 0.01 (`bench_reproduction.py`): **{rep['wall_s']:.2f} s** wall (target ≤ 5 s); "
             f"one closed-loop run {rep['per_run_s']:.2f} s vs {ivp:.2f} s for `solve_ivp` (RK45, rtol 1e-8) on the same continuous closed loop ({rep['speedup_vs_solve_ivp']:.1f}x).",
+        ]
+    if render:
+        keep(BENCH / "render.json", "data/bench_render.json")
+        lines += [
+            "",
+            f"- Rendering (`bench_render.py`): **{render['ms_per_frame']:.2f} ms** per rgb_array frame with a full 10 s window "
+            f"(real time at dt = {render['dt']} needs ≤ {render['real_time_budget_ms']:g} ms; the first frame, which draws the static background, "
+            f"{render['first_frame_ms']:.0f} ms); `render_fps` = {render['render_fps']}, one frame per simulated step.",
         ]
     if mem:
         keep(BENCH / "memory.json", "data/bench_memory.json")

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from collections import deque
 from typing import Any
 
 import gymnasium as gym
@@ -166,7 +165,7 @@ class SyntheticJetEnv(gym.Env[np.ndarray, np.ndarray]):
     * v0: initial release; sensor noise, actuator lag and faults added as options (off by default, v0 unchanged).
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 25}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 100}  # per instance: 1 / dt, so videos play in real time
 
     def __init__(self, scenario: str | Scenario = "paper", render_mode: str | None = None, **overrides: Any) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -199,8 +198,11 @@ class SyntheticJetEnv(gym.Env[np.ndarray, np.ndarray]):
         self._u_prev = np.zeros(N_ARRAYS)
         self._terminated = False
         self._k = 0
-        self._history: deque[tuple[float, np.ndarray, np.ndarray]] = deque(maxlen=max(2, round(10.0 / sc.dt)))
-        self._fig: Any = None
+        fps = 1.0 / sc.dt
+        self.metadata = {**type(self).metadata, "render_fps": round(fps) if abs(fps - round(fps)) < 1e-9 else fps}
+        self._history = np.zeros((max(2, round(10.0 / sc.dt)), dynamics.N_AUG + N_ARRAYS))  # ring buffer of (x, x_m, v)
+        self._n_history = 0
+        self._renderer: Any = None
 
     # ------------------------------------------------------------------ public maps
 
@@ -230,7 +232,7 @@ class SyntheticJetEnv(gym.Env[np.ndarray, np.ndarray]):
         self._exo_start, self._exo = k, self._exogenous_chunk(k)
         self._w = np.concatenate([x0, xm0, np.zeros(self._disc.n_hidden)])  # lagged surfaces start at 0 deg
         self._u_prev = np.zeros(N_ARRAYS)
-        self._history.clear()
+        self._n_history = 0
         obs = dynamics.initial_observation(self._w, k * sc.dt, self._disc, sc.reference.amplitude)
         obs, self._terminated, _ = self._measure(obs)
         return obs.astype(np.float32), {"t": k * sc.dt}
@@ -275,7 +277,8 @@ class SyntheticJetEnv(gym.Env[np.ndarray, np.ndarray]):
         self._k = k = k + 1
         obs, self._terminated, sq_error = self._measure(out)
         if self.render_mode is not None:
-            self._history.append((k * self._dt, self._w[: dynamics.N_AUG].copy(), v))
+            self._history[self._n_history % len(self._history)] = np.concatenate((self._w[: dynamics.N_AUG], v))
+            self._n_history += 1
         e = out[dynamics.OBS_DIM - N_STATES : dynamics.OBS_DIM].copy()  # the true error (the reward's), not the measured
         info = {"e": e, "u": u, "v": v, "t": k * self._dt, "action_clipped": clipped}
         if self._disc.n_hidden:
@@ -283,17 +286,17 @@ class SyntheticJetEnv(gym.Env[np.ndarray, np.ndarray]):
         return obs.astype(np.float32), -self._dt * sq_error, self._terminated, False, info
 
     def render(self) -> np.ndarray | None:
+        """An HxWx3 uint8 frame: the last 10 s of x against x_m per axis, and the six input signals."""
         if self.render_mode is None:
             gym.logger.warn("render() called without render_mode; make the env with render_mode='rgb_array'")
             return None
-        from sj_gym.render import render_rates
+        if self._renderer is None:
+            from sj_gym.render import RateRenderer
 
-        self._fig, img = render_rates(self._fig, list(self._history), self.prior)
-        return img
+            self._renderer = RateRenderer(self.prior)
+        cap, n = len(self._history), self._n_history
+        window = self._history[:n] if n <= cap else np.roll(self._history, -(n % cap), axis=0)
+        return self._renderer.frame(window[:, : dynamics.N_AUG], window[:, dynamics.N_AUG :])
 
     def close(self) -> None:
-        if self._fig is not None:
-            from sj_gym.render import close_figure
-
-            close_figure(self._fig)
-            self._fig = None
+        self._renderer = None

@@ -57,7 +57,9 @@ class SyntheticJetVectorEnv(VectorEnv):
         try:
             mode = AutoresetMode(autoreset_mode)
         except ValueError:
-            raise SJGymValueError(f"autoreset_mode: expected one of {[m.value for m in AutoresetMode]}, got {autoreset_mode!r}") from None
+            raise SJGymValueError(
+                f"autoreset_mode: expected one of {[m.value for m in AutoresetMode]}, got {autoreset_mode!r}"
+            ) from None
         self.metadata = {**self.metadata, "autoreset_mode": mode}
         sc = with_overrides(scenario, **overrides)
         self._scenario = sc

@@ -188,7 +188,20 @@ def test_render_rgb_array() -> None:
         env.step(np.zeros(6, np.float32))
     img = env.render()
     assert img.dtype == np.uint8 and img.ndim == 3 and img.shape[2] == 3
+    assert not np.array_equal(img, env.unwrapped._renderer.background)  # the traces were drawn
     env.close()
+
+
+@pytest.mark.parametrize(("dt", "fps"), [(0.01, 100), (0.02, 50), (0.001, 1000)])
+def test_render_fps_is_simulated_time(dt: float, fps: int) -> None:
+    """One frame per step: a recorded video plays at the simulated speed."""
+    env = gym.make("sj_gym/SyntheticJet-v0", render_mode="rgb_array", dt=dt)
+    assert env.metadata["render_fps"] == fps and env.unwrapped.metadata["render_fps"] == fps
+    assert sj_gym_env_cls_fps() == 100  # the class default is untouched
+
+
+def sj_gym_env_cls_fps() -> int:
+    return SyntheticJetEnv.metadata["render_fps"]
 
 
 def test_reset_options_set_initial_state() -> None:
