@@ -296,3 +296,45 @@ def test_robustness_sweeps_write_tables_and_plots(tmp_path: Path) -> None:
     assert [r["mismatch"] for r in rows[:3]] == [r["mismatch"] for r in rows[3:]]
     assert (out / "sweep_disturbance.png").stat().st_size > 1000 and (out / "sweep_mismatch.png").stat().st_size > 1000
     assert "ISE against disturbance amplitude" in res.stdout
+
+
+def test_evaluate_suites_write_a_finite_leaderboard(tmp_path: Path) -> None:
+    """evaluate.py --suite: every controller on the same suite episodes; leaderboard paired against the adaptive inverse."""
+    ctrls = "adaptive-inverse,fixed-inverse,perfect-inverse,ppo-paper=ppo:" + str(ROOT / "policies/ppo/SyntheticJet-v0_1")
+    out = tmp_path / "bench"
+    res = run("evaluate.py", "--suite", "paper,paper-disturbed", "--controllers", ctrls, "--out", str(out), cwd=tmp_path)
+    records = json.loads((out / "metrics.json").read_text())
+    assert len(records) == 2 * 4
+    assert {(r["suite"], r["seed"]) for r in records} == {("paper-v1", 1000500000), ("paper-disturbed-v1", 1000500000)}
+    board_text = (out / "leaderboard.json").read_text()
+    assert "NaN" not in board_text and "Infinity" not in board_text
+    board = json.loads(board_text)
+    cell = board["cells"]["adaptive-inverse"]["paper-v1"]
+    assert cell["ise_ratio"]["iqm"] == 1.0 and cell["n_episodes"] == 1
+    fixed = [r for r in records if r["controller"] == "fixed-inverse" and r["suite"] == "paper-v1"][0]
+    adaptive = [r for r in records if r["controller"] == "adaptive-inverse" and r["suite"] == "paper-v1"][0]
+    assert board["cells"]["fixed-inverse"]["paper-v1"]["ise_ratio"]["iqm"] == pytest.approx(fixed["ise"] / adaptive["ise"])
+    assert "ISE ratio" in (out / "leaderboard.md").read_text() and "ppo-paper (1 seed)" in res.stdout
+    assert {p.name for p in (out / "figures").glob("*.png")} == {"pareto.png"}  # no multi-episode or fault suite here
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--suite", "everything"], "--suite: expected 'all' or names from"),
+        (["--suite", "paper", "--controllers", "fixed-inverse"], "paired against 'adaptive-inverse'; include it"),
+        (["--suite", "paper", "--controllers", "adaptive-inverse,x=ppo:/nowhere/*"], "matches no run directory"),
+        (["--suite", "paper", "--sweep", "all"], "--suite and --sweep: expected one of them"),
+    ],
+)
+def test_evaluate_suite_bad_input_is_one_clear_line(tmp_path: Path, args: list[str], message: str) -> None:
+    res = run("evaluate.py", *args, "--out", str(tmp_path / "o"), cwd=tmp_path, check=False)
+    assert res.returncode == 2, res.stderr
+    assert message in res.stderr and "Traceback" not in res.stderr
+    assert not (tmp_path / "o").exists()  # nothing half-written
+
+
+def test_train_refuses_seeds_of_the_test_stream(tmp_path: Path) -> None:
+    res = run("train.py", "--seed", str(10**8), "--run-dir", str(tmp_path / "r"), cwd=tmp_path, check=False)
+    assert res.returncode == 2 and "--seed: expected an int in [0, 100000000)" in res.stderr
+    assert not (tmp_path / "r").exists()
