@@ -85,6 +85,7 @@ def evaluate(cfg: EvalConfig, verbose: bool = True) -> list[dict[str, Any]]:
     env = make_eval_env(cfg.env_id, env_kwargs)
     controllers = {n: make_controller(n, env) for n in names}  # fail before running anything
     out = Path(cfg.out)
+    ensure_writable(out)
     records: list[dict[str, Any]] = []
     first: dict[str, Any] = {}
     for label, ctrl in controllers.items():
@@ -135,7 +136,7 @@ def sweep_disturbance(cfg: EvalConfig, names: list[str]) -> dict[str, dict[str, 
 
     env_kwargs = parse_env_kwargs(cfg.env_kwargs)
     table: dict[str, dict[str, float]] = {n: {} for n in names}
-    for scale in (float(x) for x in cfg.sweep_scales.split(",")):
+    for scale in (float(x) for x in cfg.sweep_scales.split(",")):  # checked by run_sweeps
         env = make_eval_env("sj_gym/SyntheticJetDisturbed-v0", {**env_kwargs, "k3": [scale * k for k in TABLE3_K3]})
         for n in names:
             rec = run_episode(env, make_controller(n, env), cfg.seed, record_estimates=False)
@@ -172,14 +173,31 @@ def sweep_mismatch(cfg: EvalConfig, names: list[str]) -> list[dict[str, Any]]:
 
 
 def run_sweeps(cfg: EvalConfig) -> None:
+    from agents import make_controller
+    from agents.evaluation import check_finite
     from agents.plots import bar_plot
 
     names = [n.strip() for n in cfg.controllers.split(",") if n.strip()]
     out = Path(cfg.out)
     if cfg.sweep not in ("disturbance", "mismatch", "all"):
         raise CLIError(f"--sweep: expected none, disturbance, mismatch or all, got {cfg.sweep!r}")
+    if cfg.episodes < 1:
+        raise CLIError(f"--episodes: expected >= 1, got {cfg.episodes}")
+    if not names:
+        raise CLIError("--controllers: expected at least one controller name")
+    try:
+        scales = [float(x) for x in cfg.sweep_scales.split(",")]
+    except ValueError:
+        raise CLIError(f"--sweep-scales: expected comma-separated numbers, got {cfg.sweep_scales!r}") from None
+    if not scales or not all(np.isfinite(x) and x >= 0 for x in scales):
+        raise CLIError(f"--sweep-scales: expected finite numbers >= 0, got {cfg.sweep_scales!r}")
+    probe = make_eval_env("sj_gym/SyntheticJetDisturbed-v0", parse_env_kwargs(cfg.env_kwargs))
+    for n in names:  # fail before running anything
+        make_controller(n, probe)
+    ensure_writable(out)
     if cfg.sweep in ("disturbance", "all"):
         table = sweep_disturbance(cfg, names)
+        check_finite(table, "sweep_disturbance")
         atomic_write_json(out / "sweep_disturbance.json", table)
         bar_plot(
             table,
@@ -194,6 +212,7 @@ def run_sweeps(cfg: EvalConfig) -> None:
             print(f"{n:<28}" + "".join(f"{row[s]:>10.4g}" for s in scales))
     if cfg.sweep in ("mismatch", "all"):
         rows = sweep_mismatch(cfg, names)
+        check_finite(rows, "sweep_mismatch")
         atomic_write_json(out / "sweep_mismatch.json", rows)
         edges = np.quantile([r["mismatch"] for r in rows], [0, 1 / 3, 2 / 3, 1])
         binned: dict[str, dict[str, float]] = {}

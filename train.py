@@ -117,11 +117,18 @@ def train(cfg: TrainConfig) -> Path:
     spec = load_hyperparams(cfg.hyperparams, cfg.env_id)
     if cfg.total_timesteps < 0 or cfg.n_envs < 0:
         raise CLIError(f"--total-timesteps and --n-envs: expected >= 0, got {cfg.total_timesteps}, {cfg.n_envs}")
+    if cfg.vec_env not in ("dummy", "subproc", "native"):
+        raise CLIError(f"--vec-env: expected dummy, subproc or native, got {cfg.vec_env!r}")
+    if cfg.torch_threads < 1:
+        raise CLIError(f"--torch-threads: expected an int >= 1, got {cfg.torch_threads}")
+    if cfg.eval_episodes < 1:
+        raise CLIError(f"--eval-episodes: expected an int >= 1, got {cfg.eval_episodes}")
     spec = dataclasses.replace(
         spec,
         n_timesteps=cfg.total_timesteps or spec.n_timesteps,
         n_envs=cfg.n_envs or spec.n_envs,
     )
+    spec.validate(f"{cfg.hyperparams}[{cfg.env_id}] with --n-envs {spec.n_envs}")
     checkpoints = run_dir / "checkpoints"
     resume_from: Path | None = None
     if cfg.resume:
@@ -129,8 +136,19 @@ def train(cfg: TrainConfig) -> Path:
         if not zips:
             raise CLIError(f"--resume: no checkpoint in {checkpoints}")
         resume_from = zips[-1]
-    elif (run_dir / "config.json").exists():
+    elif (run_dir / "config.json").exists() and (
+        (run_dir / "COMPLETE").exists()
+        or (checkpoints.is_dir() and any(checkpoints.glob("*.zip")))
+        or (run_dir / "model.zip").exists()
+    ):
         raise CLIError(f"--run-dir: {run_dir} already holds a run; pass --resume to continue it or choose another directory")
+    # (a run directory without any checkpoint is a run that failed at start-up: it is simply run again)
+    from evaluate import ensure_writable
+
+    try:
+        ensure_writable(run_dir)
+    except CLIError as exc:
+        raise CLIError(str(exc).replace("--out", "--run-dir")) from None
 
     # ---- one seeding block
     set_random_seed(cfg.seed)

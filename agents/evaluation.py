@@ -35,6 +35,8 @@ class EpisodeRecord:
     dt: float = 0.01
     wall_s: float = 0.0
     v_bounds: tuple[float, float] = (1.0, 10.0)  # the env's (v_min, v_max)
+    horizon_s: float = 100.0  # the scenario's duration (what a terminated episode did not fly)
+    x_max: float = 10.0  # the safe envelope, deg/s
 
 
 def run_episode(env: Any, controller: Controller, seed: int, record_estimates: bool = True) -> EpisodeRecord:
@@ -80,6 +82,8 @@ def run_episode(env: Any, controller: Controller, seed: int, record_estimates: b
         dt=base.scenario.dt,
         wall_s=wall,
         v_bounds=(base.prior.v_min, base.prior.v_max),
+        horizon_s=base.scenario.duration,
+        x_max=base.scenario.x_max,
     )
 
 
@@ -143,12 +147,18 @@ def episode_metrics(
         "clipped_fraction": float(rec.clipped.mean()) if len(rec.clipped) else 0.0,
         "wall_s": rec.wall_s,
     }
+    # A terminated episode is charged for what it did not fly: ||e||^2 = 3 x_max^2 (the envelope) per second.
+    t_end = float(rec.t[-1]) if len(rec.t) else 0.0
+    rate = 3.0 * rec.x_max**2 if rec.terminated else 0.0
+    out["ise_charged"] = out["ise"] + rate * max(rec.horizon_s - t_end, 0.0)
+    out["rms_norm_last_10s_charged"] = float(np.sqrt(3.0) * rec.x_max) if rec.terminated else out["rms_norm_last_10s"]
     if fault_time is not None:
         rt = recovery_time(rec.t, rec.e, fault_time)
         out["fault_time_s"] = float(fault_time)
-        out["recovery_time_s"] = rt  # None (null): not back within the band by the episode's end
-        out["recovered"] = rt is not None
+        out["recovery_time_s"] = rt if not rec.terminated else None  # None (null): not back within the band by the end
+        out["recovered"] = out["recovery_time_s"] is not None
         out["ise_after_fault"] = float(sq[rec.t > fault_time].sum() * dt)
+        out["ise_after_fault_charged"] = out["ise_after_fault"] + rate * max(rec.horizon_s - max(t_end, fault_time), 0.0)
     out.update({k: int(v) for k, v in controller.diagnostics().items()})
     out["final_estimates"] = {k: v[-1].tolist() for k, v in rec.estimates.items()}
     check_finite(out)

@@ -107,6 +107,7 @@ class TrainingSpec:
             val = self.ppo.get(key)
             if isinstance(val, str) and not _is_linear(val):
                 raise HyperparameterError(f"{source}: {key} expected a number or 'lin_<number>', got {val!r}")
+        self._validate_ppo(source)
         pk = self.ppo.get("policy_kwargs", {})
         bad = sorted(set(pk) - {"net_arch", "log_std_init", "ortho_init", "activation_fn", "squash_output"})
         if bad:
@@ -115,6 +116,41 @@ class TrainingSpec:
             raise HyperparameterError(
                 f"{source}: policy_kwargs.activation_fn expected 'tanh' or 'relu', got {pk['activation_fn']!r}"
             )
+
+    def _validate_ppo(self, source: str) -> None:
+        """The ranges SB3's PPO asserts or silently misuses, checked here with the key's name."""
+        ppo = self.ppo
+        ranges = {
+            "gamma": (0.0, 1.0, True),
+            "gae_lambda": (0.0, 1.0, True),
+            "vf_coef": (0.0, None, True),
+            "ent_coef": (0.0, None, True),
+            "max_grad_norm": (0.0, None, False),
+            "learning_rate": (0.0, None, False),
+            "clip_range": (0.0, None, False),
+        }
+        for key, (lo, hi, closed) in ranges.items():
+            val = ppo.get(key)
+            if val is None or isinstance(val, str):
+                continue
+            ok = np.isfinite(val) and (val >= lo if closed else val > lo) and (hi is None or val <= hi)
+            if not ok:
+                bound = f"in [{lo:g}, {hi:g}]" if hi is not None else (f">= {lo:g}" if closed else f"> {lo:g}")
+                raise HyperparameterError(f"{source}: {key} expected a finite number {bound}, got {val!r}")
+        for key in ("n_steps", "batch_size", "n_epochs"):
+            if key in ppo and ppo[key] < 1:
+                raise HyperparameterError(f"{source}: {key} expected an int >= 1, got {ppo[key]}")
+        rollout = ppo.get("n_steps", 2048) * self.n_envs
+        batch = ppo.get("batch_size", 64)
+        if rollout < 2 or batch < 2 or batch > rollout:
+            raise HyperparameterError(
+                f"{source}: expected 2 <= batch_size <= n_steps * n_envs (SB3's minibatches), got batch_size = {batch}, "
+                f"n_steps * n_envs = {rollout}"
+            )
+        for key in ("action_scale",):
+            val = getattr(self, key)
+            if not (np.isfinite(val) and 0 < val <= 2):
+                raise HyperparameterError(f"{source}: {key} expected a number in (0, 2], got {val!r}")
 
     def ppo_kwargs(self) -> dict[str, Any]:
         """Keyword arguments for ``stable_baselines3.PPO`` (activation names resolved)."""
@@ -199,6 +235,8 @@ def load_hyperparams(path: str | Path, env_id: str) -> TrainingSpec:
         data = yaml.safe_load(p.read_text())
     except yaml.YAMLError as exc:
         raise HyperparameterError(f"--hyperparams: {p} is not valid YAML ({exc})") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise HyperparameterError(f"--hyperparams: cannot read {p} ({type(exc).__name__}: {exc})") from None
     if not isinstance(data, dict) or env_id not in data:
         keys = sorted(data) if isinstance(data, dict) else []
         raise HyperparameterError(f"--hyperparams: {p} has no entry for {env_id!r} (has {keys})")
@@ -324,8 +362,17 @@ class PPOController(Controller):
         cfg_path = run_dir / "config.json"
         if not cfg_path.is_file():
             raise FileNotFoundError(f"ppo:{path}: {cfg_path} missing (not a train.py run directory)")
-        cfg = json.loads(cfg_path.read_text())
-        spec = cfg["hyperparams_resolved"]
+        try:
+            cfg = json.loads(cfg_path.read_text())
+            spec = cfg["hyperparams_resolved"]
+            if not isinstance(spec, dict):
+                raise TypeError(f"hyperparams_resolved is a {type(spec).__name__}")
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            raise ValueError(
+                f"ppo:{path}: {cfg_path} is not a train.py config ({type(exc).__name__}: {exc}); "
+                "expected the JSON object train.py writes, with 'hyperparams_resolved'"
+            ) from None
+        tspec = TrainingSpec.from_mapping(dict(spec), f"ppo:{path} ({cfg_path.name})")  # every key checked, named
         try:
             model = PPO.load(model_path, device="cpu")
         except Exception as exc:  # SB3 raises several types on a corrupt zip
@@ -336,7 +383,7 @@ class PPOController(Controller):
                 f"{env.observation_space.shape}/{env.action_space.shape}"
             )
         obs_rms, clip_obs, eps = None, 10.0, 1e-8
-        if spec.get("normalize") and spec["normalize"].get("norm_obs", True):  # the policy needs the observation statistics
+        if tspec.normalize and tspec.normalize.get("norm_obs", True):  # the policy needs the observation statistics
             stats = run_dir / "vecnormalize.pkl"
             if not stats.is_file():
                 raise FileNotFoundError(f"ppo:{path}: the model was trained on normalized observations but {stats} is missing")
@@ -348,17 +395,16 @@ class PPOController(Controller):
             if vn.norm_obs:
                 obs_rms, clip_obs, eps = vn.obs_rms, vn.clip_obs, vn.epsilon
         label = f"ppo:{run_dir.name}"
-        tspec = TrainingSpec(action_center=spec.get("action_center"), action_scale=float(spec.get("action_scale", 1.0)))
         return cls(
             model,
             obs_rms,
             clip_obs,
             eps,
-            int(spec.get("action_repeat", 1)),
+            tspec.action_repeat,
             label,
             action_center(env, tspec),
             tspec.action_scale,
-            spec.get("obs_scale"),
+            tspec.obs_scale,
         )
 
 

@@ -15,9 +15,9 @@ from agents.benchmark import ControllerSpec, SuiteResult
 from agents.statistics import BASELINE, finite, iqm_ci, paired_ratio, probability_of_improvement, score_matrix
 
 RATIO_METRICS = {
-    "ise": "ISE",
+    "ise_charged": "ISE (terminated episodes charged for the rest)",
     "ise_transient": "transient ISE (first 10 s)",
-    "rms_norm_last_10s": "steady-state RMS ||e|| (last 10 s)",
+    "rms_norm_last_10s_charged": "steady-state RMS ||e|| (last 10 s)",
     "control_effort": "control effort",
     "smoothness_u": "smoothness (mean |du/dt|)",
 }
@@ -50,11 +50,11 @@ def leaderboard(results: list[SuiteResult], specs: list[ControllerSpec]) -> dict
     fronts: dict[str, list[str]] = {}
     for res in results:
         recs, sid = res.records, res.suite.id
-        base_ise = score_matrix(recs, BASELINE, "ise")
+        base_ise = score_matrix(recs, BASELINE, "ise_charged")
         points = {}
         for spec in specs:
             lab = spec.label
-            ise = score_matrix(recs, lab, "ise")
+            ise = score_matrix(recs, lab, "ise_charged")
             cell: dict[str, Any] = {
                 "n_runs": int(ise.shape[0]),
                 "n_episodes": int(ise.shape[1]),
@@ -70,7 +70,7 @@ def leaderboard(results: list[SuiteResult], specs: list[ControllerSpec]) -> dict
                 times = [r["recovery_time_s"] for r in faulty if r["recovery_time_s"] is not None]
                 cell["recovered_fraction"] = len(times) / len(faulty)
                 cell["median_recovery_s"] = float(np.median(times)) if times else None
-                cell["ise_after_fault_ratio"] = iqm_ci(paired_ratio(recs, lab, "ise_after_fault"))
+                cell["ise_after_fault_ratio"] = iqm_ci(paired_ratio(recs, lab, "ise_after_fault_charged"))
             cells[lab][sid] = cell
             points[lab] = (cell["ise"]["iqm"], float(np.median(score_matrix(recs, lab, "control_effort"))))
         fronts[sid] = pareto_front(points)
@@ -107,13 +107,14 @@ def markdown(board: dict[str, Any]) -> str:
         "Episodes per suite: " + ", ".join(f"{s} {eps[sid]['n_episodes']}" for s, sid in zip(short, suites, strict=True)) + ".",
         "Cells: IQM [95 % CI] over runs x episodes of the per-episode ratio to the adaptive inverse on the same episode "
         "(< 1: better than the paper's controller). CIs by rliable's stratified bootstrap over episodes and seeds; "
-        "a learned row with 1 seed has CIs over episodes only.",
+        "a learned row with 1 seed has CIs over episodes only. An episode that left the envelope is charged "
+        "||e||^2 = 3 x_max^2 for every second it did not fly (ISE), and sqrt(3) x_max as its steady-state RMS.",
         "",
     ]
-    lines += table("ISE ratio", lambda c: _ci(c["ise_ratio"]))
+    lines += table("ISE ratio", lambda c: _ci(c["ise_charged_ratio"]))
     lines += table(
         "Steady-state RMS ratio (last 10 s) / transient ISE ratio (first 10 s), IQM",
-        lambda c: f"{_fmt(c['rms_norm_last_10s_ratio']['iqm'])} / {_fmt(c['ise_transient_ratio']['iqm'])}",
+        lambda c: f"{_fmt(c['rms_norm_last_10s_charged_ratio']['iqm'])} / {_fmt(c['ise_transient_ratio']['iqm'])}",
     )
     lines += table(
         "Control effort ratio / smoothness ratio (mean |du/dt|), IQM",
@@ -162,7 +163,7 @@ def figures(board: dict[str, Any], results: list[SuiteResult], specs: list[Contr
     colors = {lab: plt.cm.tab10(i % 10) for i, lab in enumerate(labels)}
     pooled = [r for r in results if len(r.suite.episodes) > 1]
     if pooled:
-        ratios = {lab: np.concatenate([paired_ratio(r.records, lab, "ise") for r in pooled], axis=1) for lab in labels}
+        ratios = {lab: np.concatenate([paired_ratio(r.records, lab, "ise_charged") for r in pooled], axis=1) for lab in labels}
         taus = np.logspace(-2, 3, 121)
         prof, cis = performance_profile(ratios, taus)
         fig, ax = plt.subplots(figsize=(7, 4.5))

@@ -409,8 +409,8 @@ def leaderboard() -> str | None:
         "",
     ]
     for c in learned:
-        wins = [s.rsplit("-v", 1)[0] for s in board["suites"] if cells[c["label"]][s]["ise_ratio"]["ci_high"] < 1]
-        loses = [s.rsplit("-v", 1)[0] for s in board["suites"] if cells[c["label"]][s]["ise_ratio"]["ci_low"] > 1]
+        wins = [s.rsplit("-v", 1)[0] for s in board["suites"] if cells[c["label"]][s]["ise_charged_ratio"]["ci_high"] < 1]
+        loses = [s.rsplit("-v", 1)[0] for s in board["suites"] if cells[c["label"]][s]["ise_charged_ratio"]["ci_low"] > 1]
         eff = [s.rsplit("-v", 1)[0] for s in board["suites"] if cells[c["label"]][s]["control_effort_ratio"]["iqm"] > 1]
         lines.append(
             f"- `{c['label']}` ({c['n_runs']} seed{'s' if c['n_runs'] > 1 else ''}): ISE below the adaptive inverse's with the whole 95 % CI on "

@@ -28,14 +28,17 @@ the sensor noise are here too, so that every env and every realism option share 
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg
 
+from sj_gym._validation import SJGymValueError
 from sj_gym.model import N_ARRAYS, N_STATES, Plant, Reference, Truth, jet_deflection
 
 N_AUG = 2 * N_STATES  # (x, x_m)
+STEP_MAP_MAX = 1e12  # a larger step map entry means dt is far beyond the dynamics' time scales
 OBS_DIM = N_AUG + 1 + N_ARRAYS + N_STATES  # (x, x_m, r, d, e)
 
 
@@ -106,7 +109,16 @@ def discretize(
         M[o, o + 1] = -omega[j]  # y1 = cos(omega s): y1' = -omega y2
         M[o + 1, o] = omega[j]  # y2 = sin(omega s): y2' = omega y1
         M[:n, o] = g[j]  # w is driven by y1
-    E = scipy.linalg.expm(M * dt)
+    with np.errstate(all="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        E = scipy.linalg.expm(M * dt)
+    if not np.all(np.isfinite(E)) or np.abs(E).max() > STEP_MAP_MAX:
+        growth = float(np.linalg.eigvals(M[:n, :n]).real.max()) if np.all(np.isfinite(M)) else float("inf")
+        raise SJGymValueError(
+            f"dt: the exact step map over dt = {dt} s overflows (entries beyond {STEP_MAP_MAX:g}); expected growth rates x dt, "
+            f"omega dt and dt / actuator_lag of moderate size, got max Re(eig(A)) dt = {growth * dt:.3g}, "
+            f"max omega dt = {float(np.abs(omega).max(initial=0.0)) * dt:.3g}"
+        )
     Phi = E[:n, :n]
     Gamma = E[:n, n : n + m]
     osc = E[:n, n + m :].reshape(n, S, 2)
@@ -175,16 +187,26 @@ def exogenous_tables(k_start: int, k_stop: int, disc: Discretization, ref_amp: n
     observed r(t_{k+1}) and d(t_{k+1}), and the reference's part of e; ``Ud[k]`` (12) are
     the disturbances' unit sinusoids at the step start, to be scaled by k3 (per episode).
     """
+    unit = unit_forcing(np.arange(k_start, k_stop + 1) * disc.dt, disc)
+    return _exogenous(unit[:-1], unit[1:], disc, ref_amp)
+
+
+def exogenous_at(k: np.ndarray, disc: Discretization, ref_amp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`exogenous_tables`' rows for arbitrary step indices ``k`` (any shape): no table. Batch-safe."""
+    k = np.asarray(k)
+    return _exogenous(unit_forcing(k * disc.dt, disc), unit_forcing((k + 1) * disc.dt, disc), disc, ref_amp)
+
+
+def _exogenous(start: np.ndarray, end: np.ndarray, disc: Discretization, ref_amp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The exogenous rows from the gated unit sinusoids at each step's start and end."""
     R, S = disc.n_ref, disc.n_signals
     Mc, Ms = _signal_rows(disc)
-    unit = unit_forcing(np.arange(k_start, k_stop + 1) * disc.dt, disc)
-    gs, gc = unit[:, :S], unit[:, S:]
-    ref = np.concatenate((gs[:-1, :R] * ref_amp, gc[:-1, :R] * ref_amp), axis=-1)
+    ref = np.concatenate((start[..., :R] * ref_amp, start[..., S : S + R] * ref_amp), axis=-1)
     T = ref @ _step_end_columns(np.concatenate([Mc[:R], Ms[:R]]), disc)
-    T[:, OBS_DIM - N_STATES : OBS_DIM] = T[:, :N_STATES] - T[:, N_STATES:N_AUG]  # e's part, as x - x_m of the drive
-    T[:, N_AUG] = (gs[1:, :R] * ref_amp).sum(-1)  # r(t_{k+1})
-    T[:, N_AUG + 1 : N_AUG + 1 + N_ARRAYS] = gs[1:, R:]  # d(t_{k+1})
-    Ud = np.concatenate((gs[:-1, R:], gc[:-1, R:]), axis=-1)
+    T[..., OBS_DIM - N_STATES : OBS_DIM] = T[..., :N_STATES] - T[..., N_STATES:N_AUG]  # e's part, as x - x_m of the drive
+    T[..., N_AUG] = (end[..., :R] * ref_amp).sum(-1)  # r(t_{k+1})
+    T[..., N_AUG + 1 : N_AUG + 1 + N_ARRAYS] = end[..., R:S]  # d(t_{k+1})
+    Ud = np.concatenate((start[..., R:S], start[..., S + R :]), axis=-1)
     return T, Ud
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import gymnasium as gym
@@ -9,7 +10,7 @@ import numpy as np
 from gymnasium import spaces
 
 from sj_gym import dynamics
-from sj_gym._validation import SJGymTypeError, SJGymValueError, check_array, check_scalar
+from sj_gym._validation import MAX_TIME, SJGymTypeError, SJGymValueError, check_array, check_scalar
 from sj_gym.model import N_ARRAYS, N_STATES, Prior, Truth
 from sj_gym.scenarios import Scenario, with_overrides
 
@@ -62,25 +63,38 @@ def check_action(action: Any, shape: tuple[int, ...]) -> tuple[np.ndarray, bool]
 RESET_OPTIONS = ("x0", "xm0", "t0")
 
 
+def check_options(options: Any) -> dict[str, Any]:
+    """``reset(options=...)`` must be None or a mapping with known keys."""
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        raise SJGymTypeError(f"options: expected None or a mapping, got {type(options).__name__}")
+    unknown = sorted(set(options) - set(RESET_OPTIONS) - {"reset_mask"})
+    if unknown:
+        raise SJGymTypeError(f"reset options: unknown key(s) {unknown}; expected some of {list(RESET_OPTIONS)}")
+    return dict(options)
+
+
 def parse_reset_options(
-    options: dict[str, Any] | None, x0: np.ndarray, xm0: np.ndarray, dt: float
+    options: Any, x0: np.ndarray, xm0: np.ndarray, scenario: Any, name: str = "options"
 ) -> tuple[np.ndarray, np.ndarray, int]:
-    """``reset(options=...)``: ``x0``, ``xm0`` (deg/s, shape (3,)) and ``t0`` (s >= 0, rounded to the step grid).
+    """``reset(options=...)``: ``x0``, ``xm0`` (deg/s, shape (3,), inside the envelope) and ``t0``
+    (s, in [0, 1e9], rounded to the step grid).
 
     Returns ``(x0, xm0, k0)`` with the episode starting at ``t = k0 dt``.
     """
-    options = dict(options or {})
-    unknown = sorted(set(options) - set(RESET_OPTIONS))
-    if unknown:
-        raise SJGymTypeError(f"reset options: unknown key(s) {unknown}; expected some of {list(RESET_OPTIONS)}")
-    if "x0" in options:
-        x0 = check_array(options["x0"], "options['x0']", (N_STATES,))
-    if "xm0" in options:
-        xm0 = check_array(options["xm0"], "options['xm0']", (N_STATES,))
+    options = check_options(options)
+    x_max = scenario.x_max
+    for key in ("x0", "xm0"):
+        if key in options:
+            val = check_array(options[key], f"{name}['{key}']", (N_STATES,))
+            if np.any(np.abs(val) > x_max):
+                raise SJGymValueError(f"{name}['{key}']: expected |{key}| <= x_max = {x_max}, got {val.tolist()}")
+            x0, xm0 = (val, xm0) if key == "x0" else (x0, val)
     k0 = 0
     if "t0" in options:
-        t0 = check_scalar(options["t0"], "options['t0']", nonnegative=True)
-        k0 = round(t0 / dt)
+        t0 = check_scalar(options["t0"], f"{name}['t0']", nonnegative=True, max_abs=MAX_TIME)
+        k0 = round(t0 / scenario.dt)
     return x0, xm0, k0
 
 
@@ -226,7 +240,7 @@ class SyntheticJetEnv(gym.Env[np.ndarray, np.ndarray]):
         truth, x0, xm0 = sc.truth, sc.x0, sc.xm0
         if sc.randomization is not None:
             truth, x0, xm0 = sc.randomization.sample(self.np_random, sc.truth)
-        x0, xm0, self._k = parse_reset_options(options, x0, xm0, sc.dt)
+        x0, xm0, self._k = parse_reset_options(options, x0, xm0, sc)
         self._truth = truth
         k = self._k
         self._exo_start, self._exo = k, self._exogenous_chunk(k)

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 import scipy.linalg
 
-from sj_gym._validation import SJGymTypeError, SJGymValueError, check_array, check_scalar, frozen_set
+from sj_gym._validation import MAX_TIME, SJGymTypeError, SJGymValueError, check_array, check_scalar, frozen_set
 
 N_STATES = 3
 N_ARRAYS = 6
@@ -151,8 +151,10 @@ class ActionMap:
     v_max: float
 
     def __post_init__(self) -> None:
-        check_scalar(self.v_min, "v_min", positive=True)
-        check_scalar(self.v_max, "v_max", positive=True)
+        for name in ("v_min", "v_max"):
+            v = check_scalar(getattr(self, name), name, positive=True)
+            if not 1e-6 <= v <= 1e6:
+                raise SJGymValueError(f"{name}: expected a value in [1e-06, 1e+06], got {v}")
         if self.v_max <= self.v_min:
             raise SJGymValueError(f"v_max: expected > v_min = {self.v_min}, got {self.v_max}")
         frozen_set(self, "_mid", math.sqrt(self.v_min * self.v_max))
@@ -209,7 +211,7 @@ class Fault:
         if isinstance(self.array, bool) or not isinstance(self.array, (int, np.integer)) or not 0 <= self.array < N_ARRAYS:
             raise SJGymValueError(f"fault.array: expected an int in [0, {N_ARRAYS - 1}], got {self.array!r}")
         frozen_set(self, "array", int(self.array))
-        frozen_set(self, "time", check_scalar(self.time, "fault.time", nonnegative=True))
+        frozen_set(self, "time", check_scalar(self.time, "fault.time", nonnegative=True, max_abs=MAX_TIME))
         if self.kind == "loss":
             if self.value is None:
                 raise SJGymValueError("fault.value: a 'loss' fault needs the remaining gain eta >= 0, got None")
@@ -226,7 +228,7 @@ class Fault:
         if self.until is not None:
             if self.kind != "drift":
                 raise SJGymValueError(f"fault.until: only a 'drift' fault has an end, got {self.until!r}")
-            until = check_scalar(self.until, "fault.until", nonnegative=True)
+            until = check_scalar(self.until, "fault.until", nonnegative=True, max_abs=MAX_TIME)
             if until < self.time:
                 raise SJGymValueError(f"fault.until: expected >= fault.time = {self.time}, got {until}")
             frozen_set(self, "until", until)
@@ -294,8 +296,9 @@ class Truth:
         frozen_set(self, "eta", _six(self.eta, "eta", positive=True))
         if self.eta_after is not None:
             frozen_set(self, "eta_after", _six(self.eta_after, "eta_after", positive=True))
-        if not (isinstance(self.eta_switch_time, (int, float)) and self.eta_switch_time >= 0):
-            raise SJGymValueError(f"eta_switch_time: expected a number >= 0, got {self.eta_switch_time!r}")
+        ts = self.eta_switch_time
+        if isinstance(ts, bool) or not isinstance(ts, (int, float, np.integer, np.floating)) or not ts >= 0:
+            raise SJGymValueError(f"eta_switch_time: expected a number >= 0 (inf: never), got {ts!r}")
         frozen_set(self, "k3", _six(self.k3, "k3", nonnegative=True))
 
 
@@ -327,17 +330,20 @@ def design_control(
     Q1 = np.eye(N_STATES) if Q1 is None else check_array(Q1, "Q1", (N_STATES, N_STATES))
     R = 0.5 * np.eye(N_ARRAYS) if R is None else check_array(R, "R", (N_ARRAYS, N_ARRAYS))
     Q = 10.0 * np.eye(N_STATES) if Q is None else check_array(Q, "Q", (N_STATES, N_STATES))
-    P1 = scipy.linalg.solve_continuous_are(plant.A, plant.B, Q1, R)
+    try:
+        P1 = scipy.linalg.solve_continuous_are(plant.A, plant.B, Q1, R)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise SJGymValueError(f"A, B: expected a plant with a stabilizing CARE solution for (Q1, R), got none ({exc})") from None
     K1 = np.linalg.solve(R, plant.B.T @ P1)
     A_m = plant.A - plant.B @ K1
     if not np.all(np.linalg.eigvals(A_m).real < 0):
         raise SJGymValueError(f"A - B K1: expected Hurwitz, got eigenvalues {np.linalg.eigvals(A_m)}")
     P = scipy.linalg.solve_continuous_lyapunov(A_m.T, -Q)
     return ControlDesign(
-        K1=check_array(K1, "K1", (N_ARRAYS, N_STATES)),
+        K1=check_array(K1, "K1", (N_ARRAYS, N_STATES), max_abs=None),
         k2=check_array(k2, "k2", (N_ARRAYS,)),
-        P=check_array(0.5 * (P + P.T), "P", (N_STATES, N_STATES)),
-        P1=check_array(P1, "P1", (N_STATES, N_STATES)),
+        P=check_array(0.5 * (P + P.T), "P", (N_STATES, N_STATES), max_abs=None),
+        P1=check_array(P1, "P1", (N_STATES, N_STATES), max_abs=None),
     )
 
 
@@ -432,7 +438,9 @@ class Reference:
         n = len(np.atleast_1d(self.amplitude))
         frozen_set(self, "amplitude", check_array(np.atleast_1d(self.amplitude), "reference.amplitude", (n,)))
         for name in ("omega", "phase", "t_on"):
-            frozen_set(self, name, check_array(np.atleast_1d(getattr(self, name)), f"reference.{name}", (n,)))
+            bound = MAX_TIME if name == "t_on" else None
+            kw = {"max_abs": bound} if bound else {}
+            frozen_set(self, name, check_array(np.atleast_1d(getattr(self, name)), f"reference.{name}", (n,), **kw))
         if np.any(self.omega < 0) or np.any(self.t_on < 0):
             raise SJGymValueError(
                 f"reference: expected omega >= 0 and t_on >= 0, got omega={self.omega.tolist()} t_on={self.t_on.tolist()}"

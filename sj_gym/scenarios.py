@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from sj_gym._validation import SJGymTypeError, SJGymValueError, check_array, check_scalar, frozen_set
+from sj_gym._validation import MAX_TIME, SJGymTypeError, SJGymValueError, check_array, check_scalar, frozen_set
 from sj_gym.model import (
     N_STATES,
     TABLE3_K3,
@@ -50,7 +50,7 @@ class Scenario:
         frozen_set(self, "x0", check_array(self.x0, "x0", (N_STATES,)))
         frozen_set(self, "xm0", check_array(self.xm0, "xm0", (N_STATES,)))
         frozen_set(self, "x_max", check_scalar(self.x_max, "x_max", positive=True))
-        frozen_set(self, "duration", check_scalar(self.duration, "duration", positive=True))
+        frozen_set(self, "duration", check_scalar(self.duration, "duration", positive=True, max_abs=MAX_TIME))
         noise = self.sensor_noise
         noise = [noise] * N_STATES if np.ndim(noise) == 0 and not isinstance(noise, str) else noise
         frozen_set(self, "sensor_noise", check_array(noise, "sensor_noise", (N_STATES,), nonnegative=True))

@@ -18,9 +18,11 @@ from gymnasium.vector.utils import batch_space
 
 from sj_gym import dynamics
 from sj_gym._validation import SJGymTypeError, SJGymValueError
-from sj_gym.env import SJGymStateError, check_action, observation_bounds, parse_reset_options
+from sj_gym.env import SJGymStateError, check_action, check_options, observation_bounds, parse_reset_options
 from sj_gym.model import N_ARRAYS, Truth
 from sj_gym.scenarios import Scenario, with_overrides
+
+TABLE_STEPS = 1 << 16  # at most this many precomputed exogenous rows (about 15 MB)
 
 
 class SyntheticJetVectorEnv(VectorEnv):
@@ -89,8 +91,10 @@ class SyntheticJetVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, num_envs)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self._dist_map = dynamics.disturbance_map(self._disc)
-        # Exogenous parts of every step on the grid, shared by all envs; rows gathered by step index.
-        self._T, self._Ud = dynamics.exogenous_tables(0, self.max_episode_steps + 1, self._disc, sc.reference.amplitude)
+        # Exogenous parts of the steps on the grid, shared by all envs; rows gathered by step index. Bounded memory:
+        # beyond TABLE_STEPS (late starts, long episodes) the rows are computed per step instead.
+        steps = min(self.max_episode_steps + round(sc.duration / sc.dt) + 2, TABLE_STEPS)
+        self._T, self._Ud = dynamics.exogenous_tables(0, steps, self._disc, sc.reference.amplitude)
         n = num_envs
         self._rngs = [seeding.np_random()[0] for _ in range(n)]
         self._theta1, self._theta2 = np.empty((n, N_ARRAYS)), np.empty((n, N_ARRAYS))
@@ -168,27 +172,31 @@ class SyntheticJetVectorEnv(VectorEnv):
     def reset_rows(self, mask: np.ndarray, options: dict[str, Any] | None = None) -> np.ndarray:
         """Start new episodes in the sub-envs where ``mask`` is set (each from its own generator).
 
-        ``options`` are the single env's reset options, applied to every row; ``t0`` may
-        also be a sequence of ``num_envs`` start times, one per sub-env. Returns the float64
-        observations of those rows.
+        ``options`` are the single env's reset options, applied to every row, or per sub-env:
+        ``x0``/``xm0`` of shape ``(num_envs, 3)`` and ``t0`` of shape ``(num_envs,)``. Returns
+        the float64 observations of those rows.
         """
         if self._w is None:
             raise SJGymStateError("reset_rows() called before reset(): call env.reset() first")
         sc = self._scenario
         rows = np.flatnonzero(mask)
-        opts = dict(options or {})
-        t0_rows = opts.pop("t0") if np.ndim(opts.get("t0", 0.0)) == 1 else None  # one start time per sub-env
-        if sc.randomization is None:  # every row starts the same episode: assign at once
-            x0, xm0, k0 = parse_reset_options(opts, sc.x0, sc.xm0, sc.dt)
+        opts = check_options(options)
+        opts.pop("reset_mask", None)
+        per_env = {k: v for k, v in opts.items() if np.ndim(v) == {"x0": 2, "xm0": 2, "t0": 1}[k]}
+        for key, val in per_env.items():
+            if len(val) != self.num_envs:
+                raise SJGymValueError(f"options['{key}']: expected one value per sub-env ({self.num_envs}), got {len(val)}")
+        if sc.randomization is None and not per_env:  # every row starts the same episode: assign at once
+            x0, xm0, k0 = parse_reset_options(opts, sc.x0, sc.xm0, sc)
             self._set_rows(rows, sc.truth, np.concatenate([x0, xm0]), k0)
         else:
             for i in rows:
-                truth, x0, xm0 = sc.randomization.sample(self._rngs[i], sc.truth)
-                x0, xm0, k0 = parse_reset_options(opts, x0, xm0, sc.dt)
+                truth, x0, xm0 = (
+                    (sc.truth, sc.x0, sc.xm0) if sc.randomization is None else sc.randomization.sample(self._rngs[i], sc.truth)
+                )
+                row_opts = {k: (v[i] if k in per_env else v) for k, v in opts.items()}
+                x0, xm0, k0 = parse_reset_options(row_opts, x0, xm0, sc, name=f"options (sub-env {i})")
                 self._set_rows(np.array([i]), truth, np.concatenate([x0, xm0]), k0)
-        if t0_rows is not None:
-            for i in rows:
-                self._k[i] = parse_reset_options({"t0": t0_rows[i]}, sc.x0, sc.xm0, sc.dt)[2]
         self._steps[rows] = 0
         self._u_prev[rows] = 0.0
         self._k_bound = int(self._k.max())  # an upper bound on every row's step index, kept without reductions
@@ -210,13 +218,6 @@ class SyntheticJetVectorEnv(VectorEnv):
         """Rate-gyro noise for ``rows``, each from its own generator (as the single env draws it)."""
         return self._noise * np.array([self._rngs[i].standard_normal(3) for i in rows]).reshape(len(rows), 3)
 
-    def _ensure_table(self, k_needed: int) -> None:
-        """Extend the shared tables when an episode runs past them (no time limit, or a late t0)."""
-        if k_needed >= len(self._T):
-            n = max(2 * len(self._T), k_needed + 1)
-            T, Ud = dynamics.exogenous_tables(len(self._T), n, self._disc, self._scenario.reference.amplitude)
-            self._T, self._Ud = np.concatenate([self._T, T]), np.concatenate([self._Ud, Ud])
-
     # ------------------------------------------------------------------ stepping
 
     def advance(
@@ -231,11 +232,13 @@ class SyntheticJetVectorEnv(VectorEnv):
             raise SJGymStateError("step() called before reset(): call env.reset() first")
         a, clipped = check_action(actions, (self.num_envs, N_ARRAYS))
         dt, k = self.scenario.dt, self._k
-        self._ensure_table(self._k_bound)
         v = self._action_map.to_voltage(a)
         u = dynamics.jet_output(v, k * dt, self._theta1, self._theta2, self._eta, self._faults, self._u_prev)
-        T = np.take(self._T, k, axis=0)
-        exo = dynamics.exogenous_rows(T, np.take(self._Ud, k, axis=0), self._k3, self._dist_map) if self._disturbed else T
+        if self._k_bound < len(self._T):
+            T, Ud = np.take(self._T, k, axis=0), np.take(self._Ud, k, axis=0)
+        else:
+            T, Ud = dynamics.exogenous_at(k, self._disc, self._scenario.reference.amplitude)
+        exo = dynamics.exogenous_rows(T, Ud, self._k3, self._dist_map) if self._disturbed else T
         out = dynamics.advance_observe(self._w, u, exo, self._obs_map)
         w = dynamics.next_state(out)
         obs = out[:, : dynamics.OBS_DIM]

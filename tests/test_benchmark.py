@@ -115,6 +115,26 @@ def test_episode_metrics_closed_forms() -> None:
     assert m["recovery_time_s"] is None and m["recovered"] is False  # |e| grows past the band to the end
 
 
+def test_a_terminated_episode_is_charged_for_what_it_did_not_fly() -> None:
+    class C:
+        name = "c"
+
+        def diagnostics(self) -> dict:
+            return {}
+
+    e = np.full((40, 3), 0.1)
+    rec = _record(e, np.zeros((40, 6)), dt=0.5)  # flew 20 s of a 100 s horizon
+    rec.terminated, rec.horizon_s, rec.x_max = True, 100.0, 10.0
+    m = episode_metrics(rec, C(), "id", 0, 0, fault_time=30.0)
+    assert m["ise_charged"] == pytest.approx(m["ise"] + 3 * 10.0**2 * 80.0)
+    assert m["ise_after_fault_charged"] == pytest.approx(3 * 10.0**2 * 70.0)  # it ended before the fault
+    assert m["rms_norm_last_10s_charged"] == pytest.approx(np.sqrt(3) * 10.0)
+    assert m["recovered"] is False
+    rec.terminated = False
+    m = episode_metrics(rec, C(), "id", 0, 0)
+    assert m["ise_charged"] == m["ise"] and m["rms_norm_last_10s_charged"] == m["rms_norm_last_10s"]
+
+
 def test_recovery_time_closed_form() -> None:
     t = 0.1 * np.arange(1, 101)  # 0.1 .. 10 s
     e = np.zeros((100, 3))

@@ -133,7 +133,7 @@ def test_return_is_minus_sampled_ise() -> None:
 
 def test_step_reference_reaches_final_value() -> None:
     """x_m follows Eq. 13 to the closed-form final value of Eq. 34 for a step r = 0.5."""
-    env = SyntheticJetEnv("paper", reference="step", x_max=1e9)
+    env = SyntheticJetEnv("paper", reference="step", x_max=1e6)
     env.reset(seed=0)
     for _ in range(2500):  # 25 s >> 1 / 0.5125 s; x itself diverges (open loop) but x_m does not depend on it
         env.step(np.zeros(6, np.float32))

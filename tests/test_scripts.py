@@ -310,10 +310,12 @@ def test_evaluate_suites_write_a_finite_leaderboard(tmp_path: Path) -> None:
     assert "NaN" not in board_text and "Infinity" not in board_text
     board = json.loads(board_text)
     cell = board["cells"]["adaptive-inverse"]["paper-v1"]
-    assert cell["ise_ratio"]["iqm"] == 1.0 and cell["n_episodes"] == 1
+    assert cell["ise_charged_ratio"]["iqm"] == 1.0 and cell["n_episodes"] == 1
     fixed = [r for r in records if r["controller"] == "fixed-inverse" and r["suite"] == "paper-v1"][0]
     adaptive = [r for r in records if r["controller"] == "adaptive-inverse" and r["suite"] == "paper-v1"][0]
-    assert board["cells"]["fixed-inverse"]["paper-v1"]["ise_ratio"]["iqm"] == pytest.approx(fixed["ise"] / adaptive["ise"])
+    assert board["cells"]["fixed-inverse"]["paper-v1"]["ise_charged_ratio"]["iqm"] == pytest.approx(
+        fixed["ise"] / adaptive["ise"]
+    )
     assert "ISE ratio" in (out / "leaderboard.md").read_text() and "ppo-paper (1 seed)" in res.stdout
     assert {p.name for p in (out / "figures").glob("*.png")} == {"pareto.png"}  # no multi-episode or fault suite here
 
