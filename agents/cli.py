@@ -31,11 +31,16 @@ def _parse_bool(text: str) -> bool:
     raise argparse.ArgumentTypeError(f"expected a boolean (true/false), got {text!r}")
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a bad argument is reported like every other CLI error: one ``error: ...`` line, exit 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise CLIError(message)
+
+
 def parse_config(cls: type[T], argv: list[str] | None = None, description: str | None = None) -> T:
     """Parse ``argv`` into an instance of dataclass ``cls``; every field becomes ``--field-name``."""
-    parser = argparse.ArgumentParser(
-        description=description or cls.__doc__, formatter_class=argparse.ArgumentDefaultsHelpFormatter
-    )
+    parser = _Parser(description=description or cls.__doc__, formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     types = {f.name: f.type for f in dataclasses.fields(cls)}
     for f in dataclasses.fields(cls):
         typ = types[f.name]

@@ -214,7 +214,8 @@ class SyntheticJetEnv(gym.Env[np.ndarray, np.ndarray]):
         self._k = 0
         fps = 1.0 / sc.dt
         self.metadata = {**type(self).metadata, "render_fps": round(fps) if abs(fps - round(fps)) < 1e-9 else fps}
-        self._history = np.zeros((max(2, round(10.0 / sc.dt)), dynamics.N_AUG + N_ARRAYS))  # ring buffer of (x, x_m, v)
+        n_hist = min(max(2, round(10.0 / sc.dt)), 20_000) if render_mode is not None else 2  # (at most 10 s, 20 000 samples)
+        self._history = np.zeros((n_hist, dynamics.N_AUG + N_ARRAYS))  # ring buffer of (x, x_m, v)
         self._n_history = 0
         self._renderer: Any = None
 

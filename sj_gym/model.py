@@ -387,7 +387,9 @@ class Prior:
                 raise SJGymValueError(f"{name}_init: expected >= {name}_lower {lower.tolist()}, got {init.tolist()}")
         for name in ("gamma1", "gamma2", "gamma3"):
             frozen_set(self, name, check_scalar(getattr(self, name), name, nonnegative=True))
-        frozen_set(self, "dt", check_scalar(self.dt, "dt", positive=True))
+        frozen_set(self, "dt", check_scalar(self.dt, "dt", positive=True, max_abs=100.0))
+        if self.dt < 1e-6:
+            raise SJGymValueError(f"dt: expected a sampling period in [1e-06, 100] s, got {self.dt}")
         frozen_set(self, "action_map", ActionMap(self.v_min, self.v_max))
 
     @property

@@ -175,7 +175,7 @@ SCENARIOS = {
     "randomized": randomized_scenario,
 }
 
-_PRIOR_KEYS = {f.name for f in dataclasses.fields(Prior)} - {"plant", "design"}
+_PRIOR_KEYS = {f.name for f in dataclasses.fields(Prior) if f.init} - {"plant", "design"}
 _TRUTH_KEYS = {"theta1", "theta2", "eta", "eta_after", "eta_switch_time", "k3", "faults", "actuator_lag"}
 _SCENARIO_KEYS = {"reference", "x0", "xm0", "x_max", "duration", "randomization", "sensor_noise"}
 _SPECIAL_KEYS = {"disturbance", "A", "B", "true_A", "true_B"}

@@ -21,3 +21,11 @@ def env_pair() -> tuple[SyntheticJetEnv, SyntheticJetEnv]:
         eta=np.full(6, 0.6),
     )
     return a, b
+
+
+# hypothesis profiles: "ci" (the default, small enough for the suite) and "soak" (pytest --hypothesis-profile soak).
+from hypothesis import settings  # noqa: E402
+
+settings.register_profile("ci", max_examples=60, deadline=None, derandomize=True)
+settings.register_profile("soak", max_examples=3000, deadline=None)
+settings.load_profile("ci")
