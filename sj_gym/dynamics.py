@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import scipy.linalg
@@ -266,11 +267,11 @@ class FaultSchedule:
 
     @property
     def has_gain(self) -> bool:
-        return len(self.gain_times) > 0
+        return bool(np.isfinite(self.gain_times).any())
 
     @property
     def has_drift(self) -> bool:
-        return len(self.drift_t0) > 0
+        return bool(np.any(self.drift_rates != 0))
 
     @property
     def has_stuck(self) -> bool:
@@ -315,19 +316,49 @@ def fault_schedule(truth: Truth, duration: float) -> FaultSchedule:
     )
 
 
+def stack_schedules(schedules: list[FaultSchedule]) -> FaultSchedule:
+    """One schedule per row of a batch (leading axis), padded with events that never happen."""
+    G = max(len(s.gain_times) for s in schedules)
+    E = max(len(s.drift_t0) for s in schedules)
+
+    def pad(a: np.ndarray, n: int, fill: Any, axis: int = 0) -> np.ndarray:
+        extra = n - a.shape[axis]
+        if extra == 0:
+            return a
+        shape = list(a.shape)
+        shape[axis] = extra
+        block = np.full(shape, fill, dtype=a.dtype) if fill is not None else np.repeat(np.take(a, [-1], axis=axis), extra, axis=axis)
+        return np.concatenate([a, block], axis=axis)
+
+    return FaultSchedule(
+        gain_times=np.stack([pad(s.gain_times, G, np.inf) for s in schedules]),
+        gain_set=np.stack([pad(s.gain_set, G + 1, None) for s in schedules]),
+        gain_value=np.stack([pad(s.gain_value, G + 1, None) for s in schedules]),
+        drift_t0=np.stack([pad(s.drift_t0, E, 0.0) for s in schedules]),
+        drift_t1=np.stack([pad(s.drift_t1, E, 0.0) for s in schedules]),
+        drift_rates=np.stack([pad(s.drift_rates, E, 0.0) for s in schedules]),
+        stuck_time=np.stack([s.stuck_time for s in schedules]),
+        stuck_value=np.stack([s.stuck_value for s in schedules]),
+    )
+
+
 def effective_gain(t: np.ndarray | float, eta: np.ndarray, sched: FaultSchedule) -> np.ndarray:
-    """eta(t): the base gain with the loss/dead events that have taken effect by t. Batch-safe."""
+    """eta(t): the base gain with the loss/dead events that have taken effect by t. Batch-safe (also per-row schedules)."""
     if not sched.has_gain:
         return eta
-    j = np.searchsorted(sched.gain_times, t, side="right")
-    return np.where(sched.gain_set[j], sched.gain_value[j], eta)
+    j = (np.asarray(t)[..., None] >= sched.gain_times).sum(-1)  # event times are sorted
+    if sched.gain_times.ndim == 1:
+        return np.where(sched.gain_set[j], sched.gain_value[j], eta)
+    idx = j[..., None, None]
+    chosen_set = np.take_along_axis(sched.gain_set, idx, axis=-2)[..., 0, :]
+    return np.where(chosen_set, np.take_along_axis(sched.gain_value, idx, axis=-2)[..., 0, :], eta)
 
 
 def drift_factors(t: np.ndarray | float, sched: FaultSchedule) -> np.ndarray:
     """Relative theta1*(t)/theta1*(0) and theta2*(t)/theta2*(0), shape (..., 2, 6). Batch-safe."""
     tt = np.asarray(t, dtype=np.float64)[..., None]
     elapsed = np.clip(tt - sched.drift_t0, 0.0, sched.drift_t1 - sched.drift_t0)  # (..., E)
-    return 1.0 + np.einsum("...e,eqa->...qa", elapsed, sched.drift_rates)
+    return 1.0 + np.einsum("...e,...eqa->...qa", elapsed, sched.drift_rates)
 
 
 def jet_output(
