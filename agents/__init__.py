@@ -39,7 +39,11 @@ def make_controller(name: str, env: Any) -> Controller:
     if name in PRIOR_CONTROLLERS:
         return PRIOR_CONTROLLERS[name](base.prior)
     if name in ORACLE_CONTROLLERS:
-        return ORACLE_CONTROLLERS[name](base.prior, truth=base.reveal_truth, duration=base.scenario.duration)
+        if hasattr(base, "num_envs"):  # a batched env: one truth per sub-env
+            truth: Any = lambda: [base.reveal_truth(i) for i in range(base.num_envs)]  # noqa: E731
+        else:
+            truth = base.reveal_truth
+        return ORACLE_CONTROLLERS[name](base.prior, truth=truth, duration=base.scenario.duration)
     if name.startswith("ppo:"):
         from agents.ppo import PPOController
 

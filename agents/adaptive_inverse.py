@@ -53,25 +53,24 @@ class InverseController(Controller):
         self.assumption7_violations = 0
         self.saturations = 0
 
-    def desired_control(self, x: np.ndarray, r: float, d: np.ndarray, k3: np.ndarray | None) -> np.ndarray:
-        """Eq. 11, or Eq. 24 when ``k3`` is given: ``u_d = -K1 x + k2 r - k3 d``."""
-        ud = -(self._K1 @ x) + self._k2 * r
+    def desired_control(self, x: np.ndarray, r: Any, d: np.ndarray, k3: np.ndarray | None) -> np.ndarray:
+        """Eq. 11, or Eq. 24 when ``k3`` is given: ``u_d = -K1 x + k2 r - k3 d``. Batch-safe (x: (..., 3), r: (...))."""
+        ud = -(x @ self._K1.T) + self._k2 * np.asarray(r)[..., None]
         return ud if k3 is None else ud - k3 * d
 
     def inverse(self, ud: np.ndarray, theta1: np.ndarray, theta2: np.ndarray) -> np.ndarray:
         """Eq. 6: ``v = theta1 / (theta2 - u_d)``, finite and inside [v_min, v_max]."""
         margin = theta2 - ud
         ok = margin > 0
-        n_bad = N_ARRAYS - int(ok.sum())
-        if n_bad:
-            self.assumption7_violations += n_bad
+        if not ok.all():
+            self.assumption7_violations = self.assumption7_violations + (~ok).sum(-1)  # per episode of a batch
             v = np.where(ok, theta1 / np.where(ok, margin, 1.0), self.prior.v_max)
         else:
             v = theta1 / margin
         lo, hi = self.prior.v_min, self.prior.v_max
         sat = (v < lo) | (v > hi)
         if sat.any():
-            self.saturations += int(sat.sum())
+            self.saturations = self.saturations + sat.sum(-1)
             v = np.minimum(np.maximum(v, lo), hi)
         return v
 
@@ -131,14 +130,16 @@ class AdaptiveInverseController(InverseController):
         self.ud = np.zeros(N_ARRAYS)
 
     def act(self, obs: np.ndarray) -> np.ndarray:
+        """One action from an observation (16,), or a batch of actions (N, 6) from (N, 16): the estimates
+        become per-episode arrays on the first batch after a reset."""
         obs = np.asarray(obs, dtype=np.float64)
-        x, d = obs[X], obs[D]
-        e = x - obs[XM]
-        ud = self.desired_control(x, float(obs[R]), d, self.k3 if self.disturbance else None)
+        x, d = obs[..., X], obs[..., D]
+        e = x - obs[..., XM]
+        ud = self.desired_control(x, obs[..., R], d, self.k3 if self.disturbance else None)
         v = self.inverse(ud, self.theta1, self.theta2)
         self.ud = ud
         if self.adapt:
-            ePb = self._PB @ e  # e^T P b_i, i = 1..6
+            ePb = e @ self._PB.T  # e^T P b_i, i = 1..6
             dt = self._dt
             g1 = -self.gamma1 * ePb * (self.theta2 - ud) / self.theta1  # Eq. 14
             g2 = self.gamma2 * ePb
@@ -180,7 +181,7 @@ class PerfectInverseController(InverseController):
 
     An upper bound on what inverse compensation can do, not a realizable controller.
     ``truth`` is a :class:`sj_gym.Truth` or a callable returning the current episode's
-    (e.g. ``env.unwrapped.reveal_truth``), read at each ``reset``; ``duration`` is the
+    (e.g. ``env.unwrapped.reveal_truth``; for a batch, a list with one per episode), read at each ``reset``; ``duration`` is the
     episode length (where a drift without an end stops). It knows the fault schedule's
     gains and drifts, but no inverse can move a stuck array or undo a lag.
     """
@@ -194,12 +195,17 @@ class PerfectInverseController(InverseController):
         self.reset()
 
     def reset(self, seed: int | None = None) -> None:
-        from sj_gym.dynamics import fault_schedule
+        from sj_gym.dynamics import fault_schedule, stack_schedules
 
         super().reset(seed)
         src = self._truth_source
-        self.truth = src() if callable(src) else src
-        self._faults = fault_schedule(self.truth, self._duration)
+        truth = src() if callable(src) else src
+        if isinstance(truth, (list, tuple)):  # one truth per episode of a batch
+            self.truth = _StackedTruth(truth)
+            self._faults = stack_schedules([fault_schedule(t, self._duration) for t in truth])
+        else:
+            self.truth = truth
+            self._faults = fault_schedule(truth, self._duration)
         self._k = 0
 
     def act(self, obs: np.ndarray) -> np.ndarray:
@@ -213,6 +219,14 @@ class PerfectInverseController(InverseController):
         if self._faults.has_drift:
             f = drift_factors(t, self._faults)
             theta1, theta2 = theta1 * f[0], theta2 * f[1]
-        ud = self.desired_control(obs[X], float(obs[R]), obs[D], tr.k3)
+        ud = self.desired_control(obs[..., X], obs[..., R], obs[..., D], tr.k3)
         # u = eta (theta2* - theta1* / v) = u_d  <=>  v = eta theta1* / (eta theta2* - u_d); a dead array (eta = 0) gets v_max
         return self.to_action(self.inverse(ud, eta * theta1, eta * theta2))
+
+
+class _StackedTruth:
+    """The fields of a batch of truths the oracle reads, stacked along a leading axis."""
+
+    def __init__(self, truths: list[Truth] | tuple[Truth, ...]) -> None:
+        for name in ("theta1", "theta2", "eta", "k3"):
+            setattr(self, name, np.stack([getattr(t, name) for t in truths]))

@@ -13,6 +13,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from agents.evaluation import EpisodeRecord, episode_metrics, run_episode
 from sj_gym.suites import FAULT_SUITES, Suite
 
@@ -102,6 +104,115 @@ def run_suite(suite: Suite, specs: list[ControllerSpec], verbose: bool = False) 
             print(f"  {suite.id}: {idx + 1}/{len(suite.episodes)} episodes, {time.perf_counter() - start:.0f} s", flush=True)
     result.wall_s = time.perf_counter() - start
     return result
+
+
+def suite_batch(suite: Suite) -> tuple[Any, list[int], dict[str, np.ndarray]]:
+    """The native batched env holding every episode of ``suite`` as one sub-env, with its seeds and reset options.
+
+    The episodes of a suite share the env id, prior, reference, plant, lag and noise; each sub-env keeps its
+    episode's truth (jets, disturbances, faults) and starts from its x(0), x_m(0).
+    """
+    import sj_gym
+    from sj_gym.vector import SyntheticJetVectorEnv
+
+    scenarios = [sj_gym.with_overrides(sj_gym.ENV_IDS[ep.env_id], **ep.overrides) for ep in suite.episodes]
+    first = scenarios[0]
+    shared = {k for ep in suite.episodes for k in ep.overrides} - BATCHED_KEYS
+    for ep in suite.episodes[1:]:
+        if ep.env_id != suite.episodes[0].env_id or any(
+            ep.overrides.get(k) != suite.episodes[0].overrides.get(k) for k in shared
+        ):
+            raise ValueError(f"suite {suite.id}: episodes differ in {sorted(shared)} or the env id; they cannot share one batch")
+    venv = SyntheticJetVectorEnv(len(scenarios), scenario=first, row_truths=[sc.truth for sc in scenarios])
+    options = {"x0": np.stack([sc.x0 for sc in scenarios]), "xm0": np.stack([sc.xm0 for sc in scenarios])}
+    return venv, [ep.seed for ep in suite.episodes], options
+
+
+# overrides that may differ between the episodes of one batch (per-sub-env truth and initial states)
+BATCHED_KEYS = frozenset({"theta1", "theta2", "k3", "eta", "eta_after", "eta_switch_time", "faults", "x0", "xm0"})
+
+
+def run_batch(venv: Any, seeds: list[int], options: dict[str, np.ndarray], ctrl: Any) -> list[EpisodeRecord]:
+    """One controller on every sub-env of ``venv`` at once, each episode until it ends; one record per sub-env.
+
+    The controller acts on the (N, 16) float32 observations the single env would hand out; a sub-env whose
+    episode has ended is no longer stepped (its counters are read at its end).
+    """
+    obs, _ = venv.reset(seed=seeds, options=options)
+    ctrl.reset(seed=None)
+    n, steps = venv.num_envs, venv.max_episode_steps
+    cols = {k: np.zeros((steps, n, w)) for k, w in (("e", 3), ("v", 6), ("u", 6))}
+    rewards, clipped, t = np.zeros((steps, n)), np.zeros((steps, n), bool), np.zeros((steps, n))
+    active = np.ones(n, dtype=bool)
+    length = np.full(n, steps)
+    terminated = np.zeros(n, dtype=bool)
+    diagnostics: list[dict[str, Any]] = [{} for _ in range(n)]
+    start = time.perf_counter()
+    for k in range(steps):
+        action = ctrl.act(obs)
+        out, r, term, trunc, info = venv.advance(action, active if not active.all() else None)
+        obs = out.astype(np.float32)
+        for key in cols:
+            cols[key][k] = info[key]
+        rewards[k], clipped[k], t[k] = r, info["action_clipped"], info["t"]
+        ended = (term | trunc) & active
+        if ended.any():
+            diag = ctrl.diagnostics()
+            for i in np.flatnonzero(ended):
+                length[i], terminated[i] = k + 1, term[i]
+                diagnostics[i] = {key: int(np.asarray(val)[i] if np.ndim(val) else val) for key, val in diag.items()}
+            active &= ~ended
+            if not active.any():
+                break
+    wall = (time.perf_counter() - start) / n
+    prior, sc = venv.prior, venv.scenario
+    records = []
+    for i in range(n):
+        m = length[i]
+        rec = EpisodeRecord(
+            t=t[:m, i], e=cols["e"][:m, i], x=np.zeros((0, 3)), xm=np.zeros((0, 3)), v=cols["v"][:m, i], u=cols["u"][:m, i],
+            ud=None, rewards=rewards[:m, i], clipped=clipped[:m, i], terminated=bool(terminated[i]), truth=venv.reveal_truth(i),
+            dt=sc.dt, wall_s=wall, v_bounds=(prior.v_min, prior.v_max), horizon_s=sc.duration, x_max=sc.x_max,
+        )  # fmt: skip
+        rec.diagnostics = diagnostics[i]
+        records.append(rec)
+    return records
+
+
+def run_suite_batched(suite: Suite, specs: list[ControllerSpec], verbose: bool = False) -> SuiteResult:
+    """:func:`run_suite` with each controller run on the whole suite as one batch of the native vector env.
+
+    The metrics go through the same :func:`agents.evaluation.episode_metrics`; the results equal the
+    one-episode-at-a-time path to round-off (``tests/test_benchmark.py``).
+    """
+    from agents import make_controller
+
+    result = SuiteResult(suite)
+    start = time.perf_counter()
+    venv, seeds, options = suite_batch(suite)
+    for spec in specs:
+        for run_idx, name in enumerate(spec.runs):
+            ctrl = make_controller(name, venv)
+            for idx, (ep, rec) in enumerate(zip(suite.episodes, run_batch(venv, seeds, options, ctrl), strict=True)):
+                m = episode_metrics(rec, _Fixed(ctrl.name, rec.diagnostics), ep.env_id, ep.seed, idx, fault_time=ep.fault_time)
+                m.update(suite=suite.id, controller=spec.label, run=run_idx, run_name=name)
+                result.records.append(m)
+                if idx == 0 and run_idx == 0:
+                    result.examples[spec.label] = rec
+        if verbose:
+            print(f"  {suite.id}: {spec.label} done, {time.perf_counter() - start:.1f} s", flush=True)
+    result.wall_s = time.perf_counter() - start
+    return result
+
+
+class _Fixed:
+    """A controller's name and one episode's diagnostics, as :func:`episode_metrics` reads them."""
+
+    def __init__(self, name: str, diagnostics: dict[str, Any]) -> None:
+        self.name, self._diagnostics = name, diagnostics
+
+    def diagnostics(self) -> dict[str, Any]:
+        return self._diagnostics
 
 
 def fault_suites(names: list[str]) -> list[str]:

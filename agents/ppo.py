@@ -278,7 +278,10 @@ def action_center(env: Any, spec: TrainingSpec) -> np.ndarray:
 
     if spec.action_center == "trim":
         return trim_action(env)
-    return np.full(env.action_space.shape, 0.0 if spec.action_center is None else float(spec.action_center))
+    return np.full(
+        getattr(env, "single_action_space", env.action_space).shape,
+        0.0 if spec.action_center is None else float(spec.action_center),
+    )
 
 
 class PPOController(Controller):
@@ -377,10 +380,12 @@ class PPOController(Controller):
             model = PPO.load(model_path, device="cpu")
         except Exception as exc:  # SB3 raises several types on a corrupt zip
             raise ValueError(f"ppo:{path}: cannot load model {model_path} ({type(exc).__name__}: {exc})") from None
-        if model.observation_space.shape != env.observation_space.shape or model.action_space.shape != env.action_space.shape:
+        obs_space = getattr(env, "single_observation_space", env.observation_space)  # a batched env: per sub-env
+        act_space = getattr(env, "single_action_space", env.action_space)
+        if model.observation_space.shape != obs_space.shape or model.action_space.shape != act_space.shape:
             raise ValueError(
                 f"ppo:{path}: model spaces {model.observation_space.shape}/{model.action_space.shape} do not match the env's "
-                f"{env.observation_space.shape}/{env.action_space.shape}"
+                f"{obs_space.shape}/{act_space.shape}"
             )
         obs_rms, clip_obs, eps = None, 10.0, 1e-8
         if tspec.normalize and tspec.normalize.get("norm_obs", True):  # the policy needs the observation statistics

@@ -327,7 +327,9 @@ def stack_schedules(schedules: list[FaultSchedule]) -> FaultSchedule:
             return a
         shape = list(a.shape)
         shape[axis] = extra
-        block = np.full(shape, fill, dtype=a.dtype) if fill is not None else np.repeat(np.take(a, [-1], axis=axis), extra, axis=axis)
+        block = (
+            np.full(shape, fill, dtype=a.dtype) if fill is not None else np.repeat(np.take(a, [-1], axis=axis), extra, axis=axis)
+        )
         return np.concatenate([a, block], axis=axis)
 
     return FaultSchedule(

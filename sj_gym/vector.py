@@ -19,7 +19,7 @@ from gymnasium.vector.utils import batch_space
 from sj_gym import dynamics
 from sj_gym._validation import SJGymTypeError, SJGymValueError
 from sj_gym.env import SJGymStateError, check_action, check_options, observation_bounds, parse_reset_options
-from sj_gym.model import N_ARRAYS, Truth
+from sj_gym.model import N_ARRAYS, Truth, validate_truth_against_prior
 from sj_gym.scenarios import Scenario, with_overrides
 
 TABLE_STEPS = 1 << 16  # at most this many precomputed exogenous rows (about 15 MB)
@@ -50,6 +50,7 @@ class SyntheticJetVectorEnv(VectorEnv):
         max_episode_steps: int | None = None,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
         render_mode: str | None = None,
+        row_truths: Any = None,
         **overrides: Any,
     ) -> None:
         if not isinstance(num_envs, int) or num_envs < 1:
@@ -79,7 +80,11 @@ class SyntheticJetVectorEnv(VectorEnv):
             sc.dt,
             lag_tau=sc.truth.actuator_lag,
         )
-        self._faults = dynamics.fault_schedule(sc.truth, sc.duration)
+        self._row_truths = self._check_row_truths(row_truths, sc, num_envs)
+        if self._row_truths is None:
+            self._faults = dynamics.fault_schedule(sc.truth, sc.duration)
+        else:  # one fault schedule per sub-env
+            self._faults = dynamics.stack_schedules([dynamics.fault_schedule(t, sc.duration) for t in self._row_truths])
         self._noise = sc.sensor_noise if np.any(sc.sensor_noise > 0) else None
         self._obs_map = dynamics.observation_map(self._disc)
         self._obs_low, self._obs_high = observation_bounds(sc)
@@ -106,6 +111,23 @@ class SyntheticJetVectorEnv(VectorEnv):
         self._prev_done = np.zeros(n, dtype=bool)
         self._k_bound = 0
 
+    @staticmethod
+    def _check_row_truths(row_truths: Any, sc: Scenario, num_envs: int) -> tuple[Truth, ...] | None:
+        """Fixed per-sub-env truths (a benchmark suite's episodes in one batch): they share the plant and the lag."""
+        if row_truths is None:
+            return None
+        truths = tuple(row_truths)
+        if len(truths) != num_envs or not all(isinstance(t, Truth) for t in truths):
+            raise SJGymValueError(f"row_truths: expected {num_envs} sj_gym.Truth, got {len(truths)} items")
+        if sc.randomization is not None:
+            raise SJGymValueError("row_truths: expected a scenario without randomization (the truths are fixed per sub-env)")
+        for i, t in enumerate(truths):
+            same = np.array_equal(t.plant.A, sc.truth.plant.A) and np.array_equal(t.plant.B, sc.truth.plant.B)
+            if not same or not np.array_equal(t.actuator_lag, sc.truth.actuator_lag):
+                raise SJGymValueError(f"row_truths[{i}]: expected the scenario's true plant and actuator lag (one step map)")
+            validate_truth_against_prior(t, sc.prior)
+        return truths
+
     @property
     def autoreset_mode(self) -> AutoresetMode:
         """How ended sub-envs are reset (Gymnasium's ``SyncVectorEnv`` attribute, read by TorchRL among others)."""
@@ -124,7 +146,7 @@ class SyntheticJetVectorEnv(VectorEnv):
         import dataclasses
 
         return dataclasses.replace(
-            self._scenario.truth,
+            self._scenario.truth if self._row_truths is None else self._row_truths[index],
             theta1=self._theta1[index].copy(),
             theta2=self._theta2[index].copy(),
             eta=self._eta[index].copy(),
@@ -186,14 +208,15 @@ class SyntheticJetVectorEnv(VectorEnv):
         for key, val in per_env.items():
             if len(val) != self.num_envs:
                 raise SJGymValueError(f"options['{key}']: expected one value per sub-env ({self.num_envs}), got {len(val)}")
-        if sc.randomization is None and not per_env:  # every row starts the same episode: assign at once
+        if sc.randomization is None and not per_env and self._row_truths is None:  # every row starts the same episode
             x0, xm0, k0 = parse_reset_options(opts, sc.x0, sc.xm0, sc)
             self._set_rows(rows, sc.truth, np.concatenate([x0, xm0]), k0)
         else:
             for i in rows:
-                truth, x0, xm0 = (
-                    (sc.truth, sc.x0, sc.xm0) if sc.randomization is None else sc.randomization.sample(self._rngs[i], sc.truth)
-                )
+                if sc.randomization is not None:
+                    truth, x0, xm0 = sc.randomization.sample(self._rngs[i], sc.truth)
+                else:
+                    truth, x0, xm0 = (sc.truth if self._row_truths is None else self._row_truths[i]), sc.x0, sc.xm0
                 row_opts = {k: (v[i] if k in per_env else v) for k, v in opts.items()}
                 x0, xm0, k0 = parse_reset_options(row_opts, x0, xm0, sc, name=f"options (sub-env {i})")
                 self._set_rows(np.array([i]), truth, np.concatenate([x0, xm0]), k0)

@@ -181,3 +181,40 @@ def test_committed_policy_loads_acts_and_reproduces_its_recorded_ise(folder: str
     env_id = json.loads((path / "config.json").read_text())["env_id"]
     spec = load_hyperparams(path / "config.yml", env_id)  # train.py --hyperparams takes the committed file
     assert spec.to_json() == json.loads((path / "config.json").read_text())["hyperparams_resolved"]
+
+
+def test_batched_controllers_act_like_single_ones() -> None:
+    """act((N, 16)) gives the N actions act((16,)) gives, with per-episode estimates and counters."""
+    from agents import make_controller
+
+    env = sj_gym.make("sj_gym/SyntheticJetDisturbed-v0")
+    rng = np.random.default_rng(0)
+    obs = rng.normal(0, 0.5, (5, 40, 16)).astype(np.float32)
+    for name in ("adaptive-inverse", "fixed-inverse", "baseline-inverse", f"ppo:{POLICIES / 'SyntheticJet-v0_1'}"):
+        batch, singles = make_controller(name, env), [make_controller(name, env) for _ in range(5)]
+        batch.reset()
+        for c in singles:
+            c.reset()
+        for k in range(40):
+            a = batch.act(obs[:, k])
+            np.testing.assert_allclose(a, np.stack([c.act(obs[i, k]) for i, c in enumerate(singles)]), rtol=0, atol=1e-6)
+        for key, val in batch.diagnostics().items():
+            np.testing.assert_array_equal(val, [c.diagnostics()[key] for c in singles])
+
+
+def test_a_suite_in_one_batch_equals_its_episodes_one_at_a_time() -> None:
+    """The batched suite path (one native vector env, per-sub-env truths and faults) against the sequential one."""
+    import dataclasses
+
+    from agents.benchmark import parse_controllers, run_suite, run_suite_batched
+
+    specs = parse_controllers("adaptive-inverse,fixed-inverse,perfect-inverse")
+    for name in ("jet-damage", "array-failure", "noisy-sensors", "lagged-actuators"):
+        suite = load_suite(name)
+        suite = dataclasses.replace(suite, episodes=suite.episodes[:3])
+        seq = {(r["controller"], r["episode"]): r for r in run_suite(suite, specs).records}
+        for r in run_suite_batched(suite, specs).records:
+            s = seq[(r["controller"], r["episode"])]
+            assert r["ise"] == pytest.approx(s["ise"], rel=1e-6), (name, r["controller"])  # float32 observations: see the note
+            for key in ("steps", "terminated", "assumption7_violations", "saturations", "saturated_steps"):
+                assert r.get(key) == s.get(key), (name, key)
