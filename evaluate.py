@@ -276,8 +276,10 @@ def run_benchmark(cfg: EvalConfig, verbose: bool = True) -> dict[str, Any]:
         results.append(run_suite(suite, specs, verbose=verbose))
     board = leaderboard(results, specs)
     board["wall_s"] = time.perf_counter() - start
-    board["command"] = "python evaluate.py " + " ".join(
-        f"--{k.replace('_', '-')} {v}" for k, v in (("suite", cfg.suite), ("controllers", cfg.controllers), ("out", cfg.out))
+    import shlex
+
+    board["command"] = "python evaluate.py " + shlex.join(
+        ["--suite", cfg.suite, "--controllers", cfg.controllers, "--out", cfg.out]
     )
     records = [r for res in results for r in res.records]
     atomic_write_json(out / "config.json", dataclasses.asdict(cfg))

@@ -386,6 +386,14 @@ def benchmarks() -> str | None:
 BENCHMARK = RESULTS / "benchmark"
 
 
+def command() -> str:
+    """The benchmark's command line, rebuilt (shell-quoted) from the config it saved."""
+    import shlex
+
+    cfg = load(BENCHMARK / "config.json")
+    return "python evaluate.py " + shlex.join(["--suite", cfg["suite"], "--controllers", cfg["controllers"], "--out", cfg["out"]])
+
+
 def leaderboard() -> str | None:
     """The benchmark section: evaluate.py --suite all's leaderboard, verbatim, and its figures."""
     board = load(BENCHMARK / "leaderboard.json")
@@ -402,19 +410,30 @@ def leaderboard() -> str | None:
     lines = [
         "## Benchmark: the frozen suites",
         "",
-        f"`{board['command']}` — **{board['wall_s'] / 60:.1f} min** wall on this 2-core machine "
+        f"`{command()}` — **{board['wall_s'] / 60:.1f} min** wall on this 2-core machine "
         f"({sum(len(c['runs']) for c in board['controllers'])} controller runs x {sum(cells[base][s]['n_episodes'] for s in board['suites'])} episodes).",
         "",
         (BENCHMARK / "leaderboard.md").read_text().strip(),
         "",
     ]
+    multi = [s for s in board["suites"] if cells[base][s]["n_episodes"] > 1]
+    single = [s for s in board["suites"] if s not in multi]
+    name = lambda s: s.rsplit("-v", 1)[0]  # noqa: E731
     for c in learned:
-        wins = [s.rsplit("-v", 1)[0] for s in board["suites"] if cells[c["label"]][s]["ise_charged_ratio"]["ci_high"] < 1]
-        loses = [s.rsplit("-v", 1)[0] for s in board["suites"] if cells[c["label"]][s]["ise_charged_ratio"]["ci_low"] > 1]
-        eff = [s.rsplit("-v", 1)[0] for s in board["suites"] if cells[c["label"]][s]["control_effort_ratio"]["iqm"] > 1]
+        cl = cells[c["label"]]
+        wins = [name(s) for s in multi if cl[s]["ise_charged_ratio"]["ci_high"] < 1]
+        loses = [name(s) for s in multi if cl[s]["ise_charged_ratio"]["ci_low"] > 1]
+        single_wins = [name(s) for s in single if cl[s]["ise_charged_ratio"]["iqm"] < 1]
+        eff = [name(s) for s in board["suites"] if cl[s]["control_effort_ratio"]["iqm"] > 1]
+        left = [
+            f"{cl[s]['terminated']} of {cl[s]['n_episodes'] * cl[s]['n_runs']} on {name(s)}"
+            for s in board["suites"]
+            if cl[s]["terminated"]
+        ]
         lines.append(
             f"- `{c['label']}` ({c['n_runs']} seed{'s' if c['n_runs'] > 1 else ''}): ISE below the adaptive inverse's with the whole 95 % CI on "
-            f"{', '.join(wins) or 'no suite'}; above it on {', '.join(loses) or 'no suite'}; more control effort (IQM ratio > 1) on {', '.join(eff) or 'no suite'}."
+            f"{', '.join(wins) or 'no suite'}, above it on {', '.join(loses) or 'no suite'}; lower on the single episodes of {', '.join(single_wins) or 'none'}; "
+            f"more control effort (IQM ratio > 1) on {', '.join(eff) or 'no suite'}; episodes that left the envelope: {', '.join(left) or 'none'}."
         )
     lines += [
         "",
