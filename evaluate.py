@@ -49,6 +49,11 @@ class EvalConfig:
         "unknown-jets, jet-damage, array-failure, noisy-sensors, lagged-actuators); writes a leaderboard paired against "
         "adaptive-inverse (which must be among --controllers). --env-id, --episodes, --seed and --env-kwargs are the suites' own then",
     )
+    batch: bool = arg(
+        False,
+        "with --suite: run each suite's episodes as one batch of the native vector env per controller (about 10x faster; "
+        "equal to the one-episode-at-a-time reference path to round-off, see the README)",
+    )
 
 
 def parse_env_kwargs(text: str) -> dict[str, Any]:
@@ -250,7 +255,7 @@ def run_benchmark(cfg: EvalConfig, verbose: bool = True) -> dict[str, Any]:
     """Every controller on the frozen suites; writes metrics.json, leaderboard.{json,md}, figures; returns the board."""
     import time
 
-    from agents.benchmark import parse_controllers, run_suite
+    from agents.benchmark import parse_controllers, run_suite, run_suite_batched
     from agents.report import figures, finite_board, leaderboard, markdown
     from agents.statistics import BASELINE
     from sj_gym.suites import load_suite, suite_names
@@ -273,14 +278,13 @@ def run_benchmark(cfg: EvalConfig, verbose: bool = True) -> dict[str, Any]:
     for suite in suites:
         if verbose:
             print(f"{suite.id}: {len(suite.episodes)} episodes x {sum(s.n_runs for s in specs)} controller runs", flush=True)
-        results.append(run_suite(suite, specs, verbose=verbose))
+        results.append((run_suite_batched if cfg.batch else run_suite)(suite, specs, verbose=verbose))
     board = leaderboard(results, specs)
     board["wall_s"] = time.perf_counter() - start
     import shlex
 
-    board["command"] = "python evaluate.py " + shlex.join(
-        ["--suite", cfg.suite, "--controllers", cfg.controllers, "--out", cfg.out]
-    )
+    args = ["--suite", cfg.suite, "--controllers", cfg.controllers, "--out", cfg.out] + (["--batch", "true"] if cfg.batch else [])
+    board["command"] = "python evaluate.py " + shlex.join(args)
     records = [r for res in results for r in res.records]
     atomic_write_json(out / "config.json", dataclasses.asdict(cfg))
     atomic_write_json(out / "metrics.json", records)

@@ -391,7 +391,8 @@ def command() -> str:
     import shlex
 
     cfg = load(BENCHMARK / "config.json")
-    return "python evaluate.py " + shlex.join(["--suite", cfg["suite"], "--controllers", cfg["controllers"], "--out", cfg["out"]])
+    args = ["--suite", cfg["suite"], "--controllers", cfg["controllers"], "--out", cfg["out"]]
+    return "python evaluate.py " + shlex.join(args + (["--batch", "true"] if cfg.get("batch") else []))
 
 
 def leaderboard() -> str | None:

@@ -318,6 +318,22 @@ def test_evaluate_suites_write_a_finite_leaderboard(tmp_path: Path) -> None:
     )
     assert "ISE ratio" in (out / "leaderboard.md").read_text() and "ppo-paper (1 seed)" in res.stdout
     assert {p.name for p in (out / "figures").glob("*.png")} == {"pareto.png"}  # no multi-episode or fault suite here
+    batched = tmp_path / "batched"
+    run(
+        "evaluate.py",
+        "--suite",
+        "paper,paper-disturbed",
+        "--controllers",
+        ctrls,
+        "--out",
+        str(batched),
+        "--batch",
+        "true",
+        cwd=tmp_path,
+    )
+    for a, b in zip(records, json.loads((batched / "metrics.json").read_text()), strict=True):
+        assert (a["controller"], a["suite"]) == (b["controller"], b["suite"])
+        assert b["ise"] == pytest.approx(a["ise"], rel=1e-6)
 
 
 @pytest.mark.parametrize(
