@@ -12,7 +12,7 @@ import _common
 import numpy as np
 
 from sj_gym.env import SyntheticJetEnv
-from sj_gym.testing import SWITCHING_REFERENCE, compare_with_solve_ivp
+from sj_gym.testing import EVERY_FAULT, SWITCHING_REFERENCE, compare_with_solve_ivp
 
 
 def main() -> None:
@@ -31,11 +31,22 @@ def main() -> None:
         env.reset(seed=0)
         actions = np.random.default_rng(1).uniform(-1.0, 1.0, (args.steps, 6))
         worst, _ = compare_with_solve_ivp(env, actions)
-        rows.append([dt, args.steps, worst])
+        rows.append([dt, "none", args.steps, worst])
         res[str(dt)] = worst
-    print(_common.table(rows, ["dt (s)", "steps", "worst relative state error vs solve_ivp"]))
+    realism = {}
+    for name, kw in (
+        ("actuator lag", {"actuator_lag": 0.05}),
+        ("every fault kind", {"faults": EVERY_FAULT}),
+        ("both", {"actuator_lag": 0.05, "faults": EVERY_FAULT}),
+    ):
+        env = SyntheticJetEnv("paper_disturbed", dt=0.01, reference=SWITCHING_REFERENCE, **kw)
+        env.reset(seed=0)
+        worst, _ = compare_with_solve_ivp(env, np.random.default_rng(2).uniform(-1.0, 1.0, (args.steps, 6)))
+        rows.append([0.01, name, args.steps, worst])
+        realism[name] = worst
+    print(_common.table(rows, ["dt (s)", "realism option", "steps", "worst relative state error vs solve_ivp"]))
     print("issue target: <= 1e-9")
-    _common.save("accuracy", {"worst_relative_error": res, "steps": args.steps})
+    _common.save("accuracy", {"worst_relative_error": res, "realism_worst_relative_error": realism, "steps": args.steps})
 
 
 if __name__ == "__main__":

@@ -327,7 +327,14 @@ def benchmarks() -> str | None:
         errs = ", ".join(f"{e:.1e} at dt = {dt}" for dt, e in acc["worst_relative_error"].items())
         lines += [
             "",
-            f"- Integration accuracy against `solve_ivp` (DOP853, rtol 1e-12), {acc['steps']} random ZOH steps (`bench_accuracy.py`): worst relative state error {errs} (target ≤ 1e-9).",
+            f"- Integration accuracy against `solve_ivp` (DOP853, rtol 1e-12), {acc['steps']} random ZOH steps (`bench_accuracy.py`): worst relative state error {errs} (target ≤ 1e-9)"
+            + (
+                "; with the realism options at dt = 0.01: "
+                + ", ".join(f"{k} {v:.1e}" for k, v in acc["realism_worst_relative_error"].items())
+                if "realism_worst_relative_error" in acc
+                else ""
+            )
+            + ".",
         ]
     if step:
         keep(BENCH / "step.json", "data/bench_step.json")

@@ -29,7 +29,7 @@ the sensor noise are here too, so that every env and every realism option share 
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -264,22 +264,20 @@ class FaultSchedule:
     drift_rates: np.ndarray  # (E, 2, 6): rows theta1, theta2; one-hot over the arrays
     stuck_time: np.ndarray  # (6,)
     stuck_value: np.ndarray  # (6,)
+    # which kinds occur (set once: the step reads them every time)
+    has_gain: bool = field(init=False)
+    has_drift: bool = field(init=False)
+    has_stuck: bool = field(init=False)
+    empty: bool = field(init=False)
 
-    @property
-    def has_gain(self) -> bool:
-        return bool(np.isfinite(self.gain_times).any())
-
-    @property
-    def has_drift(self) -> bool:
-        return bool(np.any(self.drift_rates != 0))
-
-    @property
-    def has_stuck(self) -> bool:
-        return bool(np.isfinite(self.stuck_time).any())
-
-    @property
-    def empty(self) -> bool:
-        return not (self.has_gain or self.has_drift or self.has_stuck)
+    def __post_init__(self) -> None:
+        flags = {
+            "has_gain": bool(np.isfinite(self.gain_times).any()),
+            "has_drift": bool(np.any(self.drift_rates != 0)),
+            "has_stuck": bool(np.isfinite(self.stuck_time).any()),
+        }
+        for name, value in {**flags, "empty": not any(flags.values())}.items():
+            object.__setattr__(self, name, value)
 
 
 def fault_schedule(truth: Truth, duration: float) -> FaultSchedule:

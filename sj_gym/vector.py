@@ -256,7 +256,8 @@ class SyntheticJetVectorEnv(VectorEnv):
         a, clipped = check_action(actions, (self.num_envs, N_ARRAYS))
         dt, k = self.scenario.dt, self._k
         v = self._action_map.to_voltage(a)
-        u = dynamics.jet_output(v, k * dt, self._theta1, self._theta2, self._eta, self._faults, self._u_prev)
+        t = 0.0 if self._faults.empty else k * dt  # the faults' clock; without faults it is never read
+        u = dynamics.jet_output(v, t, self._theta1, self._theta2, self._eta, self._faults, self._u_prev)
         if self._k_bound < len(self._T):
             T, Ud = np.take(self._T, k, axis=0), np.take(self._Ud, k, axis=0)
         else:
@@ -299,32 +300,44 @@ class SyntheticJetVectorEnv(VectorEnv):
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         mode, prev_done = self.autoreset_mode, self._prev_done
-        if mode == AutoresetMode.DISABLED and prev_done.any():
+        any_prev = bool(prev_done.any())
+        if mode == AutoresetMode.DISABLED and any_prev:
             raise SJGymStateError(
                 f"step() on sub-env(s) {np.flatnonzero(prev_done).tolist()} whose episode ended: with autoreset_mode DISABLED "
                 "reset them first, reset(options={'reset_mask': mask})"
             )
-        starting = prev_done & (mode == AutoresetMode.NEXT_STEP)  # rows that ended last step are reset, not stepped
-        if starting.any():
-            obs, reward, terminated, truncated, step_info = self.advance(actions, active=~starting)
+        starting = prev_done if (any_prev and mode == AutoresetMode.NEXT_STEP) else None  # reset, not stepped
+        if starting is not None:
+            if self._noise is None:  # cheaper: step every row, then start the new episodes over those rows
+                obs, reward, terminated, truncated, step_info = self.advance(actions)
+                reward[starting], terminated[starting], truncated[starting] = 0.0, False, False
+            else:  # rows being reset must not draw sensor noise
+                obs, reward, terminated, truncated, step_info = self.advance(actions, active=~starting)
             obs[starting] = self.reset_rows(starting)
         else:
             obs, reward, terminated, truncated, step_info = self.advance(actions)
         done = terminated | truncated
-        ending = done & (mode == AutoresetMode.SAME_STEP)
-        info = masked_info(step_info, ~starting & ~ending)
-        if ending.any():
+        ending = done if (mode == AutoresetMode.SAME_STEP and done.any()) else None
+        if starting is None and ending is None:  # the common step: every sub-env carries the step's info
+            mask = np.ones(self.num_envs, dtype=bool)
+            info = {}
+            for key, value in step_info.items():
+                info[key], info[f"_{key}"] = value, mask
+        else:
+            carried = ~(starting if ending is None else ending if starting is None else starting | ending)
+            info = masked_info(step_info, carried)
+        if ending is not None:
             final_obs = np.full(self.num_envs, None, dtype=object)
             for i in np.flatnonzero(ending):
                 final_obs[i] = obs[i].astype(np.float32)
             info["final_obs"], info["_final_obs"] = final_obs, ending.copy()
             info["final_info"], info["_final_info"] = masked_info(step_info, ending), ending.copy()
             obs[ending] = self.reset_rows(ending)
-        restarted = starting | ending
-        if restarted.any():  # the reset's info (t) for those rows, as SyncVectorEnv merges it
+        if starting is not None or ending is not None:  # the reset's info (t) for those rows, as SyncVectorEnv merges it
+            restarted = ~carried
             info["t"] = np.where(restarted, self._k * self.scenario.dt, info.get("t", 0.0))
             info["_t"] = info.get("_t", np.zeros(self.num_envs, dtype=bool)) | restarted
-        self._prev_done = done & (mode != AutoresetMode.SAME_STEP)
+        self._prev_done = done if mode != AutoresetMode.SAME_STEP else np.zeros(self.num_envs, dtype=bool)
         return obs.astype(np.float32), reward, terminated, truncated, info
 
     def close_extras(self, **kwargs: Any) -> None:
@@ -336,10 +349,13 @@ def masked_info(info: dict[str, np.ndarray], mask: np.ndarray) -> dict[str, Any]
     out: dict[str, Any] = {}
     if not mask.any():  # no sub-env carries a key: SyncVectorEnv has none
         return out
+    if mask.all():  # the common step: every sub-env carries every key
+        for key, value in info.items():
+            out[key], out[f"_{key}"] = value, mask.copy()
+        return out
     for key, value in info.items():
-        arr = np.zeros_like(value)
-        arr[mask] = value[mask]
-        out[key], out[f"_{key}"] = arr, mask.copy()
+        m = mask.reshape(mask.shape + (1,) * (value.ndim - 1))
+        out[key], out[f"_{key}"] = np.where(m, value, np.zeros((), value.dtype)), mask.copy()
     return out
 
 
