@@ -132,6 +132,13 @@ def discretize(
     return Discretization(HT=HT, omega=omega, phase=phase, t_on=t_on, n_ref=n_ref, dt=float(dt), n_state=n)
 
 
+def discretize_scenario(sc: Any) -> Discretization:
+    """The exact step map of a :class:`~sj_gym.scenarios.Scenario`: its true plant and lag, the prior's reference model."""
+    return discretize(
+        sc.truth.plant, sc.prior.reference_model, sc.prior.Bk2, sc.reference, sc.prior.omega, sc.dt, lag_tau=sc.truth.actuator_lag
+    )
+
+
 def unit_forcing(t: np.ndarray | float, disc: Discretization) -> np.ndarray:
     """Gated unit-amplitude sinusoids ``([t >= t_on] sin(omega t + phi), [t >= t_on] cos(.))``, shape (..., 2S). Batch-safe."""
     tt = np.asarray(t)[..., None]

@@ -190,15 +190,7 @@ class SyntheticJetEnv(gym.Env[np.ndarray, np.ndarray]):
         self.prior: Prior = sc.prior
         self.render_mode = render_mode
         self._truth: Truth = sc.truth
-        self._disc = dynamics.discretize(
-            sc.truth.plant,
-            sc.prior.reference_model,
-            sc.prior.Bk2,
-            sc.reference,
-            sc.prior.omega,
-            sc.dt,
-            lag_tau=sc.truth.actuator_lag,
-        )
+        self._disc = dynamics.discretize_scenario(sc)
         self._faults = dynamics.fault_schedule(sc.truth, sc.duration)
         self._noise = sc.sensor_noise if np.any(sc.sensor_noise > 0) else None
         self._obs_low, self._obs_high = observation_bounds(sc)

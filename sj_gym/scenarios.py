@@ -117,13 +117,17 @@ class Scenario:
             sensor_noise=self.sensor_noise,
         )
 
-    @property
-    def dt(self) -> float:
-        return self.prior.dt
+    dt = property(lambda self: _dt(self))
+    max_episode_steps = property(lambda self: _max_episode_steps(self))
 
-    @property
-    def max_episode_steps(self) -> int:
-        return max(1, round(self.duration / self.dt))
+
+def _dt(sc: Scenario | ScenarioInfo) -> float:
+    return sc.prior.dt
+
+
+def _max_episode_steps(sc: Scenario | ScenarioInfo) -> int:
+    """The registered time limit: round(duration / dt) steps."""
+    return max(1, round(sc.duration / sc.prior.dt))
 
 
 @dataclass(frozen=True, eq=False)
@@ -140,13 +144,8 @@ class ScenarioInfo:
     randomization: Randomization | None
     sensor_noise: np.ndarray
 
-    @property
-    def dt(self) -> float:
-        return self.prior.dt
-
-    @property
-    def max_episode_steps(self) -> int:
-        return max(1, round(self.duration / self.dt))
+    dt = property(lambda self: _dt(self))
+    max_episode_steps = property(lambda self: _max_episode_steps(self))
 
 
 def paper_scenario() -> Scenario:

@@ -71,15 +71,7 @@ class SyntheticJetVectorEnv(VectorEnv):
         self.num_envs = num_envs
         self.max_episode_steps = sc.max_episode_steps if max_episode_steps is None else int(max_episode_steps)
         self.render_mode = None
-        self._disc = dynamics.discretize(
-            sc.truth.plant,
-            sc.prior.reference_model,
-            sc.prior.Bk2,
-            sc.reference,
-            sc.prior.omega,
-            sc.dt,
-            lag_tau=sc.truth.actuator_lag,
-        )
+        self._disc = dynamics.discretize_scenario(sc)
         self._row_truths = self._check_row_truths(row_truths, sc, num_envs)
         if self._row_truths is None:
             self._faults = dynamics.fault_schedule(sc.truth, sc.duration)
