@@ -163,7 +163,6 @@ eval_flags = st.sampled_from(
 )
 
 
-@settings(max_examples=30)
 @given(pairs=st.lists(st.tuples(eval_flags, cli_values), min_size=1, max_size=3))
 def test_evaluate_cli_fails_in_one_line_or_writes_finite_metrics(tmp_path_factory: pytest.TempPathFactory, pairs: list) -> None:
     import evaluate
@@ -184,7 +183,6 @@ def test_evaluate_cli_fails_in_one_line_or_writes_finite_metrics(tmp_path_factor
     json.loads(text)
 
 
-@settings(max_examples=25)
 @given(
     pairs=st.lists(
         st.tuples(
