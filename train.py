@@ -8,15 +8,21 @@ The run directory holds config.json (resolved config and hyperparameters), model
 best_model.zip (EvalCallback), vecnormalize.pkl, checkpoints/, progress.csv,
 evaluations.npz, learning_curve.csv (paper-scenario ISE against timesteps), the
 comparison under eval/, and COMPLETE once everything is written. Ctrl-C saves a
-checkpoint; ``--resume`` continues from the newest one, keeping the timestep count.
+checkpoint (so does SIGTERM, whatever signal disposition the process inherited; the exit status is
+128 + the signal number); ``--resume`` continues from the newest readable one, keeping the timestep count.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import os
+import signal
 import sys
+import threading
 import time
+import zipfile
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -132,10 +138,7 @@ def train(cfg: TrainConfig) -> Path:
     checkpoints = run_dir / "checkpoints"
     resume_from: Path | None = None
     if cfg.resume:
-        zips = sorted(checkpoints.glob("*.zip"), key=lambda p: p.stat().st_mtime) if checkpoints.is_dir() else []
-        if not zips:
-            raise CLIError(f"--resume: no checkpoint in {checkpoints}")
-        resume_from = zips[-1]
+        resume_from = newest_readable_checkpoint(checkpoints)
     elif (run_dir / "config.json").exists() and (
         (run_dir / "COMPLETE").exists()
         or (checkpoints.is_dir() and any(checkpoints.glob("*.zip")))
@@ -185,7 +188,8 @@ def train(cfg: TrainConfig) -> Path:
     model.set_logger(configure(str(run_dir), ["csv", "tensorboard"] if _has_tensorboard() else ["csv"]))
 
     n_envs = spec.n_envs
-    curve = LearningCurve(run_dir / "learning_curve.csv")  # appends: a resumed run continues the same file
+    # appends (a resumed run continues the same file); without a progress bar, one line per evaluation on stderr
+    curve = LearningCurve(run_dir / "learning_curve.csv", log=not progress_bar)
     eval_cb = EvalCallback(
         eval_env,
         best_model_save_path=str(run_dir),
@@ -202,22 +206,25 @@ def train(cfg: TrainConfig) -> Path:
     remaining = max(0, spec.n_timesteps - done_before)
     start = time.perf_counter()
     try:
-        model.learn(
-            total_timesteps=remaining,
-            callback=CallbackList([ckpt_cb, eval_cb]),
-            reset_num_timesteps=resume_from is None,
-            progress_bar=progress_bar,
-        )
-    except KeyboardInterrupt:
+        with checkpoint_on_signals():
+            model.learn(
+                total_timesteps=remaining,
+                callback=CallbackList([ckpt_cb, eval_cb]),
+                reset_num_timesteps=resume_from is None,
+                progress_bar=progress_bar,
+            )
+    except KeyboardInterrupt as exc:
         path = checkpoints / f"ppo_{model.num_timesteps}_steps.zip"
         _save_model(model, path)
         if isinstance(model.get_env(), VecNormalize):
             model.get_env().save(str(checkpoints / f"ppo_vecnormalize_{model.num_timesteps}_steps.pkl"))
+        signum = getattr(exc, "signum", signal.SIGINT)
         print(
-            f"interrupted at {model.num_timesteps} steps; checkpoint {path}; continue with --resume --run-dir {run_dir}",
+            f"interrupted by {signal.Signals(signum).name} at {model.num_timesteps} steps; checkpoint {path}; "
+            f"continue with --resume --run-dir {run_dir}",
             file=sys.stderr,
         )
-        raise SystemExit(130) from None
+        raise SystemExit(128 + signum) from None
     wall = time.perf_counter() - start
     _save_model(model, run_dir / "model.zip")
     if isinstance(model.get_env(), VecNormalize):
@@ -247,6 +254,58 @@ def train(cfg: TrainConfig) -> Path:
         )
     atomic_write_text(run_dir / "COMPLETE", time.strftime("%Y-%m-%dT%H:%M:%S\n"))
     return run_dir
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM during training: checkpoint, then exit with 128 + the signal number."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+@contextlib.contextmanager
+def checkpoint_on_signals() -> Iterator[None]:
+    """Turn SIGINT and SIGTERM (what schedulers and Ray send) into :class:`Interrupted`, whatever disposition the
+    process inherited (started in the background from a non-interactive shell, SIGINT arrives ignored)."""
+    if threading.current_thread() is not threading.main_thread():  # signal handlers live in the main thread only
+        yield
+        return
+
+    def handler(signum: int, frame: Any) -> None:
+        raise Interrupted(signum)
+
+    previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
+
+
+def newest_readable_checkpoint(checkpoints: Path) -> Path:
+    """The checkpoint with the most steps whose zip is intact; a truncated newer one is skipped, saying so."""
+    zips = list(checkpoints.glob("ppo_*_steps.zip")) if checkpoints.is_dir() else []
+    if not zips:
+        raise CLIError(f"--resume: no checkpoint in {checkpoints}")
+    for path in sorted(zips, key=_steps_of, reverse=True):
+        try:
+            with zipfile.ZipFile(path) as zf:
+                bad = zf.testzip()
+            if bad is None:
+                return path
+            reason = f"corrupt member {bad}"
+        except (zipfile.BadZipFile, OSError) as exc:
+            reason = str(exc)
+        print(f"--resume: checkpoint {path.name} is unreadable ({reason}); falling back to the one before", file=sys.stderr)
+    raise CLIError(f"--resume: no readable checkpoint in {checkpoints}")
+
+
+def _steps_of(path: Path) -> int:
+    try:
+        return int(path.stem.split("_")[1])
+    except (IndexError, ValueError):
+        return -1
 
 
 def _progress_bar(setting: str) -> bool:

@@ -25,6 +25,7 @@ reproduces ``ActionRepeat``'s schedule itself (hold each decision for ``action_r
 from __future__ import annotations
 
 import json
+import sys
 import time
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -420,18 +421,24 @@ class LearningCurve(BaseCallback):
     paper-scenario learning curve.
     """
 
-    def __init__(self, path: Path) -> None:
+    def __init__(self, path: Path, log: bool = False) -> None:
         super().__init__()
         self.path = Path(path)
+        self.log = log  # one line per evaluation on stderr (logs, CI, Ray workers: no progress bar there)
 
     def _init_callback(self) -> None:
         self._t0 = time.perf_counter()
+        self._start_steps = self.num_timesteps
 
     def _on_step(self) -> bool:
         ise = -float(self.parent.last_mean_reward)
+        wall = time.perf_counter() - self._t0
         new = not self.path.exists()
         with open(self.path, "a") as fh:
             if new:
                 fh.write("timesteps,ise,wall_s\n")
-            fh.write(f"{self.num_timesteps},{ise:.6g},{time.perf_counter() - self._t0:.1f}\n")
+            fh.write(f"{self.num_timesteps},{ise:.6g},{wall:.1f}\n")
+        if self.log:
+            rate = (self.num_timesteps - self._start_steps) / max(wall, 1e-9)
+            print(f"steps {self.num_timesteps}  eval ISE {ise:.4g}  {rate:.0f} agent steps/s", file=sys.stderr, flush=True)
         return True

@@ -187,9 +187,9 @@ def test_evaluate_ppo_beside_paper_controller(trained_run: Path, tmp_path: Path)
     assert all(np.isfinite(r["ise"]) for r in records)
 
 
-def resume(run_dir: Path, hyperparams: Path, total: int, cwd: Path, *extra: str) -> None:
-    run("train.py", "--hyperparams", str(hyperparams), "--run-dir", str(run_dir), "--resume", "--total-timesteps", str(total),
-        "--compare", "false", *extra, cwd=cwd)  # fmt: skip
+def resume(run_dir: Path, hyperparams: Path, total: int, cwd: Path, *extra: str) -> subprocess.CompletedProcess:
+    return run("train.py", "--hyperparams", str(hyperparams), "--run-dir", str(run_dir), "--resume", "--total-timesteps",
+               str(total), "--compare", "false", *extra, cwd=cwd)  # fmt: skip
 
 
 def test_resume_continues_the_timestep_count(trained_run: Path, tiny_yaml: Path, tmp_path: Path) -> None:
@@ -203,33 +203,56 @@ def test_resume_continues_the_timestep_count(trained_run: Path, tiny_yaml: Path,
     assert steps == sorted(steps) and steps[-1] == 2048
 
 
-def test_ctrl_c_saves_a_checkpoint_and_resume_continues(tiny_yaml: Path, tmp_path: Path) -> None:
-    d = tmp_path / "r"
+def _interrupt(tiny_yaml: Path, run_dir: Path, cwd: Path, sig: int, inherited: object) -> subprocess.CompletedProcess:
+    """Start a long train.py run with SIGINT's disposition set to ``inherited``, send ``sig`` once it trains.
+
+    The child is always killed in the end (a run from a background shell would otherwise inherit SIGINT
+    ignored and never stop)."""
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    args = [
-        sys.executable,
-        str(ROOT / "train.py"),
-        "--hyperparams",
-        str(tiny_yaml),
-        "--run-dir",
-        str(d),
-        "--total-timesteps",
-        "10000000",
-        "--compare",
-        "false",
-    ]
-    proc = subprocess.Popen(args, cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.time() + 120
-    while time.time() < deadline and not (d / "progress.csv").exists():
-        time.sleep(0.5)
-    time.sleep(2.0)
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=120)
-    assert proc.returncode == 130, err
+    args = [sys.executable, str(ROOT / "train.py"), "--hyperparams", str(tiny_yaml), "--run-dir", str(run_dir)]
+    args += ["--total-timesteps", "10000000", "--compare", "false"]
+    proc = subprocess.Popen(
+        args, cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, inherited),
+    )  # fmt: skip
+    try:
+        deadline = time.time() + 120
+        while time.time() < deadline and not (run_dir / "progress.csv").exists():
+            time.sleep(0.5)
+        time.sleep(2.0)
+        proc.send_signal(sig)
+        out, err = proc.communicate(timeout=120)
+        return subprocess.CompletedProcess(args, proc.returncode, out, err)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+
+
+@pytest.mark.parametrize(
+    ("sig", "inherited", "code"),
+    [
+        (signal.SIGINT, signal.SIG_DFL, 130),
+        (signal.SIGINT, signal.SIG_IGN, 130),  # started from a background shell: SIGINT inherited ignored
+        (signal.SIGTERM, signal.SIG_DFL, 143),  # what schedulers and Ray send
+    ],
+)
+def test_signals_save_a_checkpoint_and_resume_continues(
+    tiny_yaml: Path, tmp_path: Path, sig: int, inherited: object, code: int
+) -> None:
+    d = tmp_path / "r"
+    res = _interrupt(tiny_yaml, d, tmp_path, sig, inherited)
+    assert res.returncode == code, res.stderr
+    assert f"interrupted by {signal.Signals(sig).name}" in res.stderr
     ckpts = sorted((d / "checkpoints").glob("ppo_*_steps.zip"))
     assert ckpts and not (d / "COMPLETE").exists()
     done = max(int(p.stem.split("_")[1]) for p in ckpts)
-    resume(d, tiny_yaml, done + 512, tmp_path)
+    assert "eval ISE" in res.stderr  # stderr is not a terminal: one line per evaluation instead of a progress bar
+    if sig != signal.SIGINT or inherited != signal.SIG_DFL:
+        return
+    (d / "checkpoints" / "ppo_99999999_steps.zip").write_bytes(b"PK\x03\x04 truncated")  # a newer, truncated checkpoint
+    res = resume(d, tiny_yaml, done + 512, tmp_path)
+    assert "ppo_99999999_steps.zip is unreadable" in res.stderr and "falling back" in res.stderr
     assert json.loads((d / "train_summary.json").read_text())["num_timesteps"] >= done + 512
     assert (d / "COMPLETE").exists()
 
