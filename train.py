@@ -49,6 +49,16 @@ class TrainConfig:
     compare: bool = arg(True, "after training, evaluate PPO against adaptive-inverse and fixed-inverse")
     torch_threads: int = arg(1, "torch CPU threads (1 is as fast for small nets and leaves a core for the envs)")
     progress_bar: str = arg("auto", "SB3's progress bar: auto (when stderr is a terminal), true or false")
+    seeds: str = arg("", "a sweep on Ray Tune: seeds as ranges and lists ('0-4', '0,2,7-9'), one trial per (env id, seed); "
+                     "--env-id may then list several ids, comma-separated")  # fmt: skip
+    sweep_dir: str = arg("", "sweep directory (default: runs/sweep__<env names>__seeds<seeds>); with --resume, continue it")
+    max_concurrent: int = arg(0, "sweep: trials at a time (0: the machine's cores, each trial on 1 CPU and 1 torch thread)")
+    address: str = arg("", "sweep: an existing Ray cluster ('auto' or host:port; default: start Ray embedded)")
+    tune: int = arg(0, "hyperparameter search with N trials (Optuna searcher, ASHA early stopping on the evaluation ISE) "
+                    "over the 'search_space' of the hyperparameter file's entry; writes best_hyperparams.yml")  # fmt: skip
+    evaluate_suites: str = arg(
+        "all", "sweep: benchmark suites to evaluate every trial's best policy on afterwards ('none' to skip)"
+    )
 
 
 def default_run_dir(cfg: TrainConfig) -> Path:
@@ -98,8 +108,12 @@ def make_native_vec_env(env_id: str, env_kwargs: dict[str, Any], spec: Any, n_en
     )
 
 
-def train(cfg: TrainConfig) -> Path:
-    """Train (or resume), write the run directory, optionally compare; return the run directory."""
+def train(cfg: TrainConfig, on_eval: Any = None, hp_overrides: dict[str, Any] | None = None) -> Path:
+    """Train (or resume), write the run directory, optionally compare; return the run directory.
+
+    ``on_eval(timesteps, ise)`` is called after each evaluation (a sweep reports it to Ray Tune);
+    ``hp_overrides`` replace hyperparameters of the file's entry (a search trial's sample).
+    """
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
@@ -121,6 +135,10 @@ def train(cfg: TrainConfig) -> Path:
     progress_bar = _progress_bar(cfg.progress_bar)
     run_dir = Path(cfg.run_dir) if cfg.run_dir else default_run_dir(cfg)
     spec = load_hyperparams(cfg.hyperparams, cfg.env_id)
+    if hp_overrides:
+        from agents.ppo import TrainingSpec
+
+        spec = TrainingSpec.from_mapping({**spec.to_json(), **hp_overrides}, f"{cfg.hyperparams}[{cfg.env_id}] + search sample")
     if cfg.total_timesteps < 0 or cfg.n_envs < 0:
         raise CLIError(f"--total-timesteps and --n-envs: expected >= 0, got {cfg.total_timesteps}, {cfg.n_envs}")
     if cfg.vec_env not in ("dummy", "subproc", "native"):
@@ -189,7 +207,7 @@ def train(cfg: TrainConfig) -> Path:
 
     n_envs = spec.n_envs
     # appends (a resumed run continues the same file); without a progress bar, one line per evaluation on stderr
-    curve = LearningCurve(run_dir / "learning_curve.csv", log=not progress_bar)
+    curve = LearningCurve(run_dir / "learning_curve.csv", log=not progress_bar, on_eval=on_eval)
     eval_cb = EvalCallback(
         eval_env,
         best_model_save_path=str(run_dir),
@@ -338,7 +356,12 @@ def _has_tensorboard() -> bool:
 
 def main(argv: list[str] | None = None) -> None:
     cfg = parse_config(TrainConfig, argv)
-    train(cfg)
+    if cfg.seeds or cfg.tune:
+        from agents.sweep import sweep_main
+
+        sweep_main(cfg)
+    else:
+        train(cfg)
 
 
 if __name__ == "__main__":

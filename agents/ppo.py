@@ -77,6 +77,7 @@ class TrainingSpec:
 
     @classmethod
     def from_mapping(cls, raw: dict[str, Any], source: str) -> TrainingSpec:
+        raw = {k: v for k, v in raw.items() if k != "search_space"}  # train.py --tune's (agents/sweep.py), not a setting
         own = {f.name: f for f in fields(cls) if f.name != "ppo"}
         unknown = sorted(set(raw) - set(own) - set(_PPO_KEYS))
         if unknown:
@@ -421,10 +422,11 @@ class LearningCurve(BaseCallback):
     paper-scenario learning curve.
     """
 
-    def __init__(self, path: Path, log: bool = False) -> None:
+    def __init__(self, path: Path, log: bool = False, on_eval: Any = None) -> None:
         super().__init__()
         self.path = Path(path)
         self.log = log  # one line per evaluation on stderr (logs, CI, Ray workers: no progress bar there)
+        self.on_eval = on_eval  # on_eval(timesteps, ise): e.g. a Ray Tune report
 
     def _init_callback(self) -> None:
         self._t0 = time.perf_counter()
@@ -441,4 +443,6 @@ class LearningCurve(BaseCallback):
         if self.log:
             rate = (self.num_timesteps - self._start_steps) / max(wall, 1e-9)
             print(f"steps {self.num_timesteps}  eval ISE {ise:.4g}  {rate:.0f} agent steps/s", file=sys.stderr, flush=True)
+        if self.on_eval is not None:
+            self.on_eval(self.num_timesteps, ise)
         return True

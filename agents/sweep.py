@@ -1,0 +1,289 @@
+"""train.py on Ray Tune: one trial per (env id, seed), or a hyperparameter search (Optuna searcher, ASHA stopping).
+
+Ray runs embedded on this machine by default and unchanged on a cluster (``--address``). Each trial
+is today's ``train.py`` run, writing exactly today's run directory under the sweep directory; a
+trial that crashes is retried (``FailureConfig``), a sweep interrupted at the driver resumes with
+``--resume`` (finished trials are kept, unfinished ones continue from their own checkpoints).
+After training, every trial's best policy is evaluated on the benchmark suites (one batch per
+suite) and aggregated over seeds with rliable (``sweep_summary.json``, ``benchmark/``).
+
+Search space (``--tune N``): the hyperparameter file's entry may hold ``search_space``, a mapping of
+hyperparameter -> one of ``{"loguniform": [low, high]}``, ``{"uniform": [low, high]}``,
+``{"randint": [low, high]}`` (high exclusive) or ``{"choice": [values]}``; ``train.py`` itself ignores it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+from agents.cli import CLIError, atomic_write_json, atomic_write_text
+
+ROOT = Path(__file__).resolve().parents[1]
+INSTALL_HINT = 'a sweep needs Ray Tune: pip install -e ".[sweep]"'
+
+
+def parse_seeds(text: str) -> list[int]:
+    """``"0-4"`` -> [0, 1, 2, 3, 4]; ``"0,2,7-9"`` -> [0, 2, 7, 8, 9]."""
+    out: list[int] = []
+    for part in (p.strip() for p in str(text).split(",")):
+        try:
+            if "-" in part[1:]:
+                lo, hi = part.split("-", 1) if not part.startswith("-") else (part, "")
+                out += list(range(int(lo), int(hi) + 1))
+            else:
+                out.append(int(part))
+        except ValueError:
+            raise CLIError(f"--seeds: expected ranges and lists of ints such as '0-4' or '0,2,7-9', got {text!r}") from None
+    if not out or len(set(out)) != len(out):
+        raise CLIError(f"--seeds: expected distinct seeds, got {text!r}")
+    return out
+
+
+def parse_env_ids(text: str) -> list[str]:
+    import sj_gym
+
+    ids = [s.strip() for s in text.split(",") if s.strip()]
+    for i in ids:
+        if i not in sj_gym.ENV_IDS:
+            raise CLIError(f"--env-id: expected ids from {sorted(sj_gym.ENV_IDS)}, got {i!r}")
+    if not ids or len(set(ids)) != len(ids):
+        raise CLIError(f"--env-id: expected distinct registered ids, got {text!r}")
+    return ids
+
+
+def run_dir_of(sweep_dir: Path, env_id: str, seed: int) -> Path:
+    return sweep_dir / f"{env_id.split('/')[-1]}__ppo__seed{seed}"
+
+
+def _trial(config: dict[str, Any]) -> None:
+    """One Ray Tune trial: a train.py run in its own run directory, continued from its own checkpoint if it has one."""
+    import sys
+
+    sys.path.insert(0, config["root"])  # a worker process starts outside the repository
+    from ray import tune
+
+    import train as train_script
+
+    if config.get("crash_once") and not Path(config["crash_once"]).exists():  # fault injection for the tests
+        Path(config["crash_once"]).write_text("crashed once\n")
+        raise RuntimeError("injected crash (the retry must succeed)")
+    if config.get("grid"):  # a seed sweep: the run directory of each (env id, seed) is fixed
+        run_dir = run_dir_of(Path(config["sweep_dir"]), config["env_id"], config["seed"])
+    else:  # a search trial
+        run_dir = Path(config["sweep_dir"]) / f"trial_{tune.get_context().get_trial_id()}"
+    cfg = train_script.TrainConfig(
+        **{**config["train"], "env_id": config["env_id"], "seed": config["seed"], "run_dir": str(run_dir)}
+    )
+    if (run_dir / "COMPLETE").exists():  # a finished trial of an interrupted sweep
+        tune.report({"ise": best_ise(run_dir), "timesteps": -1})
+        return
+    resume = (run_dir / "checkpoints").is_dir() and any((run_dir / "checkpoints").glob("ppo_*_steps.zip"))
+    cfg = dataclasses.replace(cfg, resume=resume)
+    train_script.train(cfg, on_eval=lambda n, ise: tune.report({"ise": ise, "timesteps": n}), hp_overrides=config.get("hp"))
+    tune.report({"ise": best_ise(run_dir), "timesteps": -1})
+
+
+def best_ise(run_dir: Path) -> float:
+    """The lowest evaluation ISE in a run's learning curve (the best model's)."""
+    lines = (run_dir / "learning_curve.csv").read_text().splitlines()[1:] if (run_dir / "learning_curve.csv").exists() else []
+    values = [float(line.split(",")[1]) for line in lines]
+    return min(values) if values else float("inf")
+
+
+def _search_space(entry: dict[str, Any], source: str) -> dict[str, Any]:
+    from ray import tune
+
+    raw = entry.get("search_space")
+    if not isinstance(raw, dict) or not raw:
+        raise CLIError(
+            f"--tune: {source} has no 'search_space' mapping (hyperparameter -> {{loguniform|uniform|randint|choice: ...}})"
+        )
+    space: dict[str, Any] = {}
+    makers = {"loguniform": tune.loguniform, "uniform": tune.uniform, "randint": tune.randint}
+    for key, spec in raw.items():
+        if not isinstance(spec, dict) or len(spec) != 1:
+            raise CLIError(
+                f"--tune: {source}.search_space.{key}: expected one of loguniform, uniform, randint, choice; got {spec!r}"
+            )
+        ((kind, args),) = spec.items()
+        if kind == "choice" and isinstance(args, list) and args:
+            space[key] = tune.choice(args)
+        elif kind in makers and isinstance(args, list) and len(args) == 2:
+            space[key] = makers[kind](*args)
+        else:
+            raise CLIError(
+                f"--tune: {source}.search_space.{key}: expected loguniform/uniform/randint [low, high] or choice [values], got {spec!r}"
+            )
+    return space
+
+
+def sweep_main(cfg: Any) -> Path:
+    """``train.py --seeds ...`` or ``--tune N``: validate everything, run the trials on Ray Tune, evaluate, summarize."""
+    import sj_gym  # noqa: F401
+    from agents.ppo import load_hyperparams
+    from evaluate import ensure_writable, parse_env_kwargs
+
+    try:
+        import ray
+        from ray import tune
+    except ImportError:
+        raise CLIError(INSTALL_HINT) from None
+    from sj_gym.suites import MAX_TRAIN_SEED, suite_names
+
+    env_ids = parse_env_ids(cfg.env_id)
+    seeds = parse_seeds(cfg.seeds) if cfg.seeds else [cfg.seed]
+    if any(not 0 <= s < MAX_TRAIN_SEED for s in seeds):
+        raise CLIError(f"--seeds: expected ints in [0, {MAX_TRAIN_SEED}) (seeds above are the test suites'), got {cfg.seeds!r}")
+    if cfg.tune < 0 or (cfg.tune and len(env_ids) != 1):
+        raise CLIError(f"--tune: expected a number of trials >= 1 for one --env-id, got {cfg.tune} for {env_ids}")
+    if cfg.max_concurrent < 0:
+        raise CLIError(f"--max-concurrent: expected an int >= 0 (0: the cores), got {cfg.max_concurrent}")
+    if cfg.evaluate_suites != "none":
+        suite_names(cfg.evaluate_suites)
+    parse_env_kwargs(cfg.env_kwargs)
+    specs = {e: load_hyperparams(cfg.hyperparams, e) for e in env_ids}  # every entry checked before any trial
+    names = "+".join(e.split("/")[-1] for e in env_ids)
+    sweep_dir = Path(cfg.sweep_dir or f"runs/{'tune' if cfg.tune else 'sweep'}__{names}__seeds{cfg.seeds or cfg.seed}").resolve()
+    tune_dir = sweep_dir / "tune"
+    if tune_dir.exists() and not cfg.resume:
+        raise CLIError(
+            f"--sweep-dir: {sweep_dir} already holds a sweep; pass --resume to continue it or choose another directory"
+        )
+    if cfg.resume and not tune_dir.exists():
+        raise CLIError(f"--resume: no sweep in {sweep_dir}")
+    ensure_writable(sweep_dir)
+    base = {
+        f.name: getattr(cfg, f.name)
+        for f in dataclasses.fields(cfg)
+        if f.name not in ("seeds", "sweep_dir", "max_concurrent", "address", "tune", "evaluate_suites")
+    }
+    base.update(resume=False, compare=False, progress_bar="false")
+    param_space: dict[str, Any] = {
+        "root": str(ROOT),
+        "sweep_dir": str(sweep_dir),
+        "train": base,
+        "crash_once": os.environ.get("SJ_GYM_SWEEP_CRASH_ONCE"),
+    }
+    tune_config: dict[str, Any] = {}
+    if cfg.tune:
+        import yaml
+        from ray.tune.schedulers import ASHAScheduler
+        from ray.tune.search.optuna import OptunaSearch
+
+        entry = yaml.safe_load(Path(cfg.hyperparams).read_text())[env_ids[0]]
+        param_space.update(env_id=env_ids[0], seed=seeds[0], hp=_search_space(entry, f"{cfg.hyperparams}[{env_ids[0]}]"))
+        spec = specs[env_ids[0]]
+        total = cfg.total_timesteps or spec.n_timesteps
+        tune_config = {
+            "num_samples": cfg.tune,
+            "search_alg": OptunaSearch(metric="ise", mode="min", seed=seeds[0]),
+            "scheduler": ASHAScheduler(
+                time_attr="timesteps",
+                metric="ise",
+                mode="min",
+                max_t=total,
+                grace_period=max(1, min(total, 2 * spec.eval_freq)),
+                reduction_factor=3,
+            ),
+        }
+    else:
+        param_space.update(env_id=tune.grid_search(env_ids), seed=tune.grid_search(seeds))
+
+    ray.init(
+        address=cfg.address or None,
+        include_dashboard=False,
+        ignore_reinit_error=True,
+        log_to_driver=False,
+        configure_logging=False,
+    )
+    try:
+        cores = int(ray.cluster_resources().get("CPU", os.cpu_count() or 1))
+        concurrent = cfg.max_concurrent or cores
+        trainable = tune.with_resources(_trial, {"cpu": 1})
+        if cfg.resume:
+            tuner = tune.Tuner.restore(str(tune_dir), trainable=trainable, resume_unfinished=True, resume_errored=True)
+        else:
+            param_space["grid"] = not cfg.tune
+            tuner = tune.Tuner(
+                trainable,
+                param_space=param_space,
+                tune_config=tune.TuneConfig(max_concurrent_trials=concurrent, **tune_config),
+                run_config=tune.RunConfig(
+                    name="tune", storage_path=str(sweep_dir), failure_config=tune.FailureConfig(max_failures=2), verbose=0
+                ),
+            )
+        start = time.perf_counter()
+        grid = tuner.fit()
+        wall = time.perf_counter() - start
+    finally:
+        ray.shutdown()
+    trials = []
+    for res in grid:
+        c = res.config
+        run_dir = run_dir_of(sweep_dir, c["env_id"], c["seed"]) if c.get("grid") else Path(res.path)
+        trials.append({
+            "env_id": c["env_id"], "seed": c["seed"], "hp": c.get("hp"), "error": None if res.error is None else str(res.error).splitlines()[0][:300],
+            "ise": (res.metrics or {}).get("ise"), "run_dir": str(run_dir) if run_dir else None,
+        })  # fmt: skip
+    summary: dict[str, Any] = {
+        "env_ids": env_ids,
+        "seeds": seeds,
+        "max_concurrent": concurrent,
+        "cores": cores,
+        "address": cfg.address or "embedded",
+        "wall_s": wall,
+        "trials": trials,
+    }
+    failed = [t for t in trials if t["error"]]
+    if cfg.tune:
+        best = grid.get_best_result(metric="ise", mode="min", scope="all")
+        raw = {**specs[env_ids[0]].to_json(), **best.config["hp"]}
+        import yaml
+
+        atomic_write_text(
+            sweep_dir / "best_hyperparams.yml",
+            "# train.py --hyperparams accepts this file (rl-baselines3-zoo layout)\n"
+            + yaml.safe_dump({env_ids[0]: raw}, sort_keys=False),
+        )
+        summary["best"] = {"hp": best.config["hp"], "ise": best.metrics.get("ise")}
+    elif cfg.evaluate_suites != "none" and not failed:
+        summary["benchmark"] = _evaluate(cfg, sweep_dir, env_ids)
+    atomic_write_json(sweep_dir / "sweep_summary.json", summary)
+    print(json.dumps({k: v for k, v in summary.items() if k != "trials"}, indent=1, default=str)[:4000])
+    if failed:
+        raise CLIError(f"{len(failed)} trial(s) failed after retries, e.g. {failed[0]['error']}; see {tune_dir}, then --resume")
+    return sweep_dir
+
+
+def _evaluate(cfg: Any, sweep_dir: Path, env_ids: list[str]) -> dict[str, Any]:
+    """Every trial's best policy on the suites (one batch per suite), aggregated over seeds; per-seed ISE too."""
+    import numpy as np
+
+    from evaluate import EvalConfig, run_benchmark
+
+    rows = ",".join(f"ppo-{e.split('/')[-1]}=ppo:{sweep_dir}/{e.split('/')[-1]}__ppo__seed*" for e in env_ids)
+    out = sweep_dir / "benchmark"
+    board = run_benchmark(
+        EvalConfig(suite=cfg.evaluate_suites, controllers=f"adaptive-inverse,{rows}", out=str(out), batch=True, figures=True),
+        verbose=False,
+    )
+    records = json.loads((out / "metrics.json").read_text())
+    per_seed: dict[str, dict[str, dict[str, float]]] = {}
+    for r in records:
+        if r["controller"] == "adaptive-inverse":
+            continue
+        seed = r["run_name"].rsplit("seed", 1)[-1]
+        per_seed.setdefault(r["controller"], {}).setdefault(seed, {}).setdefault(r["suite"], []).append(r["ise_charged"])
+    from rliable import metrics
+
+    per_seed_iqm = {
+        c: {s: {suite: float(metrics.aggregate_iqm(np.array(v))) for suite, v in d.items()} for s, d in seeds.items()}
+        for c, seeds in per_seed.items()
+    }
+    return {"leaderboard": str(out / "leaderboard.md"), "wall_s": board["wall_s"], "per_seed_iqm_ise": per_seed_iqm,
+            "iqm_ise": {c["label"]: {s: board["cells"][c["label"]][s]["ise"] for s in board["suites"]} for c in board["controllers"]}}  # fmt: skip

@@ -1,0 +1,136 @@
+"""train.py on Ray Tune: a 2-seed sweep, a 2-node cluster, an interrupted sweep resumed, a crash retried, a search."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from tests.test_scripts import ROOT, TINY, run
+
+pytest.importorskip("ray", reason="the sweep tests run where ray[tune] is installed (the test extra)")
+
+SHORT = '{"duration": 5.0}'
+SEARCH = "  search_space: {learning_rate: {loguniform: [1.0e-4, 1.0e-3]}, n_epochs: {choice: [1, 2]}}\n"
+
+
+@pytest.fixture(scope="module")
+def yml(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    p = tmp_path_factory.mktemp("hp") / "tiny.yml"
+    p.write_text(
+        TINY.replace("sj_gym/SyntheticJetDisturbed-v0: *tiny\n", "") + SEARCH + "sj_gym/SyntheticJetDisturbed-v0: *tiny\n"
+    )
+    return p
+
+
+def sweep(yml: Path, sweep_dir: Path, *extra: str, env: dict | None = None, check: bool = True) -> subprocess.CompletedProcess:
+    args = ["--hyperparams", str(yml), "--env-kwargs", SHORT, "--sweep-dir", str(sweep_dir), "--evaluate-suites", "paper", *extra]
+    if env is None:
+        return run("train.py", *args, cwd=sweep_dir.parent, check=check, timeout=400)
+    out = subprocess.run([sys.executable, str(ROOT / "train.py"), *args], cwd=sweep_dir.parent, capture_output=True, text=True,
+                         timeout=400, env={**os.environ, "PYTHONPATH": str(ROOT), **env})  # fmt: skip
+    assert not check or out.returncode == 0, out.stderr[-3000:]
+    return out
+
+
+def test_two_seed_sweep_writes_todays_run_dirs_and_a_summary(yml: Path, tmp_path: Path) -> None:
+    d = tmp_path / "sweep"
+    sweep(yml, d, "--seeds", "0-1")
+    for seed in (0, 1):
+        rd = d / f"SyntheticJet-v0__ppo__seed{seed}"
+        assert (rd / "COMPLETE").exists() and (rd / "best_model.zip").exists() and (rd / "learning_curve.csv").exists()
+    summary = json.loads((d / "sweep_summary.json").read_text())
+    assert [(t["seed"], t["error"]) for t in sorted(summary["trials"], key=lambda t: t["seed"])] == [(0, None), (1, None)]
+    assert set(summary["benchmark"]["per_seed_iqm_ise"]["ppo-SyntheticJet-v0"]) == {"0", "1"}
+    assert (d / "benchmark" / "leaderboard.md").exists()
+    # a trial is exactly today's run: the same seed outside Ray gives the same learning curve
+    plain = tmp_path / "plain"
+    run(
+        "train.py",
+        "--hyperparams",
+        str(yml),
+        "--env-kwargs",
+        SHORT,
+        "--seed",
+        "1",
+        "--run-dir",
+        str(plain),
+        "--compare",
+        "false",
+        cwd=tmp_path,
+    )
+    assert (plain / "learning_curve.csv").read_text().split("\n")[1].split(",")[:2] == (
+        d / "SyntheticJet-v0__ppo__seed1" / "learning_curve.csv"
+    ).read_text().split("\n")[1].split(",")[:2]
+    res = sweep(yml, d, "--seeds", "0-1", check=False)  # a second start without --resume is refused
+    assert res.returncode == 2 and "already holds a sweep" in res.stderr
+
+
+def test_sweep_on_a_two_node_cluster(yml: Path, tmp_path: Path) -> None:
+    from ray.cluster_utils import Cluster
+
+    cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 1})
+    try:
+        cluster.add_node(num_cpus=1)
+        cluster.wait_for_nodes()
+        d = tmp_path / "sweep"
+        sweep(yml, d, "--seeds", "3,4", "--address", cluster.address, "--max-concurrent", "2")
+        summary = json.loads((d / "sweep_summary.json").read_text())
+        assert summary["cores"] == 2 and summary["address"] == cluster.address
+        assert all(t["error"] is None for t in summary["trials"])
+    finally:
+        cluster.shutdown()
+
+
+def test_a_crashing_trial_is_retried(yml: Path, tmp_path: Path) -> None:
+    marker = tmp_path / "crashed"
+    d = tmp_path / "sweep"
+    sweep(yml, d, "--seeds", "0", "--evaluate-suites", "none", env={"SJ_GYM_SWEEP_CRASH_ONCE": str(marker)})
+    assert marker.exists()  # the first attempt crashed
+    assert (d / "SyntheticJet-v0__ppo__seed0" / "COMPLETE").exists()
+
+
+def test_an_interrupted_sweep_resumes(yml: Path, tmp_path: Path) -> None:
+    d = tmp_path / "sweep"
+    args = [sys.executable, str(ROOT / "train.py"), "--hyperparams", str(yml), "--env-kwargs", SHORT, "--sweep-dir", str(d),
+            "--seeds", "0-2", "--max-concurrent", "1", "--evaluate-suites", "none"]  # fmt: skip
+    proc = subprocess.Popen(args, cwd=tmp_path, env={**os.environ, "PYTHONPATH": str(ROOT)}, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # fmt: skip
+    try:
+        deadline = time.time() + 240
+        while time.time() < deadline and not (d / "SyntheticJet-v0__ppo__seed0" / "COMPLETE").exists():
+            time.sleep(0.5)
+        proc.send_signal(signal.SIGINT)
+        proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    first = (d / "SyntheticJet-v0__ppo__seed0" / "learning_curve.csv").read_text()
+    assert not all((d / f"SyntheticJet-v0__ppo__seed{s}" / "COMPLETE").exists() for s in range(3))
+    sweep(yml, d, "--seeds", "0-2", "--max-concurrent", "1", "--evaluate-suites", "none", "--resume")
+    assert all((d / f"SyntheticJet-v0__ppo__seed{s}" / "COMPLETE").exists() for s in range(3))
+    assert (d / "SyntheticJet-v0__ppo__seed0" / "learning_curve.csv").read_text() == first  # finished trials are kept
+
+
+def test_search_writes_zoo_hyperparameters_train_accepts(yml: Path, tmp_path: Path) -> None:
+    from agents.ppo import load_hyperparams
+
+    d = tmp_path / "search"
+    sweep(yml, d, "--tune", "2", "--evaluate-suites", "none")
+    best = d / "best_hyperparams.yml"
+    spec = load_hyperparams(best, "sj_gym/SyntheticJet-v0")
+    summary = json.loads((d / "sweep_summary.json").read_text())
+    assert spec.ppo["learning_rate"] == summary["best"]["hp"]["learning_rate"] and len(summary["trials"]) == 2
+
+
+def test_without_ray_a_sweep_says_what_to_install(tmp_path: Path) -> None:
+    code = "import sys; sys.modules['ray'] = None; sys.path.insert(0, sys.argv[1]); import train; from agents.cli import run_cli; sys.exit(run_cli(train.main, ['--seeds', '0-1']))"
+    out = subprocess.run([sys.executable, "-c", code, str(ROOT)], cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2 and 'pip install -e ".[sweep]"' in out.stderr and len(out.stderr.strip().splitlines()) == 1
