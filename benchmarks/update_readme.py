@@ -454,7 +454,66 @@ def leaderboard() -> str | None:
     return "\n".join(lines)
 
 
-SECTIONS = {"reproduction": reproduction, "ppo": ppo, "sweep": sweep, "benchmarks": benchmarks, "leaderboard": leaderboard}
+SEED_SWEEP = RUNS / "sweep__SyntheticJet-v0__seeds0-4"
+SEQUENTIAL = RUNS / "sequential"
+
+
+def seeds() -> str | None:
+    """The default configuration over 5 seeds on Ray Tune (train.py --seeds 0-4), against the same 5 runs one after another."""
+    summary = load(SEED_SWEEP / "sweep_summary.json")
+    if summary is None or "benchmark" not in summary:
+        return None
+    keep(SEED_SWEEP / "sweep_summary.json", "data/seeds_sweep_summary.json")
+    keep(SEED_SWEEP / "benchmark" / "leaderboard.json", "data/seeds_leaderboard.json")
+    board = load(SEED_SWEEP / "benchmark" / "leaderboard.json")
+    seq = load(SEQUENTIAL / "sequential.json")
+    per_seed = summary["benchmark"]["per_seed_iqm_ise"]["ppo-SyntheticJet-v0"]
+    suites = board["suites"]
+    short = [x.rsplit("-v", 1)[0] for x in suites]
+    cells = board["cells"]
+    rows = [[f"seed {sd}"] + [f"{per_seed[sd][x]:.3g}" for x in suites] for sd in sorted(per_seed, key=int)]
+    ppo = cells["ppo-SyntheticJet-v0"]
+    rows.append(
+        ["**IQM [95 % CI], 5 seeds**"]
+        + [f"{ppo[x]['ise']['iqm']:.3g} [{ppo[x]['ise']['ci_low']:.3g}, {ppo[x]['ise']['ci_high']:.3g}]" for x in suites]
+    )
+    rows.append(["adaptive inverse (IQM)"] + [f"{cells['adaptive-inverse'][x]['ise']['iqm']:.3g}" for x in suites])
+    rows.append(
+        ["**ratio to the adaptive inverse, IQM [95 % CI]**"]
+        + [
+            f"{ppo[x]['ise_charged_ratio']['iqm']:.3g} [{ppo[x]['ise_charged_ratio']['ci_low']:.3g}, {ppo[x]['ise_charged_ratio']['ci_high']:.3g}]"
+            for x in suites
+        ]
+    )
+    lines = [
+        "## The default configuration over 5 seeds (Ray Tune)",
+        "",
+        f"`python train.py --seeds 0-4` (the defaults of `configs/ppo.yml`; one trial per seed on Ray Tune, embedded, "
+        f"{summary['max_concurrent']} trials at a time on this {summary['cores']}-core machine), then every trial's best policy "
+        "on the benchmark suites (one batch per suite, `--batch`). ISE (terminated episodes charged), IQM over each suite's episodes per "
+        "seed, and over seeds x episodes with rliable's stratified-bootstrap CI:",
+        "",
+        md_table(["", *short], rows),
+        "",
+        f"Wall time of the training: **{summary['wall_s'] / 60:.1f} min** for the 5-seed sweep"
+        + (
+            f" against **{seq['wall_s'] / 60:.1f} min** for the same 5 runs one after another (`{seq['command']}`): "
+            f"{seq['wall_s'] / summary['wall_s']:.2f}x."
+            if seq
+            else "."
+        ),
+    ]
+    return "\n".join(lines)
+
+
+SECTIONS = {
+    "reproduction": reproduction,
+    "ppo": ppo,
+    "sweep": sweep,
+    "benchmarks": benchmarks,
+    "leaderboard": leaderboard,
+    "seeds": seeds,
+}
 
 
 def main(only: list[str] | None = None) -> None:
