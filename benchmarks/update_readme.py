@@ -503,6 +503,19 @@ def seeds() -> str | None:
             else "."
         ),
     ]
+    if seq:
+        from agents.sweep import best_ise
+
+        pairs = [
+            (t["seed"], t["ise"], best_ise(SEQUENTIAL / f"SyntheticJet-v0__ppo__seed{t['seed']}")) for t in summary["trials"]
+        ]
+        same = all(a == b for _, a, b in pairs)
+        lines += [
+            "",
+            "Best evaluation ISE per seed (paper scenario, EvalCallback), sweep trial / the same run outside Ray: "
+            + ", ".join(f"seed {sd} {a:.5g} / {b:.5g}" for sd, a, b in sorted(pairs))
+            + (" (identical: a trial is today's run)." if same else "."),
+        ]
     return "\n".join(lines)
 
 
