@@ -10,6 +10,9 @@ suite) and aggregated over seeds with rliable (``sweep_summary.json``, ``benchma
 Search space (``--tune N``): the hyperparameter file's entry may hold ``search_space``, a mapping of
 hyperparameter -> one of ``{"loguniform": [low, high]}``, ``{"uniform": [low, high]}``,
 ``{"randint": [low, high]}`` (high exclusive) or ``{"choice": [values]}``; ``train.py`` itself ignores it.
+
+Fault injection for the tests: with ``SJ_GYM_SWEEP_CRASH_ONCE=PATH`` in the driver's environment, the first
+trial to start crashes once (creating PATH), so that the retry can be checked.
 """
 
 from __future__ import annotations
