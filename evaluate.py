@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.cli import CLIError, arg, atomic_write_json, parse_config, run_cli
+from agents.cli import CLIError, arg, atomic_write_json, atomic_write_text, parse_config, run_cli
 
 
 @dataclass
@@ -290,8 +290,6 @@ def run_benchmark(cfg: EvalConfig, verbose: bool = True) -> dict[str, Any]:
     atomic_write_json(out / "metrics.json", records)
     atomic_write_json(out / "leaderboard.json", finite_board(board))
     text = markdown(board)
-    from agents.cli import atomic_write_text
-
     atomic_write_text(out / "leaderboard.md", text)
     if cfg.figures:
         figures(board, results, specs, out / "figures")

@@ -10,13 +10,12 @@ from __future__ import annotations
 import glob
 import time
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from agents.evaluation import EpisodeRecord, episode_metrics, run_episode
-from sj_gym.suites import FAULT_SUITES, Suite
+from sj_gym.suites import Suite
 
 
 class ControllerSpecError(ValueError):
@@ -213,11 +212,3 @@ class _Fixed:
 
     def diagnostics(self) -> dict[str, Any]:
         return self._diagnostics
-
-
-def fault_suites(names: list[str]) -> list[str]:
-    return [n for n in names if n in FAULT_SUITES]
-
-
-def policy_dirs(specs: list[ControllerSpec]) -> list[Path]:
-    return [Path(r[4:]) for s in specs for r in s.runs if r.startswith("ppo:")]

@@ -13,6 +13,7 @@ import numpy as np
 
 from agents.benchmark import ControllerSpec, SuiteResult
 from agents.statistics import BASELINE, finite, iqm_ci, paired_ratio, probability_of_improvement, score_matrix
+from sj_gym.suites import FAULT_SUITES
 
 RATIO_METRICS = {
     "ise_charged": "ISE (terminated episodes charged for the rest)",
@@ -124,7 +125,7 @@ def markdown(board: dict[str, Any]) -> str:
         "Absolute ISE, IQM [95 % CI] / P(lower ISE than the adaptive inverse) / episodes that left the envelope",
         lambda c: f"{_ci(c['ise'])} / {_fmt(c['p_better_ise'], 2)} / {c['terminated']}",
     )
-    fault = [s for s in suites if "fault_time" in s or any("recovered_fraction" in board["cells"][r["label"]][s] for r in rows)]
+    fault = [s for s in suites if any("recovered_fraction" in board["cells"][r["label"]][s] for r in rows)]
     if fault:
         out = ["**After the fault: ISE-after-fault ratio IQM / recovered within 0.05 deg/s / median recovery time (s)**", ""]
         out += ["| controller | " + " | ".join(s.rsplit("-v", 1)[0] for s in fault) + " |", "|---" * (len(fault) + 1) + "|"]
@@ -203,7 +204,7 @@ def figures(board: dict[str, Any], results: list[SuiteResult], specs: list[Contr
     fig.savefig(out / "pareto.png", dpi=110)
     plt.close(fig)
     written.append(out / "pareto.png")
-    damage = [r for r in results if r.suite.name in ("jet-damage", "array-failure")]
+    damage = [r for r in results if r.suite.name in FAULT_SUITES]
     if damage:
         res = damage[0]
         t_fault = res.suite.episodes[0].fault_time
