@@ -11,10 +11,11 @@ from gymnasium import spaces
 
 from sj_gym import dynamics
 from sj_gym._validation import MAX_TIME, SJGymTypeError, SJGymValueError, check_array, check_scalar
+from sj_gym.kernel import Simulator
 from sj_gym.model import N_ARRAYS, N_STATES, Prior, Truth
 from sj_gym.scenarios import Scenario, with_overrides
 
-EXO_CHUNK = 256  # steps of r(t), d(t) and their forcing computed per vectorized call
+_ROW = np.zeros(1, dtype=np.int64)  # the single env is row 0 of a one-row simulator
 
 
 class SJGymStateError(RuntimeError):
@@ -30,34 +31,28 @@ def observation_bounds(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
     return -high, high
 
 
-def check_action(action: Any, shape: tuple[int, ...]) -> tuple[np.ndarray, bool]:
-    """Validate a (batch of) normalized action(s): right shape and finite, else ValueError.
+def as_action(action: Any, shape: tuple[int, ...]) -> np.ndarray:
+    """A (batch of) normalized action(s) as the kernel takes it: the right shape, real numbers, C order, 2-D.
 
-    Returns ``(action clipped into [-1, 1] as float64, clipped)`` where ``clipped`` is a
-    bool for one action and a bool per row for a batch.
+    Finiteness and the clipping into [-1, 1] are the kernel's (``info["action_clipped"]``).
     """
-    raw = np.asarray(action)
-    if raw.shape != shape:
-        raise SJGymValueError(f"action: expected shape {shape}, got {raw.shape}")
-    if raw.dtype.kind not in "fiub":
-        raise SJGymTypeError(f"action: expected real numbers, got dtype {raw.dtype}")
-    if raw.ndim == 1:  # the single env's hot path: Python floats beat numpy reductions on 6 numbers
-        lst = raw.tolist()
-        total = sum(lst)
-        if total == total and min(lst) >= -1.0 and max(lst) <= 1.0:  # total != total: some NaN
-            return raw.astype(np.float64), False
-    elif raw.dtype.kind == "f" and raw.max() <= 1.0 and raw.min() >= -1.0:  # NaN fails both; in the input's dtype
-        return raw.astype(np.float64), np.zeros(raw.shape[0], dtype=bool)
-    a = np.asarray(raw, dtype=np.float64)
-    if not np.isfinite(a).all():
+    a = action if type(action) is np.ndarray else np.asarray(action)
+    if a.shape != shape:
+        raise SJGymValueError(f"action: expected shape {shape}, got {a.shape}")
+    if a.dtype.kind not in "fiub":
+        raise SJGymTypeError(f"action: expected real numbers, got dtype {a.dtype}")
+    if a.dtype not in (np.float32, np.float64) or not a.flags.c_contiguous:
+        a = np.ascontiguousarray(a, dtype=np.float64)
+    return a.reshape(1, N_ARRAYS) if a.ndim == 1 else a
+
+
+def non_finite_action(action: Any) -> SJGymValueError:
+    """The error for an action with NaN or inf entries (the kernel found them; nothing was stepped)."""
+    a = np.asarray(action, dtype=np.float64)
+    if a.ndim > 1:
         bad = np.flatnonzero(~np.isfinite(a).all(-1)).tolist()
-        raise SJGymValueError(
-            f"action: expected finite values, got non-finite entries in rows {bad}"
-            if a.ndim > 1
-            else f"action: expected finite values, got {a.tolist()}"
-        )
-    c = np.minimum(np.maximum(a, -1.0), 1.0)
-    return c, (True if a.ndim == 1 else (c != a).any(-1))
+        return SJGymValueError(f"action: expected finite values, got non-finite entries in rows {bad}")
+    return SJGymValueError(f"action: expected finite values, got {a.tolist()}")
 
 
 RESET_OPTIONS = ("x0", "xm0", "t0")
@@ -190,18 +185,12 @@ class SyntheticJetEnv(gym.Env[np.ndarray, np.ndarray]):
         self.prior: Prior = sc.prior
         self.render_mode = render_mode
         self._truth: Truth = sc.truth
-        self._disc = dynamics.discretize_scenario(sc)
-        self._faults = dynamics.fault_schedule(sc.truth, sc.duration)
-        self._noise = sc.sensor_noise if np.any(sc.sensor_noise > 0) else None
-        self._obs_low, self._obs_high = observation_bounds(sc)
-        self._obs_map = dynamics.observation_map(self._disc)
-        self._dist_map = dynamics.disturbance_map(self._disc)
+        self._sim = Simulator(sc, 1)  # the physics: sj_gym.dynamics' exact step, compiled (sj_gym.kernel)
+        low, high = observation_bounds(sc)
         self.action_space = spaces.Box(-1.0, 1.0, (N_ARRAYS,), np.float32)
-        self.observation_space = spaces.Box(self._obs_low.astype(np.float32), self._obs_high.astype(np.float32), dtype=np.float32)
+        self.observation_space = spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
         self._dt = sc.dt
-        self._action_map = sc.prior.action_map
-        self._w: np.ndarray | None = None
-        self._u_prev = np.zeros(N_ARRAYS)
+        self._started = False
         self._terminated = False
         self._k = 0
         fps = 1.0 / sc.dt
@@ -210,6 +199,11 @@ class SyntheticJetEnv(gym.Env[np.ndarray, np.ndarray]):
         self._history = np.zeros((n_hist, dynamics.N_AUG + N_ARRAYS))  # ring buffer of (x, x_m, v)
         self._n_history = 0
         self._renderer: Any = None
+
+    @property
+    def _w(self) -> np.ndarray | None:
+        """The state (x, x_m[, delta]) of the episode (a view), None before the first reset."""
+        return self._sim.state[0, : self._sim.disc.n_state] if self._started else None
 
     # ------------------------------------------------------------------ public maps
 
@@ -235,62 +229,31 @@ class SyntheticJetEnv(gym.Env[np.ndarray, np.ndarray]):
             truth, x0, xm0 = sc.randomization.sample(self.np_random, sc.truth)
         x0, xm0, self._k = parse_reset_options(options, x0, xm0, sc)
         self._truth = truth
-        k = self._k
-        self._exo_start, self._exo = k, self._exogenous_chunk(k)
-        self._w = np.concatenate([x0, xm0, np.zeros(self._disc.n_hidden)])  # lagged surfaces start at 0 deg
-        self._u_prev = np.zeros(N_ARRAYS)
+        key = int(self.np_random.integers(2**63)) if self._sim.noisy else 0  # the episode's gyro-noise stream
+        self._sim.set_rows(_ROW, truth, np.concatenate([x0, xm0]), self._k, key)
+        self._started, self._terminated = True, bool(np.abs(x0).max() > sc.x_max)
         self._n_history = 0
-        obs = dynamics.initial_observation(self._w, k * sc.dt, self._disc, sc.reference.amplitude)
-        obs, self._terminated, _ = self._measure(obs)
-        return obs.astype(np.float32), {"t": k * sc.dt}
-
-    def _exogenous_chunk(self, k: int) -> np.ndarray:
-        """The exogenous part of the next EXO_CHUNK step-end vectors, in one vectorized call."""
-        T, Ud = dynamics.exogenous_tables(k, k + EXO_CHUNK, self._disc, self._scenario.reference.amplitude)
-        return dynamics.exogenous_rows(T, Ud, self._truth.k3, self._dist_map)
-
-    def _measure(self, out: np.ndarray) -> tuple[np.ndarray, bool, float]:
-        """(the observation as measured and clipped into the Box, terminated, true ||x - x_m||^2).
-
-        Reward and termination use the true state; sensor noise (if on) enters only the
-        observation. Clipping binds only once |x| or |x_m| > x_max. Plain floats: cheaper
-        than numpy on 6 numbers.
-        """
-        x1, x2, x3, m1, m2, m3 = out[: dynamics.N_AUG].tolist()
-        sq_error = (x1 - m1) ** 2 + (x2 - m2) ** 2 + (x3 - m3) ** 2
-        terminated = not max(abs(x1), abs(x2), abs(x3)) <= self._scenario.x_max
-        obs = out[: dynamics.OBS_DIM]
-        if self._noise is not None:
-            obs = dynamics.add_sensor_noise(obs, self._noise * self.np_random.standard_normal(N_STATES))
-        elif max(abs(x1), abs(x2), abs(x3), abs(m1), abs(m2), abs(m3)) <= self._scenario.x_max:
-            return obs, terminated, sq_error
-        return dynamics.clip_observation(obs, self._obs_low, self._obs_high), terminated, sq_error
+        return self._sim.observe(_ROW)[0], {"t": self._k * sc.dt}
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        if self._w is None:
-            raise SJGymStateError("step() called before reset(): call env.reset() first")
-        if self._terminated:
+        if self._terminated or not self._started:
+            if not self._started:
+                raise SJGymStateError("step() called before reset(): call env.reset() first")
             raise SJGymStateError("step() called after the episode terminated (|x| > x_max): call env.reset()")
-        a, clipped = check_action(action, (N_ARRAYS,))
-        truth, k = self._truth, self._k
-        j = k - self._exo_start
-        if j >= EXO_CHUNK:  # the exogenous part of the next EXO_CHUNK step-end vectors, in one call
-            self._exo_start, self._exo, j = k, self._exogenous_chunk(k), 0
-        v = self._action_map.to_voltage(a)
-        u = dynamics.jet_output(v, k * self._dt, truth.theta1, truth.theta2, truth.eta, self._faults, self._u_prev)
-        out = dynamics.advance_observe(self._w, u, self._exo[j], self._obs_map)
-        self._w = dynamics.next_state(out)
-        self._u_prev = u
-        self._k = k = k + 1
-        obs, self._terminated, sq_error = self._measure(out)
+        sim = self._sim
+        if sim.step(as_action(action, (N_ARRAYS,))) >= 0:
+            raise non_finite_action(action)
+        self._k += 1
+        res = sim.res[0].copy()
+        terminated = self._terminated = bool(sim.flags[0, 0])
+        # e: the true error (the reward's), not the measured one
+        info = {"e": res[1:4], "u": res[4:10], "v": res[10:16], "t": self._k * self._dt, "action_clipped": bool(sim.flags[0, 1])}
+        if len(res) > 16:
+            info["deflection"] = res[16:]
         if self.render_mode is not None:
-            self._history[self._n_history % len(self._history)] = np.concatenate((self._w[: dynamics.N_AUG], v))
+            self._history[self._n_history % len(self._history)] = np.concatenate((sim.state[0, : dynamics.N_AUG], res[10:16]))
             self._n_history += 1
-        e = out[dynamics.OBS_DIM - N_STATES : dynamics.OBS_DIM].copy()  # the true error (the reward's), not the measured
-        info = {"e": e, "u": u, "v": v, "t": k * self._dt, "action_clipped": clipped}
-        if self._disc.n_hidden:
-            info["deflection"] = self._w[dynamics.N_AUG :].copy()
-        return obs.astype(np.float32), -self._dt * sq_error, self._terminated, False, info
+        return sim.obs[0].copy(), float(res[0]), terminated, False, info
 
     def render(self) -> np.ndarray | None:
         """An HxWx3 uint8 frame: the last 10 s of x against x_m per axis, and the six input signals."""

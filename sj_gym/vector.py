@@ -16,13 +16,11 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from sj_gym import dynamics
+from sj_gym import dynamics, kernel
 from sj_gym._validation import SJGymTypeError, SJGymValueError
-from sj_gym.env import SJGymStateError, check_action, check_options, observation_bounds, parse_reset_options
+from sj_gym.env import SJGymStateError, as_action, check_options, non_finite_action, observation_bounds, parse_reset_options
 from sj_gym.model import N_ARRAYS, Truth, validate_truth_against_prior
 from sj_gym.scenarios import Scenario, with_overrides
-
-TABLE_STEPS = 1 << 16  # at most this many precomputed exogenous rows (about 15 MB)
 
 
 class SyntheticJetVectorEnv(VectorEnv):
@@ -71,37 +69,24 @@ class SyntheticJetVectorEnv(VectorEnv):
         self.num_envs = num_envs
         self.max_episode_steps = sc.max_episode_steps if max_episode_steps is None else int(max_episode_steps)
         self.render_mode = None
-        self._disc = dynamics.discretize_scenario(sc)
         self._row_truths = self._check_row_truths(row_truths, sc, num_envs)
-        if self._row_truths is None:
-            self._faults = dynamics.fault_schedule(sc.truth, sc.duration)
-        else:  # one fault schedule per sub-env
-            self._faults = dynamics.stack_schedules([dynamics.fault_schedule(t, sc.duration) for t in self._row_truths])
-        self._noise = sc.sensor_noise if np.any(sc.sensor_noise > 0) else None
-        self._obs_map = dynamics.observation_map(self._disc)
-        self._obs_low, self._obs_high = observation_bounds(sc)
+        fault_rows = None
+        if self._row_truths is not None:  # one fault schedule per sub-env
+            fault_rows = kernel.stack_rows([kernel.pack_faults(dynamics.fault_schedule(t, sc.duration)) for t in self._row_truths])
+        steps = self.max_episode_steps + round(sc.duration / sc.dt) + 2
+        self._sim = kernel.Simulator(sc, num_envs, fault_rows, table_steps=min(steps, kernel.TABLE_STEPS))
+        low, high = observation_bounds(sc)
         self._action_map = sc.prior.action_map
         self.single_action_space = spaces.Box(-1.0, 1.0, (N_ARRAYS,), np.float32)
-        self.single_observation_space = spaces.Box(
-            self._obs_low.astype(np.float32), self._obs_high.astype(np.float32), dtype=np.float32
-        )
+        self.single_observation_space = spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32)
         self.action_space = batch_space(self.single_action_space, num_envs)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
-        self._dist_map = dynamics.disturbance_map(self._disc)
-        # Exogenous parts of the steps on the grid, shared by all envs; rows gathered by step index. Bounded memory:
-        # beyond TABLE_STEPS (late starts, long episodes) the rows are computed per step instead.
-        steps = min(self.max_episode_steps + round(sc.duration / sc.dt) + 2, TABLE_STEPS)
-        self._T, self._Ud = dynamics.exogenous_tables(0, steps, self._disc, sc.reference.amplitude)
         n = num_envs
         self._rngs = [seeding.np_random()[0] for _ in range(n)]
-        self._theta1, self._theta2 = np.empty((n, N_ARRAYS)), np.empty((n, N_ARRAYS))
-        self._eta, self._k3 = np.empty((n, N_ARRAYS)), np.empty((n, N_ARRAYS))
-        self._u_prev = np.zeros((n, N_ARRAYS))
-        self._w: np.ndarray | None = None
-        self._k = np.zeros(n, dtype=np.int64)
+        self._started = False
         self._steps = np.zeros(n, dtype=np.int64)
         self._prev_done = np.zeros(n, dtype=bool)
-        self._k_bound = 0
+        self._last_obs = np.zeros((n, dynamics.OBS_DIM), dtype=np.float32)
 
     @staticmethod
     def _check_row_truths(row_truths: Any, sc: Scenario, num_envs: int) -> tuple[Truth, ...] | None:
@@ -137,12 +122,13 @@ class SyntheticJetVectorEnv(VectorEnv):
         """Sub-env ``index``'s current true parameters (oracles and tests only)."""
         import dataclasses
 
+        p = self._sim.rowp[index]
         return dataclasses.replace(
             self._scenario.truth if self._row_truths is None else self._row_truths[index],
-            theta1=self._theta1[index].copy(),
-            theta2=self._theta2[index].copy(),
-            eta=self._eta[index].copy(),
-            k3=self._k3[index].copy(),
+            theta1=p[:N_ARRAYS].copy(),
+            theta2=p[N_ARRAYS : 2 * N_ARRAYS].copy(),
+            eta=p[2 * N_ARRAYS : 3 * N_ARRAYS].copy(),
+            k3=p[3 * N_ARRAYS :].copy(),
         )
 
     # ------------------------------------------------------------------ resets
@@ -160,16 +146,15 @@ class SyntheticJetVectorEnv(VectorEnv):
                 if mask is None or mask[i]:
                     self._rngs[i] = seeding.np_random(None if s is None else int(s))[0]
         if mask is None:
-            self._w = np.empty((self.num_envs, self._disc.n_state))
-            self._last_obs = np.empty((self.num_envs, dynamics.OBS_DIM))
+            self._started = True
             mask = np.ones(self.num_envs, dtype=bool)
         self.reset_rows(mask, opts or None)
         self._prev_done[mask] = False
-        return self._last_obs.astype(np.float32), masked_info({"t": self._k * self.scenario.dt}, mask)
+        return self._last_obs.copy(), masked_info({"t": self._sim.ik[:, 0] * self.scenario.dt}, mask)
 
     def _reset_mask(self, mask: Any) -> np.ndarray:
         """Gymnasium's checks of ``options["reset_mask"]``, in its words."""
-        if self._w is None:
+        if not self._started:
             raise SJGymStateError("reset(options={'reset_mask': ...}) called before reset(): call env.reset() first")
         if not isinstance(mask, np.ndarray):
             raise SJGymTypeError(f"`options['reset_mask']` must be a numpy array, got {type(mask)}")
@@ -188,11 +173,11 @@ class SyntheticJetVectorEnv(VectorEnv):
 
         ``options`` are the single env's reset options, applied to every row, or per sub-env:
         ``x0``/``xm0`` of shape ``(num_envs, 3)`` and ``t0`` of shape ``(num_envs,)``. Returns
-        the float64 observations of those rows.
+        the float32 observations of those rows.
         """
-        if self._w is None:
+        if not self._started:
             raise SJGymStateError("reset_rows() called before reset(): call env.reset() first")
-        sc = self._scenario
+        sc, sim = self._scenario, self._sim
         rows = np.flatnonzero(mask)
         opts = check_options(options)
         opts.pop("reset_mask", None)
@@ -200,38 +185,24 @@ class SyntheticJetVectorEnv(VectorEnv):
         for key, val in per_env.items():
             if len(val) != self.num_envs:
                 raise SJGymValueError(f"options['{key}']: expected one value per sub-env ({self.num_envs}), got {len(val)}")
-        if sc.randomization is None and not per_env and self._row_truths is None:  # every row starts the same episode
+        if sc.randomization is None and not per_env and self._row_truths is None and not sim.noisy:  # the same episode
             x0, xm0, k0 = parse_reset_options(opts, sc.x0, sc.xm0, sc)
-            self._set_rows(rows, sc.truth, np.concatenate([x0, xm0]), k0)
+            sim.set_rows(rows, sc.truth, np.concatenate([x0, xm0]), k0)
         else:
-            for i in rows:
+            for i in rows:  # as the single env: the truth, then the noise key, from the sub-env's generator
+                rng = self._rngs[i]
                 if sc.randomization is not None:
-                    truth, x0, xm0 = sc.randomization.sample(self._rngs[i], sc.truth)
+                    truth, x0, xm0 = sc.randomization.sample(rng, sc.truth)
                 else:
                     truth, x0, xm0 = (sc.truth if self._row_truths is None else self._row_truths[i]), sc.x0, sc.xm0
                 row_opts = {k: (v[i] if k in per_env else v) for k, v in opts.items()}
                 x0, xm0, k0 = parse_reset_options(row_opts, x0, xm0, sc, name=f"options (sub-env {i})")
-                self._set_rows(np.array([i]), truth, np.concatenate([x0, xm0]), k0)
+                key = int(rng.integers(2**63)) if sim.noisy else 0
+                sim.set_rows(np.array([i]), truth, np.concatenate([x0, xm0]), k0, key)
         self._steps[rows] = 0
-        self._u_prev[rows] = 0.0
-        self._k_bound = int(self._k.max())  # an upper bound on every row's step index, kept without reductions
-        self._disturbed = bool(np.any(self._k3 != 0))
-        obs = dynamics.initial_observation(self._w[mask], self._k[mask] * sc.dt, self._disc, sc.reference.amplitude)
-        if self._noise is not None:
-            obs = dynamics.add_sensor_noise(obs, self._draw_noise(rows))
-        obs = dynamics.clip_observation(obs, self._obs_low, self._obs_high)
-        self._last_obs[mask] = obs  # what a row not stepped by advance(active=...) keeps showing
+        obs = sim.observe(rows)
+        self._last_obs[rows] = obs  # what a row not stepped by advance(active=...) keeps showing
         return obs
-
-    def _set_rows(self, rows: np.ndarray, truth: Truth, w0: np.ndarray, k0: int) -> None:
-        self._theta1[rows], self._theta2[rows], self._eta[rows] = truth.theta1, truth.theta2, truth.eta
-        self._k3[rows] = truth.k3
-        self._w[rows] = np.concatenate([w0, np.zeros(self._disc.n_hidden)])  # lagged surfaces start at 0 deg
-        self._k[rows] = k0
-
-    def _draw_noise(self, rows: np.ndarray) -> np.ndarray:
-        """Rate-gyro noise for ``rows``, each from its own generator (as the single env draws it)."""
-        return self._noise * np.array([self._rngs[i].standard_normal(3) for i in rows]).reshape(len(rows), 3)
 
     # ------------------------------------------------------------------ stepping
 
@@ -240,54 +211,30 @@ class SyntheticJetVectorEnv(VectorEnv):
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         """One step of the sub-envs in ``active`` (all by default); the others keep their state.
 
-        Returns float64 observations, rewards, terminated, truncated and the info arrays,
-        without any autoreset. Rows not active get reward 0 and False flags.
+        Returns float32 observations, rewards, terminated, truncated and the info arrays,
+        without any autoreset. Rows not active get reward 0, False flags and their last observation.
         """
-        if self._w is None:
+        if not self._started:
             raise SJGymStateError("step() called before reset(): call env.reset() first")
-        a, clipped = check_action(actions, (self.num_envs, N_ARRAYS))
-        dt, k = self.scenario.dt, self._k
-        v = self._action_map.to_voltage(a)
-        t = 0.0 if self._faults.empty else k * dt  # the faults' clock; without faults it is never read
-        u = dynamics.jet_output(v, t, self._theta1, self._theta2, self._eta, self._faults, self._u_prev)
-        if self._k_bound < len(self._T):
-            T, Ud = np.take(self._T, k, axis=0), np.take(self._Ud, k, axis=0)
-        else:
-            T, Ud = dynamics.exogenous_at(k, self._disc, self._scenario.reference.amplitude)
-        exo = dynamics.exogenous_rows(T, Ud, self._k3, self._dist_map) if self._disturbed else T
-        out = dynamics.advance_observe(self._w, u, exo, self._obs_map)
-        w = dynamics.next_state(out)
-        obs = out[:, : dynamics.OBS_DIM]
-        e = obs[:, dynamics.OBS_DIM - dynamics.N_STATES :]  # the true x - x_m, from the same matmul
-        reward = -dt * (e[:, 0] ** 2 + e[:, 1] ** 2 + e[:, 2] ** 2)
-        x_max = self.scenario.x_max
-        inside_all = np.abs(obs[:, : dynamics.N_AUG]).max() <= x_max  # the common case: no env left the envelope
-        terminated = np.zeros(self.num_envs, dtype=bool) if inside_all else dynamics.diverged(w, x_max)
-        if self._noise is not None:
-            rows = np.arange(self.num_envs) if active is None else np.flatnonzero(active)
-            noise = np.zeros((self.num_envs, dynamics.N_STATES))
-            noise[rows] = self._draw_noise(rows)
-            obs = dynamics.add_sensor_noise(obs, noise)
+        sim = self._sim
+        if sim.step(as_action(actions, (self.num_envs, N_ARRAYS)), active) >= 0:
+            raise non_finite_action(actions)
+        res, flags = sim.res, sim.flags
+        obs, reward, terminated = sim.obs.copy(), res[:, 0].copy(), flags[:, 0].copy()
+        info = {"e": res[:, 1:4].copy(), "u": res[:, 4:10].copy(), "v": res[:, 10:16].copy(), "t": sim.ik[:, 0] * sim.scenario.dt}
+        info["action_clipped"] = flags[:, 1].copy()
+        if res.shape[1] > 16:
+            info["deflection"] = res[:, 16:].copy()
         if active is None:
-            self._w, self._k, self._steps, self._u_prev = w, k + 1, self._steps + 1, u
+            self._steps += 1
         else:
-            self._w = np.where(active[:, None], w, self._w)
-            self._u_prev = np.where(active[:, None], u, self._u_prev)
-            self._k = k + active
-            self._steps = self._steps + active
-            obs = np.where(active[:, None], obs, self._last_obs)
-            reward = np.where(active, reward, 0.0)
-            terminated &= active
-        self._k_bound += 1
+            self._steps += active
+            idle = ~active
+            obs[idle], reward[idle], terminated[idle] = self._last_obs[idle], 0.0, False
         truncated = (self._steps >= self.max_episode_steps) & ~terminated
         if active is not None:
             truncated &= active
-        if not inside_all or self._noise is not None:
-            obs = dynamics.clip_observation(obs, self._obs_low, self._obs_high)
         self._last_obs = obs
-        info = {"e": e.copy(), "u": u, "v": v, "t": self._k * dt, "action_clipped": clipped}
-        if self._disc.n_hidden:
-            info["deflection"] = w[:, dynamics.N_AUG :].copy()
         return obs, reward, terminated, truncated, info
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
@@ -300,11 +247,7 @@ class SyntheticJetVectorEnv(VectorEnv):
             )
         starting = prev_done if (any_prev and mode == AutoresetMode.NEXT_STEP) else None  # reset, not stepped
         if starting is not None:
-            if self._noise is None:  # cheaper: step every row, then start the new episodes over those rows
-                obs, reward, terminated, truncated, step_info = self.advance(actions)
-                reward[starting], terminated[starting], truncated[starting] = 0.0, False, False
-            else:  # rows being reset must not draw sensor noise
-                obs, reward, terminated, truncated, step_info = self.advance(actions, active=~starting)
+            obs, reward, terminated, truncated, step_info = self.advance(actions, active=~starting)
             obs[starting] = self.reset_rows(starting)
         else:
             obs, reward, terminated, truncated, step_info = self.advance(actions)
@@ -327,10 +270,10 @@ class SyntheticJetVectorEnv(VectorEnv):
             obs[ending] = self.reset_rows(ending)
         if starting is not None or ending is not None:  # the reset's info (t) for those rows, as SyncVectorEnv merges it
             restarted = ~carried
-            info["t"] = np.where(restarted, self._k * self.scenario.dt, info.get("t", 0.0))
+            info["t"] = np.where(restarted, self._sim.ik[:, 0] * self.scenario.dt, info.get("t", 0.0))
             info["_t"] = info.get("_t", np.zeros(self.num_envs, dtype=bool)) | restarted
         self._prev_done = done if mode != AutoresetMode.SAME_STEP else np.zeros(self.num_envs, dtype=bool)
-        return obs.astype(np.float32), reward, terminated, truncated, info
+        return obs, reward, terminated, truncated, info
 
     def close_extras(self, **kwargs: Any) -> None:
         pass

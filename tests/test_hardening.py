@@ -12,7 +12,7 @@ import pytest
 
 import sj_gym
 import sj_gym.vector
-from sj_gym import vector as vector_module
+from sj_gym import kernel as kernel_module
 from tests.test_scripts import ROOT, TINY, run
 
 
@@ -68,7 +68,7 @@ def test_late_start_times_need_no_memory_and_match_the_single_env(monkeypatch: p
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
     assert peak < 50e6, peak
-    monkeypatch.setattr(vector_module, "TABLE_STEPS", 8)  # the per-step path from step 8 on
+    monkeypatch.setattr(kernel_module, "TABLE_STEPS", 8)  # the per-step path from step 8 on
     venv = sj_gym.vector.SyntheticJetVectorEnv(2, scenario="paper_disturbed", max_episode_steps=50)
     single = [sj_gym.env.SyntheticJetEnv("paper_disturbed") for _ in range(2)]
     ov, _ = venv.reset(seed=3, options={"t0": np.array([0.0, 1234.5])})
@@ -80,8 +80,8 @@ def test_late_start_times_need_no_memory_and_match_the_single_env(monkeypatch: p
         ov, rv, *_ = venv.step(a)
         for i, e in enumerate(single):
             o, r, *_ = e.step(a[i])
-            np.testing.assert_allclose(ov[i], o, atol=1e-6)
-            assert abs(rv[i] - r) <= 1e-12
+            np.testing.assert_array_equal(ov[i], o)  # one kernel, row by row: the same bits
+            assert rv[i] == r
 
 
 @pytest.mark.parametrize(

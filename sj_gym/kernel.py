@@ -1,0 +1,320 @@
+"""The compiled step: one numba kernel that every env steps through (single, batched, every realism option).
+
+One call advances a batch of rows (the single env is a batch of one) by one exact step
+of :mod:`sj_gym.dynamics`' step map: the action map, the jets (Eq. 4) with the fault
+schedule, the exogenous signals, plant and reference model (and the lagged surfaces),
+sensor noise, reward, termination and the clipped float32 observation. The rows are
+independent and each row's arithmetic is the same whatever the batch, so a sub-env of
+the batched env and a single env fed the same actions give bit-identical results.
+
+Packed inputs keep the call cheap (a numba call costs about 65 ns per argument): the
+layouts are written out beside :func:`pack_faults`, :func:`pack_constants` and
+:class:`Simulator`.
+
+Sensor noise is drawn in the kernel from a counter-based generator, SplitMix64 (Steele,
+Lea & Flood, OOPSLA 2014): the n-th 64-bit output of the stream with key K is
+``mix(K + (n + 1) * gamma)``, so the noise of row i at step k depends on (K_i, k) only,
+not on how many rows are stepped or in which order. K is drawn from the episode's
+``np_random`` at reset. Gaussian pairs by Box-Muller.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from sj_gym import dynamics
+from sj_gym.model import N_ARRAYS, N_STATES
+
+OBS_DIM, N_AUG = dynamics.OBS_DIM, dynamics.N_AUG
+E_COL = OBS_DIM - N_STATES  # first column of e in the step-end vector
+TABLE_STEPS = 1 << 16  # at most this many precomputed exogenous rows (about 15 MB); beyond, computed per step
+PARALLEL_MIN_ROWS = 4096  # from this batch size on the rows are spread over the cores (numba prange)
+
+# consts layout (float64): dt, x_max, sqrt(v_min v_max), log(v_max / v_min) / 2, sigma (3), obs low (16), obs high (16)
+C_DT, C_XMAX, C_VMID, C_HLR, C_SIGMA, C_LOW, C_HIGH = 0, 1, 2, 3, 4, 7, 7 + OBS_DIM
+# dims layout (int64): n_state, out_dim, disturbed, noisy, table per row (1: table row i is row i's, 0: row k)
+D_NSTATE, D_OUT, D_DISTURBED, D_NOISY, D_PER_ROW = range(5)
+
+_GAMMA = np.uint64(0x9E3779B97F4A7C15)
+_M1, _M2 = np.uint64(0xBF58476D1CE4E5B9), np.uint64(0x94D049BB133111EB)
+_S30, _S27, _S31, _S11 = np.uint64(30), np.uint64(27), np.uint64(31), np.uint64(11)
+
+
+@numba.njit(cache=True, inline="always")
+def _uniform(key: np.uint64, n: int) -> float:
+    """The n-th output of SplitMix64 with key ``key``, as a uniform in (0, 1)."""
+    z = key + np.uint64(n + 1) * _GAMMA
+    z = (z ^ (z >> _S30)) * _M1
+    z = (z ^ (z >> _S27)) * _M2
+    z = z ^ (z >> _S31)
+    return (float(z >> _S11) + 0.5) * (1.0 / 9007199254740992.0)
+
+
+@numba.njit(cache=True, inline="always")
+def _gyro_noise(key: np.uint64, k: int, sigma: np.ndarray, out: np.ndarray) -> None:
+    """Three N(0, sigma_j^2) samples for the observation at step index k (Box-Muller on outputs 4k..4k+3)."""
+    r0 = math.sqrt(-2.0 * math.log(_uniform(key, 4 * k)))
+    a0 = 2.0 * math.pi * _uniform(key, 4 * k + 1)
+    r1 = math.sqrt(-2.0 * math.log(_uniform(key, 4 * k + 2)))
+    a1 = 2.0 * math.pi * _uniform(key, 4 * k + 3)
+    out[0] = sigma[0] * r0 * math.cos(a0)
+    out[1] = sigma[1] * r0 * math.sin(a0)
+    out[2] = sigma[2] * r1 * math.cos(a1)
+
+
+@numba.njit(cache=True)
+def gyro_noise(key: int, k: int, sigma: np.ndarray) -> np.ndarray:
+    """The rate-gyro noise (deg/s, (3,)) of the observation at step index ``k`` of the stream ``key``."""
+    out = np.empty(N_STATES)
+    _gyro_noise(np.uint64(key), k, sigma, out)
+    return out
+
+
+@numba.njit(cache=True, inline="always")
+def _row(i, state, ik, rowp, faults, maps, table, consts, dims, a, active, obs32, res, flags):  # noqa: ANN001, ANN202
+    """One row's step. Returns nothing; writes state, ik (k += 1), obs32, res and flags of row i."""
+    if not active[i]:
+        return
+    n_state, out_dim = dims[D_NSTATE], dims[D_OUT]
+    dt = consts[C_DT]
+    k = ik[i, 0]
+    t = k * dt
+    # ---- the action map and the jets (Eq. 4) with the fault schedule
+    f = faults[i]
+    G, E = int(f[0]), int(f[1])
+    o_gt = 2
+    o_gs = o_gt + G
+    o_gv = o_gs + (G + 1) * N_ARRAYS
+    o_t0 = o_gv + (G + 1) * N_ARRAYS
+    o_t1 = o_t0 + E
+    o_rate = o_t1 + E
+    o_st = o_rate + E * 2 * N_ARRAYS
+    o_sv = o_st + N_ARRAYS
+    j_gain = 0
+    for g in range(G):
+        if t >= f[o_gt + g]:
+            j_gain += 1
+    clipped = False
+    u_out = res[i, 1 + N_STATES : 1 + N_STATES + N_ARRAYS]
+    v_out = res[i, 1 + N_STATES + N_ARRAYS : 1 + N_STATES + 2 * N_ARRAYS]
+    for m in range(N_ARRAYS):
+        am = a[i, m]
+        if am < -1.0:
+            am, clipped = -1.0, True
+        elif am > 1.0:
+            am, clipped = 1.0, True
+        v = consts[C_VMID] * math.exp(am * consts[C_HLR])
+        th1, th2, eta = rowp[i, m], rowp[i, N_ARRAYS + m], rowp[i, 2 * N_ARRAYS + m]
+        if E > 0:
+            f1, f2 = 1.0, 1.0
+            for e in range(E):
+                el = min(max(t - f[o_t0 + e], 0.0), f[o_t1 + e] - f[o_t0 + e])
+                f1 += el * f[o_rate + e * 2 * N_ARRAYS + m]
+                f2 += el * f[o_rate + e * 2 * N_ARRAYS + N_ARRAYS + m]
+            th1, th2 = th1 * f1, th2 * f2
+        if f[o_gs + j_gain * N_ARRAYS + m] != 0.0:
+            eta = f[o_gv + j_gain * N_ARRAYS + m]
+        u = eta * (th2 - th1 / v)
+        if t >= f[o_st + m]:  # stuck: at its value, or (NaN) at the previous step's deflection
+            sv = f[o_sv + m]
+            u = state[i, n_state + m] if math.isnan(sv) else sv
+        u_out[m] = u
+        v_out[m] = v
+    # ---- the exact step: (w, u) @ maps[:n_state + 6] + the exogenous row (reference, then disturbances)
+    tr = i if dims[D_PER_ROW] else k
+    out = np.empty(out_dim)
+    for c in range(out_dim):
+        out[c] = table[tr, c]
+    if dims[D_DISTURBED]:
+        for q in range(2 * N_ARRAYS):
+            s = table[tr, out_dim + q] * rowp[i, 3 * N_ARRAYS + q % N_ARRAYS]
+            if s != 0.0:
+                for c in range(out_dim):
+                    out[c] += s * maps[n_state + N_ARRAYS + q, c]
+    for c in range(out_dim):
+        if N_AUG <= c < E_COL:  # r and d: from the table only
+            continue
+        acc = 0.0
+        for r in range(n_state):
+            acc += state[i, r] * maps[r, c]
+        for r in range(N_ARRAYS):
+            acc += u_out[r] * maps[n_state + r, c]
+        out[c] += acc
+    # ---- state, reward (true e), termination (true x), measured and clipped observation
+    for r in range(N_AUG):
+        state[i, r] = out[r]
+    for r in range(N_AUG, n_state):
+        state[i, r] = out[OBS_DIM + r - N_AUG]
+    for m in range(N_ARRAYS):
+        state[i, n_state + m] = u_out[m]
+    e0, e1, e2 = out[E_COL], out[E_COL + 1], out[E_COL + 2]
+    res[i, 0] = -dt * (e0 * e0 + e1 * e1 + e2 * e2)
+    res[i, 1], res[i, 2], res[i, 3] = e0, e1, e2
+    for r in range(N_AUG, n_state):
+        res[i, 1 + N_STATES + 2 * N_ARRAYS + r - N_AUG] = out[OBS_DIM + r - N_AUG]
+    flags[i, 0] = not (abs(out[0]) <= consts[C_XMAX] and abs(out[1]) <= consts[C_XMAX] and abs(out[2]) <= consts[C_XMAX])
+    flags[i, 1] = clipped
+    if dims[D_NOISY]:
+        noise = np.empty(N_STATES)
+        _gyro_noise(np.uint64(ik[i, 1]), k + 1, consts[C_SIGMA : C_SIGMA + N_STATES], noise)
+        for r in range(N_STATES):
+            out[r] += noise[r]
+            out[E_COL + r] += noise[r]
+    for c in range(OBS_DIM):
+        obs32[i, c] = np.float32(min(max(out[c], consts[C_LOW + c]), consts[C_HIGH + c]))
+    ik[i, 0] = k + 1
+
+
+@numba.njit(cache=True)
+def _bad_action(a: np.ndarray) -> int:
+    """The first row with a non-finite action, or -1."""
+    for i in range(a.shape[0]):
+        for m in range(a.shape[1]):
+            if not math.isfinite(a[i, m]):
+                return i
+    return -1
+
+
+@numba.njit(cache=True)
+def step_rows(state, ik, rowp, faults, maps, table, consts, dims, a, active, obs32, res, flags):  # noqa: ANN001, ANN201
+    """Step every active row (see :class:`Simulator` for the layouts). Returns -1, or the first row whose action is not finite
+    (then nothing was changed)."""
+    bad = _bad_action(a)
+    if bad >= 0:
+        return bad
+    for i in range(state.shape[0]):
+        _row(i, state, ik, rowp, faults, maps, table, consts, dims, a, active, obs32, res, flags)
+    return -1
+
+
+@numba.njit(cache=True, parallel=True)
+def step_rows_parallel(state, ik, rowp, faults, maps, table, consts, dims, a, active, obs32, res, flags):  # noqa: ANN001, ANN201
+    """:func:`step_rows` with the rows spread over the cores (same per-row arithmetic, so the same bits)."""
+    bad = _bad_action(a)
+    if bad >= 0:
+        return bad
+    for i in numba.prange(state.shape[0]):
+        _row(i, state, ik, rowp, faults, maps, table, consts, dims, a, active, obs32, res, flags)
+    return -1
+
+
+def pack_faults(sched: dynamics.FaultSchedule) -> np.ndarray:
+    """A fault schedule as one float64 row: G, E, gain times (G), gain set (G+1, 6) as 0/1, gain values (G+1, 6),
+    drift starts (E), ends (E), rates (E, 2, 6), stuck times (6), stuck values (6)."""
+    if sched.gain_times.ndim != 1:
+        raise ValueError("pack_faults: expected one schedule (not stacked)")
+    G, E = len(sched.gain_times), len(sched.drift_t0)
+    parts = [
+        [G, E],
+        sched.gain_times,
+        sched.gain_set.astype(np.float64).ravel(),
+        sched.gain_value.ravel(),
+        sched.drift_t0,
+        sched.drift_t1,
+        sched.drift_rates.ravel(),
+        sched.stuck_time,
+        sched.stuck_value,
+    ]
+    return np.concatenate([np.asarray(p, dtype=np.float64).ravel() for p in parts])
+
+
+def stack_rows(rows: list[np.ndarray]) -> np.ndarray:
+    """Packed fault rows of different lengths in one (N, F) array (each row reads only its own length)."""
+    out = np.zeros((len(rows), max(len(r) for r in rows)))
+    for i, r in enumerate(rows):
+        out[i, : len(r)] = r
+    return out
+
+
+def pack_constants(dt: float, x_max: float, v_mid: float, half_log_ratio: float, sigma: np.ndarray, low, high) -> np.ndarray:  # noqa: ANN001
+    return np.concatenate([[dt, x_max, v_mid, half_log_ratio], sigma, low, high]).astype(np.float64)
+
+
+class Simulator:
+    """The state of N rows (episodes) over one step map, stepped by the compiled kernel.
+
+    Arrays (row i is one episode): ``state`` (N, n_state + 6): w = (x, x_m[, delta]), then
+    the previous step's deflections u (a stuck array's memory); ``ik`` (N, 2) int64: the
+    step index k (t = k dt) and the noise key; ``rowp`` (N, 24): theta1*, theta2*, eta, k3*;
+    ``faults`` (N, F): :func:`pack_faults` rows. Outputs of a step: ``obs`` (N, 16) float32,
+    ``res`` (N, 16 + hidden): reward, e (3), u (6), v (6), the lagged deflections;
+    ``flags`` (N, 2): terminated, action clipped.
+    """
+
+    def __init__(self, sc, num_rows: int, fault_rows: np.ndarray | None = None, table_steps: int | None = None) -> None:  # noqa: ANN001
+        from sj_gym.env import observation_bounds
+
+        self.scenario = sc
+        disc = self.disc = dynamics.discretize_scenario(sc)
+        n = self.num_rows = num_rows
+        self._ref_amp = sc.reference.amplitude
+        self.maps = np.ascontiguousarray(np.concatenate([dynamics.observation_map(disc), dynamics.disturbance_map(disc)]))
+        steps = min(sc.max_episode_steps + round(sc.duration / sc.dt) + 2, TABLE_STEPS) if table_steps is None else table_steps
+        self.table = self._exogenous(np.arange(steps))
+        self.low, self.high = observation_bounds(sc)
+        noisy = bool(np.any(sc.sensor_noise > 0))
+        self.sigma = np.asarray(sc.sensor_noise, dtype=np.float64)
+        am = sc.prior.action_map
+        self.consts = pack_constants(sc.dt, sc.x_max, am._mid, am._half_log_ratio, self.sigma, self.low, self.high)
+        self.dims = np.array([disc.n_state, disc.out_dim, 0, int(noisy), 0], dtype=np.int64)
+        self.noisy = noisy
+        if fault_rows is None:
+            fault_rows = pack_faults(dynamics.fault_schedule(sc.truth, sc.duration))[None, :].repeat(n, axis=0)
+        self.faults = np.ascontiguousarray(fault_rows, dtype=np.float64)
+        self.state = np.zeros((n, disc.n_state + N_ARRAYS))
+        self.ik = np.zeros((n, 2), dtype=np.int64)
+        self.rowp = np.zeros((n, 4 * N_ARRAYS))
+        self.obs = np.zeros((n, OBS_DIM), dtype=np.float32)
+        self.res = np.zeros((n, 1 + N_STATES + 2 * N_ARRAYS + disc.n_hidden))
+        self.flags = np.zeros((n, 2), dtype=bool)
+        self._all = np.ones(n, dtype=bool)
+        self._kernel = step_rows_parallel if n >= PARALLEL_MIN_ROWS else step_rows
+        self._k_bound = 0  # an upper bound on every row's k, kept without reductions
+
+    def _exogenous(self, k: np.ndarray) -> np.ndarray:
+        """Rows ``T | Ud`` of the exogenous table for step indices ``k``."""
+        T, Ud = dynamics.exogenous_at(k, self.disc, self._ref_amp)
+        return np.ascontiguousarray(np.concatenate([T, Ud], axis=-1))
+
+    def set_rows(self, rows: np.ndarray, truth, w0: np.ndarray, k0: int | np.ndarray, keys: np.ndarray | None = None) -> None:  # noqa: ANN001
+        """Start episodes in ``rows``: the truth's jets and k3*, w = (x0, x_m0, zero lag states), t = k0 dt."""
+        self.rowp[rows] = np.concatenate([truth.theta1, truth.theta2, truth.eta, truth.k3])
+        self.state[rows] = 0.0
+        self.state[rows, :N_AUG] = w0
+        self.ik[rows, 0] = k0
+        self.ik[rows, 1] = 0 if keys is None else keys
+        self.dims[D_DISTURBED] = int(np.any(self.rowp[:, 3 * N_ARRAYS :] != 0))
+        self._k_bound = int(self.ik[:, 0].max())
+
+    def observe(self, rows: np.ndarray) -> np.ndarray:
+        """The float32 observations of ``rows`` at their current step (the reset observation), measured and clipped."""
+        k = self.ik[rows, 0]
+        obs = dynamics.initial_observation(self.state[rows, : self.disc.n_state], k * self.scenario.dt, self.disc, self._ref_amp)
+        if self.noisy:
+            for j, i in enumerate(rows):
+                noise = gyro_noise(int(self.ik[i, 1]), int(self.ik[i, 0]), self.sigma)
+                obs[j, :N_STATES] += noise
+                obs[j, E_COL:OBS_DIM] += noise
+        obs = np.minimum(np.maximum(obs, self.low), self.high).astype(np.float32)
+        self.obs[rows] = obs
+        return obs
+
+    def step(self, a: np.ndarray, active: np.ndarray | None = None) -> int:
+        """Step the rows in ``active`` (all by default) under actions ``a`` ((N, 6), float32 or float64, C order).
+
+        Returns -1, or the first row whose action is not finite (then nothing changed)."""
+        table = self.table
+        if self._k_bound >= len(table):  # beyond the table: this step's rows computed per row
+            self.dims[D_PER_ROW] = 1
+            table = self._exogenous(self.ik[:, 0])
+        bad = self._kernel(
+            self.state, self.ik, self.rowp, self.faults, self.maps, table, self.consts, self.dims,
+            a, self._all if active is None else active, self.obs, self.res, self.flags,
+        )  # fmt: skip
+        self.dims[D_PER_ROW] = 0
+        if bad < 0:
+            self._k_bound += 1
+        return bad
