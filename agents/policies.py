@@ -27,10 +27,6 @@ def export_policy(run_dir: Path, dest: Path) -> Path:
     """Copy the parts of a finished train.py run that reproduce its policy; measure its paper-scenario ISE."""
     import yaml
 
-    import sj_gym
-    from agents import make_controller
-    from agents.evaluation import run_episode
-
     run_dir, dest = Path(run_dir), Path(dest)
     if not (run_dir / "COMPLETE").is_file():
         raise FileNotFoundError(f"{run_dir}: not a finished train.py run (no COMPLETE marker)")
@@ -46,15 +42,29 @@ def export_policy(run_dir: Path, dest: Path) -> Path:
         dest / "config.yml",
         "# train.py --hyperparams accepts this file (rl-baselines3-zoo layout)\n" + yaml.safe_dump(hp, sort_keys=False),
     )
-    env = sj_gym.make("sj_gym/SyntheticJet-v0")
-    rec = run_episode(env, make_controller(f"ppo:{dest}", env), seed=0, record_estimates=False)
-    atomic_write_json(
-        dest / "paper_ise.json", {"env_id": "sj_gym/SyntheticJet-v0", "seed": 0, "ise": float((rec.e**2).sum() * rec.dt)}
-    )
+    measure_paper_ise(dest)
     return dest
 
 
+def measure_paper_ise(dest: Path) -> float:
+    """Write ``paper_ise.json``: the committed policy's ISE on the paper scenario (seed 0) under today's env."""
+    import sj_gym
+    from agents import make_controller
+    from agents.evaluation import run_episode
+
+    env = sj_gym.make("sj_gym/SyntheticJet-v0")
+    rec = run_episode(env, make_controller(f"ppo:{dest}", env), seed=0, record_estimates=False)
+    ise = float((rec.e**2).sum() * rec.dt)
+    atomic_write_json(Path(dest) / "paper_ise.json", {"env_id": "sj_gym/SyntheticJet-v0", "seed": 0, "ise": ise})
+    return ise
+
+
+USAGE = "usage: python -m agents.policies RUN_DIR DEST  |  python -m agents.policies --remeasure DEST"
+
 if __name__ == "__main__":
     if len(sys.argv) != 3:
-        sys.exit("usage: python -m agents.policies RUN_DIR DEST")
-    print(export_policy(Path(sys.argv[1]), Path(sys.argv[2])))
+        sys.exit(USAGE)
+    if sys.argv[1] == "--remeasure":  # after a change of the env's numerics (e.g. the compiled kernel's round-off)
+        print(measure_paper_ise(Path(sys.argv[2])))
+    else:
+        print(export_policy(Path(sys.argv[1]), Path(sys.argv[2])))

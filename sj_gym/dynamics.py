@@ -20,10 +20,12 @@ where Phi, Gamma, Mc, Ms come from ONE matrix exponential of an augmented system
 carrying (cos omega s, sin omega s) oscillators (Van Loan's construction). This is
 exact for the ZOH input; gates switch at step boundaries.
 
-The step functions return the *step-end vector* ``(observation (16), hidden states)``:
-the observation layout of the env (x, x_m, r, d, e) followed by the states that are not
-observed (the lagged deflections, if any). The jets (Eq. 4 with the fault schedule) and
-the sensor noise are here too, so that every env and every realism option share them.
+A step's *step-end vector* is ``(observation (16), hidden states)``: the observation
+layout of the env (x, x_m, r, d, e) followed by the states that are not observed (the
+lagged deflections, if any); :func:`observation_map` and :func:`disturbance_map` take the
+step's inputs to it, :func:`exogenous_at` gives its input-independent part. The step
+itself (jets with the fault schedule, this map, noise, reward, termination) is compiled
+once in :mod:`sj_gym.kernel`, and every env steps through it.
 """
 
 from __future__ import annotations
@@ -36,7 +38,7 @@ import numpy as np
 import scipy.linalg
 
 from sj_gym._validation import SJGymValueError
-from sj_gym.model import N_ARRAYS, N_STATES, Plant, Reference, Truth, jet_deflection
+from sj_gym.model import N_ARRAYS, N_STATES, Plant, Reference, Truth
 
 N_AUG = 2 * N_STATES  # (x, x_m)
 STEP_MAP_MAX = 1e12  # a larger step map entry means dt is far beyond the dynamics' time scales
@@ -188,17 +190,6 @@ def disturbance_map(disc: Discretization) -> np.ndarray:
     return out
 
 
-def exogenous_tables(k_start: int, k_stop: int, disc: Discretization, ref_amp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The amplitude-independent exogenous parts for steps ``k_start..k_stop-1`` (t_k = k dt).
-
-    Returns ``(T, Ud)``: ``T[k]`` (out_dim) is the reference's drive over the step, the
-    observed r(t_{k+1}) and d(t_{k+1}), and the reference's part of e; ``Ud[k]`` (12) are
-    the disturbances' unit sinusoids at the step start, to be scaled by k3 (per episode).
-    """
-    unit = unit_forcing(np.arange(k_start, k_stop + 1) * disc.dt, disc)
-    return _exogenous(unit[:-1], unit[1:], disc, ref_amp)
-
-
 def exogenous_at(k: np.ndarray, disc: Discretization, ref_amp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """:func:`exogenous_tables`' rows for arbitrary step indices ``k`` (any shape): no table. Batch-safe."""
     k = np.asarray(k)
@@ -218,39 +209,10 @@ def _exogenous(start: np.ndarray, end: np.ndarray, disc: Discretization, ref_amp
     return T, Ud
 
 
-def exogenous_rows(T: np.ndarray, Ud: np.ndarray, k3: np.ndarray, dist_map: np.ndarray) -> np.ndarray:
-    """The input-independent part of the step-end vector for disturbance amplitudes k3. Batch-safe."""
-    return T + (Ud * np.concatenate((k3, k3), axis=-1)) @ dist_map
-
-
-def advance_observe(w: np.ndarray, u: np.ndarray, exo_row: np.ndarray, obs_map: np.ndarray) -> np.ndarray:
-    """One exact step under the held deflection u: the step-end vector in float64. Batch-safe.
-
-    Entries 0-15 are the (true, noise-free) observation: 0-5 the new x and x_m, 13-15 the
-    tracking error; the entries after 16 are the hidden states. See :func:`next_state`.
-    """
-    return np.concatenate((w, u), axis=-1) @ obs_map + exo_row
-
-
-def next_state(out: np.ndarray) -> np.ndarray:
-    """The state ``w`` from a step-end vector: (x, x_m) and the hidden states after them."""
-    if out.shape[-1] == OBS_DIM:
-        return out[..., :N_AUG]
-    return np.concatenate((out[..., :N_AUG], out[..., OBS_DIM:]), axis=-1)
-
-
 def initial_observation(w0: np.ndarray, t0: np.ndarray | float, disc: Discretization, ref_amp: np.ndarray) -> np.ndarray:
     """The (noise-free) observation at a reset, in float64 (the layout of :func:`advance_observe`, without hidden states)."""
     r, d = observed_signals(t0, disc, ref_amp)
     return np.concatenate((w0[..., :N_AUG], np.asarray(r)[..., None], d, tracking_error(w0)), axis=-1)
-
-
-def add_sensor_noise(obs: np.ndarray, noise: np.ndarray) -> np.ndarray:
-    """The measured observation: rate-gyro noise ``n`` (deg/s) on x, and so on e = x + n - x_m. Batch-safe."""
-    out = obs.copy()
-    out[..., :N_STATES] += noise
-    out[..., OBS_DIM - N_STATES : OBS_DIM] += noise
-    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -368,41 +330,6 @@ def drift_factors(t: np.ndarray | float, sched: FaultSchedule) -> np.ndarray:
     return 1.0 + np.einsum("...e,...eqa->...qa", elapsed, sched.drift_rates)
 
 
-def jet_output(
-    v: np.ndarray,
-    t: np.ndarray | float,
-    theta1: np.ndarray,
-    theta2: np.ndarray,
-    eta: np.ndarray,
-    sched: FaultSchedule,
-    u_prev: np.ndarray,
-) -> np.ndarray:
-    """The static deflections over the step from t (Eq. 4 with the faults): ``eta(t) (theta2*(t) - theta1*(t) / v)``,
-    frozen where an array is stuck (at its given value, else at ``u_prev``, the previous step's). Batch-safe."""
-    if sched.empty:
-        return jet_deflection(v, theta1, theta2, eta)
-    if sched.has_drift:
-        f = drift_factors(t, sched)
-        theta1, theta2 = theta1 * f[..., 0, :], theta2 * f[..., 1, :]
-    u = jet_deflection(v, theta1, theta2, effective_gain(t, eta, sched))
-    if sched.has_stuck:
-        stuck = np.asarray(t)[..., None] >= sched.stuck_time
-        if stuck.any():
-            u = np.where(stuck, np.where(np.isnan(sched.stuck_value), u_prev, sched.stuck_value), u)
-    return u
-
-
-def clip_observation(obs: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
-    """Clip into the Box (binding only once the state has left the safe envelope)."""
-    return np.minimum(np.maximum(obs, low), high)
-
-
 def tracking_error(w: np.ndarray) -> np.ndarray:
     """``e = x - x_m`` (deg/s)."""
     return w[..., :N_STATES] - w[..., N_STATES:N_AUG]
-
-
-def diverged(w: np.ndarray, x_max: float) -> np.ndarray:
-    """Termination: some |x_i| > x_max, or a non-finite state."""
-    x = w[..., :N_STATES]
-    return ~(np.abs(x) <= x_max).all(-1)

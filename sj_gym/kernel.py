@@ -43,7 +43,7 @@ _M1, _M2 = np.uint64(0xBF58476D1CE4E5B9), np.uint64(0x94D049BB133111EB)
 _S30, _S27, _S31, _S11 = np.uint64(30), np.uint64(27), np.uint64(31), np.uint64(11)
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, inline="always", error_model="numpy")
 def _uniform(key: np.uint64, n: int) -> float:
     """The n-th output of SplitMix64 with key ``key``, as a uniform in (0, 1)."""
     z = key + np.uint64(n + 1) * _GAMMA
@@ -53,38 +53,57 @@ def _uniform(key: np.uint64, n: int) -> float:
     return (float(z >> _S11) + 0.5) * (1.0 / 9007199254740992.0)
 
 
-@numba.njit(cache=True, inline="always")
-def _gyro_noise(key: np.uint64, k: int, sigma: np.ndarray, out: np.ndarray) -> None:
-    """Three N(0, sigma_j^2) samples for the observation at step index k (Box-Muller on outputs 4k..4k+3)."""
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _gyro_noise(key: np.uint64, k: int, sigma: np.ndarray, s0: int, out: np.ndarray, i: int, o0: int) -> None:
+    """Three N(0, sigma[s0 + j]^2) samples for the observation at step index k (Box-Muller on outputs 4k..4k+3),
+    written to out[i, o0 + j]."""
     r0 = math.sqrt(-2.0 * math.log(_uniform(key, 4 * k)))
     a0 = 2.0 * math.pi * _uniform(key, 4 * k + 1)
     r1 = math.sqrt(-2.0 * math.log(_uniform(key, 4 * k + 2)))
     a1 = 2.0 * math.pi * _uniform(key, 4 * k + 3)
-    out[0] = sigma[0] * r0 * math.cos(a0)
-    out[1] = sigma[1] * r0 * math.sin(a0)
-    out[2] = sigma[2] * r1 * math.cos(a1)
+    out[i, o0] = sigma[s0] * r0 * math.cos(a0)
+    out[i, o0 + 1] = sigma[s0 + 1] * r0 * math.sin(a0)
+    out[i, o0 + 2] = sigma[s0 + 2] * r1 * math.cos(a1)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def gyro_noise(key: int, k: int, sigma: np.ndarray) -> np.ndarray:
     """The rate-gyro noise (deg/s, (3,)) of the observation at step index ``k`` of the stream ``key``."""
-    out = np.empty(N_STATES)
-    _gyro_noise(np.uint64(key), k, sigma, out)
-    return out
+    out = np.empty((1, N_STATES))
+    _gyro_noise(np.uint64(key), k, sigma, 0, out, 0, 0)
+    return out[0]
 
 
-@numba.njit(cache=True, inline="always")
-def _row(i, state, ik, rowp, faults, maps, table, consts, dims, a, active, obs32, res, flags):  # noqa: ANN001, ANN202
-    """One row's step. Returns nothing; writes state, ik (k += 1), obs32, res and flags of row i."""
-    if not active[i]:
-        return
-    n_state, out_dim = dims[D_NSTATE], dims[D_OUT]
-    dt = consts[C_DT]
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _row(
+    i,
+    state,
+    ik,
+    rowp,
+    faults,
+    maps,
+    table,
+    consts,
+    a,
+    obs32,
+    res,
+    flags,
+    work,
+    n_state,
+    out_dim,
+    dt,
+    x_max,
+    v_mid,
+    hlr,
+    disturbed,
+    noisy,
+    per_row,
+):  # noqa: ANN001, ANN202, E501
+    """One row's step: writes state, ik (k += 1), obs32, res and flags of row i. The scalars are read once per call."""
     k = ik[i, 0]
     t = k * dt
     # ---- the action map and the jets (Eq. 4) with the fault schedule
-    f = faults[i]
-    G, E = int(f[0]), int(f[1])
+    G, E = int(faults[i, 0]), int(faults[i, 1])
     o_gt = 2
     o_gs = o_gt + G
     o_gv = o_gs + (G + 1) * N_ARRAYS
@@ -95,80 +114,76 @@ def _row(i, state, ik, rowp, faults, maps, table, consts, dims, a, active, obs32
     o_sv = o_st + N_ARRAYS
     j_gain = 0
     for g in range(G):
-        if t >= f[o_gt + g]:
+        if t >= faults[i, o_gt + g]:
             j_gain += 1
     clipped = False
-    u_out = res[i, 1 + N_STATES : 1 + N_STATES + N_ARRAYS]
-    v_out = res[i, 1 + N_STATES + N_ARRAYS : 1 + N_STATES + 2 * N_ARRAYS]
+    U, V = 1 + N_STATES, 1 + N_STATES + N_ARRAYS  # columns of u and v in res
     for m in range(N_ARRAYS):
         am = a[i, m]
         if am < -1.0:
             am, clipped = -1.0, True
         elif am > 1.0:
             am, clipped = 1.0, True
-        v = consts[C_VMID] * math.exp(am * consts[C_HLR])
+        v = v_mid * math.exp(am * hlr)
         th1, th2, eta = rowp[i, m], rowp[i, N_ARRAYS + m], rowp[i, 2 * N_ARRAYS + m]
         if E > 0:
             f1, f2 = 1.0, 1.0
             for e in range(E):
-                el = min(max(t - f[o_t0 + e], 0.0), f[o_t1 + e] - f[o_t0 + e])
-                f1 += el * f[o_rate + e * 2 * N_ARRAYS + m]
-                f2 += el * f[o_rate + e * 2 * N_ARRAYS + N_ARRAYS + m]
+                el = min(max(t - faults[i, o_t0 + e], 0.0), faults[i, o_t1 + e] - faults[i, o_t0 + e])
+                f1 += el * faults[i, o_rate + e * 2 * N_ARRAYS + m]
+                f2 += el * faults[i, o_rate + e * 2 * N_ARRAYS + N_ARRAYS + m]
             th1, th2 = th1 * f1, th2 * f2
-        if f[o_gs + j_gain * N_ARRAYS + m] != 0.0:
-            eta = f[o_gv + j_gain * N_ARRAYS + m]
+        if faults[i, o_gs + j_gain * N_ARRAYS + m] != 0.0:
+            eta = faults[i, o_gv + j_gain * N_ARRAYS + m]
         u = eta * (th2 - th1 / v)
-        if t >= f[o_st + m]:  # stuck: at its value, or (NaN) at the previous step's deflection
-            sv = f[o_sv + m]
+        if t >= faults[i, o_st + m]:  # stuck: at its value, or (NaN) at the previous step's deflection
+            sv = faults[i, o_sv + m]
             u = state[i, n_state + m] if math.isnan(sv) else sv
-        u_out[m] = u
-        v_out[m] = v
-    # ---- the exact step: (w, u) @ maps[:n_state + 6] + the exogenous row (reference, then disturbances)
-    tr = i if dims[D_PER_ROW] else k
-    out = np.empty(out_dim)
+        res[i, U + m] = u
+        res[i, V + m] = v
+    # ---- the exact step: out = exogenous row (reference, then disturbances) + (w, u) @ maps[:n_state + 6]
+    tr = k
+    if per_row:
+        tr = np.int64(i)
     for c in range(out_dim):
-        out[c] = table[tr, c]
-    if dims[D_DISTURBED]:
+        work[i, c] = table[tr, c]
+    if disturbed:
         for q in range(2 * N_ARRAYS):
             s = table[tr, out_dim + q] * rowp[i, 3 * N_ARRAYS + q % N_ARRAYS]
             if s != 0.0:
                 for c in range(out_dim):
-                    out[c] += s * maps[n_state + N_ARRAYS + q, c]
-    for c in range(out_dim):
-        if N_AUG <= c < E_COL:  # r and d: from the table only
-            continue
-        acc = 0.0
-        for r in range(n_state):
-            acc += state[i, r] * maps[r, c]
-        for r in range(N_ARRAYS):
-            acc += u_out[r] * maps[n_state + r, c]
-        out[c] += acc
+                    work[i, c] += s * maps[n_state + N_ARRAYS + q, c]
+    for r in range(n_state + N_ARRAYS):  # the r and d columns of maps are zero: they come from the table only
+        s = state[i, r] if r < n_state else res[i, U + r - n_state]
+        for c in range(N_AUG):
+            work[i, c] += s * maps[r, c]
+        for c in range(E_COL, out_dim):
+            work[i, c] += s * maps[r, c]
     # ---- state, reward (true e), termination (true x), measured and clipped observation
     for r in range(N_AUG):
-        state[i, r] = out[r]
+        state[i, r] = work[i, r]
     for r in range(N_AUG, n_state):
-        state[i, r] = out[OBS_DIM + r - N_AUG]
+        state[i, r] = work[i, OBS_DIM + r - N_AUG]
     for m in range(N_ARRAYS):
-        state[i, n_state + m] = u_out[m]
-    e0, e1, e2 = out[E_COL], out[E_COL + 1], out[E_COL + 2]
+        state[i, n_state + m] = res[i, U + m]
+    e0, e1, e2 = work[i, E_COL], work[i, E_COL + 1], work[i, E_COL + 2]
     res[i, 0] = -dt * (e0 * e0 + e1 * e1 + e2 * e2)
     res[i, 1], res[i, 2], res[i, 3] = e0, e1, e2
     for r in range(N_AUG, n_state):
-        res[i, 1 + N_STATES + 2 * N_ARRAYS + r - N_AUG] = out[OBS_DIM + r - N_AUG]
-    flags[i, 0] = not (abs(out[0]) <= consts[C_XMAX] and abs(out[1]) <= consts[C_XMAX] and abs(out[2]) <= consts[C_XMAX])
+        res[i, 1 + N_STATES + 2 * N_ARRAYS + r - N_AUG] = work[i, OBS_DIM + r - N_AUG]
+    flags[i, 0] = not (abs(work[i, 0]) <= x_max and abs(work[i, 1]) <= x_max and abs(work[i, 2]) <= x_max)
     flags[i, 1] = clipped
-    if dims[D_NOISY]:
-        noise = np.empty(N_STATES)
-        _gyro_noise(np.uint64(ik[i, 1]), k + 1, consts[C_SIGMA : C_SIGMA + N_STATES], noise)
+    if noisy:
+        _gyro_noise(np.uint64(ik[i, 1]), k + 1, consts, C_SIGMA, work, i, out_dim)
         for r in range(N_STATES):
-            out[r] += noise[r]
-            out[E_COL + r] += noise[r]
+            work[i, r] += work[i, out_dim + r]
+            work[i, E_COL + r] += work[i, out_dim + r]
     for c in range(OBS_DIM):
-        obs32[i, c] = np.float32(min(max(out[c], consts[C_LOW + c]), consts[C_HIGH + c]))
+        obs32[i, c] = np.float32(min(max(work[i, c], consts[C_LOW + c]), consts[C_HIGH + c]))
     ik[i, 0] = k + 1
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _bad_action(a: np.ndarray) -> int:
     """The first row with a non-finite action, or -1."""
     for i in range(a.shape[0]):
@@ -178,26 +193,38 @@ def _bad_action(a: np.ndarray) -> int:
     return -1
 
 
-@numba.njit(cache=True)
-def step_rows(state, ik, rowp, faults, maps, table, consts, dims, a, active, obs32, res, flags):  # noqa: ANN001, ANN201
+@numba.njit(cache=True, error_model="numpy")
+def step_rows(state, ik, rowp, faults, maps, table, consts, dims, a, active, obs32, res, flags, work):  # noqa: ANN001, ANN201
     """Step every active row (see :class:`Simulator` for the layouts). Returns -1, or the first row whose action is not finite
     (then nothing was changed)."""
     bad = _bad_action(a)
     if bad >= 0:
         return bad
+    n_state, out_dim, disturbed, noisy, per_row = dims[D_NSTATE], dims[D_OUT], dims[D_DISTURBED], dims[D_NOISY], dims[D_PER_ROW]
+    dt, x_max, v_mid, hlr = consts[C_DT], consts[C_XMAX], consts[C_VMID], consts[C_HLR]
     for i in range(state.shape[0]):
-        _row(i, state, ik, rowp, faults, maps, table, consts, dims, a, active, obs32, res, flags)
+        if active[i]:
+            _row(
+                i, state, ik, rowp, faults, maps, table, consts, a, obs32, res, flags, work,
+                n_state, out_dim, dt, x_max, v_mid, hlr, disturbed, noisy, per_row,
+            )  # fmt: skip
     return -1
 
 
-@numba.njit(cache=True, parallel=True)
-def step_rows_parallel(state, ik, rowp, faults, maps, table, consts, dims, a, active, obs32, res, flags):  # noqa: ANN001, ANN201
+@numba.njit(cache=True, parallel=True, error_model="numpy")
+def step_rows_parallel(state, ik, rowp, faults, maps, table, consts, dims, a, active, obs32, res, flags, work):  # noqa: ANN001, ANN201
     """:func:`step_rows` with the rows spread over the cores (same per-row arithmetic, so the same bits)."""
     bad = _bad_action(a)
     if bad >= 0:
         return bad
+    n_state, out_dim, disturbed, noisy, per_row = dims[D_NSTATE], dims[D_OUT], dims[D_DISTURBED], dims[D_NOISY], dims[D_PER_ROW]
+    dt, x_max, v_mid, hlr = consts[C_DT], consts[C_XMAX], consts[C_VMID], consts[C_HLR]
     for i in numba.prange(state.shape[0]):
-        _row(i, state, ik, rowp, faults, maps, table, consts, dims, a, active, obs32, res, flags)
+        if active[i]:
+            _row(
+                i, state, ik, rowp, faults, maps, table, consts, a, obs32, res, flags, work,
+                n_state, out_dim, dt, x_max, v_mid, hlr, disturbed, noisy, per_row,
+            )  # fmt: skip
     return -1
 
 
@@ -271,6 +298,7 @@ class Simulator:
         self.res = np.zeros((n, 1 + N_STATES + 2 * N_ARRAYS + disc.n_hidden))
         self.flags = np.zeros((n, 2), dtype=bool)
         self._all = np.ones(n, dtype=bool)
+        self._work = np.zeros((n, disc.out_dim + N_STATES))  # the kernel's scratch: the step-end vector and the noise
         self._kernel = step_rows_parallel if n >= PARALLEL_MIN_ROWS else step_rows
         self._k_bound = 0  # an upper bound on every row's k, kept without reductions
 
@@ -312,7 +340,7 @@ class Simulator:
             table = self._exogenous(self.ik[:, 0])
         bad = self._kernel(
             self.state, self.ik, self.rowp, self.faults, self.maps, table, self.consts, self.dims,
-            a, self._all if active is None else active, self.obs, self.res, self.flags,
+            a, self._all if active is None else active, self.obs, self.res, self.flags, self._work,
         )  # fmt: skip
         self.dims[D_PER_ROW] = 0
         if bad < 0:

@@ -72,7 +72,9 @@ class SyntheticJetVectorEnv(VectorEnv):
         self._row_truths = self._check_row_truths(row_truths, sc, num_envs)
         fault_rows = None
         if self._row_truths is not None:  # one fault schedule per sub-env
-            fault_rows = kernel.stack_rows([kernel.pack_faults(dynamics.fault_schedule(t, sc.duration)) for t in self._row_truths])
+            fault_rows = kernel.stack_rows(
+                [kernel.pack_faults(dynamics.fault_schedule(t, sc.duration)) for t in self._row_truths]
+            )
         steps = self.max_episode_steps + round(sc.duration / sc.dt) + 2
         self._sim = kernel.Simulator(sc, num_envs, fault_rows, table_steps=min(steps, kernel.TABLE_STEPS))
         low, high = observation_bounds(sc)
