@@ -50,9 +50,9 @@ class EvalConfig:
         "adaptive-inverse (which must be among --controllers). --env-id, --episodes, --seed and --env-kwargs are the suites' own then",
     )
     batch: bool = arg(
-        False,
-        "with --suite: run each suite's episodes as one batch of the native vector env per controller (about 10x faster; "
-        "equal to the one-episode-at-a-time reference path to round-off, see the README)",
+        True,
+        "with --suite: run each suite's episodes as one batch of the native vector env per controller (the default; "
+        "bit-identical to the one-episode-at-a-time path, which --batch false runs)",
     )
 
 
@@ -283,7 +283,9 @@ def run_benchmark(cfg: EvalConfig, verbose: bool = True) -> dict[str, Any]:
     board["wall_s"] = time.perf_counter() - start
     import shlex
 
-    args = ["--suite", cfg.suite, "--controllers", cfg.controllers, "--out", cfg.out] + (["--batch", "true"] if cfg.batch else [])
+    args = ["--suite", cfg.suite, "--controllers", cfg.controllers, "--out", cfg.out] + (
+        [] if cfg.batch else ["--batch", "false"]
+    )
     board["command"] = "python evaluate.py " + shlex.join(args)
     records = [r for res in results for r in res.records]
     atomic_write_json(out / "config.json", dataclasses.asdict(cfg))

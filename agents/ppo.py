@@ -337,7 +337,9 @@ class PPOController(Controller):
         if self._k % self.action_repeat == 0 or self._action is None:
             from sj_gym.wrappers import affine_action
 
-            action, _ = self.model.predict(self.normalize(np.asarray(obs)), deterministic=True)
+            z = self.normalize(np.asarray(obs))
+            action = row_wise_actions(self.model, z.reshape(-1, z.shape[-1]))
+            action = action[0] if z.ndim == 1 else action
             self._action = affine_action(np.clip(action, -1.0, 1.0), self._center, self._scale)
         self._k += 1
         return self._action.copy()
@@ -413,6 +415,30 @@ class PPOController(Controller):
             tspec.action_scale,
             tspec.obs_scale,
         )
+
+
+def row_wise_actions(model: Any, z: np.ndarray) -> np.ndarray:
+    """The deterministic actions of an SB3 MLP policy for the rows of ``z``, with arithmetic independent of the batch.
+
+    torch's matrix products round by batch size (one row takes a matrix-vector kernel, two rows another blocking
+    than three), so one episode and a batch of episodes would get actions differing in the last bits, and the
+    episodes would drift apart. Here each Linear layer is an elementwise product summed over its input axis, in
+    the same order for every row: the same policy (to float32 round-off of predict's), the same bits in any batch.
+    Other policy structures fall back to ``model.predict``.
+    """
+    import torch
+    from stable_baselines3.common.torch_layers import FlattenExtractor
+
+    policy = model.policy
+    layers = [*getattr(getattr(policy, "mlp_extractor", None), "policy_net", ()), getattr(policy, "action_net", None)]
+    if not isinstance(getattr(policy, "pi_features_extractor", None), FlattenExtractor) or layers[-1] is None:
+        return model.predict(z, deterministic=True)[0]
+    with torch.no_grad():
+        h = torch.as_tensor(z, dtype=torch.float32)
+        for layer in layers:
+            h = (h[:, :, None] * layer.weight.T[None]).sum(1) + layer.bias if isinstance(layer, torch.nn.Linear) else layer(h)
+    low, high = model.action_space.low, model.action_space.high
+    return np.clip(h.numpy(), low, high)
 
 
 class LearningCurve(BaseCallback):

@@ -399,7 +399,7 @@ def command() -> str:
 
     cfg = load(BENCHMARK / "config.json")
     args = ["--suite", cfg["suite"], "--controllers", cfg["controllers"], "--out", cfg["out"]]
-    return "python evaluate.py " + shlex.join(args + (["--batch", "true"] if cfg.get("batch") else []))
+    return "python evaluate.py " + shlex.join(args + ([] if cfg.get("batch", True) else ["--batch", "false"]))
 
 
 def leaderboard() -> str | None:

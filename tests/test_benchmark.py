@@ -197,7 +197,7 @@ def test_batched_controllers_act_like_single_ones() -> None:
             c.reset()
         for k in range(40):
             a = batch.act(obs[:, k])
-            np.testing.assert_allclose(a, np.stack([c.act(obs[i, k]) for i, c in enumerate(singles)]), rtol=0, atol=1e-6)
+            np.testing.assert_array_equal(a, np.stack([c.act(obs[i, k]) for i, c in enumerate(singles)]), err_msg=name)
         for key, val in batch.diagnostics().items():
             np.testing.assert_array_equal(val, [c.diagnostics()[key] for c in singles])
 
@@ -208,13 +208,12 @@ def test_a_suite_in_one_batch_equals_its_episodes_one_at_a_time() -> None:
 
     from agents.benchmark import parse_controllers, run_suite, run_suite_batched
 
-    specs = parse_controllers("adaptive-inverse,fixed-inverse,perfect-inverse")
+    specs = parse_controllers(f"adaptive-inverse,fixed-inverse,perfect-inverse,ppo:{POLICIES / 'SyntheticJetRandomized-v0_1'}")
     for name in ("jet-damage", "array-failure", "noisy-sensors", "lagged-actuators"):
         suite = load_suite(name)
         suite = dataclasses.replace(suite, episodes=suite.episodes[:3])
         seq = {(r["controller"], r["episode"]): r for r in run_suite(suite, specs).records}
         for r in run_suite_batched(suite, specs).records:
             s = seq[(r["controller"], r["episode"])]
-            assert r["ise"] == pytest.approx(s["ise"], rel=1e-6), (name, r["controller"])  # float32 observations: see the note
-            for key in ("steps", "terminated", "assumption7_violations", "saturations", "saturated_steps"):
-                assert r.get(key) == s.get(key), (name, key)
+            # one kernel for both envs and row-wise controllers: every metric the same bits (ISE to 0, not 1e-12)
+            assert {k: v for k, v in r.items() if "wall" not in k} == {k: v for k, v in s.items() if "wall" not in k}, name

@@ -341,7 +341,7 @@ def test_evaluate_suites_write_a_finite_leaderboard(tmp_path: Path) -> None:
     )
     assert "ISE ratio" in (out / "leaderboard.md").read_text() and "ppo-paper (1 seed)" in res.stdout
     assert {p.name for p in (out / "figures").glob("*.png")} == {"pareto.png"}  # no multi-episode or fault suite here
-    batched = tmp_path / "batched"
+    sequential = tmp_path / "sequential"  # the one-episode-at-a-time path: the same numbers, bit for bit
     run(
         "evaluate.py",
         "--suite",
@@ -349,14 +349,14 @@ def test_evaluate_suites_write_a_finite_leaderboard(tmp_path: Path) -> None:
         "--controllers",
         ctrls,
         "--out",
-        str(batched),
+        str(sequential),
         "--batch",
-        "true",
+        "false",
         cwd=tmp_path,
     )
-    for a, b in zip(records, json.loads((batched / "metrics.json").read_text()), strict=True):
+    for a, b in zip(records, json.loads((sequential / "metrics.json").read_text()), strict=True):
         assert (a["controller"], a["suite"]) == (b["controller"], b["suite"])
-        assert b["ise"] == pytest.approx(a["ise"], rel=1e-6)
+        assert {k: v for k, v in a.items() if "wall" not in k} == {k: v for k, v in b.items() if "wall" not in k}
 
 
 @pytest.mark.parametrize(

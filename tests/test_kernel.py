@@ -1,0 +1,99 @@
+"""The compiled step kernel: the same bits for any batch, serial or spread over the cores; its noise generator."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import sj_gym
+import sj_gym.vector
+from sj_gym import kernel
+from sj_gym.model import GYRO_NOISE_SIGMA, Fault
+
+EVERY_OPTION = {
+    "sensor_noise": GYRO_NOISE_SIGMA,
+    "actuator_lag": 0.05,
+    "faults": [
+        Fault("loss", 0, 0.3, value=0.5),
+        Fault("stuck", 1, 0.5),
+        Fault("drift", 2, 0.2, theta1_rate=0.1),
+        Fault("dead", 3, 0.4),
+    ],
+}
+
+
+def _splitmix64(seed: int, n: int) -> int:
+    """The n-th output of Vigna's splitmix64.c (state += gamma, then mix), in Python integers."""
+    mask = (1 << 64) - 1
+    z = (seed + (n + 1) * 0x9E3779B97F4A7C15) & mask
+    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & mask
+    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & mask
+    return z ^ (z >> 31)
+
+
+def test_noise_stream_is_splitmix64_and_box_muller() -> None:
+    assert _splitmix64(0, 0) == 0xE220A8397B1DCDAF  # the published first output of splitmix64 seeded with 0
+    key, k = 123456789, 7
+    u = [((_splitmix64(key, 4 * k + j) >> 11) + 0.5) / 2.0**53 for j in range(4)]
+    sigma = np.array([0.1, 0.2, 0.3])
+    expected = [
+        0.1 * math.sqrt(-2 * math.log(u[0])) * math.cos(2 * math.pi * u[1]),
+        0.2 * math.sqrt(-2 * math.log(u[0])) * math.sin(2 * math.pi * u[1]),
+        0.3 * math.sqrt(-2 * math.log(u[2])) * math.cos(2 * math.pi * u[3]),
+    ]
+    np.testing.assert_allclose(kernel.gyro_noise(key, k, sigma), expected, rtol=1e-13)
+
+
+@pytest.mark.parametrize("scenario", ["randomized", "paper_disturbed"])
+def test_parallel_kernel_gives_the_serial_bits(monkeypatch: pytest.MonkeyPatch, scenario: str) -> None:
+    """Rows spread over the cores (numba prange) against one thread, every realism option on."""
+
+    def rollout() -> list[np.ndarray]:
+        venv = sj_gym.vector.SyntheticJetVectorEnv(6, scenario=scenario, max_episode_steps=40, **EVERY_OPTION)
+        out = [venv.reset(seed=4)[0]]
+        rng = np.random.default_rng(1)
+        for _ in range(60):  # past the episode ends: autoreset included
+            obs, r, term, trunc, info = venv.step(rng.uniform(-1.2, 1.2, (6, 6)).astype(np.float32))
+            out += [obs, r, term, trunc, *(info[key] for key in sorted(info))]
+        return out
+
+    serial = rollout()
+    monkeypatch.setattr(kernel, "PARALLEL_MIN_ROWS", 1)
+    assert sj_gym.vector.SyntheticJetVectorEnv(2)._sim._kernel is kernel.step_rows_parallel
+    for a, b in zip(serial, rollout(), strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_a_sub_env_gives_the_single_env_bits_with_every_option() -> None:
+    """Each row's arithmetic does not depend on the batch: sub-env i is the single env seeded seed + i, exactly."""
+    n = 3
+    venv = sj_gym.vector.SyntheticJetVectorEnv(n, scenario="randomized", **EVERY_OPTION)
+    envs = [gym.make("sj_gym/SyntheticJetRandomized-v0", **EVERY_OPTION).unwrapped for _ in range(n)]
+    ov, _ = venv.reset(seed=20)
+    for i, e in enumerate(envs):
+        np.testing.assert_array_equal(ov[i], e.reset(seed=20 + i)[0])
+    rng = np.random.default_rng(2)
+    for _ in range(100):
+        a = rng.uniform(-1, 1, (n, 6)).astype(np.float32)
+        ov, rv, tv, _, iv = venv.step(a)
+        for i, e in enumerate(envs):
+            o, r, t, _, info = e.step(a[i])
+            np.testing.assert_array_equal(ov[i], o)
+            assert (rv[i], tv[i]) == (r, t)
+            for key in ("e", "u", "v", "deflection"):
+                np.testing.assert_array_equal(iv[key][i], info[key])
+
+
+def test_a_non_finite_action_changes_nothing() -> None:
+    venv = sj_gym.vector.SyntheticJetVectorEnv(3, scenario="paper")
+    venv.reset(seed=0)
+    state = venv._sim.state.copy(), venv._sim.ik.copy()
+    a = np.zeros((3, 6), np.float32)
+    a[2, 4] = np.nan
+    with pytest.raises(ValueError, match=r"action: expected finite values, got non-finite entries in rows \[2\]"):
+        venv.step(a)
+    np.testing.assert_array_equal(venv._sim.state, state[0])
+    np.testing.assert_array_equal(venv._sim.ik, state[1])
