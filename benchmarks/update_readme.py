@@ -313,12 +313,12 @@ def benchmarks() -> str | None:
         "",
         "Measured by the scripts in `benchmarks/` (each prints its table and writes `benchmarks/results/*.json`; the figures below come from those files, copied into `docs/data/`).",
     ]
-    step, vec, ppo_b, rep, mem, acc, render = (
-        bench(n) for n in ("step", "vector", "ppo", "reproduction", "memory", "accuracy", "render")
+    step, vec, ppo_b, rep, mem, acc, render, startup, suites = (
+        bench(n) for n in ("step", "vector", "ppo", "reproduction", "memory", "accuracy", "render", "startup", "suites")
     )
-    if not any((step, vec, ppo_b, rep, mem, acc, render)):
+    if not any((step, vec, ppo_b, rep, mem, acc, render, startup, suites)):
         return None
-    anym = next((b for b in (step, vec, ppo_b, rep, mem, acc, render) if b), None)
+    anym = next((b for b in (step, vec, ppo_b, rep, mem, acc, render, startup, suites) if b), None)
     if anym:
         m = anym["machine"]
         lines += ["", f"Machine: {m['cpu']}, {m['cores']} cores, Python {m['python']}, numpy {m['numpy']}, {m['date']}."]
@@ -336,25 +336,64 @@ def benchmarks() -> str | None:
             )
             + ".",
         ]
+    lines += ["", "Every env steps through one compiled kernel (`sj_gym/kernel.py`, numba, `cache=True`)."]
     if step:
         keep(BENCH / "step.json", "data/bench_step.json")
         u = step["us_per_step"]
         lines += [
             "",
             f"- Single env step through `gymnasium.make` (`bench_step.py`): {u['sj_gym/SyntheticJet-v0']:.2f} µs vs Pendulum-v1 {u['Pendulum-v1']:.2f} µs, "
-            f"ratio **{step['ratio_vs_pendulum']:.2f}** (targets ≤ 1.0 and ≤ 0.6).",
+            f"ratio **{step['ratio_vs_pendulum']:.2f}** (target ≤ 0.6).",
         ]
+        if "realism_ratio_vs_off" in step:
+            lines[-1] += (
+                " Realism options on, time per step as a ratio to off (target ≤ 1.15): "
+                + ", ".join(f"{k} {v:.2f}" for k, v in step["realism_ratio_vs_off"].items())
+                + "."
+            )
     if vec:
         keep(BENCH / "vector.json", "data/bench_vector.json")
         rows = [
             [n, f"{r['sj_gym']:.3g}", f"{r['CartPoleVectorEnv']:.3g}", f"{r['ratio']:.2f}"]
             for n, r in vec["env_steps_per_s"].items()
         ]
+        par = f"; the rows are spread over the cores from N = {vec['parallel_min_rows']}" if "parallel_min_rows" in vec else ""
         lines += [
             "",
-            "- Batched env-steps/s against Gymnasium's CartPoleVectorEnv (`bench_vector.py`; target ≥ 1.0 at N = 1024):",
+            f"- Batched env-steps/s against Gymnasium's CartPoleVectorEnv (`bench_vector.py`; target ≥ 1.5 at N = 1024 and 16384{par}):",
             "",
             md_table(["N", "sj_gym", "CartPoleVectorEnv", "ratio"], rows),
+        ]
+        if "realism_ratio_vs_off" in vec:
+            lines += [
+                "",
+                f"  Realism options at N = {vec['realism_n']}, time per step as a ratio to off (target ≤ 1.15): "
+                + ", ".join(f"{k} {v:.2f}" for k, v in vec["realism_ratio_vs_off"].items())
+                + ".",
+            ]
+    if startup:
+        keep(BENCH / "startup.json", "data/bench_startup.json")
+        c, w = startup["cold"], startup["warm_median"]
+        lines += [
+            "",
+            f"- Start-up in a fresh process (`bench_startup.py`): `import sj_gym` {w['import_s']:.2f} s; `gym.make` + reset + first step "
+            f"**{w['make_first_step_s']:.2f} s** with a warm numba cache (target < 2 s), {c['make_first_step_s']:.2f} s the first time "
+            f"(compiling the kernel); the parallel kernel's first compile {c['vector_make_first_step_s']:.2f} s, then {w['vector_make_first_step_s']:.2f} s.",
+        ]
+    if suites:
+        keep(BENCH / "suites.json", "data/bench_suites.json")
+        u, a = suites["unknown_jets_classical"], suites["all_suites_leaderboard"]
+        seq = (
+            f" against {a['sequential_s']:.0f} s one episode at a time ({a['speedup']:.1f}x, bit-identical metrics: {a['identical']})"
+            if "sequential_s" in a
+            else ""
+        )
+        lines += [
+            "",
+            f"- Suite evaluation (`bench_suites.py`, each suite one batch of the native vector env per controller, `evaluate.py --suite`'s default): "
+            f"unknown-jets × the 4 classical controllers **{u['batched_s']:.1f} s** (target ≤ 10 s) against {u['sequential_s']:.1f} s one episode at a time "
+            f"({u['speedup']:.1f}x; bit-identical metrics: {u['identical']}); every suite ({a['episodes']} episodes) × {a['controller_runs']} controllers, "
+            f"the committed PPO policies included, **{a['batched_s']:.0f} s** (target ≤ 120 s){seq}.",
         ]
     if ppo_b:
         keep(BENCH / "ppo.json", "data/bench_ppo.json")

@@ -168,10 +168,14 @@ class SyntheticJetEnv(gym.Env[np.ndarray, np.ndarray]):
 
     ## Numerics
     Exact: one matrix exponential at construction gives the step map of plant, reference
-    model, reference and disturbances together (``sj_gym.dynamics``).
+    model, reference and disturbances together (``sj_gym.dynamics``). Every env steps
+    through the same compiled kernel (``sj_gym.kernel``), so a sub-env of the batched env
+    and this env give the same bits. Gyro noise comes from a per-episode counter-based
+    stream (SplitMix64, keyed from ``np_random`` at reset).
 
     ## Version History
-    * v0: initial release; sensor noise, actuator lag and faults added as options (off by default, v0 unchanged).
+    * v0: initial release; sensor noise, actuator lag and faults added as options (off by default, v0 unchanged);
+      the step compiled (last-bit round-off changed; sensor-noise draws changed, same statistics).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 100}  # per instance: 1 / dt, so videos play in real time
