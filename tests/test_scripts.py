@@ -162,10 +162,13 @@ def test_saved_policy_round_trip_and_action_repeat_schedule(trained_run: Path) -
         np.testing.assert_array_equal(a1, a2)
         if k % spec.action_repeat == 0:  # a decision step: the wrapped env sees the same observation
             np.testing.assert_array_equal(wobs, obs)
-            raw, _ = c1.model.predict(c1.normalize(wobs), deterministic=True)
-            wobs, *_ = wrapped.step(raw)
+            from agents.ppo import row_wise_actions
             from sj_gym.wrappers import affine_action
 
+            z = c1.normalize(wobs)
+            raw = row_wise_actions(c1.model, z[None])[0]  # the batch-independent forward: predict's to float32 round-off
+            np.testing.assert_allclose(raw, c1.model.predict(z, deterministic=True)[0], rtol=0, atol=1e-6)
+            wobs, *_ = wrapped.step(raw)
             np.testing.assert_array_equal(a1, affine_action(np.clip(raw, -1, 1), c1._center, c1._scale))
         obs, *_ = env.step(a1)
 
