@@ -248,7 +248,7 @@ class SyntheticJetEnv(gym.Env[np.ndarray, np.ndarray]):
         if sim.step(as_action(action, (N_ARRAYS,))) >= 0:
             raise non_finite_action(action)
         self._k += 1
-        res = sim.res[0].copy()
+        res = sim.res[0]  # the step's own outputs (fresh arrays): handed out without copies
         terminated = self._terminated = bool(sim.flags[0, 0])
         # e: the true error (the reward's), not the measured one
         info = {"e": res[1:4], "u": res[4:10], "v": res[10:16], "t": self._k * self._dt, "action_clipped": bool(sim.flags[0, 1])}
@@ -257,7 +257,7 @@ class SyntheticJetEnv(gym.Env[np.ndarray, np.ndarray]):
         if self.render_mode is not None:
             self._history[self._n_history % len(self._history)] = np.concatenate((sim.state[0, : dynamics.N_AUG], res[10:16]))
             self._n_history += 1
-        return sim.obs[0].copy(), float(res[0]), terminated, False, info
+        return sim.obs[0], float(res[0]), terminated, False, info
 
     def render(self) -> np.ndarray | None:
         """An HxWx3 uint8 frame: the last 10 s of x against x_m per axis, and the six input signals."""

@@ -32,6 +32,7 @@ OBS_DIM, N_AUG = dynamics.OBS_DIM, dynamics.N_AUG
 E_COL = OBS_DIM - N_STATES  # first column of e in the step-end vector
 TABLE_STEPS = 1 << 16  # at most this many precomputed exogenous rows (about 15 MB); beyond, computed per step
 PARALLEL_MIN_ROWS = 4096  # from this batch size on the rows are spread over the cores (numba prange)
+CHUNK = 256  # rows per block (one scratch allocation each)
 
 # consts layout (float64): dt, x_max, sqrt(v_min v_max), log(v_max / v_min) / 2, sigma (3), obs low (16), obs high (16)
 C_DT, C_XMAX, C_VMID, C_HLR, C_SIGMA, C_LOW, C_HIGH = 0, 1, 2, 3, 4, 7, 7 + OBS_DIM
@@ -89,6 +90,7 @@ def _row(
     res,
     flags,
     work,
+    j,
     n_state,
     out_dim,
     dt,
@@ -99,7 +101,8 @@ def _row(
     noisy,
     per_row,
 ):  # noqa: ANN001, ANN202, E501
-    """One row's step: writes state, ik (k += 1), obs32, res and flags of row i. The scalars are read once per call."""
+    """One row's step: writes state, ik (k += 1), obs32, res and flags of row i (scratch: work[j]). The scalars are read
+    once per call."""
     k = ik[i, 0]
     t = k * dt
     # ---- the action map and the jets (Eq. 4) with the fault schedule
@@ -146,40 +149,40 @@ def _row(
     if per_row:
         tr = np.int64(i)
     for c in range(out_dim):
-        work[i, c] = table[tr, c]
+        work[j, c] = table[tr, c]
     if disturbed:
         for q in range(2 * N_ARRAYS):
             s = table[tr, out_dim + q] * rowp[i, 3 * N_ARRAYS + q % N_ARRAYS]
             if s != 0.0:
                 for c in range(out_dim):
-                    work[i, c] += s * maps[n_state + N_ARRAYS + q, c]
+                    work[j, c] += s * maps[n_state + N_ARRAYS + q, c]
     for r in range(n_state + N_ARRAYS):  # the r and d columns of maps are zero: they come from the table only
         s = state[i, r] if r < n_state else res[i, U + r - n_state]
         for c in range(N_AUG):
-            work[i, c] += s * maps[r, c]
+            work[j, c] += s * maps[r, c]
         for c in range(E_COL, out_dim):
-            work[i, c] += s * maps[r, c]
+            work[j, c] += s * maps[r, c]
     # ---- state, reward (true e), termination (true x), measured and clipped observation
     for r in range(N_AUG):
-        state[i, r] = work[i, r]
+        state[i, r] = work[j, r]
     for r in range(N_AUG, n_state):
-        state[i, r] = work[i, OBS_DIM + r - N_AUG]
+        state[i, r] = work[j, OBS_DIM + r - N_AUG]
     for m in range(N_ARRAYS):
         state[i, n_state + m] = res[i, U + m]
-    e0, e1, e2 = work[i, E_COL], work[i, E_COL + 1], work[i, E_COL + 2]
+    e0, e1, e2 = work[j, E_COL], work[j, E_COL + 1], work[j, E_COL + 2]
     res[i, 0] = -dt * (e0 * e0 + e1 * e1 + e2 * e2)
     res[i, 1], res[i, 2], res[i, 3] = e0, e1, e2
     for r in range(N_AUG, n_state):
-        res[i, 1 + N_STATES + 2 * N_ARRAYS + r - N_AUG] = work[i, OBS_DIM + r - N_AUG]
-    flags[i, 0] = not (abs(work[i, 0]) <= x_max and abs(work[i, 1]) <= x_max and abs(work[i, 2]) <= x_max)
+        res[i, 1 + N_STATES + 2 * N_ARRAYS + r - N_AUG] = work[j, OBS_DIM + r - N_AUG]
+    flags[i, 0] = not (abs(work[j, 0]) <= x_max and abs(work[j, 1]) <= x_max and abs(work[j, 2]) <= x_max)
     flags[i, 1] = clipped
     if noisy:
-        _gyro_noise(np.uint64(ik[i, 1]), k + 1, consts, C_SIGMA, work, i, out_dim)
+        _gyro_noise(np.uint64(ik[i, 1]), k + 1, consts, C_SIGMA, work, j, out_dim)
         for r in range(N_STATES):
-            work[i, r] += work[i, out_dim + r]
-            work[i, E_COL + r] += work[i, out_dim + r]
+            work[j, r] += work[j, out_dim + r]
+            work[j, E_COL + r] += work[j, out_dim + r]
     for c in range(OBS_DIM):
-        obs32[i, c] = np.float32(min(max(work[i, c], consts[C_LOW + c]), consts[C_HIGH + c]))
+        obs32[i, c] = np.float32(min(max(work[j, c], consts[C_LOW + c]), consts[C_HIGH + c]))
     ik[i, 0] = k + 1
 
 
@@ -193,38 +196,50 @@ def _bad_action(a: np.ndarray) -> int:
     return -1
 
 
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _rows(lo, hi, state, ik, rowp, faults, maps, table, consts, dims, a, active, obs32, res, flags):  # noqa: ANN001, ANN202
+    """Rows lo..hi-1, with one scratch block (hot in cache); rows not active get zeros (their outputs are not read)."""
+    n_state, out_dim, disturbed, noisy, per_row = dims[D_NSTATE], dims[D_OUT], dims[D_DISTURBED], dims[D_NOISY], dims[D_PER_ROW]
+    dt, x_max, v_mid, hlr = consts[C_DT], consts[C_XMAX], consts[C_VMID], consts[C_HLR]
+    work = np.empty((hi - lo, out_dim + N_STATES))
+    for i in range(lo, hi):
+        if active[i]:
+            _row(
+                i, state, ik, rowp, faults, maps, table, consts, a, obs32, res, flags, work, i - lo,
+                n_state, out_dim, dt, x_max, v_mid, hlr, disturbed, noisy, per_row,
+            )  # fmt: skip
+        else:
+            res[i, :] = 0.0
+            flags[i, :] = False
+            obs32[i, :] = 0.0
+
+
 @numba.njit(cache=True, error_model="numpy")
-def step_rows(state, ik, rowp, faults, maps, table, consts, dims, a, active, obs32, res, flags, work):  # noqa: ANN001, ANN201
+def step_rows(state, ik, rowp, faults, maps, table, consts, dims, a, active, obs32, res, flags):  # noqa: ANN001, ANN201
     """Step every active row (see :class:`Simulator` for the layouts). Returns -1, or the first row whose action is not finite
     (then nothing was changed)."""
     bad = _bad_action(a)
     if bad >= 0:
         return bad
-    n_state, out_dim, disturbed, noisy, per_row = dims[D_NSTATE], dims[D_OUT], dims[D_DISTURBED], dims[D_NOISY], dims[D_PER_ROW]
-    dt, x_max, v_mid, hlr = consts[C_DT], consts[C_XMAX], consts[C_VMID], consts[C_HLR]
-    for i in range(state.shape[0]):
-        if active[i]:
-            _row(
-                i, state, ik, rowp, faults, maps, table, consts, a, obs32, res, flags, work,
-                n_state, out_dim, dt, x_max, v_mid, hlr, disturbed, noisy, per_row,
-            )  # fmt: skip
+    n = state.shape[0]
+    for c in range((n + CHUNK - 1) // CHUNK):
+        _rows(
+            c * CHUNK, min(n, (c + 1) * CHUNK), state, ik, rowp, faults, maps, table, consts, dims, a, active, obs32, res, flags
+        )
     return -1
 
 
 @numba.njit(cache=True, parallel=True, error_model="numpy")
-def step_rows_parallel(state, ik, rowp, faults, maps, table, consts, dims, a, active, obs32, res, flags, work):  # noqa: ANN001, ANN201
-    """:func:`step_rows` with the rows spread over the cores (same per-row arithmetic, so the same bits)."""
+def step_rows_parallel(state, ik, rowp, faults, maps, table, consts, dims, a, active, obs32, res, flags):  # noqa: ANN001, ANN201
+    """:func:`step_rows` with blocks of rows spread over the cores (same per-row arithmetic, so the same bits)."""
     bad = _bad_action(a)
     if bad >= 0:
         return bad
-    n_state, out_dim, disturbed, noisy, per_row = dims[D_NSTATE], dims[D_OUT], dims[D_DISTURBED], dims[D_NOISY], dims[D_PER_ROW]
-    dt, x_max, v_mid, hlr = consts[C_DT], consts[C_XMAX], consts[C_VMID], consts[C_HLR]
-    for i in numba.prange(state.shape[0]):
-        if active[i]:
-            _row(
-                i, state, ik, rowp, faults, maps, table, consts, a, obs32, res, flags, work,
-                n_state, out_dim, dt, x_max, v_mid, hlr, disturbed, noisy, per_row,
-            )  # fmt: skip
+    n = state.shape[0]
+    for c in numba.prange((n + CHUNK - 1) // CHUNK):
+        _rows(
+            c * CHUNK, min(n, (c + 1) * CHUNK), state, ik, rowp, faults, maps, table, consts, dims, a, active, obs32, res, flags
+        )
     return -1
 
 
@@ -298,7 +313,7 @@ class Simulator:
         self.res = np.zeros((n, 1 + N_STATES + 2 * N_ARRAYS + disc.n_hidden))
         self.flags = np.zeros((n, 2), dtype=bool)
         self._all = np.ones(n, dtype=bool)
-        self._work = np.zeros((n, disc.out_dim + N_STATES))  # the kernel's scratch: the step-end vector and the noise
+        self._res_width = self.res.shape[1]
         self._kernel = step_rows_parallel if n >= PARALLEL_MIN_ROWS else step_rows
         self._k_bound = 0  # an upper bound on every row's k, kept without reductions
 
@@ -326,9 +341,7 @@ class Simulator:
                 noise = gyro_noise(int(self.ik[i, 1]), int(self.ik[i, 0]), self.sigma)
                 obs[j, :N_STATES] += noise
                 obs[j, E_COL:OBS_DIM] += noise
-        obs = np.minimum(np.maximum(obs, self.low), self.high).astype(np.float32)
-        self.obs[rows] = obs
-        return obs
+        return np.minimum(np.maximum(obs, self.low), self.high).astype(np.float32)
 
     def step(self, a: np.ndarray, active: np.ndarray | None = None) -> int:
         """Step the rows in ``active`` (all by default) under actions ``a`` ((N, 6), float32 or float64, C order).
@@ -338,9 +351,15 @@ class Simulator:
         if self._k_bound >= len(table):  # beyond the table: this step's rows computed per row
             self.dims[D_PER_ROW] = 1
             table = self._exogenous(self.ik[:, 0])
+        n = self.num_rows  # fresh outputs: handed out as they are, without copies
+        self.obs, self.res, self.flags = (
+            np.empty((n, OBS_DIM), np.float32),
+            np.empty((n, self._res_width)),
+            np.empty((n, 2), bool),
+        )
         bad = self._kernel(
             self.state, self.ik, self.rowp, self.faults, self.maps, table, self.consts, self.dims,
-            a, self._all if active is None else active, self.obs, self.res, self.flags, self._work,
+            a, self._all if active is None else active, self.obs, self.res, self.flags,
         )  # fmt: skip
         self.dims[D_PER_ROW] = 0
         if bad < 0:

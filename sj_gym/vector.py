@@ -203,6 +203,7 @@ class SyntheticJetVectorEnv(VectorEnv):
                 sim.set_rows(np.array([i]), truth, np.concatenate([x0, xm0]), k0, key)
         self._steps[rows] = 0
         obs = sim.observe(rows)
+        self._last_obs = self._last_obs.copy()  # (an array handed out before stays as it was)
         self._last_obs[rows] = obs  # what a row not stepped by advance(active=...) keeps showing
         return obs
 
@@ -221,12 +222,12 @@ class SyntheticJetVectorEnv(VectorEnv):
         sim = self._sim
         if sim.step(as_action(actions, (self.num_envs, N_ARRAYS)), active) >= 0:
             raise non_finite_action(actions)
-        res, flags = sim.res, sim.flags
-        obs, reward, terminated = sim.obs.copy(), res[:, 0].copy(), flags[:, 0].copy()
-        info = {"e": res[:, 1:4].copy(), "u": res[:, 4:10].copy(), "v": res[:, 10:16].copy(), "t": sim.ik[:, 0] * sim.scenario.dt}
-        info["action_clipped"] = flags[:, 1].copy()
+        res, flags = sim.res, sim.flags  # the step's own outputs (fresh arrays): handed out as views, without copies
+        obs, reward, terminated = sim.obs, res[:, 0].copy(), flags[:, 0].copy()  # (N,) columns: contiguous, as SyncVectorEnv's
+        info = {"e": res[:, 1:4], "u": res[:, 4:10], "v": res[:, 10:16], "t": sim.ik[:, 0] * sim.scenario.dt}
+        info["action_clipped"] = flags[:, 1]
         if res.shape[1] > 16:
-            info["deflection"] = res[:, 16:].copy()
+            info["deflection"] = res[:, 16:]
         if active is None:
             self._steps += 1
         else:
