@@ -41,8 +41,10 @@ class TrainConfig:
     total_timesteps: int = arg(0, "agent steps to train (0: the hyperparameter file's n_timesteps)")
     n_envs: int = arg(0, "parallel training envs (0: the hyperparameter file's n_envs)")
     env_kwargs: str = arg("{}", "JSON object of env keyword overrides (training and evaluation)")
-    hyperparams: str = arg(DEFAULT_HYPERPARAMS, "YAML file in rl-baselines3-zoo's layout (env id -> settings)")
-    run_dir: str = arg("", "run directory (default: runs/<env>__ppo__seed<seed>)")
+    algo: str = arg("ppo", "ppo; residual-ppo (PPO correcting the adaptive inverse, agents/residual.py); "
+                    "recurrent-ppo (sb3-contrib RecurrentPPO, an LSTM policy)")  # fmt: skip
+    hyperparams: str = arg("", "YAML file in rl-baselines3-zoo's layout (env id -> settings; default: configs/<algo>.yml)")
+    run_dir: str = arg("", "run directory (default: runs/<env>__<algo>__seed<seed>)")
     resume: bool = arg(False, "continue the run in --run-dir from its newest checkpoint")
     vec_env: str = arg("native", "training VecEnv: native (sj_gym's batched env), dummy (DummyVecEnv) or subproc (SubprocVecEnv)")
     eval_episodes: int = arg(1, "episodes per comparison controller after training (and per EvalCallback evaluation)")
@@ -62,7 +64,11 @@ class TrainConfig:
 
 
 def default_run_dir(cfg: TrainConfig) -> Path:
-    return Path("runs") / f"{cfg.env_id.split('/')[-1]}__ppo__seed{cfg.seed}"
+    return Path("runs") / f"{cfg.env_id.split('/')[-1]}__{cfg.algo}__seed{cfg.seed}"
+
+
+def default_hyperparams(algo: str) -> str:
+    return DEFAULT_HYPERPARAMS if algo == "ppo" else str(Path(DEFAULT_HYPERPARAMS).with_name(f"{algo}.yml"))
 
 
 def build_vec_env(cfg: TrainConfig, env_kwargs: dict[str, Any], spec: Any, n_envs: int, seed: int, full_episode: bool) -> Any:
@@ -70,18 +76,23 @@ def build_vec_env(cfg: TrainConfig, env_kwargs: dict[str, Any], spec: Any, n_env
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     from agents.ppo import make_training_env
+    from sj_gym.model import JET_LAG_TAU
 
-    def thunk() -> Any:
-        return Monitor(make_training_env(cfg.env_id, env_kwargs, spec, full_episode=full_episode))
+    def thunk(i: int) -> Any:
+        lagged = not full_episode and i >= n_envs - spec.train_lagged_envs
+        kw = {**env_kwargs, "actuator_lag": JET_LAG_TAU} if lagged else env_kwargs
+        return lambda: Monitor(make_training_env(cfg.env_id, kw, spec, full_episode=full_episode))
 
     if cfg.vec_env not in ("dummy", "subproc", "native"):
         raise CLIError(f"--vec-env: expected dummy, subproc or native, got {cfg.vec_env!r}")
-    if cfg.vec_env == "native" and not full_episode:
+    # the native batched env shares one step map and has no per-env base controller: a residual policy or a mixed
+    # lagged batch trains on DummyVecEnv instead
+    if cfg.vec_env == "native" and not full_episode and spec.residual_bound == 0 and spec.train_lagged_envs == 0:
         venv = make_native_vec_env(cfg.env_id, env_kwargs, spec, n_envs)
         venv.seed(seed)
         return venv
     cls = SubprocVecEnv if (cfg.vec_env == "subproc" and not full_episode) else DummyVecEnv
-    venv = cls([thunk for _ in range(n_envs)])
+    venv = cls([thunk(i) for i in range(n_envs)])
     venv.seed(seed)
     return venv
 
@@ -115,16 +126,20 @@ def train(cfg: TrainConfig, on_eval: Any = None, hp_overrides: dict[str, Any] | 
     ``hp_overrides`` replace hyperparameters of the file's entry (a search trial's sample).
     """
     import torch
-    from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
     from stable_baselines3.common.logger import configure
     from stable_baselines3.common.utils import set_random_seed
     from stable_baselines3.common.vec_env import VecNormalize
 
     import sj_gym
-    from agents.ppo import LearningCurve, load_hyperparams
+    from agents.ppo import ALGOS, LearningCurve, algo_class, load_hyperparams
     from evaluate import parse_env_kwargs
     from sj_gym.suites import MAX_TRAIN_SEED
+
+    if cfg.algo not in ALGOS:
+        raise CLIError(f"--algo: expected one of {list(ALGOS)}, got {cfg.algo!r}")
+    if not cfg.hyperparams:
+        cfg = dataclasses.replace(cfg, hyperparams=default_hyperparams(cfg.algo))
 
     if not 0 <= cfg.seed < MAX_TRAIN_SEED:
         raise CLIError(f"--seed: expected an int in [0, {MAX_TRAIN_SEED}) (seeds above are the test suites'), got {cfg.seed}")
@@ -139,6 +154,13 @@ def train(cfg: TrainConfig, on_eval: Any = None, hp_overrides: dict[str, Any] | 
         from agents.ppo import TrainingSpec
 
         spec = TrainingSpec.from_mapping({**spec.to_json(), **hp_overrides}, f"{cfg.hyperparams}[{cfg.env_id}] + search sample")
+    if (spec.residual_bound > 0) != (cfg.algo == "residual-ppo"):
+        raise CLIError(
+            f"--algo {cfg.algo}: expected residual_bound {'> 0' if cfg.algo == 'residual-ppo' else '= 0'} in {cfg.hyperparams}"
+            f"[{cfg.env_id}], got {spec.residual_bound}"
+        )
+    if (cfg.algo == "recurrent-ppo") != (spec.ppo.get("policy", "MlpPolicy") == "MlpLstmPolicy"):
+        raise CLIError(f"--algo {cfg.algo}: expected policy {'MlpLstmPolicy' if cfg.algo == 'recurrent-ppo' else 'MlpPolicy'}")
     if cfg.total_timesteps < 0 or cfg.n_envs < 0:
         raise CLIError(f"--total-timesteps and --n-envs: expected >= 0, got {cfg.total_timesteps}, {cfg.n_envs}")
     if cfg.vec_env not in ("dummy", "subproc", "native"):
@@ -198,10 +220,11 @@ def train(cfg: TrainConfig, on_eval: Any = None, hp_overrides: dict[str, Any] | 
         eval_env = VecNormalize(eval_env, training=False, norm_obs=bool(norm.get("norm_obs", True)), norm_reward=False)
 
     if resume_from is not None:
-        model = PPO.load(resume_from, env=venv, device="cpu")
+        model = algo_class(cfg.algo).load(resume_from, env=venv, device="cpu")
         done_before = model.num_timesteps
     else:
-        model = PPO(spec.ppo.get("policy", "MlpPolicy"), venv, seed=cfg.seed, device="cpu", verbose=0, **spec.ppo_kwargs())
+        Algo = algo_class(cfg.algo)
+        model = Algo(spec.ppo.get("policy", "MlpPolicy"), venv, seed=cfg.seed, device="cpu", verbose=0, **spec.ppo_kwargs())
         done_before = 0
     model.set_logger(configure(str(run_dir), ["csv", "tensorboard"] if _has_tensorboard() else ["csv"]))
 

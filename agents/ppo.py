@@ -1,4 +1,4 @@
-"""PPO (Stable-Baselines3) on sj_gym: hyperparameter spec, training envs, and the policy as a Controller.
+"""PPO (Stable-Baselines3, sb3-contrib) on sj_gym: hyperparameter spec, training envs, and the policy as a Controller.
 
 The hyperparameter file follows rl-baselines3-zoo's layout: a mapping from env id to
 settings. Keys (all optional except as noted), with their types:
@@ -7,6 +7,12 @@ settings. Keys (all optional except as noted), with their types:
   ``gamma``, ``gae_lambda``, ``learning_rate``, ``clip_range``, ``ent_coef``, ``vf_coef``,
   ``max_grad_norm`` (float), ``policy_kwargs`` (mapping: ``net_arch`` list of ints,
   ``log_std_init`` float, ``ortho_init`` bool, ``activation_fn`` "tanh"|"relu").
+  With ``policy: MlpLstmPolicy`` (``train.py --algo recurrent-ppo``) ``policy_kwargs`` may also hold
+  ``lstm_hidden_size`` (int), ``enable_critic_lstm`` and ``shared_lstm`` (bool).
+* ``residual_bound`` (float in [0, 2]; > 0 for ``--algo residual-ppo``): the policy's output corrects the
+  adaptive inverse's action by at most this (:mod:`agents.residual`).
+* ``train_lagged_envs`` (int): this many of the ``n_envs`` training envs fly with actuator lag
+  ``JET_LAG_TAU`` (a mixed training batch; the lag is part of the step map, so these are separate envs).
 * ``n_timesteps`` (agent steps, SB3's count), ``n_envs`` (int), ``normalize`` (mapping of
   VecNormalize arguments, or false), ``eval_freq`` (agent steps between evaluations).
 * sj_gym training wrappers: ``action_repeat`` (int; :class:`sj_gym.wrappers.ActionRepeat`),
@@ -35,6 +41,8 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 from agents.base import Controller
+
+LSTM_KWARGS = ("lstm_hidden_size", "enable_critic_lstm", "shared_lstm")  # RecurrentPPO's MlpLstmPolicy (one LSTM layer)
 
 _PPO_KEYS: dict[str, type | tuple[type, ...]] = {
     "policy": str,
@@ -73,6 +81,8 @@ class TrainingSpec:
     train_env_kwargs: dict[str, Any] = field(default_factory=dict)  # env overrides for training only (e.g. x_max)
     obs_scale: Any = None  # None, or 16 fixed divisors (ScaleObservation), applied in training and evaluation
     action_scale: float = 1.0
+    residual_bound: float = 0.0  # > 0: the policy corrects the adaptive inverse by at most this (agents.residual)
+    train_lagged_envs: int = 0  # this many of the n_envs training envs have actuator lag JET_LAG_TAU (a mixed batch)
     ppo: dict[str, Any] = field(default_factory=dict)
 
     @classmethod
@@ -111,7 +121,7 @@ class TrainingSpec:
                 raise HyperparameterError(f"{source}: {key} expected a number or 'lin_<number>', got {val!r}")
         self._validate_ppo(source)
         pk = self.ppo.get("policy_kwargs", {})
-        bad = sorted(set(pk) - {"net_arch", "log_std_init", "ortho_init", "activation_fn", "squash_output"})
+        bad = sorted(set(pk) - {"net_arch", "log_std_init", "ortho_init", "activation_fn", "squash_output", *LSTM_KWARGS})
         if bad:
             raise HyperparameterError(f"{source}: policy_kwargs has unknown key(s) {bad}")
         if "activation_fn" in pk and pk["activation_fn"] not in ("tanh", "relu"):
@@ -153,6 +163,17 @@ class TrainingSpec:
             val = getattr(self, key)
             if not (np.isfinite(val) and 0 < val <= 2):
                 raise HyperparameterError(f"{source}: {key} expected a number in (0, 2], got {val!r}")
+        if not 0 <= self.train_lagged_envs <= self.n_envs:
+            raise HyperparameterError(
+                f"{source}: train_lagged_envs expected an int in [0, n_envs = {self.n_envs}], got {self.train_lagged_envs}"
+            )
+        if not (np.isfinite(self.residual_bound) and 0 <= self.residual_bound <= 2):
+            raise HyperparameterError(f"{source}: residual_bound expected a number in [0, 2], got {self.residual_bound!r}")
+        if self.residual_bound > 0 and (self.action_center is not None or self.action_scale != 1.0):
+            raise HyperparameterError(
+                f"{source}: a residual policy's action is a correction (residual_bound); expected action_center null and "
+                f"action_scale 1, got {self.action_center!r}, {self.action_scale!r}"
+            )
 
     def ppo_kwargs(self) -> dict[str, Any]:
         """Keyword arguments for ``stable_baselines3.PPO`` (activation names resolved)."""
@@ -267,11 +288,22 @@ def make_training_env(env_id: str, env_kwargs: dict[str, Any], spec: TrainingSpe
             env = RewardScale(env, spec.reward_scale)
         if spec.train_start_time_max > 0:
             env = RandomStartTime(env, spec.train_start_time_max)
+    if spec.residual_bound > 0:
+        from agents.residual import ResidualOnAdaptiveInverse
+
+        env = ResidualOnAdaptiveInverse(env, spec.residual_bound)
     if spec.action_center is not None or spec.action_scale != 1.0:
         env = AffineAction(env, action_center(env, spec), spec.action_scale)
     if spec.obs_scale is not None:
-        env = ScaleObservation(env, spec.obs_scale)
+        env = ScaleObservation(env, policy_obs_scale(spec))
     return ActionRepeat(env, spec.action_repeat) if spec.action_repeat > 1 else env
+
+
+def policy_obs_scale(spec: TrainingSpec) -> np.ndarray | None:
+    """The divisors of the policy's observation: the env's 16, and 1 for a residual policy's 6 base commands."""
+    if spec.obs_scale is None:
+        return None
+    return np.concatenate([spec.obs_scale, np.ones(6)]) if spec.residual_bound > 0 else np.asarray(spec.obs_scale)
 
 
 def action_center(env: Any, spec: TrainingSpec) -> np.ndarray:
@@ -287,11 +319,13 @@ def action_center(env: Any, spec: TrainingSpec) -> np.ndarray:
 
 
 class PPOController(Controller):
-    """A trained SB3 PPO policy behind the Controller interface (deterministic actions).
+    """A trained policy of a train.py run behind the Controller interface (deterministic actions).
 
     Observations are normalized with the run's saved VecNormalize statistics; each
     decision is held for ``action_repeat`` base steps, exactly as ``ActionRepeat`` did
-    in training.
+    in training. A residual policy (``residual_bound`` > 0) corrects the adaptive inverse,
+    which runs every step (:mod:`agents.residual`); a recurrent one (RecurrentPPO) carries
+    its LSTM state per episode. Works on one observation (16,) or a batch (N, 16).
     """
 
     name = "ppo"
@@ -307,6 +341,8 @@ class PPOController(Controller):
         center: np.ndarray | None = None,
         scale: float = 1.0,
         obs_scale: Any = None,
+        residual_bound: float = 0.0,
+        prior: Any = None,
     ) -> None:
         self.model = model
         self._center = np.zeros(model.action_space.shape) if center is None else np.asarray(center)
@@ -317,11 +353,20 @@ class PPOController(Controller):
         self._eps = epsilon
         self.action_repeat = action_repeat
         self.name = label
+        self.residual_bound = residual_bound
+        self._base = None
+        if residual_bound > 0:
+            from agents.adaptive_inverse import AdaptiveInverseController
+
+            self._base = AdaptiveInverseController(prior)
         self.reset()
 
     def reset(self, seed: int | None = None) -> None:
         self._k = 0
         self._action: np.ndarray | None = None
+        self._lstm: tuple[Any, Any] | None = None
+        if self._base is not None:
+            self._base.reset(seed)
 
     def normalize(self, obs: np.ndarray) -> np.ndarray:
         if self._obs_scale is not None:
@@ -334,15 +379,32 @@ class PPOController(Controller):
         return np.clip(z, -self._clip_obs, self._clip_obs).astype(np.float32)
 
     def act(self, obs: np.ndarray) -> np.ndarray:
+        obs = np.asarray(obs)
+        a_base = self._base.act(obs) if self._base is not None else None  # the base controller acts every step
         if self._k % self.action_repeat == 0 or self._action is None:
             from sj_gym.wrappers import affine_action
 
-            z = self.normalize(np.asarray(obs))
-            action = row_wise_actions(self.model, z.reshape(-1, z.shape[-1]))
-            action = action[0] if z.ndim == 1 else action
-            self._action = affine_action(np.clip(action, -1.0, 1.0), self._center, self._scale)
+            if a_base is not None:
+                from agents.residual import residual_observation
+
+                obs = residual_observation(obs, a_base)
+            z = self.normalize(obs)
+            rows = z.reshape(-1, z.shape[-1])
+            if is_recurrent(self.model):
+                action, self._lstm = row_wise_recurrent_actions(self.model, rows, self._lstm)
+            else:
+                action = row_wise_actions(self.model, rows)
+            action = np.clip(action[0] if z.ndim == 1 else action, -1.0, 1.0)
+            self._action = action if a_base is not None else affine_action(action, self._center, self._scale)
         self._k += 1
+        if a_base is not None:
+            from agents.residual import residual_action
+
+            return residual_action(a_base, self._action, self.residual_bound)
         return self._action.copy()
+
+    def diagnostics(self) -> dict[str, Any]:
+        return self._base.diagnostics() if self._base is not None else {}
 
     @classmethod
     def load(cls, path: str, env: Any) -> PPOController:
@@ -350,7 +412,6 @@ class PPOController(Controller):
         import pickle
 
         import torch
-        from stable_baselines3 import PPO
 
         torch.set_num_threads(1)  # small nets: as fast, and the same summation order on every run
 
@@ -380,13 +441,17 @@ class PPOController(Controller):
                 "expected the JSON object train.py writes, with 'hyperparams_resolved'"
             ) from None
         tspec = TrainingSpec.from_mapping(dict(spec), f"ppo:{path} ({cfg_path.name})")  # every key checked, named
+        algo = cfg.get("algo", "ppo")
+        if algo not in ALGOS:
+            raise ValueError(f"ppo:{path}: {cfg_path} names algo {algo!r}; expected one of {list(ALGOS)}")
         try:
-            model = PPO.load(model_path, device="cpu")
+            model = algo_class(algo).load(model_path, device="cpu")
         except Exception as exc:  # SB3 raises several types on a corrupt zip
             raise ValueError(f"ppo:{path}: cannot load model {model_path} ({type(exc).__name__}: {exc})") from None
         obs_space = getattr(env, "single_observation_space", env.observation_space)  # a batched env: per sub-env
         act_space = getattr(env, "single_action_space", env.action_space)
-        if model.observation_space.shape != obs_space.shape or model.action_space.shape != act_space.shape:
+        expected_obs = (obs_space.shape[0] + (6 if tspec.residual_bound > 0 else 0),)
+        if model.observation_space.shape != expected_obs or model.action_space.shape != act_space.shape:
             raise ValueError(
                 f"ppo:{path}: model spaces {model.observation_space.shape}/{model.action_space.shape} do not match the env's "
                 f"{obs_space.shape}/{act_space.shape}"
@@ -403,7 +468,7 @@ class PPOController(Controller):
                 raise ValueError(f"ppo:{path}: cannot read {stats} ({type(exc).__name__}: {exc})") from None
             if vn.norm_obs:
                 obs_rms, clip_obs, eps = vn.obs_rms, vn.clip_obs, vn.epsilon
-        label = f"ppo:{run_dir.name}"
+        label = f"{algo}:{run_dir.name}"
         return cls(
             model,
             obs_rms,
@@ -413,8 +478,64 @@ class PPOController(Controller):
             label,
             action_center(env, tspec),
             tspec.action_scale,
-            tspec.obs_scale,
+            policy_obs_scale(tspec),
+            tspec.residual_bound,
+            env.unwrapped.prior,
         )
+
+
+ALGOS = ("ppo", "residual-ppo", "recurrent-ppo")  # train.py --algo: PPO, PPO on the adaptive inverse, sb3-contrib RecurrentPPO
+
+
+def algo_class(algo: str) -> Any:
+    """The SB3 class that trains and loads ``algo``."""
+    if algo == "recurrent-ppo":
+        from sb3_contrib import RecurrentPPO
+
+        return RecurrentPPO
+    from stable_baselines3 import PPO
+
+    return PPO
+
+
+def is_recurrent(model: Any) -> bool:
+    return hasattr(model.policy, "lstm_actor")
+
+
+def _linear(h: Any, layer: Any) -> Any:
+    """``layer(h)`` for an nn.Linear as an elementwise product summed over the input axis: the same order for every row."""
+    return (h[:, :, None] * layer.weight.T[None]).sum(1) + layer.bias
+
+
+def row_wise_recurrent_actions(model: Any, z: np.ndarray, state: tuple[Any, Any] | None) -> tuple[np.ndarray, tuple[Any, Any]]:
+    """A RecurrentPPO policy's deterministic actions for the rows of ``z`` and the next LSTM state, batch-independent
+    (see :func:`row_wise_actions`). ``state`` None: the episodes start (zero state, as sb3-contrib's episode_start)."""
+    import torch
+
+    policy = model.policy
+    lstm = policy.lstm_actor
+    if lstm.num_layers != 1 or lstm.bidirectional:
+        raise ValueError("row_wise_recurrent_actions: expected a one-layer, one-directional LSTM")
+    with torch.no_grad():
+        x = torch.as_tensor(z, dtype=torch.float32)
+        if state is None:
+            h = torch.zeros(len(x), lstm.hidden_size)
+            c = torch.zeros(len(x), lstm.hidden_size)
+        else:
+            h, c = state
+        gates = (
+            (x[:, :, None] * lstm.weight_ih_l0.T[None]).sum(1)
+            + lstm.bias_ih_l0
+            + (h[:, :, None] * lstm.weight_hh_l0.T[None]).sum(1)
+            + lstm.bias_hh_l0
+        )
+        i, f, g, o = gates.chunk(4, dim=1)  # PyTorch's gate order
+        c = torch.sigmoid(f) * c + torch.sigmoid(i) * torch.tanh(g)
+        h = torch.sigmoid(o) * torch.tanh(c)
+        out = h
+        for layer in [*policy.mlp_extractor.policy_net, policy.action_net]:
+            out = _linear(out, layer) if isinstance(layer, torch.nn.Linear) else layer(out)
+    return np.clip(out.numpy(), model.action_space.low, model.action_space.high), (h, c)
 
 
 def row_wise_actions(model: Any, z: np.ndarray) -> np.ndarray:
@@ -436,7 +557,7 @@ def row_wise_actions(model: Any, z: np.ndarray) -> np.ndarray:
     with torch.no_grad():
         h = torch.as_tensor(z, dtype=torch.float32)
         for layer in layers:
-            h = (h[:, :, None] * layer.weight.T[None]).sum(1) + layer.bias if isinstance(layer, torch.nn.Linear) else layer(h)
+            h = _linear(h, layer) if isinstance(layer, torch.nn.Linear) else layer(h)
     low, high = model.action_space.low, model.action_space.high
     return np.clip(h.numpy(), low, high)
 

@@ -59,8 +59,8 @@ def parse_env_ids(text: str) -> list[str]:
     return ids
 
 
-def run_dir_of(sweep_dir: Path, env_id: str, seed: int) -> Path:
-    return sweep_dir / f"{env_id.split('/')[-1]}__ppo__seed{seed}"
+def run_dir_of(sweep_dir: Path, env_id: str, seed: int, algo: str = "ppo") -> Path:
+    return sweep_dir / f"{env_id.split('/')[-1]}__{algo}__seed{seed}"
 
 
 def _trial(config: dict[str, Any]) -> None:
@@ -76,7 +76,7 @@ def _trial(config: dict[str, Any]) -> None:
         Path(config["crash_once"]).write_text("crashed once\n")
         raise RuntimeError("injected crash (the retry must succeed)")
     if config.get("grid"):  # a seed sweep: the run directory of each (env id, seed) is fixed
-        run_dir = run_dir_of(Path(config["sweep_dir"]), config["env_id"], config["seed"])
+        run_dir = run_dir_of(Path(config["sweep_dir"]), config["env_id"], config["seed"], config["train"].get("algo", "ppo"))
     else:  # a search trial
         run_dir = Path(config["sweep_dir"]) / f"trial_{tune.get_context().get_trial_id()}"
     cfg = train_script.TrainConfig(
@@ -149,8 +149,15 @@ def sweep_main(cfg: Any) -> Path:
     if cfg.evaluate_suites != "none":
         suite_names(cfg.evaluate_suites)
     parse_env_kwargs(cfg.env_kwargs)
+    from agents.ppo import ALGOS
+
+    if cfg.algo not in ALGOS:
+        raise CLIError(f"--algo: expected one of {list(ALGOS)}, got {cfg.algo!r}")
+    import train as train_script
+
+    cfg = dataclasses.replace(cfg, hyperparams=cfg.hyperparams or train_script.default_hyperparams(cfg.algo))
     specs = {e: load_hyperparams(cfg.hyperparams, e) for e in env_ids}  # every entry checked before any trial
-    names = "+".join(e.split("/")[-1] for e in env_ids)
+    names = "+".join(e.split("/")[-1] for e in env_ids) + ("" if cfg.algo == "ppo" else f"__{cfg.algo}")
     sweep_dir = Path(cfg.sweep_dir or f"runs/{'tune' if cfg.tune else 'sweep'}__{names}__seeds{cfg.seeds or cfg.seed}").resolve()
     tune_dir = sweep_dir / "tune"
     if tune_dir.exists() and not cfg.resume:
@@ -228,7 +235,7 @@ def sweep_main(cfg: Any) -> Path:
     trials = []
     for res in grid:
         c = res.config
-        run_dir = run_dir_of(sweep_dir, c["env_id"], c["seed"]) if c.get("grid") else Path(res.path)
+        run_dir = run_dir_of(sweep_dir, c["env_id"], c["seed"], cfg.algo) if c.get("grid") else Path(res.path)
         trials.append({
             "env_id": c["env_id"], "seed": c["seed"], "hp": c.get("hp"), "error": None if res.error is None else str(res.error).splitlines()[0][:300],
             "ise": (res.metrics or {}).get("ise"), "run_dir": str(run_dir) if run_dir else None,
@@ -269,7 +276,8 @@ def _evaluate(cfg: Any, sweep_dir: Path, env_ids: list[str]) -> dict[str, Any]:
 
     from evaluate import EvalConfig, run_benchmark
 
-    rows = ",".join(f"ppo-{e.split('/')[-1]}=ppo:{sweep_dir}/{e.split('/')[-1]}__ppo__seed*" for e in env_ids)
+    a = cfg.algo
+    rows = ",".join(f"{a}-{e.split('/')[-1]}=ppo:{sweep_dir}/{e.split('/')[-1]}__{a}__seed*" for e in env_ids)
     out = sweep_dir / "benchmark"
     board = run_benchmark(
         EvalConfig(suite=cfg.evaluate_suites, controllers=f"adaptive-inverse,{rows}", out=str(out), batch=True, figures=True),

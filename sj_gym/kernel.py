@@ -263,14 +263,6 @@ def pack_faults(sched: dynamics.FaultSchedule) -> np.ndarray:
     return np.concatenate([np.asarray(p, dtype=np.float64).ravel() for p in parts])
 
 
-def stack_rows(rows: list[np.ndarray]) -> np.ndarray:
-    """Packed fault rows of different lengths in one (N, F) array (each row reads only its own length)."""
-    out = np.zeros((len(rows), max(len(r) for r in rows)))
-    for i, r in enumerate(rows):
-        out[i, : len(r)] = r
-    return out
-
-
 def pack_constants(dt: float, x_max: float, v_mid: float, half_log_ratio: float, sigma: np.ndarray, low, high) -> np.ndarray:  # noqa: ANN001
     return np.concatenate([[dt, x_max, v_mid, half_log_ratio], sigma, low, high]).astype(np.float64)
 
@@ -286,7 +278,7 @@ class Simulator:
     ``flags`` (N, 2): terminated, action clipped.
     """
 
-    def __init__(self, sc, num_rows: int, fault_rows: np.ndarray | None = None, table_steps: int | None = None) -> None:  # noqa: ANN001
+    def __init__(self, sc, num_rows: int, table_steps: int | None = None) -> None:  # noqa: ANN001
         from sj_gym.env import observation_bounds
 
         self.scenario = sc
@@ -303,9 +295,8 @@ class Simulator:
         self.consts = pack_constants(sc.dt, sc.x_max, am._mid, am._half_log_ratio, self.sigma, self.low, self.high)
         self.dims = np.array([disc.n_state, disc.out_dim, 0, int(noisy), 0], dtype=np.int64)
         self.noisy = noisy
-        if fault_rows is None:
-            fault_rows = pack_faults(dynamics.fault_schedule(sc.truth, sc.duration))[None, :].repeat(n, axis=0)
-        self.faults = np.ascontiguousarray(fault_rows, dtype=np.float64)
+        self._scenario_faults = pack_faults(dynamics.fault_schedule(sc.truth, sc.duration))
+        self.faults = self._scenario_faults[None, :].repeat(n, axis=0)
         self.state = np.zeros((n, disc.n_state + N_ARRAYS))
         self.ik = np.zeros((n, 2), dtype=np.int64)
         self.rowp = np.zeros((n, 4 * N_ARRAYS))
@@ -325,6 +316,14 @@ class Simulator:
     def set_rows(self, rows: np.ndarray, truth, w0: np.ndarray, k0: int | np.ndarray, keys: np.ndarray | None = None) -> None:  # noqa: ANN001
         """Start episodes in ``rows``: the truth's jets and k3*, w = (x0, x_m0, zero lag states), t = k0 dt."""
         self.rowp[rows] = np.concatenate([truth.theta1, truth.theta2, truth.eta, truth.k3])
+        sc = self.scenario
+        same = truth.faults == sc.truth.faults and truth.eta_switch_time == sc.truth.eta_switch_time
+        if same and (truth.eta_after is None) == (sc.truth.eta_after is None):
+            same = truth.eta_after is None or np.array_equal(truth.eta_after, sc.truth.eta_after)
+        packed = self._scenario_faults if same else pack_faults(dynamics.fault_schedule(truth, sc.duration))
+        if len(packed) > self.faults.shape[1]:  # a longer schedule than any so far: widen (each row reads its own length)
+            self.faults = np.concatenate([self.faults, np.zeros((self.num_rows, len(packed) - self.faults.shape[1]))], axis=1)
+        self.faults[rows, : len(packed)] = packed
         self.state[rows] = 0.0
         self.state[rows, :N_AUG] = w0
         self.ik[rows, 0] = k0

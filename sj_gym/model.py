@@ -528,6 +528,11 @@ class Randomization:
     k3: tuple[float, float] = (0.0, 0.5)  # disturbance amplitudes, deg
     x0_halfwidth: float = 0.5  # x(0) uniform in [-w, w]^3 deg/s
     xm0_halfwidth: float = 0.5  # x_m(0) uniform in [-w, w]^3 deg/s
+    # with this probability an episode gets one fault, of the benchmark suites' kinds: one or two arrays lose
+    # 20-70 % of their gain, or one array goes dead, or one sticks; at a time uniform in fault_window (s). 0: none
+    # drawn (and the generator's stream is as without the option)
+    fault_probability: float = 0.0
+    fault_window: tuple[float, float] = (0.0, 100.0)
 
     def __post_init__(self) -> None:
         for name in ("p1", "p2", "p3", "p4", "k3"):
@@ -546,6 +551,18 @@ class Randomization:
             raise SJGymValueError(f"randomization.jets_per_array: expected an int >= 1, got {n!r}")
         for name in ("x0_halfwidth", "xm0_halfwidth"):
             frozen_set(self, name, check_scalar(getattr(self, name), f"randomization.{name}", nonnegative=True))
+        p = check_scalar(self.fault_probability, "randomization.fault_probability", nonnegative=True)
+        if p > 1:
+            raise SJGymValueError(f"randomization.fault_probability: expected a probability in [0, 1], got {p}")
+        frozen_set(self, "fault_probability", p)
+        w = self.fault_window
+        if isinstance(w, (str, bytes)) or not hasattr(w, "__len__") or len(w) != 2:
+            raise SJGymTypeError(f"randomization.fault_window: expected a (low, high) pair of times, got {w!r}")
+        lo = check_scalar(w[0], "randomization.fault_window[0]", nonnegative=True, max_abs=MAX_TIME)
+        hi = check_scalar(w[1], "randomization.fault_window[1]", nonnegative=True, max_abs=MAX_TIME)
+        if lo > hi:
+            raise SJGymValueError(f"randomization.fault_window: expected low <= high, got {(lo, hi)}")
+        frozen_set(self, "fault_window", (lo, hi))
 
     def theta_lower_bounds(self) -> tuple[float, float]:
         """The smallest theta1*, theta2* any draw can give (Eqs. 3-4: the mean of jets at their extremes)."""
@@ -563,4 +580,15 @@ class Randomization:
         k3 = rng.uniform(*self.k3, size=N_ARRAYS)
         x0 = rng.uniform(-self.x0_halfwidth, self.x0_halfwidth, size=N_STATES)
         xm0 = rng.uniform(-self.xm0_halfwidth, self.xm0_halfwidth, size=N_STATES)
-        return dataclasses.replace(truth, theta1=theta[:, 0], theta2=theta[:, 1], k3=k3), x0, xm0
+        faults = truth.faults + (self._sample_faults(rng) if self.fault_probability > 0 else ())
+        return dataclasses.replace(truth, theta1=theta[:, 0], theta2=theta[:, 1], k3=k3, faults=faults), x0, xm0
+
+    def _sample_faults(self, rng: np.random.Generator) -> tuple[Fault, ...]:
+        if rng.uniform() >= self.fault_probability:
+            return ()
+        t = float(rng.uniform(*self.fault_window))
+        kind = int(rng.integers(0, 3))
+        if kind == 0:  # damage: one or two arrays lose 20-70 % of their gain
+            arrays = rng.choice(N_ARRAYS, int(rng.integers(1, 3)), replace=False)
+            return tuple(Fault("loss", int(a), t, value=1.0 - float(rng.uniform(0.2, 0.7))) for a in arrays)
+        return (Fault("dead" if kind == 1 else "stuck", int(rng.integers(0, N_ARRAYS)), t),)

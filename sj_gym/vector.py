@@ -70,13 +70,8 @@ class SyntheticJetVectorEnv(VectorEnv):
         self.max_episode_steps = sc.max_episode_steps if max_episode_steps is None else int(max_episode_steps)
         self.render_mode = None
         self._row_truths = self._check_row_truths(row_truths, sc, num_envs)
-        fault_rows = None
-        if self._row_truths is not None:  # one fault schedule per sub-env
-            fault_rows = kernel.stack_rows(
-                [kernel.pack_faults(dynamics.fault_schedule(t, sc.duration)) for t in self._row_truths]
-            )
-        steps = self.max_episode_steps + round(sc.duration / sc.dt) + 2
-        self._sim = kernel.Simulator(sc, num_envs, fault_rows, table_steps=min(steps, kernel.TABLE_STEPS))
+        steps = self.max_episode_steps + round(sc.duration / sc.dt) + 2  # (each sub-env's fault schedule: set at its reset)
+        self._sim = kernel.Simulator(sc, num_envs, table_steps=min(steps, kernel.TABLE_STEPS))
         low, high = observation_bounds(sc)
         self._action_map = sc.prior.action_map
         self.single_action_space = spaces.Box(-1.0, 1.0, (N_ARRAYS,), np.float32)

@@ -1,0 +1,60 @@
+"""Residual learning on the paper's controller: the adaptive inverse runs, adaptive laws included, and a policy adds a
+bounded correction to its command.
+
+The applied action is ``clip(a_inv + bound * clip(r, -1, 1), -1, 1)`` in the env's normalized action units, where
+``a_inv`` is the adaptive inverse's action for the current (measured) observation and ``r`` the policy's output; the
+policy observes ``(obs (16), a_inv (6))``. With ``r = 0`` this is exactly the paper's controller, so training starts
+from its performance; ``bound`` (the hyperparameter ``residual_bound``) caps how far the policy may move each
+array's command (0.2: a fifth of the half-range of the logarithmic voltage map). The base controller reads only the
+prior and the observations, like every non-oracle controller.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from agents.adaptive_inverse import AdaptiveInverseController
+from sj_gym.model import N_ARRAYS
+
+
+def residual_action(a_base: np.ndarray, r: np.ndarray, bound: float) -> np.ndarray:
+    """The applied action: the base command plus the bounded correction, inside [-1, 1]. Batch-safe."""
+    return np.clip(a_base + bound * np.clip(r, -1.0, 1.0), -1.0, 1.0).astype(np.float32)
+
+
+def residual_observation(obs: np.ndarray, a_base: np.ndarray) -> np.ndarray:
+    """What the residual policy observes: the env's observation and the base command. Batch-safe."""
+    return np.concatenate([obs, a_base], axis=-1).astype(np.float32)
+
+
+class ResidualOnAdaptiveInverse(gym.Wrapper):
+    """Training wrapper: the env as the residual policy sees it (see the module docstring). Rewards are the env's."""
+
+    def __init__(self, env: gym.Env, bound: float) -> None:
+        super().__init__(env)
+        if not (np.isfinite(bound) and 0 < bound <= 2):
+            raise ValueError(f"residual_bound: expected a number in (0, 2], got {bound!r}")
+        self.bound = float(bound)
+        self.base = AdaptiveInverseController(env.unwrapped.prior)
+        low, high = env.observation_space.low, env.observation_space.high
+        self.observation_space = gym.spaces.Box(
+            np.concatenate([low, -np.ones(N_ARRAYS, np.float32)]),
+            np.concatenate([high, np.ones(N_ARRAYS, np.float32)]),
+            dtype=np.float32,
+        )
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (N_ARRAYS,), np.float32)
+        self._a_base: np.ndarray | None = None
+
+    def reset(self, **kwargs: Any) -> tuple[np.ndarray, dict[str, Any]]:
+        obs, info = self.env.reset(**kwargs)
+        self.base.reset()
+        self._a_base = self.base.act(obs)
+        return residual_observation(obs, self._a_base), info
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = self.env.step(residual_action(self._a_base, np.asarray(action), self.bound))
+        self._a_base = self.base.act(obs)  # the base controller's laws advance every step, as when it flies alone
+        return residual_observation(obs, self._a_base), reward, terminated, truncated, info

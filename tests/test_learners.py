@@ -1,0 +1,135 @@
+"""Issue 10's contenders: residual PPO on the adaptive inverse, recurrent PPO, the generalist training distribution."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import sj_gym
+from agents import make_controller
+from agents.adaptive_inverse import AdaptiveInverseController
+from agents.residual import ResidualOnAdaptiveInverse, residual_action
+from sj_gym.model import Randomization
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = """
+sj_gym/SyntheticJetRandomized-v0:
+  n_timesteps: 512
+  n_envs: 2
+  action_repeat: 5
+  train_episode_seconds: 5.0
+  train_env_kwargs: {sensor_noise: 0.03, randomization: {fault_probability: 0.5, fault_window: [0.0, 5.0]}}
+  train_lagged_envs: 1
+  normalize: {norm_obs: false, norm_reward: true}
+  obs_scale: [0.1, 0.002, 0.5, 0.1, 0.002, 0.5, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.01, 0.001, 0.05]
+  n_steps: 64
+  batch_size: 64
+  n_epochs: 1
+  eval_freq: 256
+  policy_kwargs: {net_arch: [16], log_std_init: -2.0}
+"""
+RESIDUAL = "  residual_bound: 0.2\n"
+RECURRENT = "  policy: MlpLstmPolicy\n"
+
+
+def _train(tmp: Path, algo: str, extra: str) -> Path:
+    hp = tmp / f"{algo}.yml"
+    text = TINY.replace("  policy_kwargs: {net_arch: [16], log_std_init: -2.0}\n", "")
+    pk = "  policy_kwargs: {net_arch: [16], log_std_init: -2.0" + (
+        ", lstm_hidden_size: 8}\n" if algo == "recurrent-ppo" else "}\n"
+    )
+    hp.write_text(text + extra + pk)
+    run_dir = tmp / algo
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    args = [sys.executable, str(ROOT / "train.py"), "--algo", algo, "--env-id", "sj_gym/SyntheticJetRandomized-v0"]
+    args += ["--hyperparams", str(hp), "--run-dir", str(run_dir), "--env-kwargs", '{"duration": 5.0}', "--compare", "false"]
+    out = subprocess.run(args, cwd=tmp, env=env, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-3000:]
+    return run_dir
+
+
+def test_a_zero_residual_is_the_adaptive_inverse_and_the_correction_is_bounded() -> None:
+    env = ResidualOnAdaptiveInverse(gym.make("sj_gym/SyntheticJetDisturbed-v0"), bound=0.2)
+    ref_env = gym.make("sj_gym/SyntheticJetDisturbed-v0")
+    ref = AdaptiveInverseController(ref_env.unwrapped.prior)
+    obs, _ = env.reset(seed=0)
+    ref_obs, _ = ref_env.reset(seed=0)
+    for _ in range(300):  # r = 0: the paper's controller, bit for bit
+        a = ref.act(ref_obs)
+        np.testing.assert_array_equal(obs[16:], a)  # the policy sees the base command
+        obs, r, *_ = env.step(np.zeros(6, np.float32))
+        ref_obs, ref_r, *_ = ref_env.step(a)
+        np.testing.assert_array_equal(obs[:16], ref_obs)
+        assert r == ref_r
+    rng = np.random.default_rng(0)
+    base = rng.uniform(-1, 1, (100, 6)).astype(np.float32)
+    applied = residual_action(base, rng.uniform(-5, 5, (100, 6)), 0.2)
+    assert np.all(np.abs(applied - base) <= 0.2 + 1e-6) and np.all(np.abs(applied) <= 1)
+
+
+def test_fault_randomization_draws_the_suites_kinds_and_is_validated() -> None:
+    rz = Randomization(fault_probability=1.0, fault_window=(10.0, 20.0))
+    rng = np.random.default_rng(0)
+    kinds = []
+    for _ in range(300):
+        truth, *_ = rz.sample(rng, sj_gym.Truth())
+        assert truth.faults and all(10 <= f.time <= 20 for f in truth.faults)
+        kinds += [f.kind for f in truth.faults]
+        assert all(0.3 <= f.value <= 0.8 for f in truth.faults if f.kind == "loss")
+    assert set(kinds) == {"loss", "dead", "stuck"}
+    # probability 0: no fault and the same draws as without the option
+    a = Randomization().sample(np.random.default_rng(5), sj_gym.Truth())
+    b = Randomization(fault_probability=0.0).sample(np.random.default_rng(5), sj_gym.Truth())
+    assert not b[0].faults and np.array_equal(a[0].theta1, b[0].theta1) and np.array_equal(a[1], b[1])
+    with pytest.raises(ValueError, match=r"randomization.fault_probability: expected a probability in \[0, 1\], got 1.5"):
+        Randomization(fault_probability=1.5)
+    with pytest.raises(ValueError, match=r"randomization.fault_window: expected low <= high, got \(5.0, 1.0\)"):
+        Randomization(fault_window=(5.0, 1.0))
+
+
+@pytest.mark.parametrize(("algo", "extra"), [("residual-ppo", RESIDUAL), ("recurrent-ppo", RECURRENT)])
+def test_each_contender_trains_loads_and_evaluates_batched_as_one_at_a_time(tmp_path: Path, algo: str, extra: str) -> None:
+    """train.py --algo, then the controller on a suite: the batched path gives the sequential path's bits."""
+    from agents.benchmark import parse_controllers, run_suite, run_suite_batched
+    from sj_gym.suites import load_suite
+
+    run_dir = _train(tmp_path, algo, extra)
+    cfg = json.loads((run_dir / "config.json").read_text())
+    assert cfg["algo"] == algo and (run_dir / "COMPLETE").exists()
+    env = sj_gym.make("sj_gym/SyntheticJetRandomized-v0")
+    ctrl = make_controller(f"ppo:{run_dir}", env)
+    obs, _ = env.reset(seed=1)
+    for _ in range(20):
+        a = ctrl.act(obs)
+        assert a.shape == (6,) and np.all(np.abs(a) <= 1)
+        obs, *_ = env.step(a)
+    suite = load_suite("array-failure")
+    suite = dataclasses.replace(suite, episodes=suite.episodes[:3])
+    specs = parse_controllers(f"c=ppo:{run_dir}")
+    seq = {r["episode"]: r for r in run_suite(suite, specs).records}
+    for r in run_suite_batched(suite, specs).records:
+        assert {k: v for k, v in r.items() if "wall" not in k} == {k: v for k, v in seq[r["episode"]].items() if "wall" not in k}
+
+
+def test_train_refuses_an_algo_that_does_not_match_its_hyperparameters(tmp_path: Path) -> None:
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    cases = [
+        (["--algo", "sac"], "--algo: expected one of ['ppo', 'residual-ppo', 'recurrent-ppo'], got 'sac'"),
+        (["--algo", "residual-ppo", "--hyperparams", str(ROOT / "configs" / "ppo.yml")], "expected residual_bound > 0"),
+        (["--algo", "ppo", "--hyperparams", str(ROOT / "configs" / "recurrent-ppo.yml")], "expected policy MlpPolicy"),
+    ]
+    for args, message in cases:
+        out = subprocess.run(
+            [sys.executable, str(ROOT / "train.py"), *args, "--run-dir", str(tmp_path / "r")],
+            cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120,
+        )  # fmt: skip
+        assert out.returncode == 2 and message in out.stderr, out.stderr
+        assert not (tmp_path / "r").exists()
