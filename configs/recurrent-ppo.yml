@@ -1,7 +1,7 @@
 # Recurrent PPO (train.py --algo recurrent-ppo; sb3-contrib RecurrentPPO, MlpLstmPolicy): memory lets the policy
 # identify the jets in context. The randomized entry trains on configs/generalist.yml's distribution.
 sj_gym/SyntheticJetRandomized-v0: &default
-  n_timesteps: 1000000
+  n_timesteps: 200000          # agent steps: about 10 min on one core (RecurrentPPO trains at ~350 agent steps/s here)
   policy: MlpLstmPolicy
   n_envs: 8
   action_repeat: 5
@@ -17,7 +17,7 @@ sj_gym/SyntheticJetRandomized-v0: &default
   obs_scale: [0.1, 0.002, 0.5, 0.1, 0.002, 0.5, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.01, 0.001, 0.05]
   n_steps: 128
   batch_size: 256
-  n_epochs: 10
+  n_epochs: 5
   gamma: 0.99
   gae_lambda: 0.95
   learning_rate: lin_5.0e-4
@@ -25,6 +25,6 @@ sj_gym/SyntheticJetRandomized-v0: &default
   ent_coef: 0.0
   max_grad_norm: 0.5
   policy_kwargs: {log_std_init: -2.0, net_arch: [64], lstm_hidden_size: 64, enable_critic_lstm: true}
-  eval_freq: 50000
+  eval_freq: 20000
 sj_gym/SyntheticJet-v0: *default
 sj_gym/SyntheticJetDisturbed-v0: *default
