@@ -482,6 +482,7 @@ def leaderboard() -> str | None:
             f"{', '.join(wins) or 'no suite'}, above it on {', '.join(loses) or 'no suite'}; lower on the single episodes of {', '.join(single_wins) or 'none'}; "
             f"more control effort (IQM ratio > 1) on {', '.join(eff) or 'no suite'}; episodes that left the envelope: {', '.join(left) or 'none'}."
         )
+    lines += targets_table(board, learned)
     lines += [
         "",
         "| performance profiles (ISE ratio, all multi-episode suites pooled) | ISE against effort per suite |",
@@ -491,6 +492,52 @@ def leaderboard() -> str | None:
         f"![fault response]({figs['fault_response']})",
     ]
     return "\n".join(lines)
+
+
+TARGET_SUITES = ("unknown-jets", "jet-damage", "array-failure", "noisy-sensors", "lagged-actuators")
+
+
+def targets_table(board: dict, learned: list[dict]) -> list[str]:
+    """Issue 10's targets for each learned row, paired per episode against the adaptive inverse, worst over the five
+    suites of unknown and failing jets (a check mark where the target holds on all five)."""
+    cells = board["cells"]
+    by_name = {s.rsplit("-v", 1)[0]: s for s in board["suites"]}
+    suites = [by_name[n] for n in TARGET_SUITES if n in by_name]
+    if not suites or not learned:
+        return []
+
+    def worst(label: str, key: str, field: str = "iqm") -> float:
+        return max(cells[label][s][key][field] for s in suites)
+
+    rows = []
+    for c in learned:
+        lab = c["label"]
+        cl = cells[lab]
+        out = sum(cl[s]["terminated"] for s in suites)
+        paper = by_name.get("paper")
+        paper_ok = paper is not None and all(
+            cl[paper][k]["iqm"] <= 1 for k in ("ise_charged_ratio", "rms_norm_last_10s_charged_ratio", "control_effort_ratio")
+        )
+        checks = [
+            (worst(lab, "ise_charged_ratio"), 0.5), (worst(lab, "ise_charged_ratio", "ci_high"), 1.0 - 1e-12),
+            (worst(lab, "rms_norm_last_10s_charged_ratio"), 1.0), (worst(lab, "control_effort_ratio"), 1.1),
+            (worst(lab, "smoothness_u_ratio"), 1.5),
+        ]  # fmt: skip
+        cols = [f"{v:.3g} {'✓' if v <= t else '✗'}" for v, t in checks]
+        cols.append(f"{out} {'✓' if out == 0 else '✗'}")
+        cols.append("✓" if paper_ok else "✗")
+        rows.append([f"`{lab}` ({c['n_runs']} seed{'s' if c['n_runs'] > 1 else ''})", *cols])
+    header = [
+        "controller", "ISE ratio IQM (≤ 0.5)", "its CI high (< 1)", "RMS last 10 s (≤ 1)", "effort (≤ 1.1)",
+        "smoothness (≤ 1.5)", "left the envelope (0)", "paper: ISE, RMS, effort ≤ 1",
+    ]  # fmt: skip
+    return [
+        "",
+        "Targets for a learned controller (issue 10), each the worst over unknown-jets, jet-damage, array-failure, "
+        "noisy-sensors and lagged-actuators of the paired IQM ratio to the adaptive inverse:",
+        "",
+        md_table(header, rows),
+    ]
 
 
 SEED_SWEEP = RUNS / "sweep__SyntheticJet-v0__seeds0-4"
@@ -555,6 +602,20 @@ def seeds() -> str | None:
             + ", ".join(f"seed {sd} {a:.5g} / {b:.5g}" for sd, a, b in sorted(pairs))
             + (" (identical: a trial is today's run)." if same else "."),
         ]
+    default_run = RUNS / "SyntheticJet-v0__ppo__seed0"
+    trial0 = next((t for t in summary["trials"] if t["seed"] == 0), None)
+    if trial0 is not None and (default_run / "learning_curve.csv").exists():
+        from agents.sweep import best_ise
+
+        now = best_ise(default_run)
+        if now != trial0["ise"]:
+            lines += [
+                "",
+                f"This sweep ran before the compiled step kernel (`sj_gym/kernel.py`), which changed the last bits of every step; "
+                f"training is chaotic in them, so `python train.py` now trains another policy of the same distribution "
+                f"(seed 0's best evaluation ISE {now:.5g} today, {trial0['ise']:.5g} in this sweep), and this table is a "
+                "record of that code, not a reproduction of today's.",
+            ]
     return "\n".join(lines)
 
 
