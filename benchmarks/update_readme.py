@@ -483,6 +483,7 @@ def leaderboard() -> str | None:
             f"more control effort (IQM ratio > 1) on {', '.join(eff) or 'no suite'}; episodes that left the envelope: {', '.join(left) or 'none'}."
         )
     lines += targets_table(board, learned)
+    lines += winners(board)
     lines += [
         "",
         "| performance profiles (ISE ratio, all multi-episode suites pooled) | ISE against effort per suite |",
@@ -495,6 +496,32 @@ def leaderboard() -> str | None:
 
 
 TARGET_SUITES = ("unknown-jets", "jet-damage", "array-failure", "noisy-sensors", "lagged-actuators")
+
+
+def winners(board: dict) -> list[str]:
+    """Per suite: the realizable controller (no oracle) with the lowest paired ISE ratio, and the one with the lowest
+    ratio among those within the effort and smoothness targets (effort <= 1.1, smoothness <= 1.5)."""
+    cells, base = board["cells"], board["baseline"]
+    labels = [c["label"] for c in board["controllers"] if "oracle" not in c["label"]]
+    out = []
+    for s in board["suites"]:
+        ratio = {lab: cells[lab][s]["ise_charged_ratio"]["iqm"] for lab in labels}
+        best = min(ratio, key=ratio.get)
+        frugal = [
+            lab for lab in labels
+            if cells[lab][s]["control_effort_ratio"]["iqm"] <= 1.1 and cells[lab][s]["smoothness_u_ratio"]["iqm"] <= 1.5
+            and cells[lab][s]["terminated"] == 0
+        ]  # fmt: skip
+        fb = min(frugal, key=ratio.get) if frugal else None
+        eff = cells[best][s]["control_effort_ratio"]["iqm"]
+        smooth = cells[best][s]["smoothness_u_ratio"]["iqm"]
+        text = f"{s.rsplit('-v', 1)[0]}: lowest ISE `{best}` ({ratio[best]:.3g}x the adaptive inverse's; effort {eff:.3g}x, smoothness {smooth:.3g}x)"
+        if fb is not None and fb != best:
+            text += f"; within the effort and smoothness targets `{fb}` ({ratio[fb]:.3g}x)"
+        elif fb is None:
+            text += "; no controller within the effort and smoothness targets"
+        out.append(text)
+    return ["", "Who wins where (realizable controllers; paired IQM ratios to `" + base + "`):", "", *(f"- {t}." for t in out)]
 
 
 def targets_table(board: dict, learned: list[dict]) -> list[str]:
