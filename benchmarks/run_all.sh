@@ -34,19 +34,24 @@ if [ ! -f $RRUN/COMPLETE ]; then
 fi
 $PY evaluate.py --env-id sj_gym/SyntheticJetRandomized-v0 --controllers ppo:$RRUN,ppo:$RUN,adaptive-inverse,fixed-inverse,perfect-inverse --episodes 20 --seed 20000 --figures false --out results/ppo_randomized_trained
 $PY evaluate.py --env-id sj_gym/SyntheticJet-v0 --controllers ppo:$RRUN,ppo:$RUN,adaptive-inverse --figures false --out results/ppo_randomized_trained_on_paper
-# The learned contenders (issue 10): residual PPO over 5 seeds, the generalist and recurrent PPO over 3, two at a time
-# (about 45 minutes on 2 cores); each writes runs/contenders/SyntheticJetRandomized-v0__<name>__seed<s>.
+# The learned contenders (issue 10): residual PPO over 5 seeds, the generalist (twice: noise-robust and the paper's
+# observation scales) and recurrent PPO over 3, two at a time (about 60 minutes on 2 cores); each writes runs/contenders/SyntheticJetRandomized-v0__<name>__seed<s>.
 C10=runs/contenders
 for job in "residual-ppo 0" "residual-ppo 1" "residual-ppo 2" "residual-ppo 3" "residual-ppo 4" \
-           "generalist-ppo 0" "generalist-ppo 1" "generalist-ppo 2" "recurrent-ppo 0" "recurrent-ppo 1" "recurrent-ppo 2"; do
+           "generalist-ppo 0" "generalist-ppo 1" "generalist-ppo 2" "recurrent-ppo 0" "recurrent-ppo 1" "recurrent-ppo 2" \
+           "generalist-paper-scales 0" "generalist-paper-scales 1" "generalist-paper-scales 2"; do
   set -- $job
   d=$C10/SyntheticJetRandomized-v0__$1__seed$2
   [ -f $d/COMPLETE ] && continue
   rm -rf $d
-  if [ $1 = generalist-ppo ]; then a="--algo ppo --hyperparams configs/generalist.yml"; else a="--algo $1"; fi
+  case $1 in
+    generalist-ppo) a="--algo ppo --hyperparams configs/generalist.yml" ;;
+    generalist-paper-scales) a="--algo ppo --hyperparams configs/generalist-paper-scales.yml" ;;
+    *) a="--algo $1" ;;
+  esac
   echo "$a --seed $2 --run-dir $d"
 done | xargs -P 2 -L 1 $PY train.py --env-id sj_gym/SyntheticJetRandomized-v0 --compare false --eval-episodes 3
 # The benchmark over the frozen suites: classical controllers, the committed reference policies and every contender's seeds.
 $PY evaluate.py --suite all --out results/benchmark --controllers \
-  "adaptive-inverse,fixed-inverse,baseline-inverse,perfect-inverse (oracle)=perfect-inverse,ppo-paper=ppo:policies/ppo/SyntheticJet-v0_1,ppo-randomized=ppo:policies/ppo/SyntheticJetRandomized-v0_1,generalist-ppo=ppo:$C10/*generalist-ppo__seed*,residual-ppo=ppo:$C10/*residual-ppo__seed*,recurrent-ppo=ppo:$C10/*recurrent-ppo__seed*"
+  "adaptive-inverse,fixed-inverse,baseline-inverse,perfect-inverse (oracle)=perfect-inverse,ppo-paper=ppo:policies/ppo/SyntheticJet-v0_1,ppo-randomized=ppo:policies/ppo/SyntheticJetRandomized-v0_1,generalist-ppo=ppo:$C10/*generalist-ppo__seed*,generalist-paper-scales=ppo:$C10/*generalist-paper-scales__seed*,residual-ppo=ppo:$C10/*residual-ppo__seed*,recurrent-ppo=ppo:$C10/*recurrent-ppo__seed*"
 $PY benchmarks/update_readme.py

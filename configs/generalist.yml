@@ -16,7 +16,9 @@ sj_gym/SyntheticJetRandomized-v0:
   action_center: trim
   action_scale: 0.5
   normalize: {norm_obs: false, norm_reward: true}
-  obs_scale: [0.1, 0.002, 0.5, 0.1, 0.002, 0.5, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.01, 0.001, 0.05]
+  # observation scales for noisy gyros: the measured x and e carry sigma = 0.03 deg/s, so their scales are at least
+  # about sigma (configs/ppo.yml's 0.002 and 0.001 for pitch put the noise at the +-10 clip; the noise-free x_m keeps 0.002)
+  obs_scale: [0.1, 0.05, 0.5, 0.1, 0.002, 0.5, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.03, 0.03, 0.05]
   n_steps: 256
   batch_size: 256
   n_epochs: 10

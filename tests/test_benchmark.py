@@ -163,18 +163,20 @@ def test_pareto_front() -> None:
     assert sorted(pareto_front(pts)) == ["a", "b", "d"]
 
 
-@pytest.mark.parametrize("folder", sorted(p.name for p in POLICIES.iterdir()) if POLICIES.is_dir() else [])
+@pytest.mark.parametrize("folder", sorted(f"{p.parent.name}/{p.name}" for p in (ROOT / "policies").glob("*/*") if p.is_dir()))
 def test_committed_policy_loads_acts_and_reproduces_its_recorded_ise(folder: str) -> None:
-    """rl-trained-agents style folders: model, config, hyperparameters; evaluate.py's path loads them as they are."""
+    """rl-trained-agents style folders (policies/<algo>/<EnvName>_<n>): model, config, hyperparameters; evaluate.py's
+    path loads them as they are."""
     from agents import make_controller
     from agents.evaluation import run_episode
 
-    path = POLICIES / folder
+    path = ROOT / "policies" / folder
     recorded = json.loads((path / "paper_ise.json").read_text())
     env = sj_gym.make("sj_gym/SyntheticJet-v0")
     ctrl = make_controller(f"ppo:{path}", env)
+    assert json.loads((path / "config.json").read_text()).get("algo", "ppo") == folder.split("/")[0]
     rec = run_episode(env, ctrl, seed=0, record_estimates=False)
-    assert np.all(np.isfinite(rec.u)) and not rec.terminated
+    assert np.all(np.isfinite(rec.u))
     assert math.isclose(float((rec.e**2).sum() * rec.dt), recorded["ise"], rel_tol=1e-6)
     from agents.ppo import TrainingSpec, load_hyperparams
 

@@ -1,0 +1,33 @@
+# configs/generalist.yml with configs/ppo.yml's observation scales (fitted to the noise-free paper scenario), kept to
+# show what they do under gyro noise: the scaled pitch rate and pitch error sit at the +-10 clip in 50 % and 74 % of the
+# steps (sigma = 0.03 deg/s against scales 0.002 and 0.001). Otherwise the same as configs/generalist.yml:
+# Generalist PPO (train.py --algo ppo --hyperparams configs/generalist.yml --env-id sj_gym/SyntheticJetRandomized-v0):
+# configs/ppo.yml's settings on a training distribution of the benchmark's kinds of episodes: unknown jets (the
+# randomized scenario), half the episodes with one fault (damage, dead or stuck array) at a uniform time, gyro noise
+# on every episode, and 2 of the 8 training envs with actuator lag. Training seeds (< 1e8) never meet the suites'.
+sj_gym/SyntheticJetRandomized-v0:
+  n_timesteps: 2000000
+  policy: MlpPolicy
+  n_envs: 8
+  action_repeat: 5
+  train_episode_seconds: 20.0
+  train_start_time_max: 80.0
+  train_env_kwargs: {x_max: 2.0, sensor_noise: 0.03, randomization: {fault_probability: 0.5, fault_window: [0.0, 100.0]}}
+  train_lagged_envs: 2
+  termination_penalty: 10.0
+  reward_scale: 1.0
+  action_center: trim
+  action_scale: 0.5
+  normalize: {norm_obs: false, norm_reward: true}
+  obs_scale: [0.1, 0.002, 0.5, 0.1, 0.002, 0.5, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.01, 0.001, 0.05]
+  n_steps: 256
+  batch_size: 256
+  n_epochs: 10
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: lin_5.0e-4
+  clip_range: 0.2
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  policy_kwargs: {log_std_init: -2.0, net_arch: [64, 64]}
+  eval_freq: 50000
