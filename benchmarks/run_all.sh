@@ -18,6 +18,7 @@ $PY benchmarks/bench_ppo.py
 $PY benchmarks/bench_render.py
 $PY benchmarks/bench_startup.py
 $PY benchmarks/bench_suites.py
+$PY benchmarks/bench_obs_clipping.py
 if [ ! -f runs/SyntheticJet-v0__ppo__seed0/COMPLETE ]; then
   rm -rf runs/SyntheticJet-v0__ppo__seed0
   /usr/bin/time -v $PY train.py 2>&1 | tee results/train_default.log

@@ -419,6 +419,19 @@ def benchmarks() -> str | None:
             f"(real time at dt = {render['dt']} needs ≤ {render['real_time_budget_ms']:g} ms; the first frame, which draws the static background, "
             f"{render['first_frame_ms']:.0f} ms); `render_fps` = {render['render_fps']}, one frame per simulated step.",
         ]
+    clip = bench("obs_clipping")
+    if clip:
+        keep(BENCH / "obs_clipping.json", "data/bench_obs_clipping.json")
+        parts = []
+        for cfg, by_noise in clip["clipped_fraction"].items():
+            for noise, frac in by_noise.items():
+                name, worst = max(frac.items(), key=lambda kv: kv[1])
+                parts.append(f"`{cfg}` at sigma = {float(noise):g} deg/s: {name} {worst:.1%}")
+        lines += [
+            "",
+            f"- Observation clipping (`bench_obs_clipping.py`, the adaptive inverse on {clip['episodes']} unknown-jets episodes): the most "
+            "clipped scaled entry, as a fraction of steps at ScaleObservation's ±10, " + "; ".join(parts) + ".",
+        ]
     if mem:
         keep(BENCH / "memory.json", "data/bench_memory.json")
         lines += [

@@ -1,6 +1,6 @@
 # configs/generalist.yml with configs/ppo.yml's observation scales (fitted to the noise-free paper scenario), kept to
-# show what they do under gyro noise: the scaled pitch rate and pitch error sit at the +-10 clip in 50 % and 74 % of the
-# steps (sigma = 0.03 deg/s against scales 0.002 and 0.001). Otherwise the same as configs/generalist.yml:
+# show what they do under gyro noise: the scaled pitch rate and pitch error sit at the +-10 clip most of the time
+# (sigma = 0.03 deg/s against scales 0.002 and 0.001; benchmarks/bench_obs_clipping.py). Otherwise configs/generalist.yml:
 # Generalist PPO (train.py --algo ppo --hyperparams configs/generalist.yml --env-id sj_gym/SyntheticJetRandomized-v0):
 # configs/ppo.yml's settings on a training distribution of the benchmark's kinds of episodes: unknown jets (the
 # randomized scenario), half the episodes with one fault (damage, dead or stuck array) at a uniform time, gyro noise
