@@ -1,4 +1,4 @@
-"""The native batched environment: N envs in one numpy computation, the same dynamics code as the single env.
+"""The native batched environment: N envs stepped by one call of the compiled kernel, the same one the single env calls.
 
 ``gymnasium.make_vec(id, num_envs=N)`` builds it (it is every sj_gym id's
 ``vector_entry_point``). Sub-env i is seeded ``seed + i``, exactly like N single envs
