@@ -534,7 +534,25 @@ def winners(board: dict) -> list[str]:
         elif fb is None:
             text += "; no controller within the effort and smoothness targets"
         out.append(text)
-    return ["", "Who wins where (realizable controllers; paired IQM ratios to `" + base + "`):", "", *(f"- {t}." for t in out)]
+    why = (
+        "Why, as far as these runs show: the residual policy keeps the adaptive inverse in the loop, so its effort and "
+        "smoothness start at the paper controller's, and its bounded correction cuts both the adaptation transient and the "
+        "steady-state error of unknown jets; it inherits the "
+        "inverse's robustness to failures (no episode left the envelope). With noisy gyros it passes the noise on: the only "
+        "suite where its smoothness misses the target. The plain PPO policies win ISE by commanding harder and chattering, "
+        "most under noise. On the paper scenario the residual (trained on the randomized distribution) trades the inverse's "
+        "steady state for a faster transient. The generalist and recurrent rows are what their budgets (`configs/generalist.yml`, "
+        "`configs/recurrent-ppo.yml`) buy on the harder distribution: not enough (the recurrent policy leaves the envelope), and observation scales fitted to "
+        "the noise-free scenario make the generalist worse still (`generalist-paper-scales`)."
+    )
+    return [
+        "",
+        "Who wins where (realizable controllers; paired IQM ratios to `" + base + "`):",
+        "",
+        *(f"- {t}." for t in out),
+        "",
+        why,
+    ]
 
 
 def targets_table(board: dict, learned: list[dict]) -> list[str]:
