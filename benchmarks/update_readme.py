@@ -658,7 +658,7 @@ def seeds() -> str | None:
             "",
             "Best evaluation ISE per seed (paper scenario, EvalCallback), sweep trial / the same run outside Ray: "
             + ", ".join(f"seed {sd} {a:.5g} / {b:.5g}" for sd, a, b in sorted(pairs))
-            + (" (identical: a trial is today's run)." if same else "."),
+            + (" (identical: a trial is a plain run)." if same else "."),
         ]
     default_run = RUNS / "SyntheticJet-v0__ppo__seed0"
     trial0 = next((t for t in summary["trials"] if t["seed"] == 0), None)
