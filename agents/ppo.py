@@ -490,8 +490,10 @@ ALGOS = ("ppo", "residual-ppo", "recurrent-ppo")  # train.py --algo: PPO, PPO on
 def algo_class(algo: str) -> Any:
     """The SB3 class that trains and loads ``algo``."""
     if algo == "recurrent-ppo":
-        from sb3_contrib import RecurrentPPO
-
+        try:
+            from sb3_contrib import RecurrentPPO
+        except ImportError:
+            raise ImportError('recurrent-ppo needs sb3-contrib: pip install -e ".[train]"') from None
         return RecurrentPPO
     from stable_baselines3 import PPO
 
