@@ -504,9 +504,14 @@ def is_recurrent(model: Any) -> bool:
     return hasattr(model.policy, "lstm_actor")
 
 
+def _matvec(h: Any, weight: Any) -> Any:
+    """``h @ weight.T`` as an elementwise product summed over the input axis: the same order for every row, any batch."""
+    return (h[:, :, None] * weight.T[None]).sum(1)
+
+
 def _linear(h: Any, layer: Any) -> Any:
-    """``layer(h)`` for an nn.Linear as an elementwise product summed over the input axis: the same order for every row."""
-    return (h[:, :, None] * layer.weight.T[None]).sum(1) + layer.bias
+    """``layer(h)`` for an nn.Linear, batch-independent (:func:`_matvec`)."""
+    return _matvec(h, layer.weight) + layer.bias
 
 
 def row_wise_recurrent_actions(model: Any, z: np.ndarray, state: tuple[Any, Any] | None) -> tuple[np.ndarray, tuple[Any, Any]]:
@@ -525,12 +530,7 @@ def row_wise_recurrent_actions(model: Any, z: np.ndarray, state: tuple[Any, Any]
             c = torch.zeros(len(x), lstm.hidden_size)
         else:
             h, c = state
-        gates = (
-            (x[:, :, None] * lstm.weight_ih_l0.T[None]).sum(1)
-            + lstm.bias_ih_l0
-            + (h[:, :, None] * lstm.weight_hh_l0.T[None]).sum(1)
-            + lstm.bias_hh_l0
-        )
+        gates = _matvec(x, lstm.weight_ih_l0) + lstm.bias_ih_l0 + _matvec(h, lstm.weight_hh_l0) + lstm.bias_hh_l0
         i, f, g, o = gates.chunk(4, dim=1)  # PyTorch's gate order
         c = torch.sigmoid(f) * c + torch.sigmoid(i) * torch.tanh(g)
         h = torch.sigmoid(o) * torch.tanh(c)

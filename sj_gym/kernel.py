@@ -300,36 +300,50 @@ class Simulator:
         self.state = np.zeros((n, disc.n_state + N_ARRAYS))
         self.ik = np.zeros((n, 2), dtype=np.int64)
         self.rowp = np.zeros((n, 4 * N_ARRAYS))
-        self.obs = np.zeros((n, OBS_DIM), dtype=np.float32)
-        self.res = np.zeros((n, 1 + N_STATES + 2 * N_ARRAYS + disc.n_hidden))
-        self.flags = np.zeros((n, 2), dtype=bool)
         self._all = np.ones(n, dtype=bool)
-        self._res_width = self.res.shape[1]
+        self._res_width = 1 + N_STATES + 2 * N_ARRAYS + disc.n_hidden
+        self.obs, self.res, self.flags = self._outputs()  # (each step writes fresh ones)
         self._kernel = step_rows_parallel if n >= PARALLEL_MIN_ROWS else step_rows
         self._k_bound = 0  # an upper bound on every row's k, kept without reductions
+
+    def _outputs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        n = self.num_rows
+        return np.empty((n, OBS_DIM), np.float32), np.empty((n, self._res_width)), np.empty((n, 2), bool)
 
     def _exogenous(self, k: np.ndarray) -> np.ndarray:
         """Rows ``T | Ud`` of the exogenous table for step indices ``k``."""
         T, Ud = dynamics.exogenous_at(k, self.disc, self._ref_amp)
         return np.ascontiguousarray(np.concatenate([T, Ud], axis=-1))
 
-    def set_rows(self, rows: np.ndarray, truth, w0: np.ndarray, k0: int | np.ndarray, keys: np.ndarray | None = None) -> None:  # noqa: ANN001
-        """Start episodes in ``rows``: the truth's jets and k3*, w = (x0, x_m0, zero lag states), t = k0 dt."""
-        self.rowp[rows] = np.concatenate([truth.theta1, truth.theta2, truth.eta, truth.k3])
-        sc = self.scenario
-        same = truth.faults == sc.truth.faults and truth.eta_switch_time == sc.truth.eta_switch_time
-        if same and (truth.eta_after is None) == (sc.truth.eta_after is None):
-            same = truth.eta_after is None or np.array_equal(truth.eta_after, sc.truth.eta_after)
-        packed = self._scenario_faults if same else pack_faults(dynamics.fault_schedule(truth, sc.duration))
-        if len(packed) > self.faults.shape[1]:  # a longer schedule than any so far: widen (each row reads its own length)
-            self.faults = np.concatenate([self.faults, np.zeros((self.num_rows, len(packed) - self.faults.shape[1]))], axis=1)
-        self.faults[rows, : len(packed)] = packed
+    def set_rows(self, rows: np.ndarray, truths, w0: np.ndarray, k0: int | np.ndarray, keys: np.ndarray | None = None) -> None:  # noqa: ANN001
+        """Start episodes in ``rows``: each truth's jets, k3* and fault schedule (``truths``: one Truth for every row,
+        or one per row), w = (x0, x_m0, zero lag states) (``w0``: (6,) or one per row), t = k0 dt."""
+        per_row = not hasattr(truths, "theta1")
+        truths = list(truths) if per_row else [truths]
+        self.rowp[rows] = np.stack([np.concatenate([t.theta1, t.theta2, t.eta, t.k3]) for t in truths])
+        packed = [self._packed_faults(t) for t in truths]
+        width = max(len(p) for p in packed)
+        if width > self.faults.shape[1]:  # a longer schedule than any so far: widen (each row reads its own length)
+            self.faults = np.concatenate([self.faults, np.zeros((self.num_rows, width - self.faults.shape[1]))], axis=1)
+        if per_row:
+            for i, p in zip(rows, packed, strict=True):
+                self.faults[i, : len(p)] = p
+        else:
+            self.faults[rows, : len(packed[0])] = packed[0]
         self.state[rows] = 0.0
         self.state[rows, :N_AUG] = w0
         self.ik[rows, 0] = k0
         self.ik[rows, 1] = 0 if keys is None else keys
-        self.dims[D_DISTURBED] = int(np.any(self.rowp[:, 3 * N_ARRAYS :] != 0))
+        self.dims[D_DISTURBED] = int(np.any(self.rowp[:, 3 * N_ARRAYS :] != 0))  # (once per call, not per row)
         self._k_bound = int(self.ik[:, 0].max())
+
+    def _packed_faults(self, truth) -> np.ndarray:  # noqa: ANN001
+        """:func:`pack_faults` of ``truth``'s schedule; the scenario's (computed once) when it has the same events."""
+        sc = self.scenario.truth
+        same = truth.faults == sc.faults and truth.eta_switch_time == sc.eta_switch_time
+        if same and (truth.eta_after is None) == (sc.eta_after is None):
+            same = truth.eta_after is None or np.array_equal(truth.eta_after, sc.eta_after)
+        return self._scenario_faults if same else pack_faults(dynamics.fault_schedule(truth, self.scenario.duration))
 
     def observe(self, rows: np.ndarray) -> np.ndarray:
         """The float32 observations of ``rows`` at their current step (the reset observation), measured and clipped."""
@@ -350,12 +364,7 @@ class Simulator:
         if self._k_bound >= len(table):  # beyond the table: this step's rows computed per row
             self.dims[D_PER_ROW] = 1
             table = self._exogenous(self.ik[:, 0])
-        n = self.num_rows  # fresh outputs: handed out as they are, without copies
-        self.obs, self.res, self.flags = (
-            np.empty((n, OBS_DIM), np.float32),
-            np.empty((n, self._res_width)),
-            np.empty((n, 2), bool),
-        )
+        self.obs, self.res, self.flags = self._outputs()  # fresh outputs: handed out as they are, without copies
         bad = self._kernel(
             self.state, self.ik, self.rowp, self.faults, self.maps, table, self.consts, self.dims,
             a, self._all if active is None else active, self.obs, self.res, self.flags,

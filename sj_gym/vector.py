@@ -19,7 +19,7 @@ from gymnasium.vector.utils import batch_space
 from sj_gym import dynamics, kernel
 from sj_gym._validation import SJGymTypeError, SJGymValueError
 from sj_gym.env import SJGymStateError, as_action, check_options, non_finite_action, observation_bounds, parse_reset_options
-from sj_gym.model import N_ARRAYS, Truth, validate_truth_against_prior
+from sj_gym.model import N_ARRAYS, N_STATES, Truth, validate_truth_against_prior
 from sj_gym.scenarios import Scenario, with_overrides
 
 
@@ -186,16 +186,25 @@ class SyntheticJetVectorEnv(VectorEnv):
             x0, xm0, k0 = parse_reset_options(opts, sc.x0, sc.xm0, sc)
             sim.set_rows(rows, sc.truth, np.concatenate([x0, xm0]), k0)
         else:
-            for i in rows:  # as the single env: the truth, then the noise key, from the sub-env's generator
+            truths, w0, k0, keys = (
+                [],
+                np.empty((len(rows), 2 * N_STATES)),
+                np.empty(len(rows), np.int64),
+                np.zeros(len(rows), np.int64),
+            )
+            for j, i in enumerate(rows):  # as the single env: the truth, then the noise key, from the sub-env's generator
                 rng = self._rngs[i]
                 if sc.randomization is not None:
                     truth, x0, xm0 = sc.randomization.sample(rng, sc.truth)
                 else:
                     truth, x0, xm0 = (sc.truth if self._row_truths is None else self._row_truths[i]), sc.x0, sc.xm0
                 row_opts = {k: (v[i] if k in per_env else v) for k, v in opts.items()}
-                x0, xm0, k0 = parse_reset_options(row_opts, x0, xm0, sc, name=f"options (sub-env {i})")
-                key = int(rng.integers(2**63)) if sim.noisy else 0
-                sim.set_rows(np.array([i]), truth, np.concatenate([x0, xm0]), k0, key)
+                x0, xm0, k0[j] = parse_reset_options(row_opts, x0, xm0, sc, name=f"options (sub-env {i})")
+                w0[j] = np.concatenate([x0, xm0])
+                truths.append(truth)
+                if sim.noisy:
+                    keys[j] = int(rng.integers(2**63))
+            sim.set_rows(rows, truths, w0, k0, keys)
         self._steps[rows] = 0
         obs = sim.observe(rows)
         self._last_obs = self._last_obs.copy()  # (an array handed out before stays as it was)
