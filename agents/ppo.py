@@ -40,7 +40,9 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
+from agents.adaptive_inverse import AdaptiveInverseController
 from agents.base import Controller
+from agents.residual import residual_action, residual_observation
 
 LSTM_KWARGS = ("lstm_hidden_size", "enable_critic_lstm", "shared_lstm")  # RecurrentPPO's MlpLstmPolicy (one LSTM layer)
 
@@ -356,8 +358,6 @@ class PPOController(Controller):
         self.residual_bound = residual_bound
         self._base = None
         if residual_bound > 0:
-            from agents.adaptive_inverse import AdaptiveInverseController
-
             self._base = AdaptiveInverseController(prior)
         self.reset()
 
@@ -385,8 +385,6 @@ class PPOController(Controller):
             from sj_gym.wrappers import affine_action
 
             if a_base is not None:
-                from agents.residual import residual_observation
-
                 obs = residual_observation(obs, a_base)
             z = self.normalize(obs)
             rows = z.reshape(-1, z.shape[-1])
@@ -398,8 +396,6 @@ class PPOController(Controller):
             self._action = action if a_base is not None else affine_action(action, self._center, self._scale)
         self._k += 1
         if a_base is not None:
-            from agents.residual import residual_action
-
             return residual_action(a_base, self._action, self.residual_bound)
         return self._action.copy()
 
