@@ -23,7 +23,8 @@ PRIOR_CONTROLLERS = {
     "baseline-inverse": BaselineInverseController,
 }
 ORACLE_CONTROLLERS = {"perfect-inverse": PerfectInverseController}
-CONTROLLER_NAMES = (*PRIOR_CONTROLLERS, *ORACLE_CONTROLLERS, "ppo:RUN_DIR")
+POLICY_PREFIXES = ("policy:", "ppo:")  # a learned policy of a train.py run; ``ppo:`` is the older alias, same results
+CONTROLLER_NAMES = (*PRIOR_CONTROLLERS, *ORACLE_CONTROLLERS, "policy:RUN_DIR")
 
 
 class UnknownControllerError(ValueError):
@@ -33,7 +34,7 @@ class UnknownControllerError(ValueError):
 def make_controller(name: str, env: Any) -> Controller:
     """Build controller ``name`` for ``env`` (a gymnasium env, wrapped or not).
 
-    ``ppo:PATH`` loads a learned policy from a run directory or model file.
+    ``policy:PATH`` (alias ``ppo:PATH``) loads a learned policy from a run directory or model file.
     """
     base = env.unwrapped
     if name in PRIOR_CONTROLLERS:
@@ -44,10 +45,11 @@ def make_controller(name: str, env: Any) -> Controller:
         else:
             truth = base.reveal_truth
         return ORACLE_CONTROLLERS[name](base.prior, truth=truth, duration=base.scenario.duration)
-    if name.startswith("ppo:"):
-        from agents.ppo import PPOController
+    prefix, _, path = name.partition(":")
+    if f"{prefix}:" in POLICY_PREFIXES:
+        from agents.policy import PolicyController
 
-        return PPOController.load(name[4:], env)
+        return PolicyController.load(path, env, prefix=prefix)
     raise UnknownControllerError(f"controller: expected one of {list(CONTROLLER_NAMES)}, got {name!r}")
 
 
@@ -58,6 +60,7 @@ __all__ = [
     "Controller",
     "FixedInverseController",
     "InverseController",
+    "POLICY_PREFIXES",
     "PerfectInverseController",
     "UnknownControllerError",
     "make_controller",

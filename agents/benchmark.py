@@ -1,6 +1,6 @@
 """Run controllers on the frozen benchmark suites: the same episodes for every controller, metrics per episode.
 
-A controller spec is ``NAME`` or ``LABEL=NAME``; ``ppo:GLOB`` may match several run
+A controller spec is ``NAME`` or ``LABEL=NAME``; ``policy:GLOB`` may match several run
 directories (training seeds), which become the runs of one row. Classical controllers are
 deterministic and have one run.
 """
@@ -8,6 +8,7 @@ deterministic and have one run.
 from __future__ import annotations
 
 import glob
+import os
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -35,26 +36,65 @@ class ControllerSpec:
         return len(self.runs)
 
 
-def parse_controllers(text: str) -> list[ControllerSpec]:
-    """``"adaptive-inverse,ppo-paper=ppo:policies/ppo/SyntheticJet-v0_*"`` -> specs (globs expanded, sorted)."""
+def split_controllers(text: str) -> list[str]:
+    """Split a ``--controllers`` list on the commas outside double quotes; the quotes group and are dropped.
+
+    ``'adaptive-inverse,"ppo=policy:runs/sweep__seeds0,2/*"'`` -> ``["adaptive-inverse", "ppo=policy:runs/sweep__seeds0,2/*"]``:
+    quote a path that holds a comma (or leading or trailing spaces).
+    """
+    items, cur, quoted, inside = [], [], False, False
+    for ch in text:
+        if ch == '"':
+            inside, quoted = not inside, True
+        elif ch == "," and not inside:
+            items.append(("".join(cur), quoted))
+            cur, quoted = [], False
+        else:
+            cur.append(ch)
+    if inside:
+        raise ControllerSpecError(f"--controllers: expected closing double quote in {text!r}")
+    items.append(("".join(cur), quoted))
+    return [item if quoted else item.strip() for item, quoted in items if quoted or item.strip()]
+
+
+def expand_paths(pattern: str) -> list[str]:
+    """A path as it is when it exists (commas, spaces and glob characters included), else its glob matches, sorted."""
+
+    if os.path.exists(pattern) or not any(c in pattern for c in "*?["):
+        return [pattern]
+    return sorted(glob.glob(pattern))
+
+
+def is_policy(name: str) -> bool:
+    """``policy:PATH`` or its alias ``ppo:PATH``: a learned policy of a train.py run."""
+    from agents import POLICY_PREFIXES
+
+    return name.startswith(POLICY_PREFIXES)
+
+
+def parse_controllers(text: str | list[str]) -> list[ControllerSpec]:
+    """``"adaptive-inverse,ppo-paper=policy:policies/ppo/SyntheticJet-v0_*"`` (or the items as a list) -> specs.
+
+    A policy path may be a glob (its matches, sorted, are the row's runs); quote an item whose path holds a comma
+    (:func:`split_controllers`). ``ppo:`` is an alias of ``policy:`` with identical results.
+    """
     from agents import CONTROLLER_NAMES, ORACLE_CONTROLLERS, PRIOR_CONTROLLERS
 
     specs: list[ControllerSpec] = []
-    for item in (s.strip() for s in text.split(",")):
-        if not item:
-            continue
+    for item in split_controllers(text) if isinstance(text, str) else list(text):
         label, _, name = item.partition("=") if "=" in item.split(":")[0] else ("", "", item)
-        if name.startswith("ppo:"):
-            pattern = name[4:]
-            paths = sorted(glob.glob(pattern)) if any(c in pattern for c in "*?[") else [pattern]
+        if is_policy(name):
+            prefix, _, pattern = name.partition(":")
+            paths = expand_paths(pattern)
             if not paths:
                 raise ControllerSpecError(f"--controllers: {name!r} matches no run directory or model file")
-            specs.append(ControllerSpec(label or name, tuple(f"ppo:{p}" for p in paths), learned=True))
+            specs.append(ControllerSpec(label or name, tuple(f"{prefix}:{p}" for p in paths), learned=True))
         elif name in PRIOR_CONTROLLERS or name in ORACLE_CONTROLLERS:
             specs.append(ControllerSpec(label or name, (name,)))
         else:
+            hint = " (a path with a comma must be double-quoted)" if specs and specs[-1].learned else ""
             raise ControllerSpecError(
-                f"--controllers: expected names from {list(CONTROLLER_NAMES)} (optionally LABEL=NAME), got {item!r}"
+                f"--controllers: expected names from {list(CONTROLLER_NAMES)} (optionally LABEL=NAME), got {item!r}{hint}"
             )
     if not specs:
         raise ControllerSpecError("--controllers: expected at least one controller")
@@ -88,7 +128,7 @@ def run_suite(suite: Suite, specs: list[ControllerSpec], verbose: bool = False) 
         env = ep.make_env()
         for spec in specs:
             for run_idx, name in enumerate(spec.runs):
-                if name.startswith("ppo:"):
+                if is_policy(name):
                     ctrl = cached.get(name) or cached.setdefault(name, make_controller(name, env))
                 else:
                     ctrl = make_controller(name, env)
@@ -212,3 +252,4 @@ class _Fixed:
 
     def diagnostics(self) -> dict[str, Any]:
         return self._diagnostics
+

@@ -92,3 +92,34 @@ def run_cli(main: Any, argv: list[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     return 0
+
+
+def parse_env_kwargs(text: str, flag: str = "--env-kwargs") -> dict[str, Any]:
+    """A JSON object of env keyword overrides (``--env-kwargs``)."""
+    try:
+        kw = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise CLIError(f"{flag}: expected a JSON object, got {text!r} ({exc.msg})") from None
+    if not isinstance(kw, dict):
+        raise CLIError(f"{flag}: expected a JSON object, got {type(kw).__name__}")
+    return kw
+
+
+def ensure_writable(out: Path, flag: str = "--out") -> None:
+    """Fail before any work if ``out`` cannot be created or written."""
+    out = Path(out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / f".write-test.{os.getpid()}"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise CLIError(f"{flag}: cannot write to {out} ({exc.strerror or exc})") from None
+
+
+def reject_inapplicable(cfg: Any, names: list[str] | tuple[str, ...], why: str) -> None:
+    """An option that does not apply is an error, not ignored: fail if any of ``names`` differs from its default."""
+    for f in dataclasses.fields(cfg):
+        if f.name in names and getattr(cfg, f.name) != f.default:
+            flag = "--" + f.name.replace("_", "-")
+            raise CLIError(f"{flag}: does not apply {why}; got {getattr(cfg, f.name)!r} (leave it at {f.default!r})")

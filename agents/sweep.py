@@ -24,7 +24,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from agents.cli import CLIError, atomic_write_json, atomic_write_text
+from agents.cli import CLIError, atomic_write_json, atomic_write_text, ensure_writable, parse_env_kwargs, reject_inapplicable
+from agents.rundir import locked
 
 ROOT = Path(__file__).resolve().parents[1]
 INSTALL_HINT = 'a sweep needs Ray Tune: pip install -e ".[sweep]"'
@@ -65,12 +66,10 @@ def run_dir_of(sweep_dir: Path, env_id: str, seed: int, algo: str = "ppo") -> Pa
 
 def _trial(config: dict[str, Any]) -> None:
     """One Ray Tune trial: a train.py run in its own run directory, continued from its own checkpoint if it has one."""
-    import sys
-
-    sys.path.insert(0, config["root"])  # a worker process starts outside the repository
     from ray import tune
 
-    import train as train_script
+    from agents.configs import TrainConfig
+    from agents.training import train
 
     if config.get("crash_once") and not Path(config["crash_once"]).exists():  # fault injection for the tests
         Path(config["crash_once"]).write_text("crashed once\n")
@@ -79,7 +78,7 @@ def _trial(config: dict[str, Any]) -> None:
         run_dir = run_dir_of(Path(config["sweep_dir"]), config["env_id"], config["seed"], config["train"].get("algo", "ppo"))
     else:  # a search trial
         run_dir = Path(config["sweep_dir"]) / f"trial_{tune.get_context().get_trial_id()}"
-    cfg = train_script.TrainConfig(
+    cfg = TrainConfig(
         **{**config["train"], "env_id": config["env_id"], "seed": config["seed"], "run_dir": str(run_dir)}
     )
     if (run_dir / "COMPLETE").exists():  # a finished trial of an interrupted sweep
@@ -87,7 +86,7 @@ def _trial(config: dict[str, Any]) -> None:
         return
     resume = (run_dir / "checkpoints").is_dir() and any((run_dir / "checkpoints").glob("ppo_*_steps.zip"))
     cfg = dataclasses.replace(cfg, resume=resume)
-    train_script.train(cfg, on_eval=lambda n, ise: tune.report({"ise": ise, "timesteps": n}), hp_overrides=config.get("hp"))
+    train(cfg, on_eval=lambda n, ise: tune.report({"ise": ise, "timesteps": n}), hp_overrides=config.get("hp"))
     tune.report({"ise": best_ise(run_dir), "timesteps": -1})
 
 
@@ -128,12 +127,11 @@ def _search_space(entry: dict[str, Any], source: str) -> dict[str, Any]:
 def sweep_main(cfg: Any) -> Path:
     """``train.py --seeds ...`` or ``--tune N``: validate everything, run the trials on Ray Tune, evaluate, summarize."""
     import sj_gym  # noqa: F401
-    from agents.ppo import load_hyperparams
-    from evaluate import ensure_writable, parse_env_kwargs
+    from agents.hyperparams import ALGOS, default_hyperparams, load_hyperparams
 
     try:
-        import ray
-        from ray import tune
+        import ray  # noqa: F401 - the install hint, before any work
+        from ray import tune  # noqa: F401
     except ImportError:
         raise CLIError(INSTALL_HINT) from None
     from sj_gym.suites import MAX_TRAIN_SEED, suite_names
@@ -149,16 +147,24 @@ def sweep_main(cfg: Any) -> Path:
     if cfg.evaluate_suites != "none":
         suite_names(cfg.evaluate_suites)
     parse_env_kwargs(cfg.env_kwargs)
-    from agents.ppo import ALGOS
-
+    reject_inapplicable(cfg, ("run_dir",), "to a sweep (its runs live under --sweep-dir, one per env id and seed)")
     if cfg.algo not in ALGOS:
         raise CLIError(f"--algo: expected one of {list(ALGOS)}, got {cfg.algo!r}")
-    import train as train_script
-
-    cfg = dataclasses.replace(cfg, hyperparams=cfg.hyperparams or train_script.default_hyperparams(cfg.algo))
+    cfg = dataclasses.replace(cfg, hyperparams=cfg.hyperparams or default_hyperparams(cfg.algo))
     specs = {e: load_hyperparams(cfg.hyperparams, e) for e in env_ids}  # every entry checked before any trial
     names = "+".join(e.split("/")[-1] for e in env_ids) + ("" if cfg.algo == "ppo" else f"__{cfg.algo}")
-    sweep_dir = Path(cfg.sweep_dir or f"runs/{'tune' if cfg.tune else 'sweep'}__{names}__seeds{cfg.seeds or cfg.seed}").resolve()
+    seeds_name = str(cfg.seeds or cfg.seed).replace(",", "_").replace(" ", "")  # no comma in a default path
+    sweep_dir = Path(cfg.sweep_dir or f"runs/{'tune' if cfg.tune else 'sweep'}__{names}__seeds{seeds_name}").resolve()
+    ensure_writable(sweep_dir, "--sweep-dir")
+    with locked(sweep_dir, "--sweep-dir"):  # one driver per sweep directory
+        return _run_sweep(cfg, env_ids, seeds, specs, sweep_dir)
+
+
+def _run_sweep(cfg: Any, env_ids: list[str], seeds: list[int], specs: dict[str, Any], sweep_dir: Path) -> Path:
+    """:func:`sweep_main` once the sweep directory is this driver's."""
+    import ray
+    from ray import tune
+
     tune_dir = sweep_dir / "tune"
     if tune_dir.exists() and not cfg.resume:
         raise CLIError(
@@ -166,7 +172,6 @@ def sweep_main(cfg: Any) -> Path:
         )
     if cfg.resume and not tune_dir.exists():
         raise CLIError(f"--resume: no sweep in {sweep_dir}")
-    ensure_writable(sweep_dir)
     base = {
         f.name: getattr(cfg, f.name)
         for f in dataclasses.fields(cfg)
@@ -273,16 +278,18 @@ def sweep_main(cfg: Any) -> Path:
 def _evaluate(cfg: Any, sweep_dir: Path, env_ids: list[str]) -> dict[str, Any]:
     """Every trial's best policy on the suites (one batch per suite), aggregated over seeds; per-seed ISE too."""
     import numpy as np
+    from scipy import stats
 
-    from evaluate import EvalConfig, run_benchmark
+    from agents.benchmark import ControllerSpec
+    from agents.scoring import run_benchmark
 
     a = cfg.algo
-    rows = ",".join(f"{a}-{e.split('/')[-1]}=ppo:{sweep_dir}/{e.split('/')[-1]}__{a}__seed*" for e in env_ids)
+    rows = [ControllerSpec("adaptive-inverse", ("adaptive-inverse",))]
+    for e in env_ids:  # the trials' run directories themselves (no string round trip: any path works)
+        runs = sorted(sweep_dir.glob(f"{e.split('/')[-1]}__{a}__seed*"), key=lambda p: int(p.name.rsplit("seed", 1)[-1]))
+        rows.append(ControllerSpec(f"{a}-{e.split('/')[-1]}", tuple(f"policy:{p}" for p in runs), learned=True))
     out = sweep_dir / "benchmark"
-    board = run_benchmark(
-        EvalConfig(suite=cfg.evaluate_suites, controllers=f"adaptive-inverse,{rows}", out=str(out), batch=True, figures=True),
-        verbose=False,
-    )
+    board = run_benchmark(cfg.evaluate_suites, rows, out, batch=True, figures=True, verbose=False)
     records = json.loads((out / "metrics.json").read_text())
     per_seed: dict[str, dict[str, dict[str, float]]] = {}
     for r in records:
@@ -290,10 +297,8 @@ def _evaluate(cfg: Any, sweep_dir: Path, env_ids: list[str]) -> dict[str, Any]:
             continue
         seed = r["run_name"].rsplit("seed", 1)[-1]
         per_seed.setdefault(r["controller"], {}).setdefault(seed, {}).setdefault(r["suite"], []).append(r["ise_charged"])
-    from rliable import metrics
-
-    per_seed_iqm = {
-        c: {s: {suite: float(metrics.aggregate_iqm(np.array(v))) for suite, v in d.items()} for s, d in seeds.items()}
+    per_seed_iqm = {  # IQM: the mean of the middle 50 % (rliable's aggregate_iqm)
+        c: {s: {suite: float(stats.trim_mean(np.array(v), 0.25)) for suite, v in d.items()} for s, d in seeds.items()}
         for c, seeds in per_seed.items()
     }
     return {"leaderboard": str(out / "leaderboard.md"), "wall_s": board["wall_s"], "per_seed_iqm_ise": per_seed_iqm,

@@ -14,8 +14,10 @@ import _common
 import torch
 from stable_baselines3 import PPO
 
-from agents.ppo import load_hyperparams
-from train import DEFAULT_HYPERPARAMS, TrainConfig, build_vec_env, make_native_vec_env
+from agents.hyperparams import default_hyperparams, load_hyperparams
+from agents.training_envs import build_vec_env, make_native_vec_env
+
+DEFAULT_HYPERPARAMS = default_hyperparams("ppo")
 
 ENV = "sj_gym/SyntheticJet-v0"
 
@@ -26,7 +28,7 @@ def throughput(kind: str, n_envs: int, timesteps: int) -> float:
         venv = make_native_vec_env(ENV, {}, spec, n_envs)
         venv.seed(0)
     else:
-        venv = build_vec_env(TrainConfig(vec_env="dummy"), {}, spec, n_envs, 0, full_episode=False)
+        venv = build_vec_env(ENV, {}, spec, n_envs, 0, full_episode=False, vec_env="dummy")
     ppo_kw = spec.ppo_kwargs()
     model = PPO("MlpPolicy", venv, seed=0, device="cpu", **ppo_kw)
     model.learn(n_envs * spec.ppo.get("n_steps", 256))  # warm-up: one rollout and update

@@ -333,3 +333,12 @@ def drift_factors(t: np.ndarray | float, sched: FaultSchedule) -> np.ndarray:
 def tracking_error(w: np.ndarray) -> np.ndarray:
     """``e = x - x_m`` (deg/s)."""
     return w[..., :N_STATES] - w[..., N_STATES:N_AUG]
+
+
+def observation_bounds(scenario: Any) -> tuple[np.ndarray, np.ndarray]:
+    """The observation Box of a scenario (the envs' space and the kernel's clip): finite bounds: x and x_m within 2 x_max, r within sum |a_k|, d in [-1, 1], e within 4 x_max."""
+    xb = 2.0 * scenario.x_max
+    high = np.concatenate(
+        [np.full(2 * N_STATES, xb), [max(scenario.reference.bound, 1e-6)], np.ones(N_ARRAYS), np.full(N_STATES, 2 * xb)]
+    )
+    return -high, high

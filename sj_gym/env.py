@@ -11,6 +11,7 @@ from gymnasium import spaces
 
 from sj_gym import dynamics
 from sj_gym._validation import MAX_TIME, SJGymTypeError, SJGymValueError, check_array, check_scalar
+from sj_gym.dynamics import observation_bounds
 from sj_gym.kernel import Simulator
 from sj_gym.model import N_ARRAYS, N_STATES, Prior, Truth
 from sj_gym.scenarios import Scenario, with_overrides
@@ -20,15 +21,6 @@ _ROW = np.zeros(1, dtype=np.int64)  # the single env is row 0 of a one-row simul
 
 class SJGymStateError(RuntimeError):
     """The env was used out of order (e.g. ``step`` before ``reset``)."""
-
-
-def observation_bounds(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
-    """Finite Box bounds: x and x_m within 2 x_max, r within sum |a_k|, d in [-1, 1], e within 4 x_max."""
-    xb = 2.0 * scenario.x_max
-    high = np.concatenate(
-        [np.full(2 * N_STATES, xb), [max(scenario.reference.bound, 1e-6)], np.ones(N_ARRAYS), np.full(N_STATES, 2 * xb)]
-    )
-    return -high, high
 
 
 def as_action(action: Any, shape: tuple[int, ...]) -> np.ndarray:

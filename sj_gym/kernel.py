@@ -279,8 +279,6 @@ class Simulator:
     """
 
     def __init__(self, sc, num_rows: int, table_steps: int | None = None) -> None:  # noqa: ANN001
-        from sj_gym.env import observation_bounds
-
         self.scenario = sc
         disc = self.disc = dynamics.discretize_scenario(sc)
         n = self.num_rows = num_rows
@@ -288,7 +286,7 @@ class Simulator:
         self.maps = np.ascontiguousarray(np.concatenate([dynamics.observation_map(disc), dynamics.disturbance_map(disc)]))
         steps = min(sc.max_episode_steps + round(sc.duration / sc.dt) + 2, TABLE_STEPS) if table_steps is None else table_steps
         self.table = self._exogenous(np.arange(steps))
-        self.low, self.high = observation_bounds(sc)
+        self.low, self.high = dynamics.observation_bounds(sc)
         noisy = bool(np.any(sc.sensor_noise > 0))
         self.sigma = np.asarray(sc.sensor_noise, dtype=np.float64)
         am = sc.prior.action_map

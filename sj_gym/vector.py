@@ -18,7 +18,8 @@ from gymnasium.vector.utils import batch_space
 
 from sj_gym import dynamics, kernel
 from sj_gym._validation import SJGymTypeError, SJGymValueError
-from sj_gym.env import SJGymStateError, as_action, check_options, non_finite_action, observation_bounds, parse_reset_options
+from sj_gym.dynamics import observation_bounds
+from sj_gym.env import SJGymStateError, as_action, check_options, non_finite_action, parse_reset_options
 from sj_gym.model import N_ARRAYS, N_STATES, Truth, validate_truth_against_prior
 from sj_gym.scenarios import Scenario, with_overrides
 
@@ -238,7 +239,7 @@ class SyntheticJetVectorEnv(VectorEnv):
             self._steps += active
             idle = ~active
             obs[idle], reward[idle], terminated[idle] = self._last_obs[idle], 0.0, False
-        truncated = (self._steps >= self.max_episode_steps) & ~terminated
+        truncated = self._steps >= self.max_episode_steps  # as TimeLimit: both flags when the last step terminates
         if active is not None:
             truncated &= active
         self._last_obs = obs

@@ -1,7 +1,7 @@
 """Training-side wrappers. Each changes only how an agent sees the env, never the physics or the reward of record.
 
 ``evaluate.py`` reproduces exactly the same decision schedule when it runs a learned
-policy (see ``agents.ppo.PPOController``), so metrics stay per base step.
+policy (see ``agents.policy.PolicyController``), so metrics stay per base step.
 """
 
 from __future__ import annotations

@@ -178,7 +178,7 @@ def test_committed_policy_loads_acts_and_reproduces_its_recorded_ise(folder: str
     rec = run_episode(env, ctrl, seed=0, record_estimates=False)
     assert np.all(np.isfinite(rec.u))
     assert math.isclose(float((rec.e**2).sum() * rec.dt), recorded["ise"], rel_tol=1e-6)
-    from agents.ppo import TrainingSpec, load_hyperparams
+    from agents.hyperparams import TrainingSpec, load_hyperparams
 
     env_id = json.loads((path / "config.json").read_text())["env_id"]
     spec = load_hyperparams(path / "config.yml", env_id)  # train.py --hyperparams takes the committed file

@@ -110,3 +110,27 @@ def test_torchrl_gym_env_single_and_batched(env_id: str) -> None:
     )
     check_env_specs(native)
     assert native.rollout(20)["next", "observation"].shape == (4, 20, 16)
+
+
+@pytest.mark.parametrize("mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP])
+def test_termination_on_the_time_limits_last_step_reports_both_flags(mode: AutoresetMode) -> None:
+    """TimeLimit (and so SyncVectorEnv) reports terminated and truncated together when the last allowed step also
+    leaves the envelope; the native batched env must too."""
+    env_id, kw = "sj_gym/SyntheticJet-v0", {"x_max": 0.6}
+    actions = np.tile(np.linspace(-1, 1, 6, dtype=np.float32), (400, 1))  # a constant push that leaves the envelope
+    single = gym.make(env_id, **kw)
+    single.reset(seed=3)
+    k_end = next(k + 1 for k, a in enumerate(actions) if single.step(a)[2])  # the step that terminates
+    assert k_end > 5
+    vkw = {"num_envs": 2, "max_episode_steps": k_end, **kw}
+    native = gym.make_vec(env_id, vectorization_mode="vector_entry_point", autoreset_mode=mode, **vkw)
+    sync = gym.make_vec(env_id, vectorization_mode="sync", vector_kwargs={"autoreset_mode": mode}, **vkw)
+    native.reset(seed=3)
+    sync.reset(seed=3)
+    for k in range(k_end):
+        a = np.stack([actions[k], actions[k]])
+        _, _, te1, tr1, _ = native.step(a)
+        _, _, te2, tr2, _ = sync.step(a)
+        np.testing.assert_array_equal(te1, te2, err_msg=f"terminated at step {k + 1}")
+        np.testing.assert_array_equal(tr1, tr2, err_msg=f"truncated at step {k + 1}")
+    assert te2.all() and tr2.all()  # the case is real: SyncVectorEnv reports both on the last step

@@ -146,7 +146,9 @@ def test_saved_policy_round_trip_and_action_repeat_schedule(trained_run: Path) -
     """The controller from the run dir acts like the SB3 model through the training wrappers."""
     import sj_gym
     from agents import make_controller
-    from agents.ppo import PPOController, TrainingSpec, make_training_env
+    from agents.hyperparams import TrainingSpec
+    from agents.policy import PolicyController as PPOController
+    from agents.training_envs import make_training_env
 
     env = sj_gym.make("sj_gym/SyntheticJet-v0", duration=5.0)
     c1, c2 = make_controller(f"ppo:{trained_run}", env), PPOController.load(str(trained_run / "best_model.zip"), env)
@@ -162,7 +164,7 @@ def test_saved_policy_round_trip_and_action_repeat_schedule(trained_run: Path) -
         np.testing.assert_array_equal(a1, a2)
         if k % spec.action_repeat == 0:  # a decision step: the wrapped env sees the same observation
             np.testing.assert_array_equal(wobs, obs)
-            from agents.ppo import row_wise_actions
+            from agents.policy import row_wise_actions
             from sj_gym.wrappers import affine_action
 
             z = c1.normalize(wobs)

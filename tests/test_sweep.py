@@ -120,7 +120,7 @@ def test_an_interrupted_sweep_resumes(yml: Path, tmp_path: Path) -> None:
 
 
 def test_search_writes_zoo_hyperparameters_train_accepts(yml: Path, tmp_path: Path) -> None:
-    from agents.ppo import load_hyperparams
+    from agents.hyperparams import load_hyperparams
 
     d = tmp_path / "search"
     sweep(yml, d, "--tune", "2", "--evaluate-suites", "none")

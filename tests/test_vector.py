@@ -92,7 +92,7 @@ def test_make_vec_helper_keeps_duration() -> None:
 
 
 def _spec(**kw):  # noqa: ANN202
-    from agents.ppo import TrainingSpec
+    from agents.hyperparams import TrainingSpec
 
     return dataclasses.replace(
         TrainingSpec(),
@@ -114,8 +114,7 @@ def test_native_adapter_equals_dummy_vec_env_stack(env_id: str) -> None:
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    from agents.ppo import make_training_env
-    from train import make_native_vec_env
+    from agents.training_envs import make_native_vec_env, make_training_env
 
     spec, N = _spec(), 3
     dummy = DummyVecEnv([lambda: Monitor(make_training_env(env_id, {}, spec)) for _ in range(N)])
@@ -145,7 +144,7 @@ def test_short_ppo_run_on_native_adapter() -> None:
     import torch
     from stable_baselines3 import PPO
 
-    from train import make_native_vec_env
+    from agents.training_envs import make_native_vec_env
 
     torch.set_num_threads(1)
     venv = make_native_vec_env("sj_gym/SyntheticJet-v0", {}, _spec(), 4)

@@ -1,0 +1,77 @@
+"""The typed configs of the two scripts (CleanRL's ``Args``): one dataclass each, whose fields carry their ``--help``.
+
+They live in the library because the library runs them (a sweep builds a :class:`TrainConfig` per trial); the
+scripts parse them (:func:`agents.cli.parse_config`) and make one call.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from agents.cli import arg
+
+
+@dataclass
+class TrainConfig:
+    """Train a learned contender (PPO, residual PPO on the adaptive inverse, or recurrent PPO) on a registered sj_gym env,
+    then compare it with the paper's controller; or, with --seeds / --tune, a sweep of such runs on Ray Tune."""
+
+    env_id: str = arg("sj_gym/SyntheticJet-v0", "registered sj_gym env id")
+    seed: int = arg(0, "seed of everything (training envs seed+i, eval env seed+10000, torch, numpy)")
+    total_timesteps: int = arg(0, "agent steps to train (0: the hyperparameter file's n_timesteps)")
+    n_envs: int = arg(0, "parallel training envs (0: the hyperparameter file's n_envs)")
+    env_kwargs: str = arg("{}", "JSON object of env keyword overrides (training and evaluation)")
+    algo: str = arg("ppo", "ppo; residual-ppo (PPO correcting the adaptive inverse, agents/residual.py); "
+                    "recurrent-ppo (sb3-contrib RecurrentPPO, an LSTM policy)")  # fmt: skip
+    hyperparams: str = arg("", "YAML file in rl-baselines3-zoo's layout (env id -> settings; default: configs/<algo>.yml)")
+    run_dir: str = arg("", "run directory (default: runs/<env>__<algo>__seed<seed>; not with --seeds or --tune: see --sweep-dir)")
+    resume: bool = arg(False, "continue the run in --run-dir from its newest checkpoint")
+    vec_env: str = arg("native", "training VecEnv: native (sj_gym's batched env), dummy (DummyVecEnv) or subproc (SubprocVecEnv)")
+    eval_episodes: int = arg(1, "episodes per comparison controller after training (and per EvalCallback evaluation)")
+    compare: bool = arg(True, "after training, evaluate PPO against adaptive-inverse and fixed-inverse")
+    torch_threads: int = arg(1, "torch CPU threads (1 is as fast for small nets and leaves a core for the envs)")
+    progress_bar: str = arg("auto", "SB3's progress bar: auto (when stderr is a terminal), true or false")
+    seeds: str = arg("", "a sweep on Ray Tune: seeds as ranges and lists ('0-4', '0,2,7-9'), one trial per (env id, seed); "
+                     "--env-id may then list several ids, comma-separated")  # fmt: skip
+    sweep_dir: str = arg("", "sweep directory (default: runs/sweep__<env names>__seeds<seeds>); with --resume, continue it")
+    max_concurrent: int = arg(0, "sweep: trials at a time (0: the machine's cores, each trial on 1 CPU and 1 torch thread)")
+    address: str = arg("", "sweep: an existing Ray cluster ('auto' or host:port; default: start Ray embedded)")
+    tune: int = arg(0, "hyperparameter search with N trials (Optuna searcher, ASHA early stopping on the evaluation ISE) "
+                    "over the 'search_space' of the hyperparameter file's entry; writes best_hyperparams.yml")  # fmt: skip
+    evaluate_suites: str = arg(
+        "all", "sweep: benchmark suites to evaluate every trial's best policy on afterwards ('none' to skip)"
+    )
+
+
+@dataclass
+class EvalConfig:
+    """Evaluate controllers on the same seeded episodes of an sj_gym env."""
+
+    env_id: str = arg("sj_gym/SyntheticJet-v0", "registered sj_gym env id")
+    controllers: str = arg(
+        "adaptive-inverse,fixed-inverse,baseline-inverse,perfect-inverse",
+        "comma-separated, each NAME or LABEL=NAME: adaptive-inverse, fixed-inverse, baseline-inverse, perfect-inverse (oracle), "
+        "policy:RUN_DIR_OR_MODEL (a glob: one run per match; ppo: is an alias); double-quote an item whose path holds a comma",
+    )
+    episodes: int = arg(1, "episodes per controller; episode i is reset with seed + i")
+    seed: int = arg(0, "seed of the first episode")
+    env_kwargs: str = arg("{}", "JSON object of keyword overrides passed to the env (e.g. '{\"dt\": 0.001}')")
+    out: str = arg("results/eval", "output directory")
+    figures: bool = arg(True, "write the paper-style figures (first episode of each controller)")
+    sweep: str = arg(
+        "none",
+        "robustness sweep instead of the plain evaluation: disturbance (ISE vs k3 scale on SyntheticJetDisturbed-v0), "
+        "mismatch (ISE vs jet-parameter mismatch on SyntheticJetRandomized-v0), all, or none",
+    )
+    sweep_scales: str = arg("0,0.5,1,2,4", "disturbance sweep: multiples of Table 3's k3*")
+    suite: str = arg(
+        "none",
+        "benchmark instead of the plain evaluation: 'all' or comma-separated frozen suites (paper, paper-disturbed, "
+        "unknown-jets, jet-damage, array-failure, noisy-sensors, lagged-actuators); writes a leaderboard paired against "
+        "adaptive-inverse (which must be among --controllers). --env-id, --episodes, --seed and --env-kwargs are the suites' own then",
+    )
+    batch: bool = arg(
+        True,
+        "with --suite: run each suite's episodes as one batch of the native vector env per controller (the default; "
+        "bit-identical to the one-episode-at-a-time path, which --batch false runs)",
+    )

@@ -1,0 +1,281 @@
+"""Hyperparameters of the learned contenders: the zoo-format YAML spec, its loading and type coercion, and the algorithms.
+
+The hyperparameter file follows rl-baselines3-zoo's layout: a mapping from env id to
+settings. Keys (all optional except as noted), with their types:
+
+* SB3 PPO arguments: ``policy`` (str), ``n_steps``, ``batch_size``, ``n_epochs`` (int),
+  ``gamma``, ``gae_lambda``, ``learning_rate``, ``clip_range``, ``ent_coef``, ``vf_coef``,
+  ``max_grad_norm`` (float), ``policy_kwargs`` (mapping: ``net_arch`` list of ints,
+  ``log_std_init`` float, ``ortho_init`` bool, ``activation_fn`` "tanh"|"relu").
+  With ``policy: MlpLstmPolicy`` (``train.py --algo recurrent-ppo``) ``policy_kwargs`` may also hold
+  ``lstm_hidden_size`` (int), ``enable_critic_lstm`` and ``shared_lstm`` (bool).
+* ``residual_bound`` (float in [0, 2]; > 0 for ``--algo residual-ppo``): the policy's output corrects the
+  adaptive inverse's action by at most this (:mod:`agents.residual`).
+* ``train_lagged_envs`` (int): this many of the ``n_envs`` training envs fly with actuator lag
+  ``JET_LAG_TAU`` (a mixed training batch; the lag is part of the step map, so these are separate envs).
+* ``n_timesteps`` (agent steps, SB3's count), ``n_envs`` (int), ``normalize`` (mapping of
+  VecNormalize arguments, or false), ``eval_freq`` (agent steps between evaluations).
+* sj_gym training wrappers: ``action_repeat`` (int; :class:`sj_gym.wrappers.ActionRepeat`),
+  ``train_episode_seconds`` (float; shorter training episodes), ``termination_penalty``
+  (float; :class:`sj_gym.wrappers.TerminationPenalty`), ``reward_scale`` (float),
+  ``train_start_time_max`` (float; :class:`sj_gym.wrappers.RandomStartTime`),
+  ``train_env_kwargs`` (mapping of env overrides for training only, e.g. a tighter ``x_max``),
+  ``obs_scale`` (null or 16 positive divisors; :class:`sj_gym.wrappers.ScaleObservation`),
+  ``action_center`` (null, "trim" or float) and ``action_scale`` (float in (0, 2]) for
+  :class:`sj_gym.wrappers.AffineAction` ("trim": the prior's zero-deflection input).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"  # the committed hyperparameter files (configs/<algo>.yml)
+ALGOS = ("ppo", "residual-ppo", "recurrent-ppo")  # train.py --algo: PPO, PPO on the adaptive inverse, sb3-contrib RecurrentPPO
+
+LSTM_KWARGS = ("lstm_hidden_size", "enable_critic_lstm", "shared_lstm")  # RecurrentPPO's MlpLstmPolicy (one LSTM layer)
+
+_PPO_KEYS: dict[str, type | tuple[type, ...]] = {
+    "policy": str,
+    "n_steps": int,
+    "batch_size": int,
+    "n_epochs": int,
+    "gamma": (int, float),
+    "gae_lambda": (int, float),
+    "learning_rate": (int, float, str),
+    "clip_range": (int, float, str),
+    "ent_coef": (int, float),
+    "vf_coef": (int, float),
+    "max_grad_norm": (int, float),
+    "policy_kwargs": dict,
+}
+
+
+class HyperparameterError(ValueError):
+    """A hyperparameter file or value that cannot be used."""
+
+
+@dataclass(frozen=True)
+class TrainingSpec:
+    """Resolved hyperparameters for one env id (see the module docstring for each key)."""
+
+    n_timesteps: int = 3_000_000
+    n_envs: int = 8
+    action_repeat: int = 5
+    train_episode_seconds: float = 20.0
+    termination_penalty: float = 10.0
+    reward_scale: float = 1.0
+    normalize: dict[str, Any] | None = field(default_factory=lambda: {"norm_obs": True, "norm_reward": True})
+    eval_freq: int = 100_000
+    action_center: Any = None  # None (0), "trim" (the prior's zero-deflection input) or a number
+    train_start_time_max: float = 0.0  # training episodes start at a random time in [0, this] s
+    train_env_kwargs: dict[str, Any] = field(default_factory=dict)  # env overrides for training only (e.g. x_max)
+    obs_scale: Any = None  # None, or 16 fixed divisors (ScaleObservation), applied in training and evaluation
+    action_scale: float = 1.0
+    residual_bound: float = 0.0  # > 0: the policy corrects the adaptive inverse by at most this (agents.residual)
+    train_lagged_envs: int = 0  # this many of the n_envs training envs have actuator lag JET_LAG_TAU (a mixed batch)
+    ppo: dict[str, Any] = field(default_factory=dict)
+
+    @classmethod
+    def from_mapping(cls, raw: dict[str, Any], source: str) -> TrainingSpec:
+        raw = {k: v for k, v in raw.items() if k != "search_space"}  # train.py --tune's (agents/sweep.py), not a setting
+        own = {f.name: f for f in fields(cls) if f.name != "ppo"}
+        unknown = sorted(set(raw) - set(own) - set(_PPO_KEYS))
+        if unknown:
+            raise HyperparameterError(f"{source}: unknown key(s) {unknown}; expected some of {sorted(set(own) | set(_PPO_KEYS))}")
+        kw: dict[str, Any] = {}
+        for name, val in raw.items():
+            if name in _PPO_KEYS:
+                expected = _PPO_KEYS[name]
+                if isinstance(val, bool) or not isinstance(val, expected):
+                    raise HyperparameterError(
+                        f"{source}: {name} expected {_type_name(expected)}, got {val!r} ({type(val).__name__})"
+                    )
+                continue
+            kw[name] = _coerce(name, val, own[name].type, source)
+        spec = cls(**kw, ppo={k: raw[k] for k in _PPO_KEYS if k in raw})
+        spec.validate(source)
+        return spec
+
+    def validate(self, source: str) -> None:
+        for name in ("n_timesteps", "n_envs", "action_repeat", "eval_freq"):
+            if getattr(self, name) < 1:
+                raise HyperparameterError(f"{source}: {name} expected >= 1, got {getattr(self, name)}")
+        if self.train_episode_seconds <= 0 or self.reward_scale <= 0 or self.termination_penalty < 0:
+            raise HyperparameterError(
+                f"{source}: expected train_episode_seconds > 0, reward_scale > 0, termination_penalty >= 0, got "
+                f"{self.train_episode_seconds}, {self.reward_scale}, {self.termination_penalty}"
+            )
+        for key in ("learning_rate", "clip_range"):
+            val = self.ppo.get(key)
+            if isinstance(val, str) and not _is_linear(val):
+                raise HyperparameterError(f"{source}: {key} expected a number or 'lin_<number>', got {val!r}")
+        self._validate_ppo(source)
+        pk = self.ppo.get("policy_kwargs", {})
+        bad = sorted(set(pk) - {"net_arch", "log_std_init", "ortho_init", "activation_fn", "squash_output", *LSTM_KWARGS})
+        if bad:
+            raise HyperparameterError(f"{source}: policy_kwargs has unknown key(s) {bad}")
+        if "activation_fn" in pk and pk["activation_fn"] not in ("tanh", "relu"):
+            raise HyperparameterError(
+                f"{source}: policy_kwargs.activation_fn expected 'tanh' or 'relu', got {pk['activation_fn']!r}"
+            )
+
+    def _validate_ppo(self, source: str) -> None:
+        """The ranges SB3's PPO asserts or silently misuses, checked here with the key's name."""
+        ppo = self.ppo
+        ranges = {
+            "gamma": (0.0, 1.0, True),
+            "gae_lambda": (0.0, 1.0, True),
+            "vf_coef": (0.0, None, True),
+            "ent_coef": (0.0, None, True),
+            "max_grad_norm": (0.0, None, False),
+            "learning_rate": (0.0, None, False),
+            "clip_range": (0.0, None, False),
+        }
+        for key, (lo, hi, closed) in ranges.items():
+            val = ppo.get(key)
+            if val is None or isinstance(val, str):
+                continue
+            ok = np.isfinite(val) and (val >= lo if closed else val > lo) and (hi is None or val <= hi)
+            if not ok:
+                bound = f"in [{lo:g}, {hi:g}]" if hi is not None else (f">= {lo:g}" if closed else f"> {lo:g}")
+                raise HyperparameterError(f"{source}: {key} expected a finite number {bound}, got {val!r}")
+        for key in ("n_steps", "batch_size", "n_epochs"):
+            if key in ppo and ppo[key] < 1:
+                raise HyperparameterError(f"{source}: {key} expected an int >= 1, got {ppo[key]}")
+        rollout = ppo.get("n_steps", 2048) * self.n_envs
+        batch = ppo.get("batch_size", 64)
+        if rollout < 2 or batch < 2 or batch > rollout:
+            raise HyperparameterError(
+                f"{source}: expected 2 <= batch_size <= n_steps * n_envs (SB3's minibatches), got batch_size = {batch}, "
+                f"n_steps * n_envs = {rollout}"
+            )
+        for key in ("action_scale",):
+            val = getattr(self, key)
+            if not (np.isfinite(val) and 0 < val <= 2):
+                raise HyperparameterError(f"{source}: {key} expected a number in (0, 2], got {val!r}")
+        if not 0 <= self.train_lagged_envs <= self.n_envs:
+            raise HyperparameterError(
+                f"{source}: train_lagged_envs expected an int in [0, n_envs = {self.n_envs}], got {self.train_lagged_envs}"
+            )
+        if not (np.isfinite(self.residual_bound) and 0 <= self.residual_bound <= 2):
+            raise HyperparameterError(f"{source}: residual_bound expected a number in [0, 2], got {self.residual_bound!r}")
+        if self.residual_bound > 0 and (self.action_center is not None or self.action_scale != 1.0):
+            raise HyperparameterError(
+                f"{source}: a residual policy's action is a correction (residual_bound); expected action_center null and "
+                f"action_scale 1, got {self.action_center!r}, {self.action_scale!r}"
+            )
+
+    def ppo_kwargs(self) -> dict[str, Any]:
+        """Keyword arguments for ``stable_baselines3.PPO`` (activation names resolved)."""
+        import torch
+
+        kw = {k: v for k, v in self.ppo.items() if k != "policy"}
+        for key in ("learning_rate", "clip_range"):
+            if isinstance(kw.get(key), str):
+                kw[key] = linear_schedule(kw[key])
+        pk = dict(kw.get("policy_kwargs", {}))
+        if "activation_fn" in pk:
+            pk["activation_fn"] = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}[pk["activation_fn"]]
+        if pk:
+            kw["policy_kwargs"] = pk
+        return kw
+
+    def to_json(self) -> dict[str, Any]:
+        return {**{f.name: getattr(self, f.name) for f in fields(self) if f.name != "ppo"}, **self.ppo}
+
+
+def linear_schedule(text: str) -> Any:
+    """rl-baselines3-zoo's ``lin_<value>``: decays linearly from value to 0 over training."""
+    from stable_baselines3.common.utils import LinearSchedule
+
+    return LinearSchedule(float(text[4:]), 0.0, 1.0)
+
+
+def _is_linear(text: str) -> bool:
+    try:
+        return text.startswith("lin_") and float(text[4:]) > 0
+    except ValueError:
+        return False
+
+
+def _type_name(t: type | tuple[type, ...]) -> str:
+    return " or ".join(x.__name__ for x in (t if isinstance(t, tuple) else (t,)))
+
+
+def _coerce(name: str, val: Any, typ: Any, source: str) -> Any:
+    typ_s = str(typ)
+    if name == "train_env_kwargs":
+        if not isinstance(val, dict):
+            raise HyperparameterError(f"{source}: train_env_kwargs expected a mapping, got {val!r}")
+        return val
+    if name == "obs_scale":
+        if val is None:
+            return None
+        if not isinstance(val, list) or not all(isinstance(x, (int, float)) and not isinstance(x, bool) and x > 0 for x in val):
+            raise HyperparameterError(f"{source}: obs_scale expected null or a list of positive numbers, got {val!r}")
+        return [float(x) for x in val]
+    if name == "action_center":
+        if val is None or val == "trim" or (isinstance(val, (int, float)) and not isinstance(val, bool)):
+            return val
+        raise HyperparameterError(f"{source}: action_center expected null, 'trim' or a number, got {val!r}")
+    if name == "normalize":
+        if val is False or val is None:
+            return None
+        if not isinstance(val, dict):
+            raise HyperparameterError(f"{source}: normalize expected a mapping or false, got {val!r}")
+        return val
+    if isinstance(val, bool):
+        raise HyperparameterError(f"{source}: {name} expected a number, got {val!r}")
+    if "int" in typ_s:
+        if isinstance(val, float) and val.is_integer():
+            val = int(val)
+        if not isinstance(val, int):
+            raise HyperparameterError(f"{source}: {name} expected int, got {val!r} ({type(val).__name__})")
+        return val
+    if not isinstance(val, (int, float)):
+        raise HyperparameterError(f"{source}: {name} expected float, got {val!r} ({type(val).__name__})")
+    return float(val)
+
+
+def load_hyperparams(path: str | Path, env_id: str) -> TrainingSpec:
+    """Read the spec for ``env_id`` from a zoo-style YAML file."""
+    import yaml
+
+    p = Path(path)
+    if not p.is_file():
+        raise HyperparameterError(f"--hyperparams: file not found: {p}")
+    try:
+        data = yaml.safe_load(p.read_text())
+    except yaml.YAMLError as exc:
+        raise HyperparameterError(f"--hyperparams: {p} is not valid YAML ({exc})") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise HyperparameterError(f"--hyperparams: cannot read {p} ({type(exc).__name__}: {exc})") from None
+    if not isinstance(data, dict) or env_id not in data:
+        keys = sorted(data) if isinstance(data, dict) else []
+        raise HyperparameterError(f"--hyperparams: {p} has no entry for {env_id!r} (has {keys})")
+    raw = data[env_id]
+    if not isinstance(raw, dict):
+        raise HyperparameterError(f"--hyperparams: {p}[{env_id!r}] expected a mapping, got {type(raw).__name__}")
+    return TrainingSpec.from_mapping(dict(raw), f"{p}[{env_id}]")
+
+
+def algo_class(algo: str) -> Any:
+    """The SB3 class that trains and loads ``algo``."""
+    if algo == "recurrent-ppo":
+        try:
+            from sb3_contrib import RecurrentPPO
+        except ImportError:
+            raise ImportError('recurrent-ppo needs sb3-contrib: pip install -e ".[train]"') from None
+        return RecurrentPPO
+    from stable_baselines3 import PPO
+
+    return PPO
+
+
+def default_hyperparams(algo: str) -> str:
+    """The committed hyperparameter file of ``algo``: configs/<algo>.yml."""
+    return str(CONFIGS / f"{algo}.yml")

@@ -1,0 +1,267 @@
+"""A learned policy of a ``train.py`` run as a :class:`~agents.base.Controller`, with batch-independent forward passes.
+
+``policy:RUN_DIR`` (``ppo:RUN_DIR`` is an alias) loads any contender: plain, residual or recurrent PPO, as the run's
+config.json names it.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agents.adaptive_inverse import AdaptiveInverseController
+from agents.base import Controller
+from agents.hyperparams import ALGOS, TrainingSpec, algo_class
+from agents.residual import residual_action, residual_observation
+from agents.training_envs import action_center, policy_obs_scale
+from sj_gym.wrappers import affine_action, scale_observation
+
+
+class PolicyController(Controller):
+    """A trained policy of a train.py run behind the Controller interface (deterministic actions).
+
+    Observations are normalized with the run's saved VecNormalize statistics; each
+    decision is held for ``action_repeat`` base steps, exactly as ``ActionRepeat`` did
+    in training. A residual policy (``residual_bound`` > 0) corrects the adaptive inverse,
+    which runs every step (:mod:`agents.residual`); a recurrent one (RecurrentPPO) carries
+    its LSTM state per episode. Works on one observation (16,) or a batch (N, 16).
+    """
+
+    name = "policy"
+
+    def __init__(
+        self,
+        model: Any,
+        obs_rms: Any,
+        clip_obs: float,
+        epsilon: float,
+        action_repeat: int,
+        label: str,
+        center: np.ndarray | None = None,
+        scale: float = 1.0,
+        obs_scale: Any = None,
+        residual_bound: float = 0.0,
+        prior: Any = None,
+    ) -> None:
+        self.model = model
+        self._center = np.zeros(model.action_space.shape) if center is None else np.asarray(center)
+        self._obs_scale = None if obs_scale is None else np.asarray(obs_scale, dtype=np.float64)
+        self._scale = scale
+        self._obs_rms = obs_rms
+        self._clip_obs = clip_obs
+        self._eps = epsilon
+        self.action_repeat = action_repeat
+        self.name = label
+        self.residual_bound = residual_bound
+        self._base = None
+        if residual_bound > 0:
+            self._base = AdaptiveInverseController(prior)
+        self.reset()
+
+    def reset(self, seed: int | None = None) -> None:
+        self._k = 0
+        self._action: np.ndarray | None = None
+        self._lstm: tuple[Any, Any] | None = None
+        if self._base is not None:
+            self._base.reset(seed)
+
+    def normalize(self, obs: np.ndarray) -> np.ndarray:
+        if self._obs_scale is not None:
+                obs = scale_observation(obs, self._obs_scale, 10.0)
+        if self._obs_rms is None:
+            return obs.astype(np.float32)
+        z = (obs - self._obs_rms.mean) / np.sqrt(self._obs_rms.var + self._eps)
+        return np.clip(z, -self._clip_obs, self._clip_obs).astype(np.float32)
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        obs = np.asarray(obs)
+        a_base = self._base.act(obs) if self._base is not None else None  # the base controller acts every step
+        if self._k % self.action_repeat == 0 or self._action is None:
+            if a_base is not None:
+                obs = residual_observation(obs, a_base)
+            z = self.normalize(obs)
+            rows = z.reshape(-1, z.shape[-1])
+            if is_recurrent(self.model):
+                action, self._lstm = row_wise_recurrent_actions(self.model, rows, self._lstm)
+            else:
+                action = row_wise_actions(self.model, rows)
+            action = np.clip(action[0] if z.ndim == 1 else action, -1.0, 1.0)
+            self._action = action if a_base is not None else affine_action(action, self._center, self._scale)
+        self._k += 1
+        if a_base is not None:
+            return residual_action(a_base, self._action, self.residual_bound)
+        return self._action.copy()
+
+    def diagnostics(self) -> dict[str, Any]:
+        return self._base.diagnostics() if self._base is not None else {}
+
+    @classmethod
+    def load(cls, path: str, env: Any, prefix: str = "policy") -> PolicyController:
+        """From a run directory (best model, else final model) or a model file inside one; ``prefix`` names the spec
+        (``policy`` or its alias ``ppo``) in error messages."""
+        import pickle
+
+        import torch
+
+        torch.set_num_threads(1)  # small nets: as fast, and the same summation order on every run
+
+        p = Path(path)
+        if p.is_dir():
+            run_dir = p
+            named = p / f"{p.name.rsplit('_', 1)[0]}.zip"  # rl-trained-agents' <EnvName>_<n>/<EnvName>.zip
+            candidates = [p / "best_model.zip", p / "model.zip", named]
+            model_path = next((c for c in candidates if c.is_file()), None)
+            if model_path is None:
+                raise FileNotFoundError(f"{prefix}:{path}: no best_model.zip, model.zip or {named.name} in the run directory")
+        elif p.is_file():
+            model_path, run_dir = p, p.parent if (p.parent / "config.json").is_file() else p.parent.parent
+        else:
+            raise FileNotFoundError(f"{prefix}:{path}: no such run directory or model file")
+        cfg_path = run_dir / "config.json"
+        if not cfg_path.is_file():
+            raise FileNotFoundError(f"{prefix}:{path}: {cfg_path} missing (not a train.py run directory)")
+        try:
+            cfg = json.loads(cfg_path.read_text())
+            spec = cfg["hyperparams_resolved"]
+            if not isinstance(spec, dict):
+                raise TypeError(f"hyperparams_resolved is a {type(spec).__name__}")
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            raise ValueError(
+                f"{prefix}:{path}: {cfg_path} is not a train.py config ({type(exc).__name__}: {exc}); "
+                "expected the JSON object train.py writes, with 'hyperparams_resolved'"
+            ) from None
+        tspec = TrainingSpec.from_mapping(dict(spec), f"{prefix}:{path} ({cfg_path.name})")  # every key checked, named
+        algo = cfg.get("algo", "ppo")
+        if algo not in ALGOS:
+            raise ValueError(f"{prefix}:{path}: {cfg_path} names algo {algo!r}; expected one of {list(ALGOS)}")
+        try:
+            model = algo_class(algo).load(model_path, device="cpu")
+        except Exception as exc:  # SB3 raises several types on a corrupt zip
+            raise ValueError(f"{prefix}:{path}: cannot load model {model_path} ({type(exc).__name__}: {exc})") from None
+        obs_space = getattr(env, "single_observation_space", env.observation_space)  # a batched env: per sub-env
+        act_space = getattr(env, "single_action_space", env.action_space)
+        expected_obs = (obs_space.shape[0] + (6 if tspec.residual_bound > 0 else 0),)
+        if model.observation_space.shape != expected_obs or model.action_space.shape != act_space.shape:
+            raise ValueError(
+                f"{prefix}:{path}: model spaces {model.observation_space.shape}/{model.action_space.shape} do not match the env's "
+                f"{obs_space.shape}/{act_space.shape}"
+            )
+        obs_rms, clip_obs, eps = None, 10.0, 1e-8
+        if tspec.normalize and tspec.normalize.get("norm_obs", True):  # the policy needs the observation statistics
+            stats = run_dir / "vecnormalize.pkl"
+            if not stats.is_file():
+                raise FileNotFoundError(f"{prefix}:{path}: the model was trained on normalized observations but {stats} is missing")
+            try:
+                with open(stats, "rb") as fh:
+                    vn = pickle.load(fh)
+            except Exception as exc:
+                raise ValueError(f"{prefix}:{path}: cannot read {stats} ({type(exc).__name__}: {exc})") from None
+            if vn.norm_obs:
+                obs_rms, clip_obs, eps = vn.obs_rms, vn.clip_obs, vn.epsilon
+        label = f"{algo}:{run_dir.name}"
+        return cls(
+            model,
+            obs_rms,
+            clip_obs,
+            eps,
+            tspec.action_repeat,
+            label,
+            action_center(env, tspec),
+            tspec.action_scale,
+            policy_obs_scale(tspec),
+            tspec.residual_bound,
+            training_prior(cfg, tspec, env.unwrapped.prior, f"{prefix}:{path}") if tspec.residual_bound > 0 else None,
+        )
+
+
+def training_prior(cfg: dict[str, Any], spec: TrainingSpec, env_prior: Any, source: str) -> Any:
+    """The prior a residual policy's base controller trained with (its run's env id and env kwargs): the policy learned
+    to correct *that* adaptive inverse, so it flies with it on every suite, e.g. with the disturbance model of the
+    randomized env's prior on ``paper``. The action map must be the evaluation env's (the same voltages per action)."""
+    import sj_gym
+
+    env_id = cfg.get("env_id")
+    if env_id not in sj_gym.ENV_IDS:
+        raise ValueError(f"{source}: config.json env_id expected one of {sorted(sj_gym.ENV_IDS)}, got {env_id!r}")
+    try:
+        kwargs = json.loads(cfg.get("env_kwargs", "{}"))
+    except (TypeError, ValueError):
+        raise ValueError(f"{source}: config.json env_kwargs expected a JSON object, got {cfg.get('env_kwargs')!r}") from None
+    prior = sj_gym.with_overrides(sj_gym.ENV_IDS[env_id], **{**kwargs, **spec.train_env_kwargs}).prior
+    for name in ("v_min", "v_max", "dt"):
+        if getattr(prior, name) != getattr(env_prior, name):
+            raise ValueError(
+                f"{source}: the policy trained with {name} = {getattr(prior, name)}, the env has {getattr(env_prior, name)}; "
+                "expected the same action map and sampling period"
+            )
+    return prior
+
+
+def is_recurrent(model: Any) -> bool:
+    return hasattr(model.policy, "lstm_actor")
+
+
+def _matvec(h: Any, weight: Any) -> Any:
+    """``h @ weight.T`` as an elementwise product summed over the input axis: the same order for every row, any batch."""
+    return (h[:, :, None] * weight.T[None]).sum(1)
+
+
+def _linear(h: Any, layer: Any) -> Any:
+    """``layer(h)`` for an nn.Linear, batch-independent (:func:`_matvec`)."""
+    return _matvec(h, layer.weight) + layer.bias
+
+
+def row_wise_recurrent_actions(model: Any, z: np.ndarray, state: tuple[Any, Any] | None) -> tuple[np.ndarray, tuple[Any, Any]]:
+    """A RecurrentPPO policy's deterministic actions for the rows of ``z`` and the next LSTM state, batch-independent
+    (see :func:`row_wise_actions`). ``state`` None: the episodes start (zero state, as sb3-contrib's episode_start)."""
+    import torch
+
+    policy = model.policy
+    lstm = policy.lstm_actor
+    if lstm.num_layers != 1 or lstm.bidirectional:
+        raise ValueError("row_wise_recurrent_actions: expected a one-layer, one-directional LSTM")
+    with torch.no_grad():
+        x = torch.as_tensor(z, dtype=torch.float32)
+        if state is None:
+            h = torch.zeros(len(x), lstm.hidden_size)
+            c = torch.zeros(len(x), lstm.hidden_size)
+        else:
+            h, c = state
+        gates = _matvec(x, lstm.weight_ih_l0) + lstm.bias_ih_l0 + _matvec(h, lstm.weight_hh_l0) + lstm.bias_hh_l0
+        i, f, g, o = gates.chunk(4, dim=1)  # PyTorch's gate order
+        c = torch.sigmoid(f) * c + torch.sigmoid(i) * torch.tanh(g)
+        h = torch.sigmoid(o) * torch.tanh(c)
+        out = h
+        for layer in [*policy.mlp_extractor.policy_net, policy.action_net]:
+            out = _linear(out, layer) if isinstance(layer, torch.nn.Linear) else layer(out)
+    return np.clip(out.numpy(), model.action_space.low, model.action_space.high), (h, c)
+
+
+def row_wise_actions(model: Any, z: np.ndarray) -> np.ndarray:
+    """The deterministic actions of an SB3 MLP policy for the rows of ``z``, with arithmetic independent of the batch.
+
+    torch's matrix products round by batch size (one row takes a matrix-vector kernel, two rows another blocking
+    than three), so one episode and a batch of episodes would get actions differing in the last bits, and the
+    episodes would drift apart. Here each Linear layer is an elementwise product summed over its input axis, in
+    the same order for every row: the same policy (to float32 round-off of predict's), the same bits in any batch.
+    Other policy structures fall back to ``model.predict``.
+    """
+    import torch
+    from stable_baselines3.common.torch_layers import FlattenExtractor
+
+    policy = model.policy
+    layers = [*getattr(getattr(policy, "mlp_extractor", None), "policy_net", ()), getattr(policy, "action_net", None)]
+    if not isinstance(getattr(policy, "pi_features_extractor", None), FlattenExtractor) or layers[-1] is None:
+        return model.predict(z, deterministic=True)[0]
+    with torch.no_grad():
+        h = torch.as_tensor(z, dtype=torch.float32)
+        for layer in layers:
+            h = _linear(h, layer) if isinstance(layer, torch.nn.Linear) else layer(h)
+    low, high = model.action_space.low, model.action_space.high
+    return np.clip(h.numpy(), low, high)
+
+
+PPOController = PolicyController  # the name before policy: specs (kept for code that imports it)

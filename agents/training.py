@@ -1,0 +1,303 @@
+"""Training a learned contender: one run directory, resumable, checkpointed on SIGINT/SIGTERM, locked while in use.
+
+The run directory holds config.json (resolved config and hyperparameters), model.zip,
+best_model.zip (EvalCallback), vecnormalize.pkl, checkpoints/, progress.csv,
+evaluations.npz, learning_curve.csv (evaluation ISE against timesteps), the
+comparison under eval/, and COMPLETE once everything is written. Ctrl-C saves a
+checkpoint (so does SIGTERM, whatever signal disposition the process inherited; the exit status is
+128 + the signal number); ``resume`` continues from the newest readable one, keeping the timestep count.
+Two processes never share a run directory (:mod:`agents.rundir`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import os
+import signal
+import sys
+import threading
+import time
+import zipfile
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+from agents.cli import CLIError, atomic_write_json, atomic_write_text, ensure_writable, parse_env_kwargs, reject_inapplicable
+from agents.configs import TrainConfig
+from agents.hyperparams import default_hyperparams
+from agents.rundir import locked
+
+SWEEP_ONLY = ("seeds", "sweep_dir", "max_concurrent", "address", "tune", "evaluate_suites")  # TrainConfig's sweep fields
+
+
+def default_run_dir(cfg: TrainConfig) -> Path:
+    return Path("runs") / f"{cfg.env_id.split('/')[-1]}__{cfg.algo}__seed{cfg.seed}"
+
+
+def train(cfg: TrainConfig, on_eval: Any = None, hp_overrides: dict[str, Any] | None = None) -> Path:
+    """Train (or resume), write the run directory, optionally compare; return the run directory.
+
+    ``on_eval(timesteps, ise)`` is called after each evaluation (a sweep reports it to Ray Tune);
+    ``hp_overrides`` replace hyperparameters of the file's entry (a search trial's sample).
+    """
+    import sj_gym
+    from agents.hyperparams import ALGOS, TrainingSpec, load_hyperparams
+    from agents.training_envs import VEC_ENVS
+    from sj_gym.suites import MAX_TRAIN_SEED
+
+    reject_inapplicable(cfg, SWEEP_ONLY, "to a single run (a sweep is --seeds or --tune)")
+    if cfg.algo not in ALGOS:
+        raise CLIError(f"--algo: expected one of {list(ALGOS)}, got {cfg.algo!r}")
+    if not cfg.hyperparams:
+        cfg = dataclasses.replace(cfg, hyperparams=default_hyperparams(cfg.algo))
+
+    if not 0 <= cfg.seed < MAX_TRAIN_SEED:
+        raise CLIError(f"--seed: expected an int in [0, {MAX_TRAIN_SEED}) (seeds above are the test suites'), got {cfg.seed}")
+    if cfg.env_id not in sj_gym.ENV_IDS:
+        raise CLIError(f"--env-id: expected one of {sorted(sj_gym.ENV_IDS)}, got {cfg.env_id!r}")
+    env_kwargs = parse_env_kwargs(cfg.env_kwargs)
+    sj_gym.with_overrides(sj_gym.ENV_IDS[cfg.env_id], **env_kwargs)  # fail fast on bad kwargs
+    progress_bar = _progress_bar(cfg.progress_bar)
+    run_dir = Path(cfg.run_dir) if cfg.run_dir else default_run_dir(cfg)
+    spec = load_hyperparams(cfg.hyperparams, cfg.env_id)
+    if hp_overrides:
+        spec = TrainingSpec.from_mapping({**spec.to_json(), **hp_overrides}, f"{cfg.hyperparams}[{cfg.env_id}] + search sample")
+    if (spec.residual_bound > 0) != (cfg.algo == "residual-ppo"):
+        raise CLIError(
+            f"--algo {cfg.algo}: expected residual_bound {'> 0' if cfg.algo == 'residual-ppo' else '= 0'} in {cfg.hyperparams}"
+            f"[{cfg.env_id}], got {spec.residual_bound}"
+        )
+    if (cfg.algo == "recurrent-ppo") != (spec.ppo.get("policy", "MlpPolicy") == "MlpLstmPolicy"):
+        raise CLIError(f"--algo {cfg.algo}: expected policy {'MlpLstmPolicy' if cfg.algo == 'recurrent-ppo' else 'MlpPolicy'}")
+    if cfg.total_timesteps < 0 or cfg.n_envs < 0:
+        raise CLIError(f"--total-timesteps and --n-envs: expected >= 0, got {cfg.total_timesteps}, {cfg.n_envs}")
+    if cfg.vec_env not in VEC_ENVS:
+        raise CLIError(f"--vec-env: expected one of {list(VEC_ENVS)}, got {cfg.vec_env!r}")
+    if cfg.torch_threads < 1:
+        raise CLIError(f"--torch-threads: expected an int >= 1, got {cfg.torch_threads}")
+    if cfg.eval_episodes < 1:
+        raise CLIError(f"--eval-episodes: expected an int >= 1, got {cfg.eval_episodes}")
+    spec = dataclasses.replace(
+        spec,
+        n_timesteps=cfg.total_timesteps or spec.n_timesteps,
+        n_envs=cfg.n_envs or spec.n_envs,
+    )
+    spec.validate(f"{cfg.hyperparams}[{cfg.env_id}] with --n-envs {spec.n_envs}")
+    ensure_writable(run_dir, "--run-dir")
+    with locked(run_dir, "--run-dir"):  # one process per run directory: a second one is refused here
+        return _train_locked(cfg, spec, run_dir, env_kwargs, progress_bar, on_eval)
+
+
+def _train_locked(
+    cfg: TrainConfig, spec: Any, run_dir: Path, env_kwargs: dict[str, Any], progress_bar: bool, on_eval: Any
+) -> Path:
+    """:func:`train` once the run directory is this process's."""
+    import torch
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
+    from stable_baselines3.common.logger import configure
+    from stable_baselines3.common.utils import set_random_seed
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    import sj_gym
+    from agents.callbacks import LearningCurve
+    from agents.hyperparams import algo_class
+    from agents.training_envs import build_vec_env
+
+    checkpoints = run_dir / "checkpoints"
+    resume_from: Path | None = None
+    if cfg.resume:
+        resume_from = newest_readable_checkpoint(checkpoints)
+    elif (run_dir / "config.json").exists() and (
+        (run_dir / "COMPLETE").exists()
+        or (checkpoints.is_dir() and any(checkpoints.glob("*.zip")))
+        or (run_dir / "model.zip").exists()
+    ):
+        raise CLIError(f"--run-dir: {run_dir} already holds a run; pass --resume to continue it or choose another directory")
+    # (a run directory without any checkpoint is a run that failed at start-up: it is simply run again)
+
+    # ---- one seeding block
+    set_random_seed(cfg.seed)
+    torch.set_num_threads(cfg.torch_threads)
+
+    run_dir.mkdir(parents=True, exist_ok=True)
+    (run_dir / "COMPLETE").unlink(missing_ok=True)
+    config = {
+        **dataclasses.asdict(cfg),
+        "run_dir": str(run_dir),
+        "hyperparams_resolved": spec.to_json(),
+        "sj_gym": sj_gym.__version__,
+    }
+    atomic_write_json(run_dir / "config.json", config)
+
+    venv = build_vec_env(cfg.env_id, env_kwargs, spec, spec.n_envs, cfg.seed, full_episode=False, vec_env=cfg.vec_env)
+    eval_env = build_vec_env(cfg.env_id, env_kwargs, spec, 1, cfg.seed + 10_000, full_episode=True, vec_env=cfg.vec_env)
+    if spec.normalize:
+        norm = {"gamma": spec.ppo.get("gamma", 0.99), **spec.normalize}
+        stats_path = _checkpoint_stats(resume_from) if resume_from else None
+        if stats_path is not None:
+            venv = VecNormalize.load(str(stats_path), venv)
+            venv.training = True
+        else:
+            venv = VecNormalize(venv, **norm)
+        eval_env = VecNormalize(eval_env, training=False, norm_obs=bool(norm.get("norm_obs", True)), norm_reward=False)
+
+    if resume_from is not None:
+        model = algo_class(cfg.algo).load(resume_from, env=venv, device="cpu")
+        done_before = model.num_timesteps
+    else:
+        Algo = algo_class(cfg.algo)
+        model = Algo(spec.ppo.get("policy", "MlpPolicy"), venv, seed=cfg.seed, device="cpu", verbose=0, **spec.ppo_kwargs())
+        done_before = 0
+    model.set_logger(configure(str(run_dir), ["csv", "tensorboard"] if _has_tensorboard() else ["csv"]))
+
+    n_envs = spec.n_envs
+    # appends (a resumed run continues the same file); without a progress bar, one line per evaluation on stderr
+    curve = LearningCurve(run_dir / "learning_curve.csv", log=not progress_bar, on_eval=on_eval)
+    eval_cb = EvalCallback(
+        eval_env,
+        best_model_save_path=str(run_dir),
+        log_path=str(run_dir),
+        eval_freq=max(1, spec.eval_freq // n_envs),
+        n_eval_episodes=cfg.eval_episodes,
+        deterministic=True,
+        callback_after_eval=curve,
+        verbose=0,
+    )
+    ckpt_cb = CheckpointCallback(
+        save_freq=max(1, spec.eval_freq // n_envs), save_path=str(checkpoints), name_prefix="ppo", save_vecnormalize=True
+    )
+    remaining = max(0, spec.n_timesteps - done_before)
+    start = time.perf_counter()
+    try:
+        with checkpoint_on_signals():
+            model.learn(
+                total_timesteps=remaining,
+                callback=CallbackList([ckpt_cb, eval_cb]),
+                reset_num_timesteps=resume_from is None,
+                progress_bar=progress_bar,
+            )
+    except KeyboardInterrupt as exc:
+        path = checkpoints / f"ppo_{model.num_timesteps}_steps.zip"
+        _save_model(model, path)
+        if isinstance(model.get_env(), VecNormalize):
+            model.get_env().save(str(checkpoints / f"ppo_vecnormalize_{model.num_timesteps}_steps.pkl"))
+        signum = getattr(exc, "signum", signal.SIGINT)
+        print(
+            f"interrupted by {signal.Signals(signum).name} at {model.num_timesteps} steps; checkpoint {path}; "
+            f"continue with --resume --run-dir {run_dir}",
+            file=sys.stderr,
+        )
+        raise SystemExit(128 + signum) from None
+    wall = time.perf_counter() - start
+    _save_model(model, run_dir / "model.zip")
+    if isinstance(model.get_env(), VecNormalize):
+        model.get_env().save(str(run_dir / "vecnormalize.pkl"))
+    if not (run_dir / "best_model.zip").exists():
+        _save_model(model, run_dir / "best_model.zip")
+    summary = {"num_timesteps": int(model.num_timesteps), "train_wall_s": wall, "agent_steps_per_s": remaining / max(wall, 1e-9)}
+    atomic_write_json(run_dir / "train_summary.json", summary)
+    print(
+        f"trained {model.num_timesteps} agent steps in {wall:.1f} s ({summary['agent_steps_per_s']:.0f} steps/s); run dir {run_dir}"
+    )
+    venv.close()
+    eval_env.close()
+
+    if cfg.compare:
+        from agents.comparison import evaluate
+        from agents.configs import EvalConfig
+
+        evaluate(
+            EvalConfig(
+                env_id=cfg.env_id,
+                controllers=f'"policy:{run_dir}",adaptive-inverse,fixed-inverse',
+                episodes=cfg.eval_episodes,
+                seed=cfg.seed + 20_000 if cfg.env_id.endswith("Randomized-v0") else 0,
+                env_kwargs=cfg.env_kwargs,
+                out=str(run_dir / "eval"),
+            )
+        )
+    atomic_write_text(run_dir / "COMPLETE", time.strftime("%Y-%m-%dT%H:%M:%S\n"))
+    return run_dir
+
+
+class Interrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM during training: checkpoint, then exit with 128 + the signal number."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+@contextlib.contextmanager
+def checkpoint_on_signals() -> Iterator[None]:
+    """Turn SIGINT and SIGTERM (what schedulers and Ray send) into :class:`Interrupted`, whatever disposition the
+    process inherited (started in the background from a non-interactive shell, SIGINT arrives ignored)."""
+    if threading.current_thread() is not threading.main_thread():  # signal handlers live in the main thread only
+        yield
+        return
+
+    def handler(signum: int, frame: Any) -> None:
+        raise Interrupted(signum)
+
+    previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
+
+
+def newest_readable_checkpoint(checkpoints: Path) -> Path:
+    """The checkpoint with the most steps whose zip is intact; a truncated newer one is skipped, saying so."""
+    zips = list(checkpoints.glob("ppo_*_steps.zip")) if checkpoints.is_dir() else []
+    if not zips:
+        raise CLIError(f"--resume: no checkpoint in {checkpoints}")
+    for path in sorted(zips, key=_steps_of, reverse=True):
+        try:
+            with zipfile.ZipFile(path) as zf:
+                bad = zf.testzip()
+            if bad is None:
+                return path
+            reason = f"corrupt member {bad}"
+        except (zipfile.BadZipFile, OSError) as exc:
+            reason = str(exc)
+        print(f"--resume: checkpoint {path.name} is unreadable ({reason}); falling back to the one before", file=sys.stderr)
+    raise CLIError(f"--resume: no readable checkpoint in {checkpoints}")
+
+
+def _steps_of(path: Path) -> int:
+    try:
+        return int(path.stem.split("_")[1])
+    except (IndexError, ValueError):
+        return -1
+
+
+def _progress_bar(setting: str) -> bool:
+    if setting not in ("auto", "true", "false"):
+        raise CLIError(f"--progress-bar: expected auto, true or false, got {setting!r}")
+    return sys.stderr.isatty() if setting == "auto" else setting == "true"
+
+
+def _save_model(model: Any, path: Path) -> None:
+    """SB3 save through a temporary file and a rename (atomic)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.stem}.tmp.zip")
+    model.save(str(tmp))
+    os.replace(tmp, path)
+
+
+def _checkpoint_stats(ckpt: Path) -> Path | None:
+    steps = ckpt.stem.split("_")[-2]
+    p = ckpt.parent / f"ppo_vecnormalize_{steps}_steps.pkl"
+    return p if p.exists() else None
+
+
+def _has_tensorboard() -> bool:
+    try:
+        import tensorboard  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+

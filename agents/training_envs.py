@@ -1,0 +1,115 @@
+"""The training envs of the learned contenders: one env as the policy sees it in training (shorter episodes,
+termination penalty, reward scale, action repeat, residual wrapper, affine action, scaled observation), and the
+VecEnv that batches them: sj_gym's native batched env where the spec allows, else DummyVecEnv / SubprocVecEnv.
+
+Evaluation always runs the unwrapped-reward env for the full scenario; the policy controller
+(:mod:`agents.policy`) reproduces ``ActionRepeat``'s schedule itself.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from agents.hyperparams import TrainingSpec
+
+VEC_ENVS = ("native", "dummy", "subproc")
+
+
+def make_training_env(env_id: str, env_kwargs: dict[str, Any], spec: TrainingSpec, full_episode: bool = False) -> Any:
+    """One env as PPO sees it: shorter episodes (unless ``full_episode``), penalty, scale, action repeat."""
+    import gymnasium as gym
+
+    import sj_gym
+    from sj_gym.wrappers import ActionRepeat, AffineAction, RandomStartTime, RewardScale, ScaleObservation, TerminationPenalty
+
+    if full_episode:
+        env = sj_gym.make(env_id, **env_kwargs)
+    else:
+        kw = {**env_kwargs, **spec.train_env_kwargs}
+        scenario = sj_gym.with_overrides(gym.spec(env_id).kwargs["scenario"], **kw)
+        env = gym.make(env_id, max_episode_steps=max(1, round(spec.train_episode_seconds / scenario.dt)), **kw)
+        if spec.termination_penalty:
+            env = TerminationPenalty(env, spec.termination_penalty)
+        if spec.reward_scale != 1.0:
+            env = RewardScale(env, spec.reward_scale)
+        if spec.train_start_time_max > 0:
+            env = RandomStartTime(env, spec.train_start_time_max)
+    if spec.residual_bound > 0:
+        from agents.residual import ResidualOnAdaptiveInverse
+
+        env = ResidualOnAdaptiveInverse(env, spec.residual_bound)
+    if spec.action_center is not None or spec.action_scale != 1.0:
+        env = AffineAction(env, action_center(env, spec), spec.action_scale)
+    if spec.obs_scale is not None:
+        env = ScaleObservation(env, policy_obs_scale(spec))
+    return ActionRepeat(env, spec.action_repeat) if spec.action_repeat > 1 else env
+
+
+def policy_obs_scale(spec: TrainingSpec) -> np.ndarray | None:
+    """The divisors of the policy's observation: the env's 16, and 1 for a residual policy's 6 base commands."""
+    if spec.obs_scale is None:
+        return None
+    return np.concatenate([spec.obs_scale, np.ones(6)]) if spec.residual_bound > 0 else np.asarray(spec.obs_scale)
+
+
+def action_center(env: Any, spec: TrainingSpec) -> np.ndarray:
+    """The AffineAction centre for ``spec`` on ``env`` (from the env's public prior only)."""
+    from sj_gym.wrappers import trim_action
+
+    if spec.action_center == "trim":
+        return trim_action(env)
+    return np.full(
+        getattr(env, "single_action_space", env.action_space).shape,
+        0.0 if spec.action_center is None else float(spec.action_center),
+    )
+
+
+def build_vec_env(
+    env_id: str, env_kwargs: dict[str, Any], spec: TrainingSpec, n_envs: int, seed: int, full_episode: bool, vec_env: str = "native"
+) -> Any:
+    """The training (or, ``full_episode``, the evaluation) VecEnv of ``spec``: native where it can, else Dummy/Subproc."""
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    from sj_gym.model import JET_LAG_TAU
+
+    def thunk(i: int) -> Any:
+        lagged = not full_episode and i >= n_envs - spec.train_lagged_envs
+        kw = {**env_kwargs, "actuator_lag": JET_LAG_TAU} if lagged else env_kwargs
+        return lambda: Monitor(make_training_env(env_id, kw, spec, full_episode=full_episode))
+
+    if vec_env not in VEC_ENVS:
+        raise ValueError(f"--vec-env: expected one of {list(VEC_ENVS)}, got {vec_env!r}")
+    # the native batched env shares one step map and has no per-env base controller: a residual policy or a mixed
+    # lagged batch trains on DummyVecEnv instead
+    if vec_env == "native" and not full_episode and spec.residual_bound == 0 and spec.train_lagged_envs == 0:
+        venv = make_native_vec_env(env_id, env_kwargs, spec, n_envs)
+        venv.seed(seed)
+        return venv
+    cls = SubprocVecEnv if (vec_env == "subproc" and not full_episode) else DummyVecEnv
+    venv = cls([thunk(i) for i in range(n_envs)])
+    venv.seed(seed)
+    return venv
+
+
+def make_native_vec_env(env_id: str, env_kwargs: dict[str, Any], spec: TrainingSpec, n_envs: int) -> Any:
+    """The batched env behind SB3's VecEnv API, with the training wrappers done in batch (sj_gym.sb3)."""
+    import sj_gym
+    from sj_gym.sb3 import NativeVecEnv
+    from sj_gym.vector import SyntheticJetVectorEnv
+
+    scenario = sj_gym.with_overrides(sj_gym.ENV_IDS[env_id], **{**env_kwargs, **spec.train_env_kwargs})
+    steps = max(1, round(spec.train_episode_seconds / scenario.dt))
+    venv = SyntheticJetVectorEnv(n_envs, scenario=scenario, max_episode_steps=steps)
+    return NativeVecEnv(
+        venv,
+        action_repeat=spec.action_repeat,
+        termination_penalty=spec.termination_penalty,
+        reward_scale=spec.reward_scale,
+        action_center=action_center(venv, spec),
+        action_scale=spec.action_scale,
+        start_time_max=spec.train_start_time_max,
+        obs_scale=spec.obs_scale,
+    )
