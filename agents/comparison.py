@@ -76,7 +76,7 @@ def format_table(records: list[dict[str, Any]], summary: dict[str, dict[str, flo
         maxe = np.mean([r["max_abs_error"] for r in rows])
         clip = 100 * np.mean([r["clipped_fraction"] for r in rows])
         viol = sum(r.get("assumption7_violations", 0) for r in rows)
-        ci = f"[{s['ci95_low']:.4g}, {s['ci95_high']:.4g}]"
+        ci = "n/a (1 episode)" if s["ci95_low"] is None else f"[{s['ci95_low']:.4g}, {s['ci95_high']:.4g}]"
         lines.append(f"{label:<28}{s['mean']:>11.4g}{s['iqm']:>11.4g}{ci:>24}{rms10:>13.4g}{maxe:>9.3g}{clip:>7.1f}{viol:>8d}")
     return "\n".join(lines)
 

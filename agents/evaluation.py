@@ -177,8 +177,11 @@ def check_finite(record: Any, path: str = "metrics") -> None:
         raise ValueError(f"{path}: expected a finite number, got {record}")
 
 
-def bootstrap_summary(values: np.ndarray, seed: int = 0) -> dict[str, float]:
-    """Mean, median, IQM and a 95% bootstrap CI of the mean (scipy.stats.bootstrap, BCa where possible)."""
+def bootstrap_summary(values: np.ndarray, seed: int = 0) -> dict[str, float | None]:
+    """Mean, median, IQM and a 95 % percentile-bootstrap CI of the mean (scipy.stats.bootstrap, 2000 resamples).
+
+    One value has no CI: ``ci95_low`` and ``ci95_high`` are None then (never a zero-width interval).
+    """
     from scipy import stats
 
     v = np.asarray(values, dtype=float)
@@ -188,6 +191,8 @@ def bootstrap_summary(values: np.ndarray, seed: int = 0) -> dict[str, float]:
             (v,), np.mean, confidence_level=0.95, n_resamples=2000, method="percentile", rng=np.random.default_rng(seed)
         )
         out["ci95_low"], out["ci95_high"] = float(res.confidence_interval.low), float(res.confidence_interval.high)
-    else:
+    elif len(v) >= 2:  # every value the same: every resample's mean is that value
         out["ci95_low"] = out["ci95_high"] = float(v.mean())
+    else:
+        out["ci95_low"] = out["ci95_high"] = None
     return out

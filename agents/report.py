@@ -29,6 +29,8 @@ def _fmt(x: float | None, digits: int = 3) -> str:
 
 
 def _ci(cell: dict[str, float]) -> str:
+    if cell.get("ci_low") is None:  # one run x one episode: a single number has no interval
+        return f"{_fmt(cell['iqm'])} (1 episode: no CI)"
     return f"{_fmt(cell['iqm'])} [{_fmt(cell['ci_low'])}, {_fmt(cell['ci_high'])}]"
 
 

@@ -27,14 +27,34 @@ def _seeded(seed: int) -> None:
 
 
 def score_matrix(records: list[dict[str, Any]], label: str, metric: str) -> np.ndarray:
-    """``(num_runs, num_episodes)`` of ``metric`` for controller ``label`` (records of one suite)."""
+    """``(num_runs, num_episodes)`` of ``metric`` for controller ``label`` (records of one suite).
+
+    Every (run, episode) pair must have exactly one record: a missing or duplicated one raises
+    :class:`IncompleteScoresError` (an unfilled cell would otherwise be garbage in every statistic).
+    """
     rows = [r for r in records if r["controller"] == label]
+    if not rows:
+        raise IncompleteScoresError(f"score_matrix: no records of controller {label!r}")
     runs = sorted({r["run"] for r in rows})
     episodes = sorted({r["episode"] for r in rows})
-    out = np.empty((len(runs), len(episodes)))
+    out = np.full((len(runs), len(episodes)), np.nan)
+    seen = np.zeros(out.shape, dtype=int)
     for r in rows:
-        out[runs.index(r["run"]), episodes.index(r["episode"])] = r[metric]
+        i, j = runs.index(r["run"]), episodes.index(r["episode"])
+        out[i, j] = r[metric]
+        seen[i, j] += 1
+    if (seen != 1).any():
+        i, j = np.argwhere(seen != 1)[0]
+        what = "no record" if seen[i, j] == 0 else f"{seen[i, j]} records"
+        raise IncompleteScoresError(
+            f"score_matrix: {label!r} has {what} for run {runs[i]}, episode {episodes[j]} "
+            f"(expected one per run x episode: {len(runs)} x {len(episodes)})"
+        )
     return out
+
+
+class IncompleteScoresError(ValueError):
+    """The records do not hold one score per (run, episode)."""
 
 
 def paired_ratio(records: list[dict[str, Any]], label: str, metric: str, baseline: str = BASELINE) -> np.ndarray:
@@ -44,10 +64,16 @@ def paired_ratio(records: list[dict[str, Any]], label: str, metric: str, baselin
     return x / np.maximum(base.mean(axis=0, keepdims=True), TINY)
 
 
-def iqm_ci(scores: np.ndarray, seed: int = 0) -> dict[str, float]:
-    """IQM of all runs x episodes and its stratified-bootstrap 95 % CI (runs and episodes resampled)."""
+def iqm_ci(scores: np.ndarray, seed: int = 0) -> dict[str, float | None]:
+    """IQM of all runs x episodes and its stratified-bootstrap 95 % CI (runs and episodes resampled).
+
+    A single score (one run, one episode) has no CI: ``ci_low`` and ``ci_high`` are None.
+    """
     from rliable import library as rly
     from rliable import metrics
+
+    if scores.size < 2:
+        return {"iqm": float(scores.mean()), "ci_low": None, "ci_high": None}
 
     _seeded(seed)
     point, interval = rly.get_interval_estimates(

@@ -233,7 +233,7 @@ def randomized_training() -> list[str]:
             "ppo trained on randomized" if "Randomized" in name else ("ppo (default run)" if name.startswith("ppo:") else name)
         )
         paper = rp["controllers"].get(name, {}).get("mean") if rp else None
-        ci = f"[{st['ci95_low']:.4g}, {st['ci95_high']:.4g}]"
+        ci = "n/a (1 episode)" if st.get("ci95_low") is None else f"[{st['ci95_low']:.4g}, {st['ci95_high']:.4g}]"
         rows.append([label, f"{st['mean']:.4g}", f"{st['iqm']:.4g}", ci, f"{paper:.4g}" if paper is not None else "–"])
     return [
         "",
@@ -571,7 +571,7 @@ def targets_table(board: dict, learned: list[dict]) -> list[str]:
     for c in learned:
         lab = c["label"]
         cl = cells[lab]
-        out = sum(cl[s]["terminated"] for s in suites)
+        out = max(cl[s]["terminated"] for s in suites)  # the worst suite, as every other column
         paper = by_name.get("paper")
         paper_ok = paper is not None and all(
             cl[paper][k]["iqm"] <= 1 for k in ("ise_charged_ratio", "rms_norm_last_10s_charged_ratio", "control_effort_ratio")
@@ -587,12 +587,13 @@ def targets_table(board: dict, learned: list[dict]) -> list[str]:
         rows.append([f"`{lab}` ({c['n_runs']} seed{'s' if c['n_runs'] > 1 else ''})", *cols])
     header = [
         "controller", "ISE ratio IQM (≤ 0.5)", "its CI high (< 1)", "RMS last 10 s (≤ 1)", "effort (≤ 1.1)",
-        "smoothness (≤ 1.5)", "left the envelope (0)", "paper: ISE, RMS, effort ≤ 1",
+        "smoothness (≤ 1.5)", "episodes out of the envelope (0)", "paper: ISE, RMS, effort ≤ 1",
     ]  # fmt: skip
     return [
         "",
         "Targets for a learned controller (issue 10), each the worst over unknown-jets, jet-damage, array-failure, "
-        "noisy-sensors and lagged-actuators of the paired IQM ratio to the adaptive inverse:",
+        "noisy-sensors and lagged-actuators of the paired IQM ratio to the adaptive inverse (episodes out of the envelope: "
+        "the most on one of these suites, over all seeds):",
         "",
         md_table(header, rows),
     ]

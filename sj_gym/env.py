@@ -147,7 +147,7 @@ class SyntheticJetEnv(gym.Env[np.ndarray, np.ndarray]):
     |---------|-------|------|
     | ``sensor_noise`` | x (and so e) in the observation carry Gaussian white noise of this sigma per axis, drawn from ``np_random``; reward, termination and ``info["e"]`` stay true | deg/s |
     | ``actuator_lag`` | each surface follows its static deflection: ``delta' = (u - delta) / tau``, delta(0) = 0, and the plant sees delta | s |
-    | ``faults`` | per-array events (:class:`sj_gym.model.Fault`): ``loss`` (eta -> value), ``dead`` (eta = 0), ``stuck`` (deflection frozen), ``drift`` (theta* drifting linearly) | s |
+    | ``faults`` | per-array events (:class:`sj_gym.model.Fault`): ``loss`` (eta -> value), ``dead`` (eta = 0), ``stuck`` (deflection frozen; with lag, the surface), ``drift`` (theta* drifting linearly) | s |
 
     All three go through the same exact step (lag augments the matrix exponential's state).
 

@@ -139,9 +139,14 @@ def _row(
         if faults[i, o_gs + j_gain * N_ARRAYS + m] != 0.0:
             eta = faults[i, o_gv + j_gain * N_ARRAYS + m]
         u = eta * (th2 - th1 / v)
-        if t >= faults[i, o_st + m]:  # stuck: at its value, or (NaN) at the previous step's deflection
+        if t >= faults[i, o_st + m]:  # stuck: the deflection freezes at its value, or (NaN) where it is
             sv = faults[i, o_sv + m]
-            u = state[i, n_state + m] if math.isnan(sv) else sv
+            if n_state > N_AUG:  # with lag the surface itself freezes: set to the value, and u = delta holds delta' = 0
+                if not math.isnan(sv):
+                    state[i, N_AUG + m] = sv
+                u = state[i, N_AUG + m]
+            else:  # without lag the surface is u: at its value, or the previous step's
+                u = state[i, n_state + m] if math.isnan(sv) else sv
         res[i, U + m] = u
         res[i, V + m] = v
     # ---- the exact step: out = exogenous row (reference, then disturbances) + (w, u) @ maps[:n_state + 6]

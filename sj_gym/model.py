@@ -189,7 +189,8 @@ class Fault:
     * ``loss``: the gain drops to ``value`` (eta_i = value >= 0, e.g. 0.4 for a 60 % loss);
     * ``dead``: eta_i = 0 (the array produces no deflection);
     * ``stuck``: the array's deflection is frozen at ``value`` deg, or (``value`` None) at the
-      deflection it had on the step before (0 deg if it sticks before the first step);
+      deflection it had on the step before (0 deg if it sticks before the first step); with
+      actuator lag the frozen deflection is the surface's (set to ``value``, or held where it is);
     * ``drift``: theta1_i* and theta2_i* change by the relative rates ``theta1_rate`` and
       ``theta2_rate`` (1/s) from ``time`` until ``until`` (default: the episode's end), held after.
 

@@ -47,17 +47,26 @@ def true_deflection(env: SyntheticJetEnv, action: np.ndarray, t: float, u_prev: 
             f1[f.array] += f.theta1_rate * elapsed
             f2[f.array] += f.theta2_rate * elapsed
     u = eta * (tr.theta2 * f2 - tr.theta1 * f1 / v)
-    for f in sorted((f for f in tr.faults if f.kind == "stuck"), key=lambda f: f.time, reverse=True):
-        if t >= f.time:
-            u[f.array] = u_prev[f.array] if f.value is None else f.value
+    for m, value in stuck_arrays(env, t).items():
+        u[m] = u_prev[m] if value is None else value
     return u
+
+
+def stuck_arrays(env: SyntheticJetEnv, t: float) -> dict[int, float | None]:
+    """The arrays stuck at time t -> their documented value (None: frozen where they are); the earliest event wins."""
+    out: dict[int, float | None] = {}
+    for f in sorted((f for f in env.reveal_truth().faults if f.kind == "stuck"), key=lambda f: f.time, reverse=True):
+        if t >= f.time:
+            out[f.array] = f.value
+    return out
 
 
 def compare_with_solve_ivp(env: SyntheticJetEnv, actions: np.ndarray, rtol: float = 1e-12) -> tuple[float, float]:
     """Step ``env`` (just reset) through ``actions`` and integrate the same episode step by step with solve_ivp.
 
     With actuator lag the integrated state carries the six surface deflections
-    ``delta' = (u - delta) / tau`` (from 0 deg) and the plant is driven by delta.
+    ``delta' = (u - delta) / tau`` (from 0 deg) and the plant is driven by delta; a stuck array's surface has
+    ``delta' = 0`` from its fault on (set to the fault's value first, if it has one), and its u reads that surface.
     Returns ``(worst relative state error ||w_env - w_ivp|| / ||w_ivp||, worst relative error of info["u"])``.
     """
     tr, prior, ref = env.reveal_truth(), env.prior, env.scenario.reference
@@ -72,13 +81,19 @@ def compare_with_solve_ivp(env: SyntheticJetEnv, actions: np.ndarray, rtol: floa
         t0 = (k0 + j) * dt
         u = true_deflection(env, a, t0, u_prev)
         on = t0 >= ref.t_on  # reference components switch at step boundaries (documented)
+        moving = np.ones(6)
+        if lagged:  # a stuck array's surface is frozen: at its value (set when it sticks) or where it is
+            for m, value in stuck_arrays(env, t0).items():
+                if value is not None:
+                    w[6 + m] = value
+                u[m], moving[m] = w[6 + m], 0.0
 
-        def rhs(t: float, y: np.ndarray, u: np.ndarray = u, on: np.ndarray = on) -> np.ndarray:
+        def rhs(t: float, y: np.ndarray, u: np.ndarray = u, on: np.ndarray = on, moving: np.ndarray = moving) -> np.ndarray:
             r = float(np.sum(on * ref.amplitude * np.sin(ref.omega * t + ref.phase)))
             surface = y[6:] if lagged else u
             dx = A @ y[:3] + B @ surface + B @ (tr.k3 * np.sin(prior.omega * t))
             dxm = Am @ y[3:6] + Bk2 * r
-            return np.concatenate([dx, dxm, (u - y[6:]) / tau]) if lagged else np.concatenate([dx, dxm])
+            return np.concatenate([dx, dxm, moving * (u - y[6:]) / tau]) if lagged else np.concatenate([dx, dxm])
 
         w = solve_ivp(rhs, (t0, t0 + dt), w, method="DOP853", rtol=rtol, atol=1e-15).y[:, -1]
         _, _, _, _, info = env.step(a)

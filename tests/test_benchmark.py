@@ -220,3 +220,62 @@ def test_a_suite_in_one_batch_equals_its_episodes_one_at_a_time() -> None:
             s = seq[(r["controller"], r["episode"])]
             # one kernel for both envs and row-wise controllers: every metric the same bits (ISE to 0, not 1e-12)
             assert {k: v for k, v in r.items() if "wall" not in k} == {k: v for k, v in s.items() if "wall" not in k}, name
+
+
+def test_a_missing_or_duplicated_record_is_an_error_not_garbage() -> None:
+    from agents.statistics import IncompleteScoresError, score_matrix
+
+    records = [{"controller": "x", "run": r, "episode": e, "ise": float(r + e)} for r in range(2) for e in range(3)]
+    np.testing.assert_array_equal(score_matrix(records, "x", "ise"), [[0, 1, 2], [1, 2, 3]])
+    with pytest.raises(IncompleteScoresError, match=r"'x' has no record for run 1, episode 2"):
+        score_matrix(records[:-1], "x", "ise")
+    with pytest.raises(IncompleteScoresError, match=r"'x' has 2 records for run 0, episode 0"):
+        score_matrix([*records, records[0]], "x", "ise")
+    with pytest.raises(IncompleteScoresError, match="no records of controller 'y'"):
+        score_matrix(records, "y", "ise")
+
+
+def test_one_episode_has_no_ci_in_the_statistics_and_in_the_cells() -> None:
+    from agents.evaluation import bootstrap_summary
+    from agents.report import _ci
+
+    cell = iqm_ci(np.array([[0.7]]))
+    assert cell == {"iqm": 0.7, "ci_low": None, "ci_high": None}
+    assert _ci(cell) == "0.7 (1 episode: no CI)"
+    assert "[" not in _ci(cell)
+    summary = bootstrap_summary(np.array([0.3]))
+    assert summary["ci95_low"] is None and summary["ci95_high"] is None
+    two = iqm_ci(np.array([[0.7, 0.9]]))
+    assert two["ci_low"] is not None and two["ci_low"] < two["ci_high"]
+
+
+def test_bootstrap_summary_is_the_percentile_bootstrap_its_docstring_names() -> None:
+    """The CI of the mean against an independent percentile bootstrap (numpy, 20000 resamples), on a skewed sample
+    where BCa's interval differs by more than the Monte Carlo error."""
+    from agents.evaluation import bootstrap_summary
+
+    v = np.random.default_rng(0).lognormal(sigma=2.0, size=15)
+    got = bootstrap_summary(v)
+    means = v[np.random.default_rng(1).integers(0, len(v), (20_000, len(v)))].mean(axis=1)
+    low, high = np.percentile(means, [2.5, 97.5])
+    assert got["ci95_low"] == pytest.approx(low, rel=0.05) and got["ci95_high"] == pytest.approx(high, rel=0.05)
+    bca = stats.bootstrap((v,), np.mean, n_resamples=20_000, method="BCa", rng=np.random.default_rng(2)).confidence_interval
+    assert abs(bca.high - high) > 0.15 * high and abs(bca.low - low) > 0.15 * low  # the methods are distinguishable on this sample
+    assert "percentile" in bootstrap_summary.__doc__ and "BCa" not in bootstrap_summary.__doc__
+
+
+def test_the_targets_tables_envelope_column_is_the_worst_suite_like_its_caption() -> None:
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("update_readme", ROOT / "benchmarks" / "update_readme.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    suites = [f"{s}-v1" for s in mod.TARGET_SUITES]
+    ratio = {"iqm": 0.5, "ci_low": 0.4, "ci_high": 0.6}
+    keys = ("ise_charged_ratio", "rms_norm_last_10s_charged_ratio", "control_effort_ratio", "smoothness_u_ratio")
+    cells = {s: {**{k: ratio for k in keys}, "terminated": t} for s, t in zip(suites, [2, 3, 0, 0, 1], strict=True)}
+    board = {"suites": suites, "cells": {"x": cells}}
+    lines = mod.targets_table(board, [{"label": "x", "n_runs": 5}])
+    row = lines[-1].splitlines()[-1]
+    assert "| 3 ✗ |" in row, row  # the worst suite's 3, not the sum 6
+    assert "the most on one of these suites" in " ".join(lines)

@@ -194,3 +194,22 @@ def test_truth_is_not_public() -> None:
     venv = sj_gym.vector.make_vec("sj_gym/SyntheticJet-v0", num_envs=2)
     assert not hasattr(venv.unwrapped.scenario, "truth")
     assert env.unwrapped.reveal_truth().faults == (Fault("dead", 0, 1.0),)
+
+
+@pytest.mark.parametrize("value", [None, 2.5])
+def test_a_stuck_array_with_lag_freezes_its_surface(value: float | None) -> None:
+    """With actuator lag the stuck array's *surface* freezes (where it is, or at the value), not just its static
+    command: the lagged deflection holds from the fault on, while the other arrays keep moving; and the episode
+    matches solve_ivp on the same semantics (sj_gym.testing)."""
+    fault = {"kind": "stuck", "array": 2, "time": 0.3, **({} if value is None else {"value": value})}
+    env = SyntheticJetEnv("paper", actuator_lag=0.05, faults=[fault])
+    env.reset(seed=0)
+    a = np.full(6, 0.8, np.float32)  # a constant push: every healthy surface still rises after 0.3 s
+    deflections = np.array([env.step(a)[4]["deflection"] for _ in range(80)])
+    stuck_from = 30  # the step starting at t = 0.3 s
+    held = deflections[stuck_from - 1, 2] if value is None else value
+    np.testing.assert_array_equal(deflections[stuck_from:, 2], held)
+    assert np.all(np.diff(deflections[stuck_from:, 0]) > 0)  # a healthy array keeps moving toward its command
+    env.reset(seed=0)
+    worst_state, worst_u = compare_with_solve_ivp(env, np.random.default_rng(3).uniform(-1, 1, (80, 6)))
+    assert worst_state <= 1e-9 and worst_u <= 1e-13, (worst_state, worst_u)
