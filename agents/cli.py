@@ -78,7 +78,7 @@ def atomic_write_json(path: Path, obj: Any) -> None:
     atomic_write_text(path, json.dumps(obj, indent=2, sort_keys=False) + "\n")
 
 
-class CLIError(Exception):
+class CLIError(ValueError):
     """An error to report as one line and exit 2."""
 
 

@@ -64,6 +64,13 @@ def run_dir_of(sweep_dir: Path, env_id: str, seed: int, algo: str = "ppo") -> Pa
     return sweep_dir / f"{env_id.split('/')[-1]}__{algo}__seed{seed}"
 
 
+def default_sweep_dir(cfg: Any, env_ids: list[str]) -> Path:
+    """``runs/sweep__<envs>[__<algo>]__seeds<seeds>`` (``tune__`` for a search); the seeds' commas become ``_``."""
+    names = "+".join(e.split("/")[-1] for e in env_ids) + ("" if cfg.algo == "ppo" else f"__{cfg.algo}")
+    seeds = str(cfg.seeds or cfg.seed).replace(",", "_").replace(" ", "")
+    return Path("runs") / f"{'tune' if cfg.tune else 'sweep'}__{names}__seeds{seeds}"
+
+
 def _trial(config: dict[str, Any]) -> None:
     """One Ray Tune trial: a train.py run in its own run directory, continued from its own checkpoint if it has one."""
     from ray import tune
@@ -152,9 +159,7 @@ def sweep_main(cfg: Any) -> Path:
         raise CLIError(f"--algo: expected one of {list(ALGOS)}, got {cfg.algo!r}")
     cfg = dataclasses.replace(cfg, hyperparams=cfg.hyperparams or default_hyperparams(cfg.algo))
     specs = {e: load_hyperparams(cfg.hyperparams, e) for e in env_ids}  # every entry checked before any trial
-    names = "+".join(e.split("/")[-1] for e in env_ids) + ("" if cfg.algo == "ppo" else f"__{cfg.algo}")
-    seeds_name = str(cfg.seeds or cfg.seed).replace(",", "_").replace(" ", "")  # no comma in a default path
-    sweep_dir = Path(cfg.sweep_dir or f"runs/{'tune' if cfg.tune else 'sweep'}__{names}__seeds{seeds_name}").resolve()
+    sweep_dir = Path(cfg.sweep_dir or default_sweep_dir(cfg, env_ids)).resolve()
     ensure_writable(sweep_dir, "--sweep-dir")
     with locked(sweep_dir, "--sweep-dir"):  # one driver per sweep directory
         return _run_sweep(cfg, env_ids, seeds, specs, sweep_dir)

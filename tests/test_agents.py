@@ -127,19 +127,22 @@ def test_make_controller_never_reads_truth(name: str) -> None:
         obs_seq.append(obs)
         obs, *_ = env.step(ref.act(obs))
 
+    original = env.unwrapped._truth
+
     def actions(controller: str, swap: bool) -> np.ndarray:
         env.reset(seed=0)
-        ctrl = agents.make_controller(controller, env)
+        base = env.unwrapped
+        base._truth = original
         if swap:  # another world behind the same prior: other jets, gains, disturbances and faults
-            base = env.unwrapped
             base._truth = dataclasses.replace(
-                base._truth,
-                theta1=base._truth.theta1 * 1.3,
-                theta2=base._truth.theta2 * 0.8,
+                original,
+                theta1=original.theta1 * 1.3,
+                theta2=original.theta2 * 0.8,
                 eta=np.full(6, 0.7),
                 k3=np.full(6, 0.1),
                 faults=(),
             )
+        ctrl = agents.make_controller(controller, env)  # built after the swap: reading the truth at construction shows
         ctrl.reset(seed=0)
         return np.array([ctrl.act(o) for o in obs_seq])
 

@@ -96,10 +96,23 @@ def test_randomized_env_draws_truth_per_episode_and_keeps_prior_valid() -> None:
 
 
 def test_truth_never_in_observation(env_pair) -> None:  # noqa: ANN001 - fixture
-    """Two envs differing only in theta*, eta and k3 give the same first observation and the same prior."""
+    """Two envs differing only in theta*, eta and k3 give the same first observation and the same prior; and along
+    whole episodes every observation is the documented function of the flight state and time alone, (x, x_m, r(t),
+    sin(omega t), x - x_m), clipped to the space, so nothing of the truth can ride along."""
     a, b = env_pair
     np.testing.assert_array_equal(a.reset(seed=0)[0], b.reset(seed=0)[0])
     assert not any(k in dir(a.prior) for k in ("theta1", "theta2", "k3", "eta"))
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1, 1, (300, 6)).astype(np.float32)
+    for env in (a, b):
+        obs, _ = env.reset(seed=0)
+        low, high = env.observation_space.low, env.observation_space.high
+        for k, act in enumerate(actions, start=1):
+            obs, *_ = env.step(act)
+            x, xm, t = env._w[:3], env._w[3:6], k * env.scenario.dt
+            expected = np.concatenate([x, xm, [env.scenario.reference(t)], np.sin(env.prior.omega * t), x - xm])
+            np.testing.assert_allclose(obs, np.clip(expected, low, high).astype(np.float32), rtol=1e-6, atol=1e-6)
+    assert not np.allclose(a._w, b._w)  # the two worlds flew differently
 
 
 def test_integration_matches_solve_ivp() -> None:

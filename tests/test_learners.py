@@ -152,3 +152,35 @@ def test_a_residual_sweep_on_ray_names_its_runs_by_algo(tmp_path: Path) -> None:
         assert cfg["algo"] == "residual-ppo" and cfg["seed"] == seed
     summary = json.loads((tmp_path / "s" / "sweep_summary.json").read_text())
     assert "residual-ppo-SyntheticJetRandomized-v0" in summary["benchmark"]["iqm_ise"]
+
+
+class _Spy(gym.Wrapper):
+    """Records the actions the wrapped env receives."""
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        self.received: list[np.ndarray] = []
+
+    def step(self, action):  # noqa: ANN001, ANN201
+        self.received.append(np.array(action))
+        return self.env.step(action)
+
+
+@pytest.mark.parametrize("r", [1.0, -1.0, 0.37, 5.0])
+def test_a_nonzero_residual_moves_the_command_by_exactly_the_bounded_correction(r: float) -> None:
+    """Stepped with r != 0, the env receives clip(a_inv + bound * clip(r, -1, 1), -1, 1), a_inv the base command the
+    policy observed (a wrong bound, or an unclipped r, shows here)."""
+    bound = 0.2
+    spy = _Spy(gym.make("sj_gym/SyntheticJetDisturbed-v0"))
+    env = ResidualOnAdaptiveInverse(spy, bound=bound)
+    obs, _ = env.reset(seed=0)
+    moved = 0
+    for k in range(200):
+        residual = np.full(6, r if k % 2 == 0 else -r, np.float32)
+        a_inv = obs[16:]
+        obs, *_ = env.step(residual)
+        expected = np.clip(a_inv + bound * np.clip(residual, -1, 1), -1, 1)
+        np.testing.assert_allclose(spy.received[-1], expected, rtol=0, atol=1e-6)
+        moved += int(np.any(np.abs(spy.received[-1] - a_inv) > 0.5 * bound * min(abs(r), 1)))
+    assert moved > 100  # the correction really moved the command (not everything sat at the clip)
+

@@ -384,3 +384,50 @@ def test_train_refuses_seeds_of_the_test_stream(tmp_path: Path) -> None:
     res = run("train.py", "--seed", str(10**8), "--run-dir", str(tmp_path / "r"), cwd=tmp_path, check=False)
     assert res.returncode == 2 and "--seed: expected an int in [0, 100000000)" in res.stderr
     assert not (tmp_path / "r").exists()
+
+
+def test_two_trainings_in_one_run_dir_one_is_refused(tiny_yaml: Path, tmp_path: Path) -> None:
+    """Started together on the same --run-dir, one trains and the other exits 2 in one line; nothing is written twice."""
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    d = tmp_path / "shared"
+    args = [sys.executable, str(ROOT / "train.py"), "--hyperparams", str(tiny_yaml), "--run-dir", str(d)]
+    args += ["--env-kwargs", SHORT, "--compare", "false"]
+    procs = [subprocess.Popen(args, cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for _ in range(2)]
+    try:
+        outs = [p.communicate(timeout=240) for p in procs]
+    finally:
+        for p in procs:
+            p.kill()
+    codes = sorted(p.returncode for p in procs)
+    assert codes == [0, 2], outs
+    refused = outs[[p.returncode for p in procs].index(2)][1]
+    assert refused.startswith("error: --run-dir: ") and len(refused.strip().splitlines()) == 1, refused
+    assert "in use by another process" in refused or "already holds a run" in refused
+    steps = [line.split(",")[0] for line in (d / "learning_curve.csv").read_text().splitlines()[1:]]
+    assert steps and len(steps) == len(set(steps))  # each evaluation row once
+
+
+def test_a_run_dir_in_use_is_refused_and_a_dead_holders_lock_is_not(tiny_yaml: Path, tmp_path: Path) -> None:
+    from agents.rundir import LOCK_NAME, locked
+
+    d = tmp_path / "r"
+    with locked(d):  # this process holds it: train.py (and --resume) must refuse, writing nothing
+        for extra in ((), ("--resume",)):
+            res = run("train.py", "--hyperparams", str(tiny_yaml), "--run-dir", str(d), *extra, cwd=tmp_path, check=False)
+            assert res.returncode == 2 and f"is in use by another process (pid {os.getpid()})" in res.stderr, res.stderr
+            assert len(res.stderr.strip().splitlines()) == 1 and not (d / "config.json").exists()
+    # a holder killed with SIGKILL leaves the lock file behind, but not the lock
+    code = "import sys, time; from agents.rundir import locked\nwith locked(sys.argv[1]):\n    print('held', flush=True); time.sleep(120)"
+    holder = subprocess.Popen([sys.executable, "-c", code, str(d)], env={**os.environ, "PYTHONPATH": str(ROOT)},
+                              stdout=subprocess.PIPE, text=True)  # fmt: skip
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        with pytest.raises(ValueError, match="in use by another process"), locked(d):
+            pass
+        holder.send_signal(signal.SIGKILL)
+        holder.wait(timeout=30)
+    finally:
+        holder.kill()
+    assert (d / LOCK_NAME).exists()
+    with locked(d):
+        pass

@@ -40,14 +40,17 @@ def sweep(yml: Path, sweep_dir: Path, *extra: str, env: dict | None = None, chec
 
 
 def test_two_seed_sweep_writes_todays_run_dirs_and_a_summary(yml: Path, tmp_path: Path) -> None:
-    d = tmp_path / "sweep"
-    sweep(yml, d, "--seeds", "0-1")
-    for seed in (0, 1):
+    """A seed list with a comma, into a directory whose name holds a comma, a space and glob characters."""
+    d = tmp_path / "sweep, [a] b"
+    sweep(yml, d, "--seeds", "0,2")
+    for seed in (0, 2):
         rd = d / f"SyntheticJet-v0__ppo__seed{seed}"
         assert (rd / "COMPLETE").exists() and (rd / "best_model.zip").exists() and (rd / "learning_curve.csv").exists()
     summary = json.loads((d / "sweep_summary.json").read_text())
-    assert [(t["seed"], t["error"]) for t in sorted(summary["trials"], key=lambda t: t["seed"])] == [(0, None), (1, None)]
-    assert set(summary["benchmark"]["per_seed_iqm_ise"]["ppo-SyntheticJet-v0"]) == {"0", "1"}
+    assert [(t["seed"], t["error"]) for t in sorted(summary["trials"], key=lambda t: t["seed"])] == [(0, None), (2, None)]
+    assert set(summary["benchmark"]["per_seed_iqm_ise"]["ppo-SyntheticJet-v0"]) == {"0", "2"}
+    board = json.loads((d / "benchmark" / "leaderboard.json").read_text())
+    assert [c["n_runs"] for c in board["controllers"]] == [1, 2]  # both seeds in the row
     assert (d / "benchmark" / "leaderboard.md").exists()
     # a trial is exactly today's run: the same seed outside Ray gives the same learning curve
     plain = tmp_path / "plain"
@@ -58,7 +61,7 @@ def test_two_seed_sweep_writes_todays_run_dirs_and_a_summary(yml: Path, tmp_path
         "--env-kwargs",
         SHORT,
         "--seed",
-        "1",
+        "2",
         "--run-dir",
         str(plain),
         "--compare",
@@ -66,9 +69,9 @@ def test_two_seed_sweep_writes_todays_run_dirs_and_a_summary(yml: Path, tmp_path
         cwd=tmp_path,
     )
     assert (plain / "learning_curve.csv").read_text().split("\n")[1].split(",")[:2] == (
-        d / "SyntheticJet-v0__ppo__seed1" / "learning_curve.csv"
+        d / "SyntheticJet-v0__ppo__seed2" / "learning_curve.csv"
     ).read_text().split("\n")[1].split(",")[:2]
-    res = sweep(yml, d, "--seeds", "0-1", check=False)  # a second start without --resume is refused
+    res = sweep(yml, d, "--seeds", "0,2", check=False)  # a second start without --resume is refused
     assert res.returncode == 2 and "already holds a sweep" in res.stderr
 
 
@@ -134,3 +137,30 @@ def test_without_ray_a_sweep_says_what_to_install(tmp_path: Path) -> None:
     code = "import sys; sys.modules['ray'] = None; sys.path.insert(0, sys.argv[1]); import train; from agents.cli import run_cli; sys.exit(run_cli(train.main, ['--seeds', '0-1']))"
     out = subprocess.run([sys.executable, "-c", code, str(ROOT)], cwd=tmp_path, capture_output=True, text=True, timeout=120)
     assert out.returncode == 2 and 'pip install -e ".[sweep]"' in out.stderr and len(out.stderr.strip().splitlines()) == 1
+
+
+def test_the_default_sweep_directory_has_no_comma() -> None:
+    from agents.configs import TrainConfig
+    from agents.sweep import default_sweep_dir
+
+    cfg = TrainConfig(seeds="0,2,7-9", algo="residual-ppo")
+    assert str(default_sweep_dir(cfg, ["sj_gym/SyntheticJet-v0"])) == "runs/sweep__SyntheticJet-v0__residual-ppo__seeds0_2_7-9"
+
+
+def test_options_that_do_not_apply_to_a_sweep_or_a_run_are_refused(yml: Path, tmp_path: Path) -> None:
+    res = sweep(yml, tmp_path / "s", "--seeds", "0-1", "--run-dir", str(tmp_path / "r"), check=False)
+    assert res.returncode == 2 and "--run-dir: does not apply to a sweep" in res.stderr, res.stderr
+    assert not (tmp_path / "s").exists()
+    res = run("train.py", "--run-dir", str(tmp_path / "r"), "--sweep-dir", str(tmp_path / "s"), cwd=tmp_path, check=False)
+    assert res.returncode == 2 and "--sweep-dir: does not apply to a single run" in res.stderr, res.stderr
+    assert not (tmp_path / "r").exists()
+
+
+def test_a_sweep_directory_in_use_is_refused(yml: Path, tmp_path: Path) -> None:
+    from agents.rundir import locked
+
+    d = tmp_path / "busy"
+    with locked(d, "--sweep-dir"):
+        res = sweep(yml, d, "--seeds", "0-1", check=False)
+    assert res.returncode == 2 and "is in use by another process" in res.stderr, res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1 and not (d / "tune").exists()
