@@ -173,7 +173,7 @@ def test_committed_policy_loads_acts_and_reproduces_its_recorded_ise(folder: str
     path = ROOT / "policies" / folder
     recorded = json.loads((path / "paper_ise.json").read_text())
     env = sj_gym.make("sj_gym/SyntheticJet-v0")
-    ctrl = make_controller(f"ppo:{path}", env)
+    ctrl = make_controller(f"policy:{path}", env)
     assert json.loads((path / "config.json").read_text()).get("algo", "ppo") == folder.split("/")[0]
     rec = run_episode(env, ctrl, seed=0, record_estimates=False)
     assert np.all(np.isfinite(rec.u))
@@ -279,3 +279,27 @@ def test_the_targets_tables_envelope_column_is_the_worst_suite_like_its_caption(
     row = lines[-1].splitlines()[-1]
     assert "| 3 ✗ |" in row, row  # the worst suite's 3, not the sum 6
     assert "the most on one of these suites" in " ".join(lines)
+
+
+def test_ppo_is_an_alias_of_policy_with_identical_results() -> None:
+    from agents.benchmark import ControllerSpec, run_suite_batched
+
+    path = ROOT / "policies" / "residual-ppo" / "SyntheticJetRandomized-v0_1"
+    specs = [ControllerSpec(p, (f"{p}:{path}",), learned=True) for p in ("policy", "ppo")]
+    records = run_suite_batched(load_suite("paper-disturbed"), specs).records
+    strip = [{k: v for k, v in r.items() if k not in ("controller", "run_name", "wall_s")} for r in records]
+    assert strip[0] == strip[1] and records[0]["controller"] != records[1]["controller"]
+
+
+def test_a_residual_policy_flies_with_the_prior_it_trained_with() -> None:
+    """Trained on the randomized env (whose prior models the disturbances), its adaptive inverse keeps that prior on
+    SyntheticJet-v0 (whose prior does not): the correction was learned against that inverse."""
+    from agents import make_controller
+
+    env = sj_gym.make("sj_gym/SyntheticJet-v0")
+    assert not env.unwrapped.prior.disturbance_model
+    ctrl = make_controller(f"policy:{ROOT / 'policies' / 'residual-ppo' / 'SyntheticJetRandomized-v0_1'}", env)
+    assert ctrl._base.prior.disturbance_model  # the randomized env's prior, not the evaluation env's
+    with pytest.raises(ValueError, match=r"the policy trained with v_max = 10.0, the env has 12.0"):
+        make_controller(f"policy:{ROOT / 'policies' / 'residual-ppo' / 'SyntheticJetRandomized-v0_1'}",
+                        sj_gym.make("sj_gym/SyntheticJet-v0", v_max=12.0))  # fmt: skip

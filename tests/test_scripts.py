@@ -139,7 +139,7 @@ def test_train_writes_a_loadable_complete_run_dir(trained_run: Path) -> None:
     assert cfg["seed"] == 3 and cfg["hyperparams_resolved"]["n_timesteps"] == 1024
     assert json.loads((trained_run / "train_summary.json").read_text())["num_timesteps"] >= 1024
     records = json.loads((trained_run / "eval" / "metrics.json").read_text())
-    assert [r["controller"] for r in records] == [f"ppo:{trained_run}", "adaptive-inverse", "fixed-inverse"]
+    assert [r["controller"] for r in records] == [f"policy:{trained_run}", "adaptive-inverse", "fixed-inverse"]
 
 
 def test_saved_policy_round_trip_and_action_repeat_schedule(trained_run: Path) -> None:
@@ -431,3 +431,11 @@ def test_a_run_dir_in_use_is_refused_and_a_dead_holders_lock_is_not(tiny_yaml: P
     assert (d / LOCK_NAME).exists()
     with locked(d):
         pass
+
+
+def test_help_describes_what_the_scripts_do(tmp_path: Path) -> None:
+    train_help = run("train.py", "--help", cwd=tmp_path).stdout
+    assert "residual PPO" in train_help and "recurrent PPO" in train_help and "Ray Tune" in train_help
+    assert "Train SB3 PPO (MlpPolicy)" not in train_help
+    eval_help = run("evaluate.py", "--help", cwd=tmp_path).stdout
+    assert "policy:RUN_DIR_OR_MODEL" in eval_help and "ppo: is an alias" in eval_help
