@@ -24,7 +24,7 @@ PRIOR_CONTROLLERS = {
 }
 ORACLE_CONTROLLERS = {"perfect-inverse": PerfectInverseController}
 POLICY_PREFIXES = ("policy:", "ppo:")  # a learned policy of a train.py run; ``ppo:`` is the older alias, same results
-CONTROLLER_NAMES = (*PRIOR_CONTROLLERS, *ORACLE_CONTROLLERS, "policy:RUN_DIR")
+CONTROLLER_NAMES = (*PRIOR_CONTROLLERS, *ORACLE_CONTROLLERS, "policy:RUN_DIR", "PATH.py:NAME", "package.module:NAME")
 
 
 class UnknownControllerError(ValueError):
@@ -34,7 +34,8 @@ class UnknownControllerError(ValueError):
 def make_controller(name: str, env: Any) -> Controller:
     """Build controller ``name`` for ``env`` (a gymnasium env, wrapped or not).
 
-    ``policy:PATH`` (alias ``ppo:PATH``) loads a learned policy from a run directory or model file.
+    ``policy:PATH`` (alias ``ppo:PATH``) loads a learned policy from a run directory or model file;
+    ``PATH.py:NAME`` and ``package.module:NAME`` a third-party policy or factory (:mod:`agents.external`).
     """
     base = env.unwrapped
     if name in PRIOR_CONTROLLERS:
@@ -50,6 +51,10 @@ def make_controller(name: str, env: Any) -> Controller:
         from agents.policy import PolicyController
 
         return PolicyController.load(path, env, prefix=prefix)
+    from agents.external import is_external, make_external
+
+    if is_external(name):  # a third-party policy or factory: PATH.py:NAME or package.module:NAME (agents.external)
+        return make_external(name, base.prior)
     raise UnknownControllerError(f"controller: expected one of {list(CONTROLLER_NAMES)}, got {name!r}")
 
 

@@ -16,11 +16,22 @@ from typing import Any
 import numpy as np
 
 from agents.evaluation import EpisodeRecord, episode_metrics, run_episode
+from agents.external import ControllerError, is_external
 from sj_gym.suites import Suite
 
 
 class ControllerSpecError(ValueError):
     """A controller spec that names nothing runnable."""
+
+
+class SuiteRunError(ValueError):
+    """A controller failed on a suite: the message names the controller, the suite, the episode and the step."""
+
+    @classmethod
+    def at(cls, label: str, suite: str, episode: int | None, exc: ControllerError) -> SuiteRunError:
+        where = f"episode {episode}" if episode is not None else "every episode (one batch)"
+        step = "before the first step" if exc.step is None else f"step {exc.step}"
+        return cls(f"controller {label!r}, suite {suite}, {where}, {step}: {exc.message}")
 
 
 @dataclass(frozen=True)
@@ -89,7 +100,7 @@ def parse_controllers(text: str | list[str]) -> list[ControllerSpec]:
             if not paths:
                 raise ControllerSpecError(f"--controllers: {name!r} matches no run directory or model file")
             specs.append(ControllerSpec(label or name, tuple(f"{prefix}:{p}" for p in paths), learned=True))
-        elif name in PRIOR_CONTROLLERS or name in ORACLE_CONTROLLERS:
+        elif name in PRIOR_CONTROLLERS or name in ORACLE_CONTROLLERS or is_external(name):
             specs.append(ControllerSpec(label or name, (name,)))
         else:
             hint = " (a path with a comma must be double-quoted)" if specs and specs[-1].learned else ""
@@ -128,11 +139,14 @@ def run_suite(suite: Suite, specs: list[ControllerSpec], verbose: bool = False) 
         env = ep.make_env()
         for spec in specs:
             for run_idx, name in enumerate(spec.runs):
-                if is_policy(name):
-                    ctrl = cached.get(name) or cached.setdefault(name, make_controller(name, env))
-                else:
-                    ctrl = make_controller(name, env)
-                rec = run_episode(env, ctrl, ep.seed, record_estimates=False)
+                try:
+                    if is_policy(name):
+                        ctrl = cached.get(name) or cached.setdefault(name, make_controller(name, env))
+                    else:
+                        ctrl = make_controller(name, env)
+                    rec = run_episode(env, ctrl, ep.seed, record_estimates=False)
+                except ControllerError as exc:
+                    raise SuiteRunError.at(spec.label, suite.id, idx, exc) from None
                 m = episode_metrics(rec, ctrl, ep.env_id, ep.seed, idx, fault_time=ep.fault_time)
                 m.update(suite=suite.id, controller=spec.label, run=run_idx, run_name=name)
                 result.records.append(m)
@@ -231,8 +245,12 @@ def run_suite_batched(suite: Suite, specs: list[ControllerSpec], verbose: bool =
     venv, seeds, options = suite_batch(suite)
     for spec in specs:
         for run_idx, name in enumerate(spec.runs):
-            ctrl = make_controller(name, venv)
-            for idx, (ep, rec) in enumerate(zip(suite.episodes, run_batch(venv, seeds, options, ctrl), strict=True)):
+            try:
+                ctrl = make_controller(name, venv)
+                batch = run_batch(venv, seeds, options, ctrl)
+            except ControllerError as exc:
+                raise SuiteRunError.at(spec.label, suite.id, exc.row, exc) from None
+            for idx, (ep, rec) in enumerate(zip(suite.episodes, batch, strict=True)):
                 m = episode_metrics(rec, _Fixed(ctrl.name, rec.diagnostics), ep.env_id, ep.seed, idx, fault_time=ep.fault_time)
                 m.update(suite=suite.id, controller=spec.label, run=run_idx, run_name=name)
                 result.records.append(m)

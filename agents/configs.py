@@ -51,7 +51,9 @@ class EvalConfig:
     controllers: str = arg(
         "adaptive-inverse,fixed-inverse,baseline-inverse,perfect-inverse",
         "comma-separated, each NAME or LABEL=NAME: adaptive-inverse, fixed-inverse, baseline-inverse, perfect-inverse (oracle), "
-        "policy:RUN_DIR_OR_MODEL (a glob: one run per match; ppo: is an alias); double-quote an item whose path holds a comma",
+        "policy:RUN_DIR_OR_MODEL (a glob: one run per match; ppo: is an alias), or your own: PATH.py:NAME or "
+        "package.module:NAME (a policy function, a factory NAME(prior), a torch module or a TorchRL policy; see "
+        "agents/external.py); double-quote an item whose path holds a comma",
     )
     episodes: int = arg(1, "episodes per controller; episode i is reset with seed + i")
     seed: int = arg(0, "seed of the first episode")
@@ -68,7 +70,8 @@ class EvalConfig:
         "none",
         "benchmark instead of the plain evaluation: 'all' or comma-separated frozen suites (paper, paper-disturbed, "
         "unknown-jets, jet-damage, array-failure, noisy-sensors, lagged-actuators); writes a leaderboard paired against "
-        "adaptive-inverse (which must be among --controllers). --env-id, --episodes, --seed and --env-kwargs are the suites' own then",
+        "adaptive-inverse (run when among --controllers, else its shipped per-episode scores). The suites fix the env, "
+        "episodes and seeds: --env-id, --episodes, --seed and --env-kwargs do not apply then",
     )
     batch: bool = arg(
         True,

@@ -212,7 +212,9 @@ def figures(board: dict[str, Any], results: list[SuiteResult], specs: list[Contr
         t_fault = res.suite.episodes[0].fault_time
         fig, ax = plt.subplots(figsize=(8, 4))
         for lab in labels:
-            rec = res.examples[lab]
+            rec = res.examples.get(lab)  # none for shipped reference scores (no trajectory is shipped)
+            if rec is None:
+                continue
             ax.plot(rec.t, np.linalg.norm(rec.e, axis=1), color=colors[lab], lw=0.8, label=lab)
         ax.axvline(t_fault, color="k", ls="--", lw=0.8, label="fault")
         ax.set_yscale("log")

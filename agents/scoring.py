@@ -6,77 +6,164 @@ from __future__ import annotations
 import glob
 import os
 import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from agents.benchmark import ControllerSpec, parse_controllers, run_suite, run_suite_batched
+from agents.benchmark import ControllerSpec, SuiteRunError, parse_controllers, run_suite, run_suite_batched
+from agents.external import ControllerError
+from agents.report import leaderboard
+
+
+@dataclass
+class Scores:
+    """What :func:`score` returns: the per-episode records (one per controller run and episode, the metrics.json
+    schema), the leaderboard (``board``: cells per controller and suite) and its rows flattened (``rows``: one dict
+    per controller and suite with each paired ratio's IQM and CI), plus what :func:`write` needs."""
+
+    records: list[dict[str, Any]]
+    board: dict[str, Any]
+    rows: list[dict[str, Any]]
+    specs: list[ControllerSpec]
+    results: list[Any] = field(repr=False, default_factory=list)
+    reference: str = "run"  # "run": the adaptive inverse ran here; "shipped": its shipped scores were used
+
+
+def score(
+    controllers: str | Mapping[str, Any] | Sequence[Any],
+    suites: str = "all",
+    *,
+    batch: bool = True,
+    verbose: bool = False,
+) -> Scores:
+    """Score controllers on the frozen suites, paired per episode against the adaptive inverse.
+
+    ``controllers``: a ``--controllers`` string; a list of its items or of :class:`ControllerSpec` rows; or a mapping
+    ``label -> controller``, where a controller is any ``--controllers`` name (``"adaptive-inverse"``,
+    ``"policy:RUN_DIR"``, ``"my_policy.py:act"``, ...) or the object itself: a policy function, a factory
+    ``f(prior)``, a torch module or a TorchRL policy (:mod:`agents.external`). Without ``adaptive-inverse`` among
+    them, its shipped per-episode scores (:mod:`agents.references`) are the baseline: the same numbers as running it.
+
+    Example, at the end of a training script elsewhere::
+
+        from agents.scoring import score
+        result = score({"mine": lambda obs: my_actor(obs)}, suites="unknown-jets")
+        print(result.rows)
+    """
+    from agents import make_controller
+    from agents.statistics import BASELINE
+    from sj_gym.suites import load_suite, suite_names
+
+    specs = _specs(controllers)
+    loaded = [load_suite(n) for n in suite_names(suites)]
+    probe_env = loaded[0].episodes[0].make_env()
+    for spec in specs:  # fail before running anything: every controller loads and builds
+        for name in spec.runs:
+            try:
+                make_controller(name, probe_env)
+            except ControllerError as exc:
+                raise SuiteRunError.at(spec.label, loaded[0].id, 0, exc) from None
+    shipped = BASELINE not in [s.label for s in specs]
+    start = time.perf_counter()
+    results = []
+    for suite in loaded:
+        if verbose:
+            print(f"{suite.id}: {len(suite.episodes)} episodes x {sum(s.n_runs for s in specs)} controller runs", flush=True)
+        res = (run_suite_batched if batch else run_suite)(suite, specs, verbose=verbose)
+        if shipped:
+            from agents import references
+
+            res.records = [dict(r) for r in references.load(suite.name)] + res.records
+        results.append(res)
+    rows_specs = ([ControllerSpec(BASELINE, (BASELINE,))] if shipped else []) + specs
+    board = leaderboard(results, rows_specs)
+    board["wall_s"] = time.perf_counter() - start
+    board["reference"] = "shipped" if shipped else "run"
+    records = [r for res in results for r in res.records]
+    return Scores(records, board, flat_rows(board), rows_specs, results, board["reference"])
+
+
+def flat_rows(board: dict[str, Any]) -> list[dict[str, Any]]:
+    """One dict per (controller, suite): n_runs, n_episodes, each ratio's IQM and CI, absolute ISE, terminations."""
+    out = []
+    for c in board["controllers"]:
+        for sid in board["suites"]:
+            cell = board["cells"][c["label"]][sid]
+            row: dict[str, Any] = {"controller": c["label"], "suite": sid, "n_runs": cell["n_runs"], "n_episodes": cell["n_episodes"]}
+            for key, val in cell.items():
+                if isinstance(val, dict) and "iqm" in val:
+                    row.update({f"{key}_iqm": val["iqm"], f"{key}_ci_low": val["ci_low"], f"{key}_ci_high": val["ci_high"]})
+            row.update(terminated=cell["terminated"], p_better_ise=cell["p_better_ise"])
+            out.append(row)
+    return out
+
+
+def write(scores: Scores, out: str | Path, figures: bool = True, config: dict[str, Any] | None = None) -> None:
+    """metrics.json, leaderboard.json / .md, config.json and (optionally) figures/ under ``out``, each written whole."""
+    from agents.cli import atomic_write_json, atomic_write_text, ensure_writable
+    from agents.report import figures as write_figures
+    from agents.report import finite_board, markdown
+
+    out = Path(out)
+    ensure_writable(out)
+    specs = [_spec_json(s) for s in scores.specs]
+    atomic_write_json(out / "config.json", {**(config or {}), "controllers": specs, "reference": scores.reference})
+    atomic_write_json(out / "metrics.json", scores.records)
+    atomic_write_json(out / "leaderboard.json", finite_board(scores.board))
+    atomic_write_text(out / "leaderboard.md", markdown(scores.board))
+    if figures:
+        write_figures(scores.board, scores.results, scores.specs, out / "figures")
 
 
 def run_benchmark(
     suites: str,
-    controllers: str | list[str] | list[ControllerSpec],
+    controllers: str | Mapping[str, Any] | Sequence[Any],
     out: str | Path,
     batch: bool = True,
     figures: bool = True,
     verbose: bool = True,
     command: str | None = None,
 ) -> dict[str, Any]:
-    """Every controller on the frozen suites; writes metrics.json, leaderboard.{json,md}, figures; returns the board.
-
-    ``suites``: 'all' or comma-separated suite names; ``controllers``: a ``--controllers`` string, its items, or
-    ready :class:`ControllerSpec` rows; paired against :data:`agents.statistics.BASELINE`, which must be among them.
-    ``command`` is recorded in the board (the evaluate.py line that reproduces it; default: built from the arguments).
-    """
+    """:func:`score`, then :func:`write` to ``out`` (checked writable first) and print the leaderboard; returns the
+    board. ``command`` is recorded in it (the evaluate.py line that reproduces it; default: built from the rows)."""
     import shlex
 
-    from agents import make_controller
-    from agents.cli import CLIError, atomic_write_json, atomic_write_text, ensure_writable
-    from agents.report import figures as write_figures
-    from agents.report import finite_board, leaderboard, markdown
-    from agents.statistics import BASELINE
-    from sj_gym.suites import load_suite, suite_names
+    from agents.cli import ensure_writable
+    from agents.report import markdown
 
-    names = suite_names(suites)
-    if isinstance(controllers, list) and controllers and all(isinstance(c, ControllerSpec) for c in controllers):
-        specs = list(controllers)
-    else:
-        specs = parse_controllers(controllers)  # type: ignore[arg-type]
-    if BASELINE not in [s.label for s in specs]:
-        raise CLIError(f"--controllers: the leaderboard is paired against {BASELINE!r}; include it")
-    loaded = [load_suite(n) for n in names]
-    out = Path(out)
     ensure_writable(out)
-    probe_env = loaded[0].episodes[0].make_env()
-    for spec in specs:  # fail before running anything: every policy loads
-        for name in spec.runs:
-            make_controller(name, probe_env)
-    start = time.perf_counter()
-    results = []
-    for suite in loaded:
-        if verbose:
-            print(f"{suite.id}: {len(suite.episodes)} episodes x {sum(s.n_runs for s in specs)} controller runs", flush=True)
-        results.append((run_suite_batched if batch else run_suite)(suite, specs, verbose=verbose))
-    board = leaderboard(results, specs)
-    board["wall_s"] = time.perf_counter() - start
+    result = score(controllers, suites, batch=batch, verbose=verbose)
     if command is None:
-        items = [_item(s) for s in specs]
+        items = [_item(s) for s in _specs(controllers)]
         args = ["--suite", suites, "--controllers", ",".join(i or "" for i in items), "--out", str(out)]
         args += [] if batch else ["--batch", "false"]
         command = "python evaluate.py " + shlex.join(args) if all(items) else "agents.scoring.run_benchmark (runs in config.json)"
-    board["command"] = command
-    records = [r for res in results for r in res.records]
-    atomic_write_json(out / "config.json", {"suite": suites, "controllers": [dataclasses_asdict(s) for s in specs],
-                                            "out": str(out), "batch": batch, "figures": figures})  # fmt: skip
-    atomic_write_json(out / "metrics.json", records)
-    atomic_write_json(out / "leaderboard.json", finite_board(board))
-    text = markdown(board)
-    atomic_write_text(out / "leaderboard.md", text)
-    if figures:
-        write_figures(board, results, specs, out / "figures")
+    result.board["command"] = command
+    write(result, out, figures, config={"suite": suites, "out": str(out), "batch": batch, "command": command})
     if verbose:
-        print(text)
-        print(f"wall time {board['wall_s']:.0f} s; written to {out}")
-    return board
+        print(markdown(result.board))
+        print(f"wall time {result.board['wall_s']:.0f} s; written to {out}")
+    return result.board
+
+
+def _specs(controllers: Any) -> list[ControllerSpec]:
+    """Rows from any of :func:`score`'s forms (objects are registered under ``python:<label>``)."""
+    from agents.external import register
+
+    if isinstance(controllers, Mapping):
+        items = []
+        for label, ctrl in controllers.items():
+            name = ctrl if isinstance(ctrl, str) else register(ctrl, str(label))
+            items.append(f"{label}={name}" if name != label else name)
+        return parse_controllers(items)
+    if isinstance(controllers, (list, tuple)) and controllers and all(isinstance(c, ControllerSpec) for c in controllers):
+        return list(controllers)
+    return parse_controllers(controllers if isinstance(controllers, str) else list(controllers))
+
+
+def _spec_json(spec: ControllerSpec) -> dict[str, Any]:
+    return {"label": spec.label, "runs": list(spec.runs), "learned": spec.learned}
 
 
 def _item(spec: ControllerSpec) -> str | None:
@@ -91,7 +178,3 @@ def _item(spec: ControllerSpec) -> str | None:
             return None
     item = name if spec.label == name else f"{spec.label}={name}"
     return f'"{item}"' if "," in item or item != item.strip() else item
-
-
-def dataclasses_asdict(spec: ControllerSpec) -> dict[str, Any]:
-    return {"label": spec.label, "runs": list(spec.runs), "learned": spec.learned}

@@ -1,0 +1,39 @@
+"""The shipped reference scores (agents.references) recomputed from the code: they cannot drift from it."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import pytest
+
+from agents import references
+from sj_gym.suites import SUITES
+
+
+def _close(a: Any, b: Any, path: str) -> None:
+    if isinstance(b, dict):
+        assert set(a) == set(b), path
+        for k in b:
+            _close(a[k], b[k], f"{path}.{k}")
+    elif isinstance(b, float) and not isinstance(a, bool):
+        assert math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-300), f"{path}: shipped {a!r}, computed {b!r}"
+    else:
+        assert a == b, f"{path}: shipped {a!r}, computed {b!r}"
+
+
+@pytest.mark.parametrize("name", list(SUITES))
+def test_shipped_references_equal_a_fresh_computation(name: str) -> None:
+    shipped, fresh = references.load(name), references.compute(name)
+    assert len(shipped) == len(fresh) == len({r["episode"] for r in fresh})
+    for i, (a, b) in enumerate(zip(shipped, fresh, strict=True)):
+        _close(a, b, f"{name}[{i}]")
+
+
+def test_every_suite_has_a_pinned_reference_and_a_changed_file_is_refused(tmp_path, monkeypatch) -> None:  # noqa: ANN001
+    assert set(references.REFERENCES) == set(SUITES) and all(len(v) == 64 for v in references.REFERENCES.values())
+    fake = tmp_path / "paper-v1.adaptive-inverse.json"
+    fake.write_bytes(references.reference_path("paper").read_bytes().replace(b'"terminated": false', b'"terminated": true'))
+    monkeypatch.setattr(references, "reference_path", lambda name: fake)
+    with pytest.raises(references.ReferenceError, match="SHA-256 .* expected 886050e6"):
+        references.load("paper")
