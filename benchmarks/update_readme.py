@@ -450,6 +450,8 @@ def command() -> str:
     import shlex
 
     cfg = load(BENCHMARK / "config.json")
+    if "command" in cfg:  # written since the scoring module records the command line itself
+        return cfg["command"]
     args = ["--suite", cfg["suite"], "--controllers", cfg["controllers"], "--out", cfg["out"]]
     return "python evaluate.py " + shlex.join(args + ([] if cfg.get("batch", True) else ["--batch", "false"]))
 
@@ -678,7 +680,44 @@ def seeds() -> str | None:
     return "\n".join(lines)
 
 
+THIRD_PARTY = RESULTS / "third-party"
+
+
+def third_party() -> str | None:
+    """Third-party controllers (examples/) scored on every suite against the shipped reference scores."""
+    board = load(THIRD_PARTY / "leaderboard.json")
+    if board is None:
+        return None
+    keep(THIRD_PARTY / "leaderboard.json", "data/third_party_leaderboard.json")
+    keep(THIRD_PARTY / "leaderboard.md", "data/third_party_leaderboard.md")
+    cells = board["cells"]
+    rows = [c for c in board["controllers"] if c["label"] != board["baseline"]]
+    suites = board["suites"]
+
+    def cell(c: dict, s: str) -> str:
+        r = cells[c["label"]][s]["ise_charged_ratio"]
+        ci = "" if r["ci_low"] is None else f" [{r['ci_low']:.3g}, {r['ci_high']:.3g}]"
+        return f"{r['iqm']:.3g}{ci}"
+
+    table = md_table(["controller", *(s.rsplit("-v", 1)[0] for s in suites)], [[c["label"], *(cell(c, s) for s in suites)] for c in rows])
+    return "\n".join([
+        "### Third-party controllers on every suite (measured)",
+        "",
+        f"`{board['command']}` — {board['wall_s']:.0f} s wall on this 2-core machine; the adaptive inverse's scores "
+        f"{'shipped with the suites (not re-run)' if board.get('reference') == 'shipped' else 'run here'}.",
+        "",
+        "ISE ratio to the adaptive inverse, IQM [95 % CI] over the suite's episodes (untrained nets of the two torch "
+        "examples: they show the plumbing, not a controller; `lqr-fixed` is the paper's LQR through the prior's initial "
+        "jet estimates, without adaptation):",
+        "",
+        table,
+        "",
+        "Full leaderboard: `docs/data/third_party_leaderboard.md`.",
+    ])  # fmt: skip
+
+
 SECTIONS = {
+    "third_party": third_party,
     "reproduction": reproduction,
     "ppo": ppo,
     "sweep": sweep,
