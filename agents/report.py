@@ -90,7 +90,41 @@ def leaderboard(results: list[SuiteResult], specs: list[ControllerSpec]) -> dict
 
 
 def markdown(board: dict[str, Any]) -> str:
-    """The leaderboard as markdown tables (what the README's benchmark section shows)."""
+    """The leaderboard as markdown tables (what the README's benchmark section shows): the in-distribution suites,
+    then, apart, the out-of-distribution ladders (``ood-*``)."""
+    ind = [s for s in board["suites"] if not s.startswith("ood-")]
+    ood = [s for s in board["suites"] if s.startswith("ood-")]
+    parts = [_markdown({**board, "suites": ind})] if ind else []
+    if ood:
+        parts.append(_ood_markdown(board, ood))
+    return "\n".join(parts)
+
+
+def _ood_markdown(board: dict[str, Any], suites: list[str]) -> str:
+    """The out-of-distribution block: per ladder, the ISE ratio IQM [CI] at each level, and the episodes that left the
+    envelope."""
+    rows = board["controllers"]
+    ladders: dict[str, list[str]] = {}
+    for s in suites:
+        ladders.setdefault(s.rsplit("-v", 1)[0].rsplit("-", 1)[0], []).append(s)
+    lines = [
+        "**Out of distribution** (severity ladders beyond every contender's training distribution; never trained on): "
+        "ISE ratio to the adaptive inverse, IQM [95 % CI], at levels 1 / 2 / 3 / episodes out of the envelope (all levels)",
+        "",
+        "| controller | " + " | ".join(ladders) + " |",
+        "|---" * (len(ladders) + 1) + "|",
+    ]
+    for c in rows:
+        cl = board["cells"][c["label"]]
+        cols = []
+        for levels in ladders.values():
+            ratios = " / ".join(_fmt(cl[s]["ise_charged_ratio"]["iqm"]) for s in levels)
+            cols.append(f"{ratios} / {sum(cl[s]['terminated'] for s in levels)}")
+        lines.append(f"| {c['label']} | " + " | ".join(cols) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _markdown(board: dict[str, Any]) -> str:
     suites = board["suites"]
     short = [s.rsplit("-v", 1)[0] for s in suites]
     rows = board["controllers"]
@@ -128,6 +162,7 @@ def markdown(board: dict[str, Any]) -> str:
         lambda c: f"{_ci(c['ise'])} / {_fmt(c['p_better_ise'], 2)} / {c['terminated']}",
     )
     fault = [s for s in suites if any("recovered_fraction" in board["cells"][r["label"]][s] for r in rows)]
+    fault = [s for s in fault if s in suites]
     if fault:
         out = ["**After the fault: ISE-after-fault ratio IQM / recovered within 0.05 deg/s / median recovery time (s)**", ""]
         out += ["| controller | " + " | ".join(s.rsplit("-v", 1)[0] for s in fault) + " |", "|---" * (len(fault) + 1) + "|"]
@@ -152,7 +187,8 @@ def markdown(board: dict[str, Any]) -> str:
 
 
 def figures(board: dict[str, Any], results: list[SuiteResult], specs: list[ControllerSpec], out: Path) -> list[Path]:
-    """performance_profile.png, pareto.png and (with a fault suite) fault_response.png under ``out``."""
+    """performance_profile.png, pareto.png, (with a fault suite) fault_response.png and (with out-of-distribution
+    ladders) severity.png under ``out``; the first two over the in-distribution suites only."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -164,6 +200,12 @@ def figures(board: dict[str, Any], results: list[SuiteResult], specs: list[Contr
     written = []
     labels = [s.label for s in specs]
     colors = {lab: plt.cm.tab10(i % 10) for i, lab in enumerate(labels)}
+    ood = [r for r in results if r.suite.ladder is not None]
+    if ood:
+        written.append(severity_figure(board, ood, labels, colors, out / "severity.png"))
+    results = [r for r in results if r.suite.ladder is None]
+    if not results:
+        return written
     pooled = [r for r in results if len(r.suite.episodes) > 1]
     if pooled:
         ratios = {lab: np.concatenate([paired_ratio(r.records, lab, "ise_charged") for r in pooled], axis=1) for lab in labels}
@@ -231,6 +273,43 @@ def figures(board: dict[str, Any], results: list[SuiteResult], specs: list[Contr
         plt.close(fig)
         written.append(out / "fault_response.png")
     return written
+
+
+def severity_figure(board: dict[str, Any], ood: list[SuiteResult], labels: list[str], colors: dict, path: Path) -> Path:
+    """Each controller's ISE ratio (IQM, 95 % CI) against severity, one panel per ladder: graceful or a cliff."""
+    import matplotlib.pyplot as plt
+
+    from sj_gym.suites import LADDERS
+
+    ladders = list(dict.fromkeys(r.suite.ladder for r in ood))
+    cols = min(3, len(ladders))
+    rows = int(np.ceil(len(ladders) / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.3 * rows), squeeze=False)
+    for ax, ladder in zip(axes.flat, ladders, strict=False):
+        what, unit, trained, _ = LADDERS[ladder]
+        level = sorted((r for r in ood if r.suite.ladder == ladder), key=lambda r: r.suite.severity)
+        x = [r.suite.severity for r in level]
+        for lab in labels:
+            cells = [board["cells"][lab][r.suite.id]["ise_charged_ratio"] for r in level]
+            y = np.array([c["iqm"] for c in cells])
+            lo = np.array([c["ci_low"] if c["ci_low"] is not None else c["iqm"] for c in cells])
+            hi = np.array([c["ci_high"] if c["ci_high"] is not None else c["iqm"] for c in cells])
+            ax.errorbar(x, y, yerr=[y - lo, hi - y], color=colors[lab], marker="o", ms=3, lw=1, capsize=2, label=lab)
+        ax.axhline(1.0, color="k", lw=0.8, ls=":")
+        ax.axvline(trained, color="grey", lw=0.8, ls="--")
+        ax.set_yscale("log")
+        ax.set_title(f"{ladder}: {what}", fontsize=8)
+        ax.set_xlabel(f"{unit} (dashed: the training distribution's most severe)", fontsize=7)
+        ax.set_ylabel("ISE ratio to the adaptive inverse", fontsize=7)
+        ax.tick_params(labelsize=7)
+    for ax in list(axes.flat)[len(ladders) :]:
+        ax.axis("off")
+    axes.flat[0].legend(fontsize=6)
+    fig.suptitle("Out of distribution: ISE ratio against severity (IQM, 95 % CI)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
 
 
 def finite_board(board: Any) -> Any:

@@ -303,3 +303,51 @@ def test_a_residual_policy_flies_with_the_prior_it_trained_with() -> None:
     with pytest.raises(ValueError, match=r"the policy trained with v_max = 10.0, the env has 12.0"):
         make_controller(f"policy:{ROOT / 'policies' / 'residual-ppo' / 'SyntheticJetRandomized-v0_1'}",
                         sj_gym.make("sj_gym/SyntheticJet-v0", v_max=12.0))  # fmt: skip
+
+
+@pytest.mark.parametrize("name", suites.OOD_SUITES)
+def test_out_of_distribution_suites_lie_beyond_the_training_distribution(name: str) -> None:
+    """Each ladder level: the 50 shared jets, test seeds only, and a severity beyond the most severe the contenders
+    trained on (sj_gym.suites.LADDERS; the generalist's configs/generalist.yml is the widest training mix)."""
+    suite, jets = load_suite(name), load_suite("unknown-jets")
+    ladder, level = name[len("ood-") :].rsplit("-", 1)
+    what, unit, trained, levels = suites.LADDERS[ladder]
+    assert suite.ladder == ladder and suite.severity == levels[int(level) - 1] and len(suite.episodes) == 50
+    assert all(e.seed >= TEST_SEED_BASE for e in suite.episodes)
+    for ep, base in zip(suite.episodes, jets.episodes, strict=True):
+        o, b = ep.overrides, base.overrides
+        assert ep.seed == base.seed and o["x0"] == b["x0"] and o["xm0"] == b["xm0"]
+        if ladder == "noise":
+            assert o["sensor_noise"] > 0.03
+        elif ladder == "lag":
+            assert o["actuator_lag"] > sj_gym.model.JET_LAG_TAU
+        elif ladder == "loss":  # deeper than the training's 20-70 % loss, on suite.severity arrays
+            assert len({f["array"] for f in o["faults"]}) == suite.severity and all(f["value"] < 0.3 for f in o["faults"])
+        elif ladder == "failures":  # more than the training's one failed array
+            assert len({f["array"] for f in o["faults"]}) == suite.severity >= 2
+            assert {f["kind"] for f in o["faults"]} <= {"dead", "stuck"}
+        elif ladder == "jets":
+            np.testing.assert_allclose(o["theta1"], np.array(b["theta1"]) * suite.severity)
+        else:
+            np.testing.assert_allclose(o["k3"], np.array(b["k3"]) * suite.severity)
+    if ladder == "jets":  # every episode has an array beyond the jets of all 50 in-distribution draws
+        t1 = max(max(e.overrides["theta1"]) for e in jets.episodes)
+        t2 = min(min(e.overrides["theta2"]) for e in jets.episodes)
+        assert all(max(e.overrides["theta1"]) > t1 or min(e.overrides["theta2"]) < t2 for e in suite.episodes)
+
+
+def test_suite_groups_and_the_out_of_distribution_block() -> None:
+    assert suites.suite_names("all") == list(suites.IN_DISTRIBUTION)
+    assert suites.suite_names("ood") == list(suites.OOD_SUITES)
+    assert suites.suite_names("everything") == list(suites.SUITES)
+    assert suites.suite_names("paper,ood")[1:] == list(suites.OOD_SUITES)
+    from agents.report import markdown
+    from agents.scoring import score
+
+    board = score(["fixed-inverse"], "unknown-jets,ood-lag-1,ood-lag-2,ood-lag-3").board
+    text = markdown(board)
+    head, ood = text.split("**Out of distribution**")
+    assert "ood-lag" not in head and "| fixed-inverse | " in ood
+    cells = board["cells"]["fixed-inverse"]
+    expected = " / ".join(f"{cells[f'ood-lag-{i}-v1']['ise_charged_ratio']['iqm']:.3g}" for i in (1, 2, 3))
+    assert f"| fixed-inverse | {expected} / " in ood
