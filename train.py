@@ -11,21 +11,8 @@ from __future__ import annotations
 
 import sys
 
-from agents.cli import parse_config, run_cli
-from agents.configs import TrainConfig
-
-
-def main(argv: list[str] | None = None) -> None:
-    cfg = parse_config(TrainConfig, argv)
-    if cfg.seeds or cfg.tune:
-        from agents.sweep import sweep_main
-
-        sweep_main(cfg)
-    else:
-        from agents.training import train
-
-        train(cfg)
-
+from agents.cli import run_cli
+from agents.commands import train_main as main
 
 if __name__ == "__main__":
     sys.exit(run_cli(main))

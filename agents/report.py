@@ -109,7 +109,8 @@ def _ood_markdown(board: dict[str, Any], suites: list[str]) -> str:
         ladders.setdefault(s.rsplit("-v", 1)[0].rsplit("-", 1)[0], []).append(s)
     lines = [
         "**Out of distribution** (severity ladders beyond every contender's training distribution; never trained on): "
-        "ISE ratio to the adaptive inverse, IQM [95 % CI], at levels 1 / 2 / 3 / episodes out of the envelope (all levels)",
+        "ISE ratio to the adaptive inverse (IQM over the episodes) at levels 1 / 2 / 3 / episodes out of the envelope (all "
+        "levels together; the CIs are in leaderboard.json and the severity figure)",
         "",
         "| controller | " + " | ".join(ladders) + " |",
         "|---" * (len(ladders) + 1) + "|",

@@ -131,11 +131,14 @@ def run_benchmark(
 
     from agents.cli import ensure_writable
     from agents.report import markdown
+    from sj_gym.suites import suite_names
 
+    specs = _specs(controllers)  # every name checked before the output directory is made
+    suite_names(suites)
     ensure_writable(out)
-    result = score(controllers, suites, batch=batch, verbose=verbose)
+    result = score(specs, suites, batch=batch, verbose=verbose)
     if command is None:
-        items = [_item(s) for s in _specs(controllers)]
+        items = [_item(s) for s in specs]
         args = ["--suite", suites, "--controllers", ",".join(i or "" for i in items), "--out", str(out)]
         args += [] if batch else ["--batch", "false"]
         command = "python evaluate.py " + shlex.join(args) if all(items) else "agents.scoring.run_benchmark (runs in config.json)"

@@ -716,7 +716,67 @@ def third_party() -> str | None:
     ])  # fmt: skip
 
 
+COMMITTED = RESULTS / "committed"
+COUNTERPART = {"noise": "noisy-sensors", "lag": "lagged-actuators", "loss": "jet-damage", "failures": "array-failure",
+               "jets": "unknown-jets", "disturbance": "unknown-jets"}  # fmt: skip
+
+
+def degradation(board: dict, label: str) -> dict[str, str]:
+    """Per ladder: 'cliff' where a level has >= 10 % of its episodes out of the envelope or an ISE ratio IQM >= 10x
+    the level before (level 1: the in-distribution counterpart suite), else 'graceful'; with the numbers."""
+    cells = board["cells"][label]
+    sid = {s.rsplit("-v", 1)[0]: s for s in board["suites"]}
+    out = {}
+    for ladder, suite in COUNTERPART.items():
+        levels = [sid.get(f"ood-{ladder}-{i}") for i in (1, 2, 3)]
+        if None in levels or suite not in sid:
+            continue
+        prev = cells[sid[suite]]["ise_charged_ratio"]["iqm"]
+        cliff = []
+        for i, s in enumerate(levels, start=1):
+            c = cells[s]
+            ratio, out_frac = c["ise_charged_ratio"]["iqm"], c["terminated"] / (c["n_episodes"] * c["n_runs"])
+            if out_frac >= 0.1 or ratio >= 10 * prev:
+                cliff.append(f"level {i}: ratio {ratio:.3g} (from {prev:.3g}), {100 * out_frac:.0f} % out of the envelope")
+            prev = ratio
+        out[ladder] = "cliff (" + "; ".join(cliff) + ")" if cliff else "graceful"
+    return out
+
+
+def ood() -> str | None:
+    """Every committed policy and the classical controllers on every suite, in and out of distribution."""
+    board = load(COMMITTED / "leaderboard.json")
+    if board is None:
+        return None
+    keep(COMMITTED / "leaderboard.json", "data/committed_leaderboard.json")
+    keep(COMMITTED / "leaderboard.md", "data/committed_leaderboard.md")
+    fig = keep(COMMITTED / "figures" / "severity.png", "figures/benchmark_severity.png")
+    md = (COMMITTED / "leaderboard.md").read_text()
+    block = md[md.index("**Out of distribution**") :].strip()
+    lines = [
+        "### Out of distribution: committed policies only (measured)",
+        "",
+        f"`{board['command']}` — **{board['wall_s'] / 60:.1f} min** wall on this 2-core machine; one committed seed per "
+        "learned row (the reference policies in `policies/`). The in-distribution block of the same run is in "
+        "`docs/data/committed_leaderboard.md`.",
+        "",
+        block,
+        "",
+        "Degradation per ladder (a *cliff*: a level with >= 10 % of its episodes out of the envelope, or an ISE ratio "
+        ">= 10x the level before it, level 1 against its in-distribution counterpart suite):",
+        "",
+    ]
+    for c in board["controllers"]:
+        d = degradation(board, c["label"])
+        graceful = [k for k, v in d.items() if v == "graceful"]
+        cliffs = [f"{k}: {v}" for k, v in d.items() if v != "graceful"]
+        lines.append(f"- `{c['label']}`: graceful on {', '.join(graceful) or 'no ladder'}" + (f"; {'; '.join(cliffs)}" if cliffs else "") + ".")
+    lines += ["", f"![severity ladders]({fig})"]
+    return "\n".join(lines)
+
+
 SECTIONS = {
+    "ood": ood,
     "third_party": third_party,
     "reproduction": reproduction,
     "ppo": ppo,

@@ -367,8 +367,8 @@ def test_evaluate_suites_write_a_finite_leaderboard(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (["--suite", "everything"], "--suite: expected 'all' or names from"),
-        (["--suite", "paper", "--controllers", "fixed-inverse"], "paired against 'adaptive-inverse'; include it"),
+        (["--suite", "nonsense"], "--suite: expected 'all', 'ood', 'everything' or names from"),
+        (["--suite", "paper", "--episodes", "3"], "--episodes: does not apply to --suite"),
         (["--suite", "paper", "--controllers", "adaptive-inverse,x=ppo:/nowhere/*"], "matches no run directory"),
         (["--suite", "paper", "--sweep", "all"], "--suite and --sweep: expected one of them"),
     ],

@@ -1,0 +1,59 @@
+"""The two commands, as functions: ``train.py`` and ``evaluate.py`` in a checkout, ``sj-gym-train`` and
+``sj-gym-evaluate`` from an installed wheel (``[project.scripts]``). Each parses its typed config
+(:mod:`agents.configs`) and makes one call into the library."""
+
+from __future__ import annotations
+
+import shlex
+import sys
+
+from agents.cli import CLIError, parse_config, reject_inapplicable, run_cli
+from agents.configs import EvalConfig, TrainConfig
+
+PLAIN_ONLY = ("env_id", "episodes", "seed", "env_kwargs")  # the suites fix their own envs, episodes and seeds
+
+
+def train_main(argv: list[str] | None = None) -> None:
+    """One training run (:func:`agents.training.train`), or a sweep with ``--seeds`` / ``--tune``."""
+    cfg = parse_config(TrainConfig, argv)
+    if cfg.seeds or cfg.tune:
+        from agents.sweep import sweep_main
+
+        sweep_main(cfg)
+    else:
+        from agents.training import train
+
+        train(cfg)
+
+
+def evaluate_main(argv: list[str] | None = None, prog: str = "python evaluate.py") -> None:
+    """The plain evaluation, the suites (``--suite``) or the robustness sweeps (``--sweep``)."""
+    cfg = parse_config(EvalConfig, argv)
+    if cfg.suite != "none" and cfg.sweep != "none":
+        raise CLIError("--suite and --sweep: expected one of them, got both")
+    if cfg.suite != "none":
+        from agents.scoring import run_benchmark
+
+        reject_inapplicable(cfg, (*PLAIN_ONLY, "sweep_scales"), "to --suite (the suites fix their envs, episodes and seeds)")
+        command = f"{prog} " + shlex.join(sys.argv[1:] if argv is None else argv)
+        run_benchmark(cfg.suite, cfg.controllers, cfg.out, batch=cfg.batch, figures=cfg.figures, command=command)
+        return
+    reject_inapplicable(cfg, ("batch",), "without --suite")
+    if cfg.sweep != "none":
+        from agents.robustness import run_sweeps
+
+        reject_inapplicable(cfg, ("env_id",), "to --sweep (each sweep names its env)")
+        run_sweeps(cfg)
+    else:
+        from agents.comparison import evaluate
+
+        reject_inapplicable(cfg, ("sweep_scales",), "without --sweep disturbance or all")
+        evaluate(cfg)
+
+
+def train_entry() -> int:
+    return run_cli(train_main)
+
+
+def evaluate_entry() -> int:
+    return run_cli(lambda argv: evaluate_main(argv, prog="sj-gym-evaluate"))
