@@ -1,7 +1,7 @@
 """The benchmark report: leaderboard (markdown + JSON), performance profiles, ISE-effort Pareto plots, a fault response.
 
 Every number comes from the per-episode records of :mod:`agents.benchmark` through
-:mod:`agents.statistics` (rliable); nothing is typed in.
+:mod:`agents.statistics` (rliable's semantics, vectorized); nothing is typed in.
 """
 
 from __future__ import annotations
@@ -84,7 +84,7 @@ def leaderboard(results: list[SuiteResult], specs: list[ControllerSpec]) -> dict
         "controllers": [{"label": s.label, "runs": list(s.runs), "n_runs": s.n_runs, "learned": s.learned} for s in specs],
         "cells": cells,
         "pareto_front": fronts,
-        "statistics": "IQM over runs x episodes; 95 % CIs: rliable stratified bootstrap (task_bootstrap=True, 2000 resamples); "
+        "statistics": "IQM over runs x episodes; 95 % CIs: stratified bootstrap with rliable's task_bootstrap=True (2000 resamples, percentile); "
         "ratios paired per episode against the adaptive inverse",
     }
 
@@ -144,7 +144,7 @@ def _markdown(board: dict[str, Any]) -> str:
     lines = [
         "Episodes per suite: " + ", ".join(f"{s} {eps[sid]['n_episodes']}" for s, sid in zip(short, suites, strict=True)) + ".",
         "Cells: IQM [95 % CI] over runs x episodes of the per-episode ratio to the adaptive inverse on the same episode "
-        "(< 1: better than the paper's controller). CIs by rliable's stratified bootstrap over episodes and seeds; "
+        "(< 1: better than the paper's controller). CIs by a stratified bootstrap over episodes and seeds (rliable's semantics); "
         "a learned row with 1 seed has CIs over episodes only. An episode that left the envelope is charged "
         "||e||^2 = 3 x_max^2 for every second it did not fly (ISE), and sqrt(3) x_max as its steady-state RMS.",
         "",
@@ -219,7 +219,7 @@ def figures(board: dict[str, Any], results: list[SuiteResult], specs: list[Contr
         ax.axvline(1.0, color="k", lw=0.8, ls=":")
         ax.set_xscale("log")
         ax.set_xlabel("tau: ISE ratio to the adaptive inverse on the same episode")
-        ax.set_ylabel("fraction of episodes with ratio <= tau")
+        ax.set_ylabel("fraction of episodes with ratio < tau")
         ax.set_title("Performance profiles over " + ", ".join(r.suite.name for r in pooled), fontsize=8)
         ax.legend(fontsize=7)
         fig.tight_layout()

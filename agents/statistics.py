@@ -1,12 +1,18 @@
-"""Aggregate statistics for the benchmark, with rliable (Agarwal et al., 2021): IQM, stratified-bootstrap CIs,
-probability of improvement and performance profiles.
+"""Aggregate statistics for the benchmark, vectorized in numpy (rliable's semantics, Agarwal et al., 2021): IQM,
+stratified-bootstrap CIs, probability of improvement and performance profiles.
 
 Scores are arranged as rliable expects, ``(num_runs, num_tasks)``: runs are training seeds
 (one for a deterministic controller), tasks are a suite's episodes. Comparisons are paired:
 a controller's score on an episode is divided by the adaptive inverse's on the same
-episode. CIs use rliable's stratified bootstrap with ``task_bootstrap=True``, which
-resamples the episodes as well as the runs, so a CI covers the draw of the episodes (the
-jets a controller meets) and, where there are several, the training seeds.
+episode. CIs use the stratified bootstrap with rliable's ``task_bootstrap=True``: each resample
+draws the episodes (columns) with replacement and, within each drawn column, the runs with
+replacement, so a CI covers the draw of the episodes (the jets a controller meets) and, where
+there are several, the training seeds; percentile intervals over :data:`REPS` resamples.
+
+rliable itself (archived in October 2025; its ``arch`` dependency pins ``pandas<3``) is not a
+dependency: ``tests/test_statistics.py`` cross-checks these functions against it where it is
+installed (identical point estimates, CIs within Monte Carlo error). All resamples of one interval
+are drawn at once from a seeded ``numpy.random.Generator``, so results are reproducible.
 """
 
 from __future__ import annotations
@@ -19,11 +25,6 @@ BASELINE = "adaptive-inverse"
 REPS = 2000  # bootstrap resamples per interval
 CI = 0.95
 TINY = 1e-300
-
-
-def _seeded(seed: int) -> None:
-    # rliable's StratifiedBootstrap draws its indices from numpy's global generator.
-    np.random.seed(seed)  # noqa: NPY002 - rliable reads the global generator
 
 
 def score_matrix(records: list[dict[str, Any]], label: str, metric: str) -> np.ndarray:
@@ -64,40 +65,72 @@ def paired_ratio(records: list[dict[str, Any]], label: str, metric: str, baselin
     return x / np.maximum(base.mean(axis=0, keepdims=True), TINY)
 
 
+def iqm(scores: np.ndarray, axis: int | None = None) -> np.ndarray | float:
+    """The interquartile mean: the mean of the middle 50 % (``scipy.stats.trim_mean(x, 0.25)``, rliable's IQM)."""
+    from scipy import stats
+
+    return stats.trim_mean(scores, 0.25, axis=axis)
+
+
+def bootstrap_resamples(scores: np.ndarray, reps: int = REPS, seed: int = 0, task_bootstrap: bool = True) -> np.ndarray:
+    """``(reps, num_runs, num_tasks)`` stratified resamples of ``scores`` (see the module docstring)."""
+    n, m = scores.shape
+    rng = np.random.default_rng(seed)
+    tasks = rng.integers(0, m, (reps, 1, m)) if task_bootstrap else np.arange(m)[None, None, :]
+    runs = rng.integers(0, n, (reps, n, m))
+    return scores[runs, tasks]
+
+
+def percentile_interval(samples: np.ndarray, size: float = CI) -> tuple[np.ndarray, np.ndarray]:
+    """The percentile interval of bootstrap statistics along axis 0."""
+    alpha = 100 * (1 - size) / 2
+    low, high = np.percentile(samples, [alpha, 100 - alpha], axis=0)
+    return low, high
+
+
 def iqm_ci(scores: np.ndarray, seed: int = 0) -> dict[str, float | None]:
     """IQM of all runs x episodes and its stratified-bootstrap 95 % CI (runs and episodes resampled).
 
     A single score (one run, one episode) has no CI: ``ci_low`` and ``ci_high`` are None.
     """
-    from rliable import library as rly
-    from rliable import metrics
-
+    scores = np.asarray(scores, dtype=np.float64)
+    point = float(iqm(scores, axis=None))
     if scores.size < 2:
-        return {"iqm": float(scores.mean()), "ci_low": None, "ci_high": None}
-
-    _seeded(seed)
-    point, interval = rly.get_interval_estimates(
-        {"x": scores}, lambda s: np.array([metrics.aggregate_iqm(s)]), task_bootstrap=True, reps=REPS, confidence_interval_size=CI
-    )
-    return {"iqm": float(point["x"][0]), "ci_low": float(interval["x"][0, 0]), "ci_high": float(interval["x"][1, 0])}
+        return {"iqm": point, "ci_low": None, "ci_high": None}
+    boot = iqm(bootstrap_resamples(scores, seed=seed).reshape(REPS, -1), axis=1)
+    low, high = percentile_interval(boot)
+    return {"iqm": point, "ci_low": float(low), "ci_high": float(high)}
 
 
 def probability_of_improvement(lower_is_better_x: np.ndarray, lower_is_better_y: np.ndarray) -> float:
-    """P(X better than Y) on a random episode (rliable's Mann-Whitney form across runs, averaged over episodes)."""
-    from rliable import metrics
-
-    return float(metrics.probability_of_improvement(-lower_is_better_x, -lower_is_better_y))
+    """P(X better than Y) on a random episode: per episode, the Mann-Whitney probability over all pairs of runs
+    (ties count half; rliable's form), averaged over episodes. Lower is better for both score matrices."""
+    x, y = np.asarray(lower_is_better_x, float), np.asarray(lower_is_better_y, float)
+    if x.shape[1] != y.shape[1]:
+        raise ValueError(f"probability_of_improvement: expected the same episodes, got {x.shape[1]} and {y.shape[1]}")
+    better = (x[:, None, :] < y[None, :, :]) + 0.5 * (x[:, None, :] == y[None, :, :])
+    return float(better.mean(axis=(0, 1)).mean())
 
 
 def performance_profile(ratios: dict[str, np.ndarray], taus: np.ndarray, seed: int = 0) -> tuple[dict, dict]:
-    """Fraction of (run, episode) pairs whose ratio is <= tau, with 95 % CIs, for each controller (rliable).
+    """Fraction of (run, episode) pairs whose ratio is below tau, with 95 % CIs, for each controller (rliable's
+    score distribution of ``-ratio`` above ``-tau``; stratified bootstrap with the episodes resampled)."""
+    taus = np.asarray(taus, dtype=np.float64)
+    profiles, cis = {}, {}
+    for key, r in ratios.items():
+        r = np.asarray(r, dtype=np.float64)
+        profiles[key] = _fraction_below(r.reshape(1, -1), taus)[0]
+        boot = np.sort(bootstrap_resamples(r, seed=seed).reshape(REPS, -1), axis=1)
+        low, high = percentile_interval(_fraction_below(boot, taus, presorted=True))
+        cis[key] = np.stack([low, high])
+    return profiles, cis
 
-    rliable counts scores > tau, so it is handed ``-ratio`` and ``-tau``.
-    """
-    from rliable import library as rly
 
-    _seeded(seed)
-    return rly.create_performance_profile({k: -v for k, v in ratios.items()}, -np.asarray(taus), reps=REPS, task_bootstrap=True)
+def _fraction_below(samples: np.ndarray, taus: np.ndarray, presorted: bool = False) -> np.ndarray:
+    """``(rows, len(taus))``: the fraction of each row's values strictly below each tau."""
+    s = samples if presorted else np.sort(samples, axis=1)
+    counts = np.stack([np.searchsorted(row, taus, side="left") for row in s])
+    return counts / s.shape[1]
 
 
 def finite(value: float) -> float | None:

@@ -5,7 +5,7 @@ is today's ``train.py`` run, writing exactly today's run directory under the swe
 trial that crashes is retried (``FailureConfig``), a sweep interrupted at the driver resumes with
 ``--resume`` (finished trials are kept, unfinished ones continue from their own checkpoints).
 After training, every trial's best policy is evaluated on the benchmark suites (one batch per
-suite) and aggregated over seeds with rliable (``sweep_summary.json``, ``benchmark/``).
+suite) and aggregated over seeds (IQM, stratified-bootstrap CIs; ``sweep_summary.json``, ``benchmark/``).
 
 Search space (``--tune N``): the hyperparameter file's entry may hold ``search_space``, a mapping of
 hyperparameter -> one of ``{"loguniform": [low, high]}``, ``{"uniform": [low, high]}``,

@@ -1,0 +1,75 @@
+"""Our vectorized statistics against rliable (where installed: the test extra), and their own closed forms."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from agents import statistics as st
+
+
+def _scores(seed: int, runs: int, tasks: int) -> np.ndarray:
+    return np.random.default_rng(seed).lognormal(sigma=0.8, size=(runs, tasks))
+
+
+def test_closed_forms() -> None:
+    x = np.arange(1.0, 9.0)  # 8 values: the IQM is the mean of the middle four
+    assert st.iqm(x) == pytest.approx(4.5)
+    a, b = np.array([[1.0, 5.0]]), np.array([[2.0, 5.0]])
+    assert st.probability_of_improvement(a, b) == pytest.approx((1.0 + 0.5) / 2)  # a lower on task 0, tie on task 1
+    prof, _ = st.performance_profile({"r": np.array([[0.5, 1.0, 2.0, 4.0]])}, np.array([0.5, 1.5, 5.0]))
+    np.testing.assert_allclose(prof["r"], [0.0, 0.5, 1.0])  # strictly below tau
+    boot = st.bootstrap_resamples(np.arange(12.0).reshape(3, 4), reps=500, seed=1)
+    cols = (boot % 4).astype(int)  # a resampled cell keeps its task: every row of a column holds one task
+    assert boot.shape == (500, 3, 4) and np.all(cols == cols[:, :1, :])
+
+
+@pytest.mark.parametrize(("runs", "tasks"), [(1, 50), (5, 50), (3, 1), (5, 7)])
+def test_iqm_ci_matches_rliable(runs: int, tasks: int) -> None:
+    rly = pytest.importorskip("rliable.library")
+    metrics = pytest.importorskip("rliable.metrics")
+    scores = _scores(runs * 100 + tasks, runs, tasks)
+    ours = st.iqm_ci(scores)
+    np.random.seed(0)  # noqa: NPY002 - rliable draws from the global generator
+    point, interval = rly.get_interval_estimates(
+        {"x": scores}, lambda s: np.array([metrics.aggregate_iqm(s)]), task_bootstrap=True, reps=st.REPS
+    )
+    assert ours["iqm"] == point["x"][0]  # identical point estimate
+    if scores.size < 2:
+        return
+    # CIs: the same estimator, other random draws; within Monte Carlo error of the 2.5 / 97.5 % quantiles
+    width = interval["x"][1, 0] - interval["x"][0, 0]
+    assert abs(ours["ci_low"] - interval["x"][0, 0]) <= 0.15 * width
+    assert abs(ours["ci_high"] - interval["x"][1, 0]) <= 0.15 * width
+
+
+def test_probability_of_improvement_matches_rliable() -> None:
+    metrics = pytest.importorskip("rliable.metrics")
+    rng = np.random.default_rng(3)
+    for runs_x, runs_y in ((1, 1), (5, 1), (3, 4)):
+        x, y = rng.lognormal(size=(runs_x, 40)), rng.lognormal(size=(runs_y, 40))
+        x[:, :5] = np.round(x[:, :5], 0)  # ties
+        y[:, :5] = np.round(y[:, :5], 0) if runs_y == runs_x else y[:, :5]
+        assert st.probability_of_improvement(x, y) == pytest.approx(float(metrics.probability_of_improvement(-x, -y)), abs=1e-12)
+
+
+def test_performance_profile_matches_rliable() -> None:
+    rly = pytest.importorskip("rliable.library")
+    ratios = {"a": _scores(1, 3, 60), "b": _scores(2, 1, 60) * 2}
+    taus = np.logspace(-1, 1, 25)
+    ours, our_ci = st.performance_profile(ratios, taus)
+    np.random.seed(0)  # noqa: NPY002
+    theirs, their_ci = rly.create_performance_profile(
+        {k: -v for k, v in ratios.items()}, -taus, reps=st.REPS, task_bootstrap=True
+    )
+    for k in ratios:
+        np.testing.assert_array_equal(ours[k], theirs[k])  # identical point estimates
+        assert np.max(np.abs(our_ci[k] - their_ci[k])) <= 0.06  # fractions: within Monte Carlo error
+
+
+def test_bootstrap_is_seeded_and_reproducible() -> None:
+    s = _scores(0, 5, 50)
+    assert st.iqm_ci(s) == st.iqm_ci(s)
+    assert st.iqm_ci(s, seed=1) != st.iqm_ci(s)
+    assert stats.trim_mean(s, 0.25, axis=None) == st.iqm_ci(s)["iqm"]
