@@ -88,7 +88,7 @@ def run_cli(main: Any, argv: list[str] | None = None) -> int:
 
     try:
         main(argv)
-    except (CLIError, ValueError, TypeError, GymError, FileNotFoundError, json.JSONDecodeError) as exc:
+    except (CLIError, ValueError, TypeError, GymError, FileNotFoundError, ImportError, json.JSONDecodeError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     return 0

@@ -104,10 +104,6 @@ class PolicyController(Controller):
         (``policy`` or its alias ``ppo``) in error messages."""
         import pickle
 
-        import torch
-
-        torch.set_num_threads(1)  # small nets: as fast, and the same summation order on every run
-
         p = Path(path)
         if p.is_dir():
             run_dir = p
@@ -119,7 +115,17 @@ class PolicyController(Controller):
         elif p.is_file():
             model_path, run_dir = p, p.parent if (p.parent / "config.json").is_file() else p.parent.parent
         else:
-            raise FileNotFoundError(f"{prefix}:{path}: no such run directory or model file")
+            hint = (
+                " (the reference policies live in the repository's policies/ folder, which a wheel does not install: "
+                "clone the repository and give the path to it)"
+                if str(path).startswith("policies") else ""
+            )  # fmt: skip
+            raise FileNotFoundError(f"{prefix}:{path}: no such run directory or model file{hint}")
+        try:
+            import torch
+        except ImportError:
+            raise ImportError(f'{prefix}:{path}: a learned policy needs torch and stable-baselines3: pip install "sj-gym[train]"') from None
+        torch.set_num_threads(1)  # small nets: as fast, and the same summation order on every run
         cfg_path = run_dir / "config.json"
         if not cfg_path.is_file():
             raise FileNotFoundError(f"{prefix}:{path}: {cfg_path} missing (not a train.py run directory)")

@@ -1,0 +1,64 @@
+"""Packaging: one version everywhere, and the wheel working in a bare venv outside the repository."""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import pytest
+
+import sj_gym
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_one_version_in_pyproject_the_package_the_changelog_and_the_citation() -> None:
+    version = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
+    assert sj_gym.__version__ == version
+    released = re.findall(r"^## \[(\d+\.\d+\.\d+)\] - \d{4}-\d{2}-\d{2}$", (ROOT / "CHANGELOG.md").read_text(), re.M)
+    assert released and released[0] == version  # the newest entry first
+    assert f"version: {version}" in (ROOT / "CITATION.cff").read_text()
+    assert (ROOT / "LICENSE").read_text().startswith("MIT License")
+
+
+@pytest.mark.skipif(os.environ.get("SJ_GYM_SKIP_WHEEL") == "1", reason="SJ_GYM_SKIP_WHEEL=1")
+def test_the_wheel_works_in_a_bare_venv_outside_the_repository(tmp_path: Path) -> None:
+    """pip wheel . -> a fresh venv with only the core dependencies -> gym.make, the suites, the paper controller and
+    scoring on a suite from another directory; a reference policy by a path that is not there fails in one line."""
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+    dist, venv, work = tmp_path / "dist", tmp_path / "venv", tmp_path / "work"
+    work.mkdir()
+
+    def sh(*args: str, cwd: Path = work, check: bool = True) -> subprocess.CompletedProcess:
+        out = subprocess.run(list(args), cwd=cwd, env=env, capture_output=True, text=True, timeout=900)
+        assert not check or out.returncode == 0, f"{args}\n{out.stdout[-2000:]}\n{out.stderr[-3000:]}"
+        return out
+
+    sh(sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(dist), str(ROOT))
+    (wheel,) = dist.glob("sj_gym-*.whl")
+    sh(sys.executable, "-m", "venv", str(venv))
+    py, bindir = venv / "bin" / "python", venv / "bin"
+    sh(str(py), "-m", "pip", "install", "-q", str(wheel))
+    code = (
+        "import gymnasium as gym, numpy as np, sj_gym\n"
+        "from agents import make_controller\n"
+        "from agents.evaluation import run_episode\n"
+        "from sj_gym.suites import load_suite\n"
+        "env = gym.make('sj_gym:sj_gym/SyntheticJet-v0', duration=5.0)\n"
+        "rec = run_episode(env, make_controller('adaptive-inverse', env), seed=0)\n"
+        "assert np.isfinite(rec.e).all() and len(load_suite('unknown-jets').episodes) == 50\n"
+        "print('ok', sj_gym.__version__, sj_gym.__file__)\n"
+    )
+    out = sh(str(py), "-c", code)
+    assert out.stdout.startswith(f"ok {sj_gym.__version__} ") and str(venv) in out.stdout  # the installed copy, not the repo's
+    sh(str(bindir / "sj-gym-evaluate"), "--suite", "paper,unknown-jets", "--controllers", "adaptive-inverse,fixed-inverse",
+       "--out", str(work / "board"), "--figures", "false")  # fmt: skip
+    assert (work / "board" / "leaderboard.md").read_text().count("fixed-inverse") >= 1
+    res = sh(str(bindir / "sj-gym-evaluate"), "--suite", "paper", "--controllers", "policy:policies/ppo/SyntheticJet-v0_1",
+             "--out", str(work / "p"), check=False)  # fmt: skip
+    assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1, res.stderr
+    assert "a wheel does not install" in res.stderr
