@@ -351,3 +351,13 @@ def test_suite_groups_and_the_out_of_distribution_block() -> None:
     cells = board["cells"]["fixed-inverse"]
     expected = " / ".join(f"{cells[f'ood-lag-{i}-v1']['ise_charged_ratio']['iqm']:.3g}" for i in (1, 2, 3))
     assert f"| fixed-inverse | {expected} / " in ood
+
+
+@pytest.mark.parametrize("folder", sorted(f"{p.parent.name}/{p.name}" for p in (ROOT / "policies").glob("*/*") if p.is_dir()))
+def test_every_committed_policy_has_its_generated_model_card(folder: str) -> None:
+    from agents.policies import model_card
+
+    path = ROOT / "policies" / folder
+    card = (path / "README.md").read_text()
+    assert card == model_card(path), "stale card: python -m agents.policies --cards"
+    assert "training distribution" in card and "**Out of distribution**" in card and "| unknown-jets-v1 |" in card
