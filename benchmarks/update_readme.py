@@ -787,21 +787,52 @@ SECTIONS = {
 }
 
 
+def excerpt() -> str | None:
+    """The README's leaderboard excerpt: the ISE-ratio table of the committed benchmark leaderboard (docs/data)."""
+    src = DOCS / "data" / "committed_leaderboard.md"
+    if not src.is_file():
+        return None
+    text = src.read_text()
+    table = text[text.index("**ISE ratio**") :].split("\n\n")[1]
+    board = load(DOCS / "data" / "committed_leaderboard.json") or {}
+    return "\n".join([
+        "Paired ISE ratio to the paper's adaptive inverse, IQM [95 % CI] over each in-distribution suite's episodes "
+        "(< 1: better), every row from committed files only (one reference seed per learned contender; "
+        f"`docs/data/committed_leaderboard.md`, {board.get('wall_s', 0) / 60:.1f} min): `{board.get('command', '')}`",
+        "",
+        table.strip(),
+    ])  # fmt: skip
+
+
+SECTIONS["excerpt"] = excerpt
+
+
+def targets() -> list[Path]:
+    """README.md and the docs pages: every file that may hold a generated section."""
+    return [ROOT / "README.md", *sorted(DOCS.glob("*.md"))]
+
+
 def main(only: list[str] | None = None) -> None:
-    """Regenerate the README's sections (``only``: just these); a section whose sources are absent is left as it is."""
-    readme = (ROOT / "README.md").read_text()
-    for name, fn in SECTIONS.items():
-        if only and name not in only:
-            continue
-        pattern = re.compile(rf"(<!-- BEGIN generated:{name} -->\n).*?(<!-- END generated:{name} -->)", re.S)
-        body = fn()
-        if body is None:
-            continue
-        readme = pattern.sub(lambda m, body=body: m.group(1) + (body + "\n" if body else "") + m.group(2), readme)
+    """Regenerate the generated sections wherever their markers are (README.md, docs/*.md); ``only``: just these.
+    A section whose sources are absent is left as it is. In docs pages, figure paths are made relative to docs/."""
     from agents.cli import atomic_write_text
 
-    atomic_write_text(ROOT / "README.md", readme)
-    print("README.md updated")
+    for path in targets():
+        text = path.read_text()
+        new = text
+        for name, fn in SECTIONS.items():
+            if (only and name not in only) or f"<!-- BEGIN generated:{name} -->" not in new:
+                continue
+            body = fn()
+            if body is None:
+                continue
+            if path.parent == DOCS:
+                body = body.replace("](docs/", "](")
+            pattern = re.compile(rf"(<!-- BEGIN generated:{name} -->\n).*?(<!-- END generated:{name} -->)", re.S)
+            new = pattern.sub(lambda m, body=body: m.group(1) + (body + "\n" if body else "") + m.group(2), new)
+        if new != text:
+            atomic_write_text(path, new)
+            print(f"{path.relative_to(ROOT)} updated")
 
 
 if __name__ == "__main__":
