@@ -167,7 +167,8 @@ class SyntheticJetEnv(gym.Env[np.ndarray, np.ndarray]):
 
     ## Version History
     * v0: initial release; sensor noise, actuator lag and faults added as options (off by default, v0 unchanged);
-      the step compiled (last-bit round-off changed; sensor-noise draws changed, same statistics).
+      the step compiled (last-bit round-off changed; sensor-noise draws changed, same statistics); sj-gym 0.2.0: a
+      stuck array with actuator lag freezes its surface, not only its static command (no frozen suite has both).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 100}  # per instance: 1 / dt, so videos play in real time

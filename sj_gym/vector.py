@@ -38,6 +38,11 @@ class SyntheticJetVectorEnv(VectorEnv):
     ``reset(options={"reset_mask": mask})``). Info values are arrays over sub-envs, each key
     with its ``_key`` mask of the sub-envs that carry it, exactly Gymnasium's layout.
     Per-env parameters: in the randomized scenario each sub-env draws its own truth.
+
+    ## Version History
+    * v0: initial release (``vector_entry_point`` of every id); one compiled kernel with the single env (bit-identical
+      sub-envs); sj-gym 0.2.0: an episode that terminates on the time limit's last step reports ``truncated`` too, as
+      ``TimeLimit`` and ``SyncVectorEnv`` do (it was cleared), and a stuck array with actuator lag freezes its surface.
     """
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
