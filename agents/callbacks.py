@@ -1,7 +1,9 @@
-"""The learning-curve callback of a training run: one CSV row per evaluation (and a line on stderr, a Ray report)."""
+"""Training callbacks: model selection on the validation episodes, with the learning curve (one CSV row per
+evaluation, a line on stderr, a Ray report)."""
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from pathlib import Path
@@ -11,11 +13,8 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 
 class LearningCurve(BaseCallback):
-    """EvalCallback's ``callback_after_eval``: append (timesteps, ISE, wall s) of each evaluation to a CSV.
-
-    The eval env's return is -ISE (unnormalized rewards, full scenario), so this is the
-    paper-scenario learning curve.
-    """
+    """The learning curve: one row (timesteps, ISE, wall s) per evaluation (:meth:`record`; as EvalCallback's
+    ``callback_after_eval`` it records -last_mean_reward, the evaluation's ISE)."""
 
     def __init__(self, path: Path, log: bool = False, on_eval: Any = None) -> None:
         super().__init__()
@@ -28,16 +27,77 @@ class LearningCurve(BaseCallback):
         self._start_steps = self.num_timesteps
 
     def _on_step(self) -> bool:
-        ise = -float(self.parent.last_mean_reward)
+        self.record(self.num_timesteps, -float(self.parent.last_mean_reward))
+        return True
+
+    def record(self, timesteps: int, ise: float) -> None:
+        """Append one evaluation's row (and log it, and report it)."""
         wall = time.perf_counter() - self._t0
         new = not self.path.exists()
         with open(self.path, "a") as fh:
             if new:
                 fh.write("timesteps,ise,wall_s\n")
-            fh.write(f"{self.num_timesteps},{ise:.6g},{wall:.1f}\n")
+            fh.write(f"{timesteps},{ise:.6g},{wall:.1f}\n")
         if self.log:
-            rate = (self.num_timesteps - self._start_steps) / max(wall, 1e-9)
-            print(f"steps {self.num_timesteps}  eval ISE {ise:.4g}  {rate:.0f} agent steps/s", file=sys.stderr, flush=True)
+            rate = (timesteps - self._start_steps) / max(wall, 1e-9)
+            print(f"steps {timesteps}  validation ISE {ise:.4g}  {rate:.0f} agent steps/s", file=sys.stderr, flush=True)
         if self.on_eval is not None:
-            self.on_eval(self.num_timesteps, ise)
+            self.on_eval(timesteps, ise)
+
+
+class ValidationCallback(BaseCallback):
+    """Every ``eval_freq`` calls, fly the current policy (deterministic, full episodes, the env's own reward) on the
+    validation episodes (:func:`sj_gym.suites.validation_suite`: randomized jets at seeds 3 * 10**8 + i, never a test
+    episode) in one batch, exactly as the benchmark flies a policy; keep the best by mean charged ISE as
+    ``best_model.zip``, and append (timesteps, validation ISE, wall s) to the learning curve."""
+
+    def __init__(
+        self, spec: Any, prior: Any, env_kwargs: dict[str, Any], run_dir: Path, eval_freq: int, log: bool = False,
+        on_eval: Any = None, n_episodes: int | None = None,
+    ) -> None:  # fmt: skip
+        super().__init__()
+        from sj_gym.suites import N_VALIDATION, validation_suite
+
+        self.spec, self.prior, self.run_dir, self.eval_freq = spec, prior, Path(run_dir), max(1, int(eval_freq))
+        self.suite = validation_suite(n_episodes or N_VALIDATION, overrides=env_kwargs)
+        self.curve = LearningCurve(self.run_dir / "learning_curve.csv", log=log, on_eval=on_eval)
+        self.best = float("inf")
+
+    def _init_callback(self) -> None:
+        from agents.benchmark import suite_batch
+
+        self.venv, self.seeds, self.options = suite_batch(self.suite)
+        self.curve.init_callback(self.model)
+        rows = (self.run_dir / "learning_curve.csv").read_text().splitlines()[1:] if (self.run_dir / "learning_curve.csv").exists() else []
+        self.best = min((float(r.split(",")[1]) for r in rows), default=float("inf"))  # a resumed run keeps its best
+
+    def validation_ise(self) -> float:
+        from stable_baselines3.common.vec_env import VecNormalize
+
+        from agents.benchmark import run_batch
+        from agents.evaluation import episode_metrics
+        from agents.policy import PolicyController
+
+        env = self.model.get_env()
+        ctrl = PolicyController.from_model(self.model, self.spec, self.venv, "validation",
+                                           env if isinstance(env, VecNormalize) else None, self.prior)  # fmt: skip
+        records = run_batch(self.venv, self.seeds, self.options, ctrl)
+        ises = [episode_metrics(r, ctrl, e.env_id, e.seed, i)["ise_charged"] for i, (r, e) in enumerate(zip(records, self.suite.episodes, strict=True))]
+        return float(sum(ises) / len(ises))
+
+    def _on_step(self) -> bool:
+        if self.n_calls % self.eval_freq != 0:
+            return True
+        ise = self.validation_ise()
+        if ise < self.best:
+            self.best = ise
+            tmp = self.run_dir / ".best_model.tmp.zip"
+            self.model.save(str(tmp))
+            env = self.model.get_env()
+            if hasattr(env, "obs_rms"):  # VecNormalize: the statistics this policy was validated with, saved beside it
+                stats = self.run_dir / ".best_vecnormalize.tmp.pkl"
+                env.save(str(stats))
+                os.replace(stats, self.run_dir / "best_vecnormalize.pkl")
+            os.replace(tmp, self.run_dir / "best_model.zip")
+        self.curve.record(self.num_timesteps, ise)
         return True

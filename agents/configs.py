@@ -27,7 +27,8 @@ class TrainConfig:
     run_dir: str = arg("", "run directory (default: runs/<env>__<algo>__seed<seed>; not with --seeds or --tune: see --sweep-dir)")
     resume: bool = arg(False, "continue the run in --run-dir from its newest checkpoint")
     vec_env: str = arg("native", "training VecEnv: native (sj_gym's batched env), dummy (DummyVecEnv) or subproc (SubprocVecEnv)")
-    eval_episodes: int = arg(1, "episodes per comparison controller after training (and per EvalCallback evaluation)")
+    eval_episodes: int = arg(1, "episodes per comparison controller after training (model selection always flies the "
+                             "validation episodes: sj_gym.suites.validation_suite)")  # fmt: skip
     compare: bool = arg(True, "after training, evaluate PPO against adaptive-inverse and fixed-inverse")
     torch_threads: int = arg(1, "torch CPU threads (1 is as fast for small nets and leaves a core for the envs)")
     progress_bar: str = arg("auto", "SB3's progress bar: auto (when stderr is a terminal), true or false")

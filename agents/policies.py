@@ -37,6 +37,8 @@ def export_policy(run_dir: Path, dest: Path) -> Path:
     for name in COPIED:
         if (run_dir / name).is_file():
             shutil.copyfile(run_dir / name, dest / name)
+    if (run_dir / "best_vecnormalize.pkl").is_file():  # the best model's own statistics
+        shutil.copyfile(run_dir / "best_vecnormalize.pkl", dest / "vecnormalize.pkl")
     hp = {cfg["env_id"]: cfg["hyperparams_resolved"]}
     atomic_write_text(
         dest / "config.yml",

@@ -157,7 +157,8 @@ class PolicyController(Controller):
             )
         obs_rms, clip_obs, eps = None, 10.0, 1e-8
         if tspec.normalize and tspec.normalize.get("norm_obs", True):  # the policy needs the observation statistics
-            stats = run_dir / "vecnormalize.pkl"
+            best_stats = run_dir / "best_vecnormalize.pkl"  # the statistics the best model was selected with
+            stats = best_stats if model_path.name == "best_model.zip" and best_stats.is_file() else run_dir / "vecnormalize.pkl"
             if not stats.is_file():
                 raise FileNotFoundError(f"{prefix}:{path}: the model was trained on normalized observations but {stats} is missing")
             try:
@@ -168,19 +169,19 @@ class PolicyController(Controller):
             if vn.norm_obs:
                 obs_rms, clip_obs, eps = vn.obs_rms, vn.clip_obs, vn.epsilon
         label = f"{algo}:{run_dir.name}"
-        return cls(
-            model,
-            obs_rms,
-            clip_obs,
-            eps,
-            tspec.action_repeat,
-            label,
-            action_center(env, tspec),
-            tspec.action_scale,
-            policy_obs_scale(tspec),
-            tspec.residual_bound,
-            training_prior(cfg, tspec, env.unwrapped.prior, f"{prefix}:{path}") if tspec.residual_bound > 0 else None,
-        )
+        prior = training_prior(cfg, tspec, env.unwrapped.prior, f"{prefix}:{path}") if tspec.residual_bound > 0 else None
+        return cls(model, obs_rms, clip_obs, eps, tspec.action_repeat, label, action_center(env, tspec), tspec.action_scale,
+                   policy_obs_scale(tspec), tspec.residual_bound, prior)  # fmt: skip
+
+    @classmethod
+    def from_model(cls, model: Any, spec: TrainingSpec, env: Any, label: str, vecnormalize: Any = None, prior: Any = None) -> PolicyController:
+        """A model in memory (training's validation): the transforms of ``spec``, the observation statistics of the
+        training ``vecnormalize`` (if it normalizes observations), a residual's base controller from ``prior``."""
+        obs_rms, clip_obs, eps = None, 10.0, 1e-8
+        if vecnormalize is not None and vecnormalize.norm_obs:
+            obs_rms, clip_obs, eps = vecnormalize.obs_rms, vecnormalize.clip_obs, vecnormalize.epsilon
+        return cls(model, obs_rms, clip_obs, eps, spec.action_repeat, label, action_center(env, spec), spec.action_scale,
+                   policy_obs_scale(spec), spec.residual_bound, prior if spec.residual_bound > 0 else None)  # fmt: skip
 
 
 def training_prior(cfg: dict[str, Any], spec: TrainingSpec, env_prior: Any, source: str) -> Any:

@@ -1,8 +1,8 @@
 """Training a learned contender: one run directory, resumable, checkpointed on SIGINT/SIGTERM, locked while in use.
 
 The run directory holds config.json (resolved config and hyperparameters), model.zip,
-best_model.zip (EvalCallback), vecnormalize.pkl, checkpoints/, progress.csv,
-evaluations.npz, learning_curve.csv (evaluation ISE against timesteps), the
+best_model.zip (the best on the validation episodes, :class:`agents.callbacks.ValidationCallback`),
+vecnormalize.pkl, checkpoints/, progress.csv, learning_curve.csv (mean validation ISE against timesteps), the
 comparison under eval/, and COMPLETE once everything is written. Ctrl-C saves a
 checkpoint (so does SIGTERM, whatever signal disposition the process inherited; the exit status is
 128 + the signal number); ``resume`` continues from the newest readable one, keeping the timestep count.
@@ -94,13 +94,13 @@ def _train_locked(
 ) -> Path:
     """:func:`train` once the run directory is this process's."""
     import torch
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
     from stable_baselines3.common.logger import configure
     from stable_baselines3.common.utils import set_random_seed
     from stable_baselines3.common.vec_env import VecNormalize
 
     import sj_gym
-    from agents.callbacks import LearningCurve
+    from agents.callbacks import ValidationCallback
     from agents.hyperparams import algo_class
     from agents.training_envs import build_vec_env
 
@@ -131,7 +131,6 @@ def _train_locked(
     atomic_write_json(run_dir / "config.json", config)
 
     venv = build_vec_env(cfg.env_id, env_kwargs, spec, spec.n_envs, cfg.seed, full_episode=False, vec_env=cfg.vec_env)
-    eval_env = build_vec_env(cfg.env_id, env_kwargs, spec, 1, cfg.seed + 10_000, full_episode=True, vec_env=cfg.vec_env)
     if spec.normalize:
         norm = {"gamma": spec.ppo.get("gamma", 0.99), **spec.normalize}
         stats_path = _checkpoint_stats(resume_from) if resume_from else None
@@ -140,7 +139,6 @@ def _train_locked(
             venv.training = True
         else:
             venv = VecNormalize(venv, **norm)
-        eval_env = VecNormalize(eval_env, training=False, norm_obs=bool(norm.get("norm_obs", True)), norm_reward=False)
 
     if resume_from is not None:
         model = algo_class(cfg.algo).load(resume_from, env=venv, device="cpu")
@@ -153,17 +151,9 @@ def _train_locked(
 
     n_envs = spec.n_envs
     # appends (a resumed run continues the same file); without a progress bar, one line per evaluation on stderr
-    curve = LearningCurve(run_dir / "learning_curve.csv", log=not progress_bar, on_eval=on_eval)
-    eval_cb = EvalCallback(
-        eval_env,
-        best_model_save_path=str(run_dir),
-        log_path=str(run_dir),
-        eval_freq=max(1, spec.eval_freq // n_envs),
-        n_eval_episodes=cfg.eval_episodes,
-        deterministic=True,
-        callback_after_eval=curve,
-        verbose=0,
-    )
+    # model selection on the validation episodes (never a test episode), the learning curve beside it
+    train_prior = sj_gym.with_overrides(sj_gym.ENV_IDS[cfg.env_id], **{**env_kwargs, **spec.train_env_kwargs}).prior
+    eval_cb = ValidationCallback(spec, train_prior, env_kwargs, run_dir, spec.eval_freq // n_envs, log=not progress_bar, on_eval=on_eval)
     ckpt_cb = CheckpointCallback(
         save_freq=max(1, spec.eval_freq // n_envs), save_path=str(checkpoints), name_prefix="ppo", save_vecnormalize=True
     )
@@ -201,7 +191,6 @@ def _train_locked(
         f"trained {model.num_timesteps} agent steps in {wall:.1f} s ({summary['agent_steps_per_s']:.0f} steps/s); run dir {run_dir}"
     )
     venv.close()
-    eval_env.close()
 
     if cfg.compare:
         from agents.comparison import evaluate

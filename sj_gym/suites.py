@@ -10,9 +10,11 @@ sampler; ``seed`` seeds the env's reset (the sensor noise stream).
 Train/test split: the unknown jets were drawn by ``SyntheticJetRandomized-v0`` reset with
 seeds ``TEST_SEED_BASE + i`` (``TEST_SEED_BASE = 10**9``); faults by a generator seeded
 with a second stream above that base. ``train.py`` accepts only seeds below
-``MAX_TRAIN_SEED = 10**8`` and derives every seed it uses (training envs, evaluation env,
-comparison episodes) as ``seed + offset`` with offsets below 10**8, so no training run
-ever sees a test episode.
+``MAX_TRAIN_SEED = 10**8`` and derives every seed it uses (training envs, comparison
+episodes) as ``seed + offset`` with offsets below 10**8, so no training run ever sees a test
+episode. Model selection uses the validation episodes (:func:`validation_suite`, seeds
+``VALIDATION_SEED_BASE + i = 3 * 10**8 + i``); offline datasets use ``2 * 10**8 + i``
+(:mod:`agents.datasets`).
 
 Regenerate (only for a new version): ``python -m sj_gym.suites --write``.
 """
@@ -34,6 +36,8 @@ from sj_gym.model import GYRO_NOISE_SIGMA, JET_LAG_TAU, N_ARRAYS
 DATA = Path(__file__).resolve().parent / "suite_data"
 TEST_SEED_BASE = 10**9
 MAX_TRAIN_SEED = 10**8
+VALIDATION_SEED_BASE = 3 * 10**8  # model selection: randomized episodes at these seeds, disjoint from every suite
+N_VALIDATION = 5
 N_UNKNOWN_JETS = 50
 
 # name -> (version, SHA-256 of the file): pinned, so that a changed episode list is a new version.
@@ -160,14 +164,25 @@ def suite_names(spec: str) -> list[str]:
 # --------------------------------------------------------------------------- generation (once per version)
 
 
-def _unknown_jets(n: int) -> list[dict[str, Any]]:
-    """Episodes of SyntheticJetRandomized-v0 reset with seeds TEST_SEED_BASE + i, written out explicitly."""
+def validation_suite(n: int = N_VALIDATION, overrides: dict[str, Any] | None = None) -> Suite:
+    """The validation episodes that select a training run's best model: draws of SyntheticJetRandomized-v0 at seeds
+    ``VALIDATION_SEED_BASE + i`` (jets, k3*, x(0), x_m(0) written out, as in unknown-jets), with the run's env
+    ``overrides``. Disjoint from training seeds (below ``MAX_TRAIN_SEED``) and from every suite (``TEST_SEED_BASE``
+    and above); never a test episode, the deterministic ``paper`` episodes included."""
+    eps = tuple(
+        Episode(e["env_id"], e["seed"], {**e["overrides"], **(overrides or {})}) for e in _unknown_jets(n, VALIDATION_SEED_BASE)
+    )
+    return Suite("validation", 1, f"{n} randomized episodes at seeds {VALIDATION_SEED_BASE} + i", eps)
+
+
+def _unknown_jets(n: int, base: int = TEST_SEED_BASE) -> list[dict[str, Any]]:
+    """Episodes of SyntheticJetRandomized-v0 reset with seeds base + i (TEST_SEED_BASE: the suites'), written out."""
     import sj_gym
 
     env = sj_gym.make("sj_gym/SyntheticJetRandomized-v0").unwrapped
     out = []
     for i in range(n):
-        seed = TEST_SEED_BASE + i
+        seed = base + i
         env.reset(seed=seed)
         tr = env.reveal_truth()
         x0 = env._w[:3].tolist()

@@ -252,7 +252,7 @@ def test_signals_save_a_checkpoint_and_resume_continues(
     ckpts = sorted((d / "checkpoints").glob("ppo_*_steps.zip"))
     assert ckpts and not (d / "COMPLETE").exists()
     done = max(int(p.stem.split("_")[1]) for p in ckpts)
-    assert "eval ISE" in res.stderr  # stderr is not a terminal: one line per evaluation instead of a progress bar
+    assert "validation ISE" in res.stderr  # stderr is not a terminal: one line per evaluation instead of a progress bar
     if sig != signal.SIGINT or inherited != signal.SIG_DFL:
         return
     (d / "checkpoints" / "ppo_99999999_steps.zip").write_bytes(b"PK\x03\x04 truncated")  # a newer, truncated checkpoint
@@ -439,3 +439,23 @@ def test_help_describes_what_the_scripts_do(tmp_path: Path) -> None:
     assert "Train SB3 PPO (MlpPolicy)" not in train_help
     eval_help = run("evaluate.py", "--help", cwd=tmp_path).stdout
     assert "policy:RUN_DIR_OR_MODEL" in eval_help and "ppo: is an alias" in eval_help
+
+
+def test_model_selection_flies_the_validation_episodes_never_a_test_episode(trained_run: Path) -> None:
+    """best_model.zip is the policy with the lowest mean ISE on the validation episodes (recomputed here), and those
+    episodes are disjoint from every frozen suite's (seeds and jets)."""
+    from agents.benchmark import run_batch, suite_batch
+    from agents.evaluation import episode_metrics
+    from agents.policy import PolicyController
+    from sj_gym.suites import SUITES, TEST_SEED_BASE, VALIDATION_SEED_BASE, load_suite, validation_suite
+
+    suite = validation_suite(overrides=json.loads(SHORT))
+    assert all(VALIDATION_SEED_BASE <= e.seed < TEST_SEED_BASE for e in suite.episodes)
+    test_jets = {tuple(e.overrides.get("theta1", ())) for n in SUITES for e in load_suite(n).episodes}
+    assert not any(tuple(e.overrides["theta1"]) in test_jets for e in suite.episodes)
+    venv, seeds, options = suite_batch(suite)
+    ctrl = PolicyController.load(str(trained_run / "best_model.zip"), venv)
+    recs = run_batch(venv, seeds, options, ctrl)
+    ise = np.mean([episode_metrics(r, ctrl, e.env_id, e.seed, i)["ise_charged"] for i, (r, e) in enumerate(zip(recs, suite.episodes, strict=True))])
+    curve = [float(line.split(",")[1]) for line in (trained_run / "learning_curve.csv").read_text().splitlines()[1:]]
+    assert len(curve) >= 2 and ise == pytest.approx(min(curve), rel=1e-5)
