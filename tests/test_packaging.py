@@ -62,3 +62,20 @@ def test_the_wheel_works_in_a_bare_venv_outside_the_repository(tmp_path: Path) -
              "--out", str(work / "p"), check=False)  # fmt: skip
     assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1, res.stderr
     assert "a wheel does not install" in res.stderr
+
+
+def test_every_dependency_is_pinned_in_the_constraints() -> None:
+    """The README's commands install with -c constraints.txt: every direct dependency of every extra has its exact
+    version there (so the measured numbers reproduce elsewhere)."""
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    pins = {}
+    for line in (ROOT / "constraints.txt").read_text().splitlines():
+        if line and not line.startswith("#"):
+            name, _, version = line.partition("==")
+            pins[re.sub(r"[-_.]+", "-", name).lower()] = version
+    reqs = [*project["dependencies"], *(r for extra in project["optional-dependencies"].values() for r in extra)]
+    for req in reqs:
+        name = re.sub(r"[-_.]+", "-", re.split(r"[\[<>=!~ ;]", req, maxsplit=1)[0]).lower()
+        assert name in pins, f"{name} ({req}) has no pin in constraints.txt"
+    readme = (ROOT / "README.md").read_text()
+    assert readme.count("-c constraints.txt") == 2  # both commands use it
