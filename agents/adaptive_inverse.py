@@ -58,19 +58,21 @@ class InverseController(Controller):
         ud = -(x @ self._K1.T) + self._k2 * np.asarray(r)[..., None]
         return ud if k3 is None else ud - k3 * d
 
-    def inverse(self, ud: np.ndarray, theta1: np.ndarray, theta2: np.ndarray) -> np.ndarray:
-        """Eq. 6: ``v = theta1 / (theta2 - u_d)``, finite and inside [v_min, v_max]."""
+    def inverse(self, ud: np.ndarray, theta1: np.ndarray, theta2: np.ndarray, count: bool = True) -> np.ndarray:
+        """Eq. 6: ``v = theta1 / (theta2 - u_d)``, finite and inside [v_min, v_max] (``count``: the diagnostics)."""
         margin = theta2 - ud
         ok = margin > 0
         if not ok.all():
-            self.assumption7_violations = self.assumption7_violations + (~ok).sum(-1)  # per episode of a batch
+            if count:
+                self.assumption7_violations = self.assumption7_violations + (~ok).sum(-1)  # per episode of a batch
             v = np.where(ok, theta1 / np.where(ok, margin, 1.0), self.prior.v_max)
         else:
             v = theta1 / margin
         lo, hi = self.prior.v_min, self.prior.v_max
         sat = (v < lo) | (v > hi)
         if sat.any():
-            self.saturations = self.saturations + sat.sum(-1)
+            if count:
+                self.saturations = self.saturations + sat.sum(-1)
             v = np.minimum(np.maximum(v, lo), hi)
         return v
 
@@ -129,13 +131,19 @@ class AdaptiveInverseController(InverseController):
         self.k3 = self.k3_init.copy()
         self.ud = np.zeros(N_ARRAYS)
 
-    def act(self, obs: np.ndarray) -> np.ndarray:
+    def act(self, obs: np.ndarray, ud_correction: np.ndarray | None = None) -> np.ndarray:
         """One action from an observation (16,), or a batch of actions (N, 6) from (N, 16): the estimates
-        become per-episode arrays on the first batch after a reset."""
+        become per-episode arrays on the first batch after a reset.
+
+        ``ud_correction`` (deg, the shape of u_d) is added to the desired deflection before the inverse, and the laws
+        see the corrected command: the residual enters the error equation as a bounded input ``B delta`` only
+        (:mod:`agents.residual`, ``docs/contenders.md``: the guarantee). None: the paper's controller, bit for bit."""
         obs = np.asarray(obs, dtype=np.float64)
         x, d = obs[..., X], obs[..., D]
         e = x - obs[..., XM]
         ud = self.desired_control(x, obs[..., R], d, self.k3 if self.disturbance else None)
+        if ud_correction is not None:
+            ud = ud + ud_correction
         v = self.inverse(ud, self.theta1, self.theta2)
         self.ud = ud
         if self.adapt:
@@ -148,6 +156,13 @@ class AdaptiveInverseController(InverseController):
             if self.disturbance:
                 self.k3 = self.k3 + dt * self.gamma3 * ePb * d  # Eq. 26
         return self.to_action(v)
+
+    def preview(self, obs: np.ndarray) -> np.ndarray:
+        """The action :meth:`act` would return for ``obs`` without a correction, with no adaptation and no counting
+        (what a residual policy on the desired deflection observes before it acts)."""
+        obs = np.asarray(obs, dtype=np.float64)
+        ud = self.desired_control(obs[..., X], obs[..., R], obs[..., D], self.k3 if self.disturbance else None)
+        return self.to_action(self.inverse(ud, self.theta1, self.theta2, count=False))
 
     def estimates(self) -> dict[str, np.ndarray]:
         out = {"theta1": self.theta1.copy(), "theta2": self.theta2.copy()}

@@ -9,7 +9,10 @@ settings. Keys (all optional except as noted), with their types:
   ``log_std_init`` float, ``ortho_init`` bool, ``activation_fn`` "tanh"|"relu").
   With ``policy: MlpLstmPolicy`` (``train.py --algo recurrent-ppo``) ``policy_kwargs`` may also hold
   ``lstm_hidden_size`` (int), ``enable_critic_lstm`` and ``shared_lstm`` (bool).
-* ``residual_bound`` (float in [0, 2]; > 0 for ``--algo residual-ppo``): the policy's output corrects the
+* ``residual_target`` (``action``, the default, or ``desired_control``): where a residual policy's correction acts:
+  on the normalized command (``residual_bound`` in [0, 2]), or on the desired deflection u_d before the inverse
+  (``residual_bound`` in deg, (0, 10]; the variant the paper's analysis covers, :mod:`agents.residual`).
+* ``residual_bound`` (float; > 0 for ``--algo residual-ppo``): the policy's output corrects the
   adaptive inverse's action by at most this (:mod:`agents.residual`).
 * ``train_lagged_envs`` (int): this many of the ``n_envs`` training envs fly with actuator lag
   ``JET_LAG_TAU`` (a mixed training batch; the lag is part of the step map, so these are separate envs).
@@ -34,6 +37,7 @@ from typing import Any
 import numpy as np
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"  # the committed hyperparameter files (configs/<algo>.yml)
+RESIDUAL_TARGETS = {"action": 2.0, "desired_control": 10.0}  # where a residual acts -> the largest bound (units)
 ALGOS = ("ppo", "residual-ppo", "recurrent-ppo")  # train.py --algo: PPO, PPO on the adaptive inverse, sb3-contrib RecurrentPPO
 
 LSTM_KWARGS = ("lstm_hidden_size", "enable_critic_lstm", "shared_lstm")  # RecurrentPPO's MlpLstmPolicy (one LSTM layer)
@@ -76,6 +80,7 @@ class TrainingSpec:
     obs_scale: Any = None  # None, or 16 fixed divisors (ScaleObservation), applied in training and evaluation
     action_scale: float = 1.0
     residual_bound: float = 0.0  # > 0: the policy corrects the adaptive inverse by at most this (agents.residual)
+    residual_target: str = "action"  # "action" (normalized command) or "desired_control" (u_d in deg: the theory's)
     train_lagged_envs: int = 0  # this many of the n_envs training envs have actuator lag JET_LAG_TAU (a mixed batch)
     ppo: dict[str, Any] = field(default_factory=dict)
 
@@ -161,8 +166,14 @@ class TrainingSpec:
             raise HyperparameterError(
                 f"{source}: train_lagged_envs expected an int in [0, n_envs = {self.n_envs}], got {self.train_lagged_envs}"
             )
-        if not (np.isfinite(self.residual_bound) and 0 <= self.residual_bound <= 2):
-            raise HyperparameterError(f"{source}: residual_bound expected a number in [0, 2], got {self.residual_bound!r}")
+        if self.residual_target not in RESIDUAL_TARGETS:
+            raise HyperparameterError(f"{source}: residual_target expected one of {list(RESIDUAL_TARGETS)}, got {self.residual_target!r}")
+        top = RESIDUAL_TARGETS[self.residual_target]
+        if not (np.isfinite(self.residual_bound) and 0 <= self.residual_bound <= top):
+            raise HyperparameterError(
+                f"{source}: residual_bound expected a number in [0, {top:g}] for residual_target {self.residual_target!r}, "
+                f"got {self.residual_bound!r}"
+            )
         if self.residual_bound > 0 and (self.action_center is not None or self.action_scale != 1.0):
             raise HyperparameterError(
                 f"{source}: a residual policy's action is a correction (residual_bound); expected action_center null and "
@@ -208,6 +219,10 @@ def _type_name(t: type | tuple[type, ...]) -> str:
 
 def _coerce(name: str, val: Any, typ: Any, source: str) -> Any:
     typ_s = str(typ)
+    if name == "residual_target":
+        if not isinstance(val, str):
+            raise HyperparameterError(f"{source}: residual_target expected a string, got {val!r}")
+        return val
     if name == "train_env_kwargs":
         if not isinstance(val, dict):
             raise HyperparameterError(f"{source}: train_env_kwargs expected a mapping, got {val!r}")

@@ -15,7 +15,7 @@ import numpy as np
 from agents.adaptive_inverse import AdaptiveInverseController
 from agents.base import Controller
 from agents.hyperparams import ALGOS, TrainingSpec, algo_class
-from agents.residual import residual_action, residual_observation
+from agents.residual import desired_control_correction, residual_action, residual_observation
 from agents.training_envs import action_center, policy_obs_scale
 from sj_gym.wrappers import affine_action, scale_observation
 
@@ -45,6 +45,7 @@ class PolicyController(Controller):
         obs_scale: Any = None,
         residual_bound: float = 0.0,
         prior: Any = None,
+        residual_target: str = "action",
     ) -> None:
         self.model = model
         self._center = np.zeros(model.action_space.shape) if center is None else np.asarray(center)
@@ -56,6 +57,7 @@ class PolicyController(Controller):
         self.action_repeat = action_repeat
         self.name = label
         self.residual_bound = residual_bound
+        self.residual_target = residual_target
         self._base = None
         if residual_bound > 0:
             self._base = AdaptiveInverseController(prior)
@@ -77,6 +79,8 @@ class PolicyController(Controller):
         return np.clip(z, -self._clip_obs, self._clip_obs).astype(np.float32)
 
     def act(self, obs: np.ndarray) -> np.ndarray:
+        if self.residual_target == "desired_control":
+            return self._act_on_desired_control(np.asarray(obs))
         obs = np.asarray(obs)
         a_base = self._base.act(obs) if self._base is not None else None  # the base controller acts every step
         if self._k % self.action_repeat == 0 or self._action is None:
@@ -94,6 +98,21 @@ class PolicyController(Controller):
         if a_base is not None:
             return residual_action(a_base, self._action, self.residual_bound)
         return self._action.copy()
+
+    def _act_on_desired_control(self, obs: np.ndarray) -> np.ndarray:
+        """The theory-covered residual (agents.residual.ResidualOnDesiredControl): the policy sees (obs, the base's
+        uncorrected command), its decision is held for ``action_repeat`` steps, the base acts every step on
+        u_d + bound * r."""
+        if self._k % self.action_repeat == 0 or self._action is None:
+            z = self.normalize(residual_observation(obs, self._base.preview(obs)))
+            rows = z.reshape(-1, z.shape[-1])
+            if is_recurrent(self.model):
+                action, self._lstm = row_wise_recurrent_actions(self.model, rows, self._lstm)
+            else:
+                action = row_wise_actions(self.model, rows)
+            self._action = np.clip(action[0] if z.ndim == 1 else action, -1.0, 1.0)
+        self._k += 1
+        return self._base.act(obs, ud_correction=desired_control_correction(self._action, self.residual_bound))
 
     def diagnostics(self) -> dict[str, Any]:
         return self._base.diagnostics() if self._base is not None else {}
@@ -171,7 +190,7 @@ class PolicyController(Controller):
         label = f"{algo}:{run_dir.name}"
         prior = training_prior(cfg, tspec, env.unwrapped.prior, f"{prefix}:{path}") if tspec.residual_bound > 0 else None
         return cls(model, obs_rms, clip_obs, eps, tspec.action_repeat, label, action_center(env, tspec), tspec.action_scale,
-                   policy_obs_scale(tspec), tspec.residual_bound, prior)  # fmt: skip
+                   policy_obs_scale(tspec), tspec.residual_bound, prior, tspec.residual_target)  # fmt: skip
 
     @classmethod
     def from_model(cls, model: Any, spec: TrainingSpec, env: Any, label: str, vecnormalize: Any = None, prior: Any = None) -> PolicyController:
@@ -181,7 +200,8 @@ class PolicyController(Controller):
         if vecnormalize is not None and vecnormalize.norm_obs:
             obs_rms, clip_obs, eps = vecnormalize.obs_rms, vecnormalize.clip_obs, vecnormalize.epsilon
         return cls(model, obs_rms, clip_obs, eps, spec.action_repeat, label, action_center(env, spec), spec.action_scale,
-                   policy_obs_scale(spec), spec.residual_bound, prior if spec.residual_bound > 0 else None)  # fmt: skip
+                   policy_obs_scale(spec), spec.residual_bound, prior if spec.residual_bound > 0 else None,
+                   spec.residual_target)  # fmt: skip
 
 
 def training_prior(cfg: dict[str, Any], spec: TrainingSpec, env_prior: Any, source: str) -> Any:

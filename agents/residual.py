@@ -1,5 +1,17 @@
 """Residual learning on the paper's controller: the adaptive inverse runs, adaptive laws included, and a policy adds a
-bounded correction to its command.
+bounded correction, in one of two places.
+
+**On the desired deflection** (:class:`ResidualOnDesiredControl`, the variant the theory covers): the correction
+``delta = bound_deg * clip(r, -1, 1)`` (deg per array) is added to u_d before the inverse (Eq. 6), and the laws
+(Eqs. 14-16, 26) see the corrected command. The error equation becomes ``e' = A_m e + B u~ + B delta``: the laws
+cancel the ``u~`` term as in the paper, so ``V' <= -e^T Q e + 2 e^T P B delta``, and with ``|delta_i| <= bound_deg``
+(``beta = ||P B||_2 bound_deg sqrt(6)``, ``lambda = lambda_min(Q)``) the mean-square tracking error obeys
+``int_0^T ||e||^2 dt <= 2 V(0) / lambda + 4 beta^2 T / lambda^2`` (derivation in ``docs/contenders.md``; tested with an
+adversarial residual). With ``r = 0`` it is the paper's controller bit for bit.
+
+**On the action** (:class:`ResidualOnAdaptiveInverse`, the first variant, kept as an ablation): described below; the
+laws then use the base command's regressor while the plant receives another, so the residual is an uncancelled term
+and the paper's argument no longer covers the controller.
 
 The applied action is ``clip(a_inv + bound * clip(r, -1, 1), -1, 1)`` in the env's normalized action units, where
 ``a_inv`` is the adaptive inverse's action for the current (measured) observation and ``r`` the policy's output; the
@@ -58,3 +70,42 @@ class ResidualOnAdaptiveInverse(gym.Wrapper):
         obs, reward, terminated, truncated, info = self.env.step(residual_action(self._a_base, np.asarray(action), self.bound))
         self._a_base = self.base.act(obs)  # the base controller's laws advance every step, as when it flies alone
         return residual_observation(obs, self._a_base), reward, terminated, truncated, info
+
+
+class ResidualOnDesiredControl(gym.Wrapper):
+    """Training wrapper of the theory-covered variant (module docstring): the policy's output ``r`` in [-1, 1]^6
+    corrects the adaptive inverse's desired deflection by ``bound_deg * r`` deg before the inverse. It observes
+    (obs (16), the uncorrected base command (6), normalized actions); rewards are the env's."""
+
+    def __init__(self, env: gym.Env, bound_deg: float) -> None:
+        super().__init__(env)
+        if not (np.isfinite(bound_deg) and 0 < bound_deg <= 10):
+            raise ValueError(f"residual_bound (deg, on the desired deflection): expected a number in (0, 10], got {bound_deg!r}")
+        self.bound = float(bound_deg)
+        self.base = AdaptiveInverseController(env.unwrapped.prior)
+        low, high = env.observation_space.low, env.observation_space.high
+        self.observation_space = gym.spaces.Box(
+            np.concatenate([low, -np.ones(N_ARRAYS, np.float32)]), np.concatenate([high, np.ones(N_ARRAYS, np.float32)]), dtype=np.float32
+        )
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (N_ARRAYS,), np.float32)
+        self._obs: np.ndarray | None = None
+
+    def _observe(self, obs: np.ndarray) -> np.ndarray:
+        self._obs = obs
+        return residual_observation(obs, self.base.preview(obs))
+
+    def reset(self, **kwargs: Any) -> tuple[np.ndarray, dict[str, Any]]:
+        obs, info = self.env.reset(**kwargs)
+        self.base.reset()
+        return self._observe(obs), info
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        delta = desired_control_correction(np.asarray(action), self.bound)
+        obs, reward, terminated, truncated, info = self.env.step(self.base.act(self._obs, ud_correction=delta))
+        return self._observe(obs), reward, terminated, truncated, info
+
+
+def desired_control_correction(r: np.ndarray, bound_deg: float) -> np.ndarray:
+    """The correction of u_d (deg): ``bound_deg * clip(r, -1, 1)``. Batch-safe."""
+    return bound_deg * np.clip(np.asarray(r, dtype=np.float64), -1.0, 1.0)
+

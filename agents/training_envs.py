@@ -37,9 +37,13 @@ def make_training_env(env_id: str, env_kwargs: dict[str, Any], spec: TrainingSpe
         if spec.train_start_time_max > 0:
             env = RandomStartTime(env, spec.train_start_time_max)
     if spec.residual_bound > 0:
-        from agents.residual import ResidualOnAdaptiveInverse
+        from agents.residual import ResidualOnAdaptiveInverse, ResidualOnDesiredControl
 
-        env = ResidualOnAdaptiveInverse(env, spec.residual_bound)
+        env = (
+            ResidualOnDesiredControl(env, spec.residual_bound)
+            if spec.residual_target == "desired_control"
+            else ResidualOnAdaptiveInverse(env, spec.residual_bound)
+        )
     if spec.action_center is not None or spec.action_scale != 1.0:
         env = AffineAction(env, action_center(env, spec), spec.action_scale)
     if spec.obs_scale is not None:

@@ -95,7 +95,10 @@ def test_fault_randomization_draws_the_suites_kinds_and_is_validated() -> None:
         Randomization(fault_window=(5.0, 1.0))
 
 
-@pytest.mark.parametrize(("algo", "extra"), [("residual-ppo", RESIDUAL), ("recurrent-ppo", RECURRENT)])
+@pytest.mark.parametrize(
+    ("algo", "extra"),
+    [("residual-ppo", RESIDUAL), ("residual-ppo", "  residual_bound: 0.5\n  residual_target: desired_control\n"), ("recurrent-ppo", RECURRENT)],
+)
 def test_each_contender_trains_loads_and_evaluates_batched_as_one_at_a_time(tmp_path: Path, algo: str, extra: str) -> None:
     """train.py --algo, then the controller on a suite: the batched path gives the sequential path's bits."""
     from agents.benchmark import parse_controllers, run_suite, run_suite_batched
@@ -184,3 +187,87 @@ def test_a_nonzero_residual_moves_the_command_by_exactly_the_bounded_correction(
         moved += int(np.any(np.abs(spy.received[-1] - a_inv) > 0.5 * bound * min(abs(r), 1)))
     assert moved > 100  # the correction really moved the command (not everything sat at the clip)
 
+
+
+def _lyapunov(env, ctrl) -> float:  # noqa: ANN001 - Eq. 18 (with Eq. 28's k3 term); a test may read the truth
+    tr = env.reveal_truth()
+    e = env._w[:3] - env._w[3:6]
+    v = float(e @ env.prior.design.P @ e)
+    v += float(np.sum((ctrl.theta1 - tr.theta1) ** 2) / ctrl.gamma1 + np.sum((ctrl.theta2 - tr.theta2) ** 2) / ctrl.gamma2)
+    return v + (float(np.sum((ctrl.k3 - tr.k3) ** 2) / ctrl.gamma3) if ctrl.disturbance else 0.0)
+
+
+def _adversarial_flight(rho: float, dt: float, seconds: float) -> dict:
+    """The paper scenario with the worst bounded correction of u_d, delta_i = rho sign((B^T P e)_i), which maximizes
+    2 e^T P B delta; per step V, the predicted dV = dt (-e^T Q e + 2 e^T P B delta), and the running int ||e||^2."""
+    from sj_gym.env import SyntheticJetEnv
+
+    env = SyntheticJetEnv("paper", dt=dt)
+    ctrl = AdaptiveInverseController(env.prior)
+    obs, _ = env.reset(seed=0)
+    ctrl.reset()
+    P, B, Am = env.prior.design.P, env.prior.plant.B, env.prior.reference_model
+    Q = -(P @ Am + Am.T @ P)
+    V, pred, ise = [_lyapunov(env, ctrl)], [], [0.0]
+    for _ in range(round(seconds / dt)):
+        e = env._w[:3] - env._w[3:6]
+        delta = rho * np.sign(B.T @ P @ e)
+        obs, _, terminated, _, info = env.step(ctrl.act(obs, ud_correction=delta))
+        assert not terminated
+        V.append(_lyapunov(env, ctrl))
+        pred.append(dt * (-(e @ Q @ e) + 2 * e @ P @ B @ delta))
+        ise.append(ise[-1] + float(info["e"] @ info["e"]) * dt)
+    lam = float(np.linalg.eigvalsh(Q).min())
+    beta = float(np.linalg.norm(P @ B, 2) * rho * np.sqrt(6))
+    return {"V": np.array(V), "pred": np.array(pred), "ise": np.array(ise), "lam": lam, "beta": beta, "dt": dt,
+            "diag": ctrl.diagnostics()}  # fmt: skip
+
+
+def test_the_desired_control_residual_keeps_the_lyapunov_identity() -> None:
+    """V' = -e^T Q e + 2 e^T P B delta exactly in continuous time (the laws still cancel the parameter term): the
+    per-step mismatch of the sampled V sums to O(dt), halving with dt. (Laws fed the uncorrected regressor, as in
+    the action-residual variant, leave an uncancelled term: the mismatch then stops halving; checked by mutation.)"""
+    mismatch = []
+    for dt in (0.01, 0.005, 0.0025):
+        f = _adversarial_flight(0.2, dt, 10.0)
+        assert f["diag"] == {"assumption7_violations": 0, "saturations": 0}  # the derivation's assumptions hold
+        mismatch.append(np.abs(np.diff(f["V"]) - f["pred"]).sum())
+    assert mismatch[1] <= 0.6 * mismatch[0] and mismatch[2] <= 0.6 * mismatch[1], mismatch
+    assert mismatch[-1] < 0.1 * np.abs(f["pred"]).sum()  # and small against the predicted changes themselves
+
+
+def test_the_derived_bound_holds_under_an_adversarial_residual() -> None:
+    """int_0^t ||e||^2 <= 2 (V(0) - V(t)) / lambda + 4 beta^2 t / lambda^2 and V(t) <= V(0) + 2 beta^2 t / lambda along
+    100 s of the paper scenario with the worst residual of bound 0.2 deg; the bound is not vacuous (the residual
+    really hurts, and the tracking error uses most of the bound)."""
+    f = _adversarial_flight(0.2, 0.01, 100.0)
+    assert f["diag"] == {"assumption7_violations": 0, "saturations": 0}
+    t = np.arange(len(f["V"])) * f["dt"]
+    lam, beta, V, ise = f["lam"], f["beta"], f["V"], f["ise"]
+    bound = 2 * (V[0] - V) / lam + 4 * beta**2 * t / lam**2
+    assert np.all(ise <= bound * (1 + 1e-3) + 1e-12), float(np.max(ise[1:] / bound[1:]))
+    assert np.all(V <= V[0] + 2 * beta**2 * t / lam + 1e-9)
+    calm = _adversarial_flight(0.0, 0.01, 100.0)["ise"][-1]
+    assert ise[-1] >= 10 * calm and np.max(ise[1:] / bound[1:]) >= 0.5
+
+
+def test_a_desired_control_residual_of_zero_is_the_paper_controller_and_r_moves_u_d_by_the_bound() -> None:
+    from agents.residual import ResidualOnDesiredControl, desired_control_correction
+
+    spy = _Spy(gym.make("sj_gym/SyntheticJetDisturbed-v0"))
+    env = ResidualOnDesiredControl(spy, bound_deg=0.5)
+    shadow_env = gym.make("sj_gym/SyntheticJetDisturbed-v0")
+    shadow = AdaptiveInverseController(shadow_env.unwrapped.prior)
+    obs, _ = env.reset(seed=0)
+    s_obs, _ = shadow_env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    for k in range(300):
+        r = np.zeros(6, np.float32) if k < 150 else rng.uniform(-3, 3, 6).astype(np.float32)  # r = 0, then r != 0
+        np.testing.assert_array_equal(obs[:16], s_obs)
+        np.testing.assert_array_equal(obs[16:], shadow.preview(s_obs))  # the policy sees the uncorrected command
+        expected = shadow.act(s_obs) if k < 150 else shadow.act(s_obs, ud_correction=desired_control_correction(r, 0.5))
+        obs, rew, *_ = env.step(r)
+        s_obs, s_rew, *_ = shadow_env.step(expected)
+        np.testing.assert_array_equal(spy.received[-1], expected)
+        assert rew == s_rew
+    assert np.abs(desired_control_correction(np.full(6, 5.0), 0.5)).max() == 0.5
