@@ -291,6 +291,7 @@ def test_broken_run_dirs_are_refused(trained_run: Path, tmp_path: Path) -> None:
     no_stats = tmp_path / "no_stats"
     shutil.copytree(trained_run, no_stats)
     (no_stats / "vecnormalize.pkl").unlink()
+    (no_stats / "best_vecnormalize.pkl").unlink()  # the best model's own statistics: gone too
     corrupt = tmp_path / "corrupt"
     shutil.copytree(trained_run, corrupt)
     for name in ("best_model.zip", "model.zip"):
