@@ -42,6 +42,15 @@ def residual_observation(obs: np.ndarray, a_base: np.ndarray) -> np.ndarray:
     return np.concatenate([obs, a_base], axis=-1).astype(np.float32)
 
 
+def residual_spaces(env: gym.Env) -> tuple[gym.spaces.Box, gym.spaces.Box]:
+    """What a residual policy observes, (obs (16), the base command (6) in [-1, 1]), and its action, r in [-1, 1]^6."""
+    low, high = env.observation_space.low, env.observation_space.high
+    obs = gym.spaces.Box(
+        np.concatenate([low, -np.ones(N_ARRAYS, np.float32)]), np.concatenate([high, np.ones(N_ARRAYS, np.float32)]), dtype=np.float32
+    )
+    return obs, gym.spaces.Box(-1.0, 1.0, (N_ARRAYS,), np.float32)
+
+
 class ResidualOnAdaptiveInverse(gym.Wrapper):
     """Training wrapper: the env as the residual policy sees it (see the module docstring). Rewards are the env's."""
 
@@ -51,13 +60,7 @@ class ResidualOnAdaptiveInverse(gym.Wrapper):
             raise ValueError(f"residual_bound: expected a number in (0, 2], got {bound!r}")
         self.bound = float(bound)
         self.base = AdaptiveInverseController(env.unwrapped.prior)
-        low, high = env.observation_space.low, env.observation_space.high
-        self.observation_space = gym.spaces.Box(
-            np.concatenate([low, -np.ones(N_ARRAYS, np.float32)]),
-            np.concatenate([high, np.ones(N_ARRAYS, np.float32)]),
-            dtype=np.float32,
-        )
-        self.action_space = gym.spaces.Box(-1.0, 1.0, (N_ARRAYS,), np.float32)
+        self.observation_space, self.action_space = residual_spaces(env)
         self._a_base: np.ndarray | None = None
 
     def reset(self, **kwargs: Any) -> tuple[np.ndarray, dict[str, Any]]:
@@ -83,11 +86,7 @@ class ResidualOnDesiredControl(gym.Wrapper):
             raise ValueError(f"residual_bound (deg, on the desired deflection): expected a number in (0, 10], got {bound_deg!r}")
         self.bound = float(bound_deg)
         self.base = AdaptiveInverseController(env.unwrapped.prior)
-        low, high = env.observation_space.low, env.observation_space.high
-        self.observation_space = gym.spaces.Box(
-            np.concatenate([low, -np.ones(N_ARRAYS, np.float32)]), np.concatenate([high, np.ones(N_ARRAYS, np.float32)]), dtype=np.float32
-        )
-        self.action_space = gym.spaces.Box(-1.0, 1.0, (N_ARRAYS,), np.float32)
+        self.observation_space, self.action_space = residual_spaces(env)
         self._obs: np.ndarray | None = None
 
     def _observe(self, obs: np.ndarray) -> np.ndarray:
