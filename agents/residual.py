@@ -108,3 +108,76 @@ def desired_control_correction(r: np.ndarray, bound_deg: float) -> np.ndarray:
     """The correction of u_d (deg): ``bound_deg * clip(r, -1, 1)``. Batch-safe."""
     return bound_deg * np.clip(np.asarray(r, dtype=np.float64), -1.0, 1.0)
 
+
+
+class BatchedBase:
+    """The adaptive inverse for a batch of training envs: per-row estimates that reset and advance row by row (rows
+    whose episode has ended, or that are resetting, keep or restart theirs; the arithmetic is the controller's own)."""
+
+    def __init__(self, prior: Any, n: int) -> None:
+        self.ctrl = AdaptiveInverseController(prior)
+        self.n = n
+        self.reset_rows(np.ones(n, dtype=bool))
+
+    def reset_rows(self, mask: np.ndarray) -> None:
+        c = self.ctrl
+        for name in ("theta1", "theta2", "k3"):
+            arr = np.array(np.broadcast_to(getattr(c, name), (self.n, N_ARRAYS)))
+            arr[mask] = getattr(c, f"{name}_init")
+            setattr(c, name, arr)
+
+    def act(self, obs: np.ndarray, active: np.ndarray | None, ud_correction: np.ndarray | None = None) -> np.ndarray:
+        """The controller's batched act; the laws of rows outside ``active`` (None: all) are left as they were."""
+        c = self.ctrl
+        before = (c.theta1, c.theta2, c.k3)
+        action = c.act(obs, ud_correction=ud_correction)
+        if active is not None and not active.all():
+            keep = ~active
+            for name, old in zip(("theta1", "theta2", "k3"), before, strict=True):
+                arr = np.array(np.broadcast_to(getattr(c, name), (self.n, N_ARRAYS)))
+                arr[keep] = np.broadcast_to(old, (self.n, N_ARRAYS))[keep]
+                setattr(c, name, arr)
+        return action
+
+    def preview(self, obs: np.ndarray) -> np.ndarray:
+        return self.ctrl.preview(obs)
+
+
+class NativeResidual:
+    """The residual wrappers' logic for :class:`sj_gym.sb3.NativeVecEnv` (its ``residual`` hook), row for row what
+    :class:`ResidualOnAdaptiveInverse` / :class:`ResidualOnDesiredControl` do under ActionRepeat in a DummyVecEnv:
+    ``observe`` (the policy's observation), ``action`` (each base step's env action from the held ``r``),
+    ``after_step`` and ``reset_rows``."""
+
+    def __init__(self, prior: Any, n: int, bound: float, target: str = "action") -> None:
+        if target not in ("action", "desired_control"):
+            raise ValueError(f"residual_target: expected 'action' or 'desired_control', got {target!r}")
+        self.base, self.bound, self.target = BatchedBase(prior, n), float(bound), target
+        self._a_base = np.zeros((n, N_ARRAYS), np.float32)
+
+    def observation_space(self, env_space: gym.spaces.Box) -> gym.spaces.Box:
+        return gym.spaces.Box(
+            np.concatenate([env_space.low, -np.ones(N_ARRAYS, np.float32)]),
+            np.concatenate([env_space.high, np.ones(N_ARRAYS, np.float32)]),
+            dtype=np.float32,
+        )
+
+    def reset_rows(self, mask: np.ndarray, obs: np.ndarray) -> None:
+        self.base.reset_rows(mask)
+        if self.target == "action":  # the wrapper's reset: the base acts on the reset observation (its laws advance)
+            self._a_base[mask] = self.base.act(obs, mask)[mask]
+
+    def observe(self, obs: np.ndarray) -> np.ndarray:
+        base = self._a_base if self.target == "action" else self.base.preview(obs)
+        return residual_observation(obs, base)
+
+    def action(self, obs: np.ndarray, r: np.ndarray, active: np.ndarray | None) -> np.ndarray:
+        if self.target == "action":
+            return residual_action(self._a_base, r, self.bound)
+        return self.base.act(obs, active, ud_correction=desired_control_correction(r, self.bound))
+
+    def after_step(self, obs: np.ndarray, active: np.ndarray | None) -> None:
+        if self.target == "action":  # the base acts on every new observation, as in the wrapper's step
+            fresh = self.base.act(obs, active)
+            rows = slice(None) if active is None else active
+            self._a_base[rows] = fresh[rows]

@@ -78,6 +78,7 @@ def build_vec_env(
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
     from sj_gym.model import JET_LAG_TAU
+    from sj_gym.sb3 import StackedVecEnv
 
     def thunk(i: int) -> Any:
         lagged = not full_episode and i >= n_envs - spec.train_lagged_envs
@@ -86,10 +87,14 @@ def build_vec_env(
 
     if vec_env not in VEC_ENVS:
         raise ValueError(f"--vec-env: expected one of {list(VEC_ENVS)}, got {vec_env!r}")
-    # the native batched env shares one step map and has no per-env base controller: a residual policy or a mixed
-    # lagged batch trains on DummyVecEnv instead
-    if vec_env == "native" and not full_episode and spec.residual_bound == 0 and spec.train_lagged_envs == 0:
-        venv = make_native_vec_env(env_id, env_kwargs, spec, n_envs)
+    # native: one batched env per step map (a mixed lagged batch is two, stacked), the residual's base controller in
+    # batch (agents.residual.NativeResidual); row for row the DummyVecEnv stack (tests/test_vector.py)
+    if vec_env == "native" and not full_episode:
+        k = spec.train_lagged_envs
+        parts = [make_native_vec_env(env_id, env_kwargs, spec, n_envs - k)] if n_envs > k else []
+        if k:
+            parts.append(make_native_vec_env(env_id, {**env_kwargs, "actuator_lag": JET_LAG_TAU}, spec, k))
+        venv = parts[0] if len(parts) == 1 else StackedVecEnv(parts)
         venv.seed(seed)
         return venv
     cls = SubprocVecEnv if (vec_env == "subproc" and not full_episode) else DummyVecEnv
@@ -101,6 +106,7 @@ def build_vec_env(
 def make_native_vec_env(env_id: str, env_kwargs: dict[str, Any], spec: TrainingSpec, n_envs: int) -> Any:
     """The batched env behind SB3's VecEnv API, with the training wrappers done in batch (sj_gym.sb3)."""
     import sj_gym
+    from agents.residual import NativeResidual
     from sj_gym.sb3 import NativeVecEnv
     from sj_gym.vector import SyntheticJetVectorEnv
 
@@ -115,5 +121,6 @@ def make_native_vec_env(env_id: str, env_kwargs: dict[str, Any], spec: TrainingS
         action_center=action_center(venv, spec),
         action_scale=spec.action_scale,
         start_time_max=spec.train_start_time_max,
-        obs_scale=spec.obs_scale,
+        obs_scale=policy_obs_scale(spec),
+        residual=NativeResidual(scenario.prior, n_envs, spec.residual_bound, spec.residual_target) if spec.residual_bound > 0 else None,
     )

@@ -775,7 +775,25 @@ def ood() -> str | None:
     return "\n".join(lines)
 
 
+def learners() -> str | None:
+    """Training rates of the contenders against plain PPO (benchmarks/bench_learners.py)."""
+    data = load(BENCH / "learners.json")
+    if data is None:
+        return None
+    keep(BENCH / "learners.json", "data/bench_learners.json")
+    rows = [[k, f"{v:.0f}", f"{data['ratio_to_plain_ppo'][k]:.2f}"] for k, v in data["agent_steps_per_s"].items()]
+    return "\n".join([
+        "### Learners on the native batch (measured)",
+        "",
+        f"`python benchmarks/bench_learners.py` ({data['timesteps']} agent steps per row after a warm-up rollout, one "
+        "process, `configs/residual-ppo.yml`'s PPO hyperparameters for every row, on `" + data["env_id"] + "`):",
+        "",
+        md_table(["learner (VecEnv)", "agent steps/s", "x plain PPO"], rows),
+    ])  # fmt: skip
+
+
 SECTIONS = {
+    "learners": learners,
     "ood": ood,
     "third_party": third_party,
     "reproduction": reproduction,

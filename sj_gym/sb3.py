@@ -37,11 +37,13 @@ class NativeVecEnv(VecEnv):
         action_scale: float = 1.0,
         start_time_max: float = 0.0,
         obs_scale: Any = None,
+        residual: Any = None,
     ) -> None:
         import gymnasium as gym
 
         self.venv = venv
-        obs_space = venv.single_observation_space
+        self.residual = residual  # a residual policy's base controller (agents.residual.NativeResidual), or None
+        obs_space = venv.single_observation_space if residual is None else residual.observation_space(venv.single_observation_space)
         self.obs_scale = None if obs_scale is None else np.asarray(obs_scale, dtype=np.float64)
         if self.obs_scale is not None:
             obs_space = gym.spaces.Box(-10.0, 10.0, obs_space.shape, np.float32)
@@ -53,6 +55,7 @@ class NativeVecEnv(VecEnv):
         self.action_scale = float(action_scale)
         self.start_time_max = float(start_time_max)
         self._actions: np.ndarray | None = None
+        self._raw: np.ndarray | None = None  # the env's last observations (what a residual's base controller reads)
         self._ret = np.zeros(N)
         self._len = np.zeros(N, dtype=np.int64)
         self._t_start = time.time()
@@ -69,6 +72,8 @@ class NativeVecEnv(VecEnv):
 
     def _observe(self, obs: np.ndarray) -> np.ndarray:
         obs = obs.astype(np.float32)  # the single env hands out float32: scale from the same numbers
+        if self.residual is not None:
+            obs = self.residual.observe(obs)
         return obs if self.obs_scale is None else scale_observation(obs, self.obs_scale, 10.0)
 
     def reset(self) -> np.ndarray:
@@ -81,21 +86,30 @@ class NativeVecEnv(VecEnv):
         self._seeds = []
         self._ret[:] = 0.0
         self._len[:] = 0
+        self._raw = obs.astype(np.float32)
+        if self.residual is not None:
+            self.residual.reset_rows(np.ones(self.num_envs, dtype=bool), self._raw)
         return self._observe(obs)
 
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = actions
 
     def step_wait(self) -> VecEnvStepReturn:
-        a = affine_action(np.clip(self._actions, -1.0, 1.0), self.action_center, self.action_scale)
+        r = np.clip(self._actions, -1.0, 1.0)
+        a = affine_action(r, self.action_center, self.action_scale) if self.residual is None else None
         n = self.num_envs
         total = np.zeros(n)
         term_all = np.zeros(n, dtype=bool)
         trunc_all = np.zeros(n, dtype=bool)
         active: np.ndarray | None = None
         for _ in range(self.action_repeat):
-            obs, r, term, trunc, _ = self.venv.advance(a, active)
-            total += (r - self.termination_penalty * term) * self.reward_scale
+            if self.residual is not None:  # the base acts every base step; the policy's r is held
+                a = self.residual.action(self._raw, r, active)
+            obs, rew, term, trunc, _ = self.venv.advance(a, active)
+            self._raw = obs.astype(np.float32)
+            if self.residual is not None:
+                self.residual.after_step(self._raw, active)
+            total += (rew - self.termination_penalty * term) * self.reward_scale
             term_all |= term
             trunc_all |= trunc
             active = ~(term_all | trunc_all)
@@ -117,6 +131,9 @@ class NativeVecEnv(VecEnv):
                     "t": round(time.time() - self._t_start, 6),
                 }
             obs[dones] = self.venv.reset_rows(dones, self._start_times(dones))
+            self._raw = obs.astype(np.float32)
+            if self.residual is not None:
+                self.residual.reset_rows(dones, self._raw)
             self._ret[dones] = 0.0
             self._len[dones] = 0
         return self._observe(obs), total.astype(np.float32), dones, infos
@@ -140,3 +157,52 @@ class NativeVecEnv(VecEnv):
         if indices is None:
             return range(self.num_envs)
         return [indices] if isinstance(indices, int) else list(indices)
+
+
+class StackedVecEnv(VecEnv):
+    """Several VecEnvs as one, rows in order: a mixed training batch (the unlagged envs, then the lagged ones, each
+    group one native batched env with its own step map), seeded as one VecEnv (env i: seed + i)."""
+
+    def __init__(self, parts: Sequence[VecEnv]) -> None:
+        self.parts = list(parts)
+        super().__init__(sum(p.num_envs for p in self.parts), self.parts[0].observation_space, self.parts[0].action_space)
+
+    def seed(self, seed: int | None = None) -> list[Any]:
+        base = int(np.random.randint(0, 2**31 - 1)) if seed is None else seed  # noqa: NPY002 - SB3's own rule
+        offset = 0
+        for p in self.parts:
+            p.seed(base + offset)
+            offset += p.num_envs
+        return [base + i for i in range(self.num_envs)]
+
+    def reset(self) -> np.ndarray:
+        return np.concatenate([p.reset() for p in self.parts])
+
+    def step_async(self, actions: np.ndarray) -> None:
+        offset = 0
+        for p in self.parts:
+            p.step_async(actions[offset : offset + p.num_envs])
+            offset += p.num_envs
+
+    def step_wait(self) -> VecEnvStepReturn:
+        outs = [p.step_wait() for p in self.parts]
+        obs, rewards, dones = (np.concatenate([o[j] for o in outs]) for j in range(3))
+        return obs, rewards, dones, [info for o in outs for info in o[3]]
+
+    def close(self) -> None:
+        for p in self.parts:
+            p.close()
+
+    def get_attr(self, attr_name: str, indices: Any = None) -> list[Any]:
+        return [getattr(self.parts[0], attr_name)] * len(self._get_indices(indices))
+
+    def set_attr(self, attr_name: str, value: Any, indices: Any = None) -> None:
+        for p in self.parts:
+            p.set_attr(attr_name, value)
+
+    def env_method(self, method_name: str, *method_args: Any, indices: Any = None, **method_kwargs: Any) -> list[Any]:
+        return [r for p in self.parts for r in p.env_method(method_name, *method_args, **method_kwargs)]
+
+    def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
+        return [False] * len(self._get_indices(indices))
+

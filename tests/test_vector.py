@@ -94,33 +94,51 @@ def test_make_vec_helper_keeps_duration() -> None:
 def _spec(**kw):  # noqa: ANN202
     from agents.hyperparams import TrainingSpec
 
-    return dataclasses.replace(
-        TrainingSpec(),
-        train_episode_seconds=3.0,
-        action_center="trim",
-        action_scale=0.5,
-        train_start_time_max=40.0,
-        termination_penalty=10.0,
-        reward_scale=2.0,
-        train_env_kwargs={"x_max": 2.0},
-        obs_scale=[0.1, 0.002, 0.5, 0.1, 0.002, 0.5, 1, 1, 1, 1, 1, 1, 1, 0.01, 0.001, 0.05],
-        **kw,
-    )
+    base = {
+        "train_episode_seconds": 3.0,
+        "action_center": "trim",
+        "action_scale": 0.5,
+        "train_start_time_max": 40.0,
+        "termination_penalty": 10.0,
+        "reward_scale": 2.0,
+        "train_env_kwargs": {"x_max": 2.0},
+        "obs_scale": [0.1, 0.002, 0.5, 0.1, 0.002, 0.5, 1, 1, 1, 1, 1, 1, 1, 0.01, 0.001, 0.05],
+    }
+    return dataclasses.replace(TrainingSpec(), **{**base, **kw})
 
 
-@pytest.mark.parametrize("env_id", ["sj_gym/SyntheticJet-v0", "sj_gym/SyntheticJetRandomized-v0"])
-def test_native_adapter_equals_dummy_vec_env_stack(env_id: str) -> None:
-    """Same observations, rewards, dones, terminal observations and Monitor statistics."""
+RESIDUAL_ACTION = {"residual_bound": 1.0, "action_center": None, "action_scale": 1.0, "action_repeat": 7,
+                   "train_env_kwargs": {"x_max": 0.8}}  # large corrections, a tight envelope: rows end mid-repeat, apart
+RESIDUAL_UD = {"residual_bound": 3.0, "residual_target": "desired_control", "action_center": None, "action_scale": 1.0,
+               "action_repeat": 7, "train_env_kwargs": {"x_max": 0.8}}
+
+
+@pytest.mark.parametrize(
+    ("env_id", "kw"),
+    [
+        ("sj_gym/SyntheticJet-v0", {}),
+        ("sj_gym/SyntheticJetRandomized-v0", {}),
+        ("sj_gym/SyntheticJetRandomized-v0", RESIDUAL_ACTION),  # the adaptive inverse in batch, laws row by row
+        ("sj_gym/SyntheticJetRandomized-v0", RESIDUAL_UD),
+        ("sj_gym/SyntheticJetRandomized-v0", {"train_lagged_envs": 1}),  # a mixed batch: two step maps, stacked
+        ("sj_gym/SyntheticJetDisturbed-v0", {**RESIDUAL_ACTION, "train_lagged_envs": 2}),
+    ],
+)
+def test_native_adapter_equals_dummy_vec_env_stack(env_id: str, kw: dict) -> None:
+    """Same observations, rewards, dones, terminal observations and Monitor statistics as the DummyVecEnv stack of
+    the training wrappers (residual wrappers and lagged envs included)."""
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    from agents.training_envs import make_native_vec_env, make_training_env
+    from agents.training_envs import build_vec_env, make_training_env
+    from sj_gym.model import JET_LAG_TAU
 
-    spec, N = _spec(), 3
-    dummy = DummyVecEnv([lambda: Monitor(make_training_env(env_id, {}, spec)) for _ in range(N)])
-    native = make_native_vec_env(env_id, {}, spec, N)
+    spec, N = _spec(**kw), 3
+    lagged = lambda i: {"actuator_lag": JET_LAG_TAU} if i >= N - spec.train_lagged_envs else {}  # noqa: E731
+    dummy = DummyVecEnv([lambda i=i: Monitor(make_training_env(env_id, lagged(i), spec)) for i in range(N)])
+    native = build_vec_env(env_id, {}, spec, N, 5, full_episode=False, vec_env="native")
     dummy.seed(5)
-    native.seed(5)
+    assert type(native).__name__ == ("StackedVecEnv" if spec.train_lagged_envs else "NativeVecEnv")
     np.testing.assert_array_equal(dummy.reset(), native.reset())
     rng = np.random.default_rng(0)
     episodes = 0
