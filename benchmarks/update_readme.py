@@ -792,7 +792,34 @@ def learners() -> str | None:
     ])  # fmt: skip
 
 
+def statistics_speed() -> str | None:
+    """The leaderboard's statistics against the simulation, and evaluate.py --suite as a process (bench_statistics.py)."""
+    d = load(BENCH / "statistics.json")
+    if d is None:
+        return None
+    keep(BENCH / "statistics.json", "data/bench_statistics.json")
+    sim = d["simulation_s"]
+    rows = [
+        ["simulation: unknown-jets x 4 classical controllers, one batch each", f"{sim:.2f}", "1"],
+        ["the leaderboard's statistics of those records (vectorized, rliable's semantics)", f"{d['statistics_s']:.3f}", f"{d['statistics_s'] / sim:.3f}"],
+        ["`evaluate.py --suite unknown-jets` (whole process, batched)", f"{d['process_batched_s']:.1f}", f"{d['process_batched_s'] / sim:.2f}"],
+        ["the same with `--batch false` (one episode at a time)", f"{d['process_sequential_s']:.1f}", f"{d['process_sequential_s'] / sim:.1f}"],
+    ]  # fmt: skip
+    return "\n".join([
+        "### Statistics and suite evaluation (measured)",
+        "",
+        "`python benchmarks/bench_statistics.py` (one process for the first two rows, warm; subprocesses for the others):",
+        "",
+        md_table(["what", "s", "x simulation"], rows),
+        "",
+        f"Statistics / simulation {d['statistics_s'] / sim:.2f} (issue target <= 0.10); the whole process "
+        f"{d['process_batched_s']:.1f} s (target <= 6 s), {d['process_sequential_s'] / d['process_batched_s']:.1f}x the "
+        "one-episode-at-a-time process (target >= 10x).",
+    ])  # fmt: skip
+
+
 SECTIONS = {
+    "statistics_speed": statistics_speed,
     "learners": learners,
     "ood": ood,
     "third_party": third_party,
