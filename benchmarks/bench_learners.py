@@ -1,7 +1,8 @@
 """Training rates of the learned contenders, agent steps/s in one process: plain PPO on the native batched env (the
 baseline) against the residual on the native batch (the adaptive inverse batched, agents.residual.NativeResidual)
 and on the DummyVecEnv stack it replaces, with the committed residual configuration (configs/residual-ppo.yml:
-8 envs, 2 of them lagged, stacked as two native batches), every row with that file's PPO hyperparameters.
+8 envs, 2 of them lagged, stacked as two native batches), every row with that file's PPO hyperparameters; and
+RecurrentPPO with its own (configs/recurrent-ppo.yml) on the native batch and on DummyVecEnv.
 
 Usage: python benchmarks/bench_learners.py [--timesteps 20480]
 """
@@ -21,9 +22,10 @@ from agents.training_envs import build_vec_env
 ENV = "sj_gym/SyntheticJetRandomized-v0"
 
 
-def rate(algo: str, vec_env: str, timesteps: int, lagged: bool = True) -> float:
-    spec = load_hyperparams(default_hyperparams("residual-ppo"), ENV)  # one set of PPO hyperparameters for every row
-    if algo == "ppo":  # the plain baseline: the same PPO without the residual's base controller
+def rate(algo: str, vec_env: str, timesteps: int, lagged: bool = True, own: bool = False) -> float:
+    """Agent steps/s; ``own``: the algorithm's own committed hyperparameters (else the residual config's PPO ones)."""
+    spec = load_hyperparams(default_hyperparams(algo if own else "residual-ppo"), ENV)
+    if algo == "ppo" and not own:  # the plain baseline: the same PPO without the residual's base controller
         spec = dataclasses.replace(spec, residual_bound=0.0)
     if not lagged:
         spec = dataclasses.replace(spec, train_lagged_envs=0)
@@ -46,6 +48,8 @@ def main() -> None:
         "residual-ppo (DummyVecEnv, 6 + 2 lagged)": rate("residual-ppo", "dummy", args.timesteps),
         "ppo (native, 8 unlagged)": rate("ppo", "native", args.timesteps, lagged=False),
         "residual-ppo (native, 8 unlagged)": rate("residual-ppo", "native", args.timesteps, lagged=False),
+        "recurrent-ppo (native, stacked; configs/recurrent-ppo.yml)": rate("recurrent-ppo", "native", args.timesteps // 4, own=True),
+        "recurrent-ppo (DummyVecEnv; configs/recurrent-ppo.yml)": rate("recurrent-ppo", "dummy", args.timesteps // 4, own=True),
     }
     base = res["ppo (native, 6 + 2 lagged stacked)"]
     print(_common.table([[k, v, v / base] for k, v in res.items()], ["learner (VecEnv)", "agent steps/s", "x plain PPO"]))
