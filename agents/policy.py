@@ -84,33 +84,30 @@ class PolicyController(Controller):
         obs = np.asarray(obs)
         a_base = self._base.act(obs) if self._base is not None else None  # the base controller acts every step
         if self._k % self.action_repeat == 0 or self._action is None:
-            if a_base is not None:
-                obs = residual_observation(obs, a_base)
-            z = self.normalize(obs)
-            rows = z.reshape(-1, z.shape[-1])
-            if is_recurrent(self.model):
-                action, self._lstm = row_wise_recurrent_actions(self.model, rows, self._lstm)
-            else:
-                action = row_wise_actions(self.model, rows)
-            action = np.clip(action[0] if z.ndim == 1 else action, -1.0, 1.0)
+            action = self._decide(obs if a_base is None else residual_observation(obs, a_base))
             self._action = action if a_base is not None else affine_action(action, self._center, self._scale)
         self._k += 1
         if a_base is not None:
             return residual_action(a_base, self._action, self.residual_bound)
         return self._action.copy()
 
+    def _decide(self, policy_obs: np.ndarray) -> np.ndarray:
+        """The policy's deterministic output in [-1, 1] for one observation or a batch (row-wise forward passes; a
+        recurrent policy carries its LSTM state)."""
+        z = self.normalize(policy_obs)
+        rows = z.reshape(-1, z.shape[-1])
+        if is_recurrent(self.model):
+            action, self._lstm = row_wise_recurrent_actions(self.model, rows, self._lstm)
+        else:
+            action = row_wise_actions(self.model, rows)
+        return np.clip(action[0] if z.ndim == 1 else action, -1.0, 1.0)
+
     def _act_on_desired_control(self, obs: np.ndarray) -> np.ndarray:
         """The theory-covered residual (agents.residual.ResidualOnDesiredControl): the policy sees (obs, the base's
         uncorrected command), its decision is held for ``action_repeat`` steps, the base acts every step on
         u_d + bound * r."""
         if self._k % self.action_repeat == 0 or self._action is None:
-            z = self.normalize(residual_observation(obs, self._base.preview(obs)))
-            rows = z.reshape(-1, z.shape[-1])
-            if is_recurrent(self.model):
-                action, self._lstm = row_wise_recurrent_actions(self.model, rows, self._lstm)
-            else:
-                action = row_wise_actions(self.model, rows)
-            self._action = np.clip(action[0] if z.ndim == 1 else action, -1.0, 1.0)
+            self._action = self._decide(residual_observation(obs, self._base.preview(obs)))
         self._k += 1
         return self._base.act(obs, ud_correction=desired_control_correction(self._action, self.residual_bound))
 
