@@ -42,13 +42,18 @@ def residual_observation(obs: np.ndarray, a_base: np.ndarray) -> np.ndarray:
     return np.concatenate([obs, a_base], axis=-1).astype(np.float32)
 
 
-def residual_spaces(env: gym.Env) -> tuple[gym.spaces.Box, gym.spaces.Box]:
-    """What a residual policy observes, (obs (16), the base command (6) in [-1, 1]), and its action, r in [-1, 1]^6."""
-    low, high = env.observation_space.low, env.observation_space.high
-    obs = gym.spaces.Box(
-        np.concatenate([low, -np.ones(N_ARRAYS, np.float32)]), np.concatenate([high, np.ones(N_ARRAYS, np.float32)]), dtype=np.float32
+def residual_observation_space(env_space: gym.spaces.Box) -> gym.spaces.Box:
+    """What a residual policy observes: the env's observation (16) and the base command (6, in [-1, 1])."""
+    return gym.spaces.Box(
+        np.concatenate([env_space.low, -np.ones(N_ARRAYS, np.float32)]),
+        np.concatenate([env_space.high, np.ones(N_ARRAYS, np.float32)]),
+        dtype=np.float32,
     )
-    return obs, gym.spaces.Box(-1.0, 1.0, (N_ARRAYS,), np.float32)
+
+
+def residual_spaces(env: gym.Env) -> tuple[gym.spaces.Box, gym.spaces.Box]:
+    """A residual wrapper's spaces: :func:`residual_observation_space`, and the action r in [-1, 1]^6."""
+    return residual_observation_space(env.observation_space), gym.spaces.Box(-1.0, 1.0, (N_ARRAYS,), np.float32)
 
 
 class ResidualOnAdaptiveInverse(gym.Wrapper):
@@ -156,11 +161,7 @@ class NativeResidual:
         self._a_base = np.zeros((n, N_ARRAYS), np.float32)
 
     def observation_space(self, env_space: gym.spaces.Box) -> gym.spaces.Box:
-        return gym.spaces.Box(
-            np.concatenate([env_space.low, -np.ones(N_ARRAYS, np.float32)]),
-            np.concatenate([env_space.high, np.ones(N_ARRAYS, np.float32)]),
-            dtype=np.float32,
-        )
+        return residual_observation_space(env_space)
 
     def reset_rows(self, mask: np.ndarray, obs: np.ndarray) -> None:
         self.base.reset_rows(mask)
