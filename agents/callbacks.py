@@ -12,23 +12,19 @@ from typing import Any
 from stable_baselines3.common.callbacks import BaseCallback
 
 
-class LearningCurve(BaseCallback):
-    """The learning curve: one row (timesteps, ISE, wall s) per evaluation (:meth:`record`; as EvalCallback's
-    ``callback_after_eval`` it records -last_mean_reward, the evaluation's ISE)."""
+class LearningCurve:
+    """The learning curve: one CSV row (timesteps, ISE, wall s) per evaluation, a line on stderr, a report."""
 
     def __init__(self, path: Path, log: bool = False, on_eval: Any = None) -> None:
-        super().__init__()
         self.path = Path(path)
         self.log = log  # one line per evaluation on stderr (logs, CI, Ray workers: no progress bar there)
         self.on_eval = on_eval  # on_eval(timesteps, ise): e.g. a Ray Tune report
+        self.start(0)
 
-    def _init_callback(self) -> None:
+    def start(self, timesteps: int) -> None:
+        """The clock and the step count the logged rate is measured from (training starts or resumes here)."""
         self._t0 = time.perf_counter()
-        self._start_steps = self.num_timesteps
-
-    def _on_step(self) -> bool:
-        self.record(self.num_timesteps, -float(self.parent.last_mean_reward))
-        return True
+        self._start_steps = timesteps
 
     def record(self, timesteps: int, ise: float) -> None:
         """Append one evaluation's row (and log it, and report it)."""
@@ -67,7 +63,7 @@ class ValidationCallback(BaseCallback):
         from agents.benchmark import suite_batch
 
         self.venv, self.seeds, self.options = suite_batch(self.suite)
-        self.curve.init_callback(self.model)
+        self.curve.start(self.num_timesteps)
         rows = (self.run_dir / "learning_curve.csv").read_text().splitlines()[1:] if (self.run_dir / "learning_curve.csv").exists() else []
         self.best = min((float(r.split(",")[1]) for r in rows), default=float("inf"))  # a resumed run keeps its best
 
