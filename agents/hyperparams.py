@@ -9,6 +9,15 @@ settings. Keys (all optional except as noted), with their types:
   ``log_std_init`` float, ``ortho_init`` bool, ``activation_fn`` "tanh"|"relu").
   With ``policy: MlpLstmPolicy`` (``train.py --algo recurrent-ppo``) ``policy_kwargs`` may also hold
   ``lstm_hidden_size`` (int), ``enable_critic_lstm`` and ``shared_lstm`` (bool).
+* SB3 SAC / sb3-contrib TQC arguments (``--algo sac | tqc | residual-sac | residual-tqc``): ``policy``,
+  ``learning_rate``, ``buffer_size``, ``learning_starts``, ``batch_size``, ``train_freq``, ``gradient_steps`` (int),
+  ``tau``, ``gamma`` (float), ``ent_coef`` and ``target_entropy`` (a number, ``auto`` or ``auto_<initial>``),
+  TQC's ``top_quantiles_to_drop_per_net`` (int); ``policy_kwargs`` may hold ``n_critics`` (and TQC's
+  ``n_quantiles``). A key the run's learner does not take is an error (:meth:`TrainingSpec.check_algo`).
+* ``effort_penalty``, ``smoothness_penalty`` (float >= 0): the training reward also subtracts
+  ``effort_penalty * dt * ||u||^2`` and ``smoothness_penalty * ||u_k - u_(k-1)||_1`` per base step, the integrands
+  of the benchmark's effort and smoothness metrics (:class:`sj_gym.wrappers.ControlCost`); evaluation keeps the
+  env's reward.
 * ``residual_target`` (``action``, the default, or ``desired_control``): where a residual policy's correction acts:
   on the normalized command (``residual_bound`` in [0, 2]), or on the desired deflection u_d before the inverse
   (``residual_bound`` in deg, (0, 10]; the variant the paper's analysis covers, :mod:`agents.residual`).
@@ -38,11 +47,16 @@ import numpy as np
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"  # the committed hyperparameter files (configs/<algo>.yml)
 RESIDUAL_TARGETS = {"action": 2.0, "desired_control": 10.0}  # where a residual acts -> the largest bound (units)
-ALGOS = ("ppo", "residual-ppo", "recurrent-ppo")  # train.py --algo: PPO, PPO on the adaptive inverse, sb3-contrib RecurrentPPO
+# train.py --algo: PPO, PPO on the adaptive inverse, sb3-contrib RecurrentPPO, SAC and TQC (off-policy), and the
+# off-policy learners on the adaptive inverse
+ALGOS = ("ppo", "residual-ppo", "recurrent-ppo", "sac", "tqc", "residual-sac", "residual-tqc")
 
 LSTM_KWARGS = ("lstm_hidden_size", "enable_critic_lstm", "shared_lstm")  # RecurrentPPO's MlpLstmPolicy (one LSTM layer)
+CRITIC_KWARGS = ("n_critics", "n_quantiles")  # SAC's and TQC's critics (n_quantiles: TQC's)
 
-_PPO_KEYS: dict[str, type | tuple[type, ...]] = {
+# the learning algorithm's own arguments, and their types: the union is accepted in a file; check_algo() then
+# rejects a key that the run's algorithm does not take (an option that does not apply is an error)
+_ALGO_KEYS: dict[str, type | tuple[type, ...]] = {
     "policy": str,
     "n_steps": int,
     "batch_size": int,
@@ -51,11 +65,29 @@ _PPO_KEYS: dict[str, type | tuple[type, ...]] = {
     "gae_lambda": (int, float),
     "learning_rate": (int, float, str),
     "clip_range": (int, float, str),
-    "ent_coef": (int, float),
+    "ent_coef": (int, float, str),
     "vf_coef": (int, float),
     "max_grad_norm": (int, float),
     "policy_kwargs": dict,
+    "buffer_size": int,
+    "learning_starts": int,
+    "tau": (int, float),
+    "train_freq": int,
+    "gradient_steps": int,
+    "target_entropy": (int, float, str),
+    "top_quantiles_to_drop_per_net": int,
 }
+_COMMON = {"policy", "batch_size", "gamma", "learning_rate", "ent_coef", "policy_kwargs"}
+_ON_POLICY = _COMMON | {"n_steps", "n_epochs", "gae_lambda", "clip_range", "vf_coef", "max_grad_norm"}
+_OFF_POLICY = _COMMON | {"buffer_size", "learning_starts", "tau", "train_freq", "gradient_steps", "target_entropy"}
+ALGO_KEYS = {"ppo": _ON_POLICY, "sac": _OFF_POLICY, "tqc": _OFF_POLICY | {"top_quantiles_to_drop_per_net"}}
+_PPO_KEYS = _ALGO_KEYS  # the name before the off-policy learners
+
+
+def base_algo(algo: str) -> str:
+    """The learning algorithm of ``algo``: ``ppo`` (also residual and recurrent), ``sac`` or ``tqc``."""
+    name = algo.removeprefix("residual-")
+    return "ppo" if name in ("ppo", "recurrent-ppo") else name
 
 
 class HyperparameterError(ValueError):
@@ -82,12 +114,14 @@ class TrainingSpec:
     residual_bound: float = 0.0  # > 0: the policy corrects the adaptive inverse by at most this (agents.residual)
     residual_target: str = "action"  # "action" (normalized command) or "desired_control" (u_d in deg: the theory's)
     train_lagged_envs: int = 0  # this many of the n_envs training envs have actuator lag JET_LAG_TAU (a mixed batch)
-    ppo: dict[str, Any] = field(default_factory=dict)
+    effort_penalty: float = 0.0  # training reward - this * dt * ||u||^2 (sj_gym.wrappers.ControlCost)
+    smoothness_penalty: float = 0.0  # training reward - this * ||u_k - u_(k-1)||_1 per base step (ControlCost)
+    ppo: dict[str, Any] = field(default_factory=dict)  # the learning algorithm's own arguments (PPO's, SAC's, TQC's)
 
     @classmethod
     def from_mapping(cls, raw: dict[str, Any], source: str) -> TrainingSpec:
         raw = {k: v for k, v in raw.items() if k != "search_space"}  # train.py --tune's (agents/sweep.py), not a setting
-        own = {f.name: f for f in fields(cls) if f.name != "ppo"}
+        own = {f.name: f for f in fields(cls) if f.name != "ppo"}  # the keys of sj_gym's own; the rest, the learner's
         unknown = sorted(set(raw) - set(own) - set(_PPO_KEYS))
         if unknown:
             raise HyperparameterError(f"{source}: unknown key(s) {unknown}; expected some of {sorted(set(own) | set(_PPO_KEYS))}")
@@ -118,9 +152,18 @@ class TrainingSpec:
             val = self.ppo.get(key)
             if isinstance(val, str) and not _is_linear(val):
                 raise HyperparameterError(f"{source}: {key} expected a number or 'lin_<number>', got {val!r}")
+        for key in ("ent_coef", "target_entropy"):  # SAC's 'auto' / 'auto_<initial>'
+            val = self.ppo.get(key)
+            if isinstance(val, str) and not _is_auto(val):
+                raise HyperparameterError(f"{source}: {key} expected a number, 'auto' or 'auto_<number>', got {val!r}")
         self._validate_ppo(source)
+        for name in ("effort_penalty", "smoothness_penalty"):
+            val = getattr(self, name)
+            if not (np.isfinite(val) and val >= 0):
+                raise HyperparameterError(f"{source}: {name} expected a finite number >= 0, got {val!r}")
         pk = self.ppo.get("policy_kwargs", {})
-        bad = sorted(set(pk) - {"net_arch", "log_std_init", "ortho_init", "activation_fn", "squash_output", *LSTM_KWARGS})
+        known = {"net_arch", "log_std_init", "ortho_init", "activation_fn", "squash_output", *LSTM_KWARGS, *CRITIC_KWARGS}
+        bad = sorted(set(pk) - known)
         if bad:
             raise HyperparameterError(f"{source}: policy_kwargs has unknown key(s) {bad}")
         if "activation_fn" in pk and pk["activation_fn"] not in ("tanh", "relu"):
@@ -151,9 +194,19 @@ class TrainingSpec:
         for key in ("n_steps", "batch_size", "n_epochs"):
             if key in ppo and ppo[key] < 1:
                 raise HyperparameterError(f"{source}: {key} expected an int >= 1, got {ppo[key]}")
+        for key in ("buffer_size", "train_freq", "gradient_steps", "top_quantiles_to_drop_per_net"):
+            if key in ppo and ppo[key] < (0 if key == "top_quantiles_to_drop_per_net" else 1):
+                raise HyperparameterError(f"{source}: {key} expected an int >= {0 if key.startswith('top') else 1}, got {ppo[key]}")
+        if "learning_starts" in ppo and ppo["learning_starts"] < 0:
+            raise HyperparameterError(f"{source}: learning_starts expected an int >= 0, got {ppo['learning_starts']}")
+        if "tau" in ppo and not (np.isfinite(ppo["tau"]) and 0 < ppo["tau"] <= 1):
+            raise HyperparameterError(f"{source}: tau expected a number in (0, 1], got {ppo['tau']!r}")
         rollout = ppo.get("n_steps", 2048) * self.n_envs
         batch = ppo.get("batch_size", 64)
-        if rollout < 2 or batch < 2 or batch > rollout:
+        if self.off_policy:
+            if batch < 1 or batch > ppo.get("buffer_size", 1_000_000):
+                raise HyperparameterError(f"{source}: expected 1 <= batch_size <= buffer_size, got {batch}")
+        elif rollout < 2 or batch < 2 or batch > rollout:
             raise HyperparameterError(
                 f"{source}: expected 2 <= batch_size <= n_steps * n_envs (SB3's minibatches), got batch_size = {batch}, "
                 f"n_steps * n_envs = {rollout}"
@@ -180,8 +233,29 @@ class TrainingSpec:
                 f"action_scale 1, got {self.action_center!r}, {self.action_scale!r}"
             )
 
+    @property
+    def off_policy(self) -> bool:
+        """Whether the file holds an off-policy learner's arguments (SAC's or TQC's, never PPO's)."""
+        return bool(set(self.ppo) & (_OFF_POLICY - _COMMON)) and not set(self.ppo) & (_ON_POLICY - _COMMON)
+
+    def check_algo(self, algo: str, source: str) -> None:
+        """Reject the arguments ``algo``'s learner does not take (``n_steps`` for SAC, ``tau`` for PPO, ...)."""
+        allowed = ALGO_KEYS[base_algo(algo)]
+        extra = sorted(set(self.ppo) - allowed)
+        if extra:
+            raise HyperparameterError(
+                f"{source}: key(s) {extra} do not apply to --algo {algo} ({base_algo(algo).upper()} takes {sorted(allowed)})"
+            )
+        pk = set(self.ppo.get("policy_kwargs", {}))
+        own = {"ppo": {"ortho_init", *LSTM_KWARGS}, "sac": {"n_critics"}, "tqc": set(CRITIC_KWARGS)}[base_algo(algo)]
+        foreign = sorted(pk & ({"ortho_init", *LSTM_KWARGS, *CRITIC_KWARGS} - own))
+        if base_algo(algo) == "ppo" and isinstance(self.ppo.get("ent_coef"), str):
+            raise HyperparameterError(f"{source}: ent_coef expected a number for --algo {algo}, got {self.ppo['ent_coef']!r}")
+        if foreign:
+            raise HyperparameterError(f"{source}: policy_kwargs {foreign} do not apply to --algo {algo}")
+
     def ppo_kwargs(self) -> dict[str, Any]:
-        """Keyword arguments for ``stable_baselines3.PPO`` (activation names resolved)."""
+        """Keyword arguments for the SB3 learner (``PPO``, ``SAC``, ``TQC``; schedules and activation names resolved)."""
         import torch
 
         kw = {k: v for k, v in self.ppo.items() if k != "policy"}
@@ -204,6 +278,13 @@ def linear_schedule(text: str) -> Any:
     from stable_baselines3.common.utils import LinearSchedule
 
     return LinearSchedule(float(text[4:]), 0.0, 1.0)
+
+
+def _is_auto(text: str) -> bool:
+    try:
+        return text == "auto" or (text.startswith("auto_") and float(text[5:]) > 0)
+    except ValueError:
+        return False
 
 
 def _is_linear(text: str) -> bool:
@@ -280,6 +361,16 @@ def load_hyperparams(path: str | Path, env_id: str) -> TrainingSpec:
 
 def algo_class(algo: str) -> Any:
     """The SB3 class that trains and loads ``algo``."""
+    if base_algo(algo) == "sac":
+        from stable_baselines3 import SAC
+
+        return SAC
+    if base_algo(algo) == "tqc":
+        try:
+            from sb3_contrib import TQC
+        except ImportError:
+            raise ImportError(f'{algo} needs sb3-contrib: pip install -e ".[train]"') from None
+        return TQC
     if algo == "recurrent-ppo":
         try:
             from sb3_contrib import RecurrentPPO

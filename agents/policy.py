@@ -1,7 +1,7 @@
 """A learned policy of a ``train.py`` run as a :class:`~agents.base.Controller`, with batch-independent forward passes.
 
-``policy:RUN_DIR`` (``ppo:RUN_DIR`` is an alias) loads any contender: plain, residual or recurrent PPO, as the run's
-config.json names it.
+``policy:RUN_DIR`` (``ppo:RUN_DIR`` is an alias) loads any contender: plain, residual or recurrent PPO, SAC or TQC
+(plain or residual), as the run's config.json names it.
 """
 
 from __future__ import annotations
@@ -277,6 +277,16 @@ def row_wise_actions(model: Any, z: np.ndarray) -> np.ndarray:
     from stable_baselines3.common.torch_layers import FlattenExtractor
 
     policy = model.policy
+    actor = getattr(policy, "actor", None)
+    if actor is not None and hasattr(actor, "latent_pi") and hasattr(actor, "mu"):  # SAC's and TQC's squashed Gaussian
+        if not isinstance(actor.features_extractor, FlattenExtractor) or getattr(actor, "use_sde", False):
+            return model.predict(z, deterministic=True)[0]
+        with torch.no_grad():
+            h = torch.as_tensor(z, dtype=torch.float32)
+            for layer in [*actor.latent_pi, actor.mu]:
+                h = _linear(h, layer) if isinstance(layer, torch.nn.Linear) else layer(h)
+            a = torch.tanh(h).numpy()  # the mode of the squashed Gaussian, in [-1, 1]
+        return np.clip(policy.unscale_action(a), model.action_space.low, model.action_space.high)
     layers = [*getattr(getattr(policy, "mlp_extractor", None), "policy_net", ()), getattr(policy, "action_net", None)]
     if not isinstance(getattr(policy, "pi_features_extractor", None), FlattenExtractor) or layers[-1] is None:
         return model.predict(z, deterministic=True)[0]

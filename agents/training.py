@@ -63,11 +63,13 @@ def train(cfg: TrainConfig, on_eval: Any = None, hp_overrides: dict[str, Any] | 
     spec = load_hyperparams(cfg.hyperparams, cfg.env_id)
     if hp_overrides:
         spec = TrainingSpec.from_mapping({**spec.to_json(), **hp_overrides}, f"{cfg.hyperparams}[{cfg.env_id}] + search sample")
-    if (spec.residual_bound > 0) != (cfg.algo == "residual-ppo"):
+    residual = cfg.algo.startswith("residual-")
+    if (spec.residual_bound > 0) != residual:
         raise CLIError(
-            f"--algo {cfg.algo}: expected residual_bound {'> 0' if cfg.algo == 'residual-ppo' else '= 0'} in {cfg.hyperparams}"
+            f"--algo {cfg.algo}: expected residual_bound {'> 0' if residual else '= 0'} in {cfg.hyperparams}"
             f"[{cfg.env_id}], got {spec.residual_bound}"
         )
+    spec.check_algo(cfg.algo, f"{cfg.hyperparams}[{cfg.env_id}]")
     if (cfg.algo == "recurrent-ppo") != (spec.ppo.get("policy", "MlpPolicy") == "MlpLstmPolicy"):
         raise CLIError(f"--algo {cfg.algo}: expected policy {'MlpLstmPolicy' if cfg.algo == 'recurrent-ppo' else 'MlpPolicy'}")
     if cfg.total_timesteps < 0 or cfg.n_envs < 0:

@@ -18,11 +18,11 @@ VEC_ENVS = ("native", "dummy", "subproc")
 
 
 def make_training_env(env_id: str, env_kwargs: dict[str, Any], spec: TrainingSpec, full_episode: bool = False) -> Any:
-    """One env as PPO sees it: shorter episodes (unless ``full_episode``), penalty, scale, action repeat."""
+    """One env as the learner sees it: shorter episodes (unless ``full_episode``), penalty, control cost, scale, action repeat."""
     import gymnasium as gym
 
     import sj_gym
-    from sj_gym.wrappers import ActionRepeat, AffineAction, RandomStartTime, RewardScale, ScaleObservation, TerminationPenalty
+    from sj_gym.wrappers import ActionRepeat, AffineAction, ControlCost, RandomStartTime, RewardScale, ScaleObservation, TerminationPenalty
 
     if full_episode:
         env = sj_gym.make(env_id, **env_kwargs)
@@ -32,6 +32,8 @@ def make_training_env(env_id: str, env_kwargs: dict[str, Any], spec: TrainingSpe
         env = gym.make(env_id, max_episode_steps=max(1, round(spec.train_episode_seconds / scenario.dt)), **kw)
         if spec.termination_penalty:
             env = TerminationPenalty(env, spec.termination_penalty)
+        if spec.effort_penalty or spec.smoothness_penalty:
+            env = ControlCost(env, spec.effort_penalty, spec.smoothness_penalty)
         if spec.reward_scale != 1.0:
             env = RewardScale(env, spec.reward_scale)
         if spec.train_start_time_max > 0:
@@ -123,4 +125,6 @@ def make_native_vec_env(env_id: str, env_kwargs: dict[str, Any], spec: TrainingS
         start_time_max=spec.train_start_time_max,
         obs_scale=policy_obs_scale(spec),
         residual=NativeResidual(scenario.prior, n_envs, spec.residual_bound, spec.residual_target) if spec.residual_bound > 0 else None,
+        effort_penalty=spec.effort_penalty,
+        smoothness_penalty=spec.smoothness_penalty,
     )

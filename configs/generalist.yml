@@ -1,6 +1,6 @@
 # Generalist PPO (train.py --algo ppo --hyperparams configs/generalist.yml --env-id sj_gym/SyntheticJetRandomized-v0):
 # configs/ppo.yml's settings on a training distribution of the benchmark's kinds of episodes: unknown jets (the
-# randomized scenario), half the episodes with one fault (damage, dead or stuck array) at a uniform time, gyro noise
+# randomized scenario; a quarter of the episodes with the paper's Table 2-3 jets), half the episodes with one fault (damage, dead or stuck array) at a uniform time, gyro noise
 # on every episode, and 2 of the 8 training envs with actuator lag. Training seeds (< 1e8) never meet the suites'.
 sj_gym/SyntheticJetRandomized-v0:
   n_timesteps: 2000000
@@ -9,7 +9,7 @@ sj_gym/SyntheticJetRandomized-v0:
   action_repeat: 5
   train_episode_seconds: 20.0
   train_start_time_max: 80.0
-  train_env_kwargs: {x_max: 2.0, sensor_noise: 0.03, randomization: {fault_probability: 0.5, fault_window: [0.0, 100.0]}}
+  train_env_kwargs: {x_max: 2.0, sensor_noise: 0.03, randomization: {fault_probability: 0.5, fault_window: [0.0, 100.0], paper_jets_probability: 0.25}}
   train_lagged_envs: 2
   termination_penalty: 10.0
   reward_scale: 1.0

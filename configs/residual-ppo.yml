@@ -1,7 +1,11 @@
-# Residual PPO (train.py --algo residual-ppo): the adaptive inverse flies, adaptive laws included, and the policy
-# adds a correction of at most residual_bound to each array's normalized command (agents/residual.py). Same
-# settings as configs/ppo.yml unless noted; no AffineAction (the base command is the centre). The randomized
-# entry trains on the generalist distribution of configs/generalist.yml.
+# Residual PPO on the desired deflection (train.py --algo residual-ppo): the adaptive inverse flies, adaptive laws
+# included, and the policy moves each array's desired deflection u_d by at most residual_bound deg before the
+# inverse (agents/residual.py, residual_target: desired_control). The laws see exactly what was commanded, so the
+# paper's Lyapunov argument still holds with the correction as a bounded input through B (docs/contenders.md:
+# the ultimate bound and its test). configs/residual-ppo-action.yml is the earlier variant on the command (ablation).
+# Training objective: the env's reward minus an effort and an action-rate term on the jets' deflections
+# (effort_penalty, smoothness_penalty: sj_gym.wrappers.ControlCost), so the correction is paid for in the
+# benchmark's effort and smoothness metrics; evaluation keeps the env's reward.
 sj_gym/SyntheticJet-v0: &default
   n_timesteps: 1000000          # agent steps: it starts from the paper controller's performance
   policy: MlpPolicy
@@ -12,7 +16,12 @@ sj_gym/SyntheticJet-v0: &default
   train_env_kwargs: {x_max: 2.0}
   termination_penalty: 10.0
   reward_scale: 1.0
-  residual_bound: 0.2           # a fifth of the half-range of the logarithmic voltage map
+  residual_target: desired_control
+  residual_bound: 1.0           # deg on each u_d_i (u_d's RMS on the paper scenario: 2.2, 0.2, 1.0 deg per axis pair)
+  # the adaptive inverse's own effort and rate on the paper scenario (1826 deg^2 s and 941 deg per 100 s) cost
+  # 0.09 and 0.19 at these weights, against its ISE of 0.058: the same order, so neither dominates
+  effort_penalty: 5.0e-5
+  smoothness_penalty: 2.0e-4
   normalize: {norm_obs: false, norm_reward: true}
   obs_scale: [0.1, 0.002, 0.5, 0.1, 0.002, 0.5, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.01, 0.001, 0.05]
   n_steps: 256
@@ -29,6 +38,9 @@ sj_gym/SyntheticJet-v0: &default
 sj_gym/SyntheticJetDisturbed-v0: *default
 sj_gym/SyntheticJetRandomized-v0:
   <<: *default
-  # unknown jets, half the episodes with a fault of the suites' kinds, gyro noise, 2 of the 8 envs lagged
-  train_env_kwargs: {x_max: 2.0, sensor_noise: 0.03, randomization: {fault_probability: 0.5, fault_window: [0.0, 100.0]}}
+  # unknown jets (a quarter of the episodes with the paper's Table 2-3 jets), half the episodes with a fault of the
+  # suites' kinds, gyro noise, 2 of the 8 envs lagged
+  train_env_kwargs: {x_max: 2.0, sensor_noise: 0.03, randomization: {fault_probability: 0.5, fault_window: [0.0, 100.0], paper_jets_probability: 0.25}}
   train_lagged_envs: 2
+  # observation scales the gyro noise does not saturate (configs/generalist.yml; benchmarks/bench_obs_clipping.py)
+  obs_scale: [0.1, 0.05, 0.5, 0.1, 0.002, 0.5, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.03, 0.03, 0.05]

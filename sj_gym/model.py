@@ -534,6 +534,10 @@ class Randomization:
     # drawn (and the generator's stream is as without the option)
     fault_probability: float = 0.0
     fault_window: tuple[float, float] = (0.0, 100.0)
+    # with this probability an episode keeps the scenario's own jets and k3* (the paper's Tables 2-3 on the
+    # randomized scenario), so a training mix holds the paper's jets; x(0), x_m(0) and faults are drawn as always.
+    # 0: never (and the generator's stream is as without the option)
+    paper_jets_probability: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("p1", "p2", "p3", "p4", "k3"):
@@ -556,6 +560,10 @@ class Randomization:
         if p > 1:
             raise SJGymValueError(f"randomization.fault_probability: expected a probability in [0, 1], got {p}")
         frozen_set(self, "fault_probability", p)
+        q = check_scalar(self.paper_jets_probability, "randomization.paper_jets_probability", nonnegative=True)
+        if q > 1:
+            raise SJGymValueError(f"randomization.paper_jets_probability: expected a probability in [0, 1], got {q}")
+        frozen_set(self, "paper_jets_probability", q)
         w = self.fault_window
         if isinstance(w, (str, bytes)) or not hasattr(w, "__len__") or len(w) != 2:
             raise SJGymTypeError(f"randomization.fault_window: expected a (low, high) pair of times, got {w!r}")
@@ -582,6 +590,8 @@ class Randomization:
         x0 = rng.uniform(-self.x0_halfwidth, self.x0_halfwidth, size=N_STATES)
         xm0 = rng.uniform(-self.xm0_halfwidth, self.xm0_halfwidth, size=N_STATES)
         faults = truth.faults + (self._sample_faults(rng) if self.fault_probability > 0 else ())
+        if self.paper_jets_probability > 0 and rng.uniform() < self.paper_jets_probability:  # the scenario's own jets
+            return dataclasses.replace(truth, faults=faults), x0, xm0
         return dataclasses.replace(truth, theta1=theta[:, 0], theta2=theta[:, 1], k3=k3, faults=faults), x0, xm0
 
     def _sample_faults(self, rng: np.random.Generator) -> tuple[Fault, ...]:

@@ -2,7 +2,7 @@
 
 ``train.py --vec-env native`` uses it instead of ``DummyVecEnv([Monitor(wrappers(env))] * n)``.
 It reproduces, in batch, what that stack does per env: the time limit of
-``train_episode_seconds``, :class:`~sj_gym.wrappers.TerminationPenalty`,
+``train_episode_seconds``, :class:`~sj_gym.wrappers.TerminationPenalty`, :class:`~sj_gym.wrappers.ControlCost`,
 :class:`~sj_gym.wrappers.RewardScale`, :class:`~sj_gym.wrappers.RandomStartTime`,
 :class:`~sj_gym.wrappers.AffineAction` (the same ``affine_action`` function),
 :class:`~sj_gym.wrappers.ActionRepeat` (sub-envs that end inside a repeat stop there),
@@ -20,7 +20,7 @@ import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvStepReturn
 
 from sj_gym.vector import SyntheticJetVectorEnv
-from sj_gym.wrappers import affine_action, scale_observation
+from sj_gym.wrappers import affine_action, control_cost, scale_observation
 
 
 class NativeVecEnv(VecEnv):
@@ -38,6 +38,8 @@ class NativeVecEnv(VecEnv):
         start_time_max: float = 0.0,
         obs_scale: Any = None,
         residual: Any = None,
+        effort_penalty: float = 0.0,
+        smoothness_penalty: float = 0.0,
     ) -> None:
         import gymnasium as gym
 
@@ -54,6 +56,9 @@ class NativeVecEnv(VecEnv):
         self.action_center = np.broadcast_to(np.asarray(action_center, dtype=np.float64), (N := venv.num_envs, 6)).copy()
         self.action_scale = float(action_scale)
         self.start_time_max = float(start_time_max)
+        self.effort_penalty, self.smoothness_penalty = float(effort_penalty), float(smoothness_penalty)
+        self._u_prev = np.zeros((N, 6))  # ControlCost's previous deflections, per row...
+        self._u_valid = np.zeros(N, dtype=bool)  # ...once the row's episode has taken a step
         self._actions: np.ndarray | None = None
         self._raw: np.ndarray | None = None  # the env's last observations (what a residual's base controller reads)
         self._ret = np.zeros(N)
@@ -86,6 +91,7 @@ class NativeVecEnv(VecEnv):
         self._seeds = []
         self._ret[:] = 0.0
         self._len[:] = 0
+        self._u_valid[:] = False
         self._raw = obs.astype(np.float32)
         if self.residual is not None:
             self.residual.reset_rows(np.ones(self.num_envs, dtype=bool), self._raw)
@@ -105,11 +111,14 @@ class NativeVecEnv(VecEnv):
         for _ in range(self.action_repeat):
             if self.residual is not None:  # the base acts every base step; the policy's r is held
                 a = self.residual.action(self._raw, r, active)
-            obs, rew, term, trunc, _ = self.venv.advance(a, active)
+            obs, rew, term, trunc, info = self.venv.advance(a, active)
             self._raw = obs.astype(np.float32)
             if self.residual is not None:
                 self.residual.after_step(self._raw, active)
-            total += (rew - self.termination_penalty * term) * self.reward_scale
+            rew = rew - self.termination_penalty * term
+            if self.effort_penalty or self.smoothness_penalty:  # as the wrapper stack: penalty, then cost, then scale
+                rew = rew - self._control_cost(info["u"], active)
+            total += rew * self.reward_scale
             term_all |= term
             trunc_all |= trunc
             active = ~(term_all | trunc_all)
@@ -136,7 +145,20 @@ class NativeVecEnv(VecEnv):
                 self.residual.reset_rows(dones, self._raw)
             self._ret[dones] = 0.0
             self._len[dones] = 0
+            self._u_valid[dones] = False
         return self._observe(obs), total.astype(np.float32), dones, infos
+
+    def _control_cost(self, u: np.ndarray, active: np.ndarray | None) -> np.ndarray:
+        """:class:`~sj_gym.wrappers.ControlCost` in batch: the same ``control_cost`` per row, 0 on rows not stepped."""
+        u = np.asarray(u, dtype=np.float64)
+        dt = self.venv.scenario.dt
+        cost = control_cost(u, None, dt, self.effort_penalty, 0.0)
+        rate = control_cost(u, self._u_prev, dt, self.effort_penalty, self.smoothness_penalty)
+        cost = np.where(self._u_valid, rate, cost)
+        stepped = np.ones(self.num_envs, dtype=bool) if active is None else active
+        self._u_prev[stepped] = u[stepped]
+        self._u_valid |= stepped
+        return np.where(stepped, cost, 0.0)
 
     def close(self) -> None:
         self.venv.close()

@@ -58,6 +58,45 @@ class TerminationPenalty(gym.Wrapper):
         return obs, float(reward) - (self.penalty if terminated else 0.0), terminated, truncated, info
 
 
+def control_cost(u: np.ndarray, u_prev: np.ndarray | None, dt: float, effort: float, smoothness: float) -> np.ndarray:
+    """``effort * dt * ||u||^2 + smoothness * ||u - u_prev||_1`` per row (0 rate term where ``u_prev`` is None): the
+    integrands of the benchmark's control-effort and smoothness metrics (``agents.evaluation``), shared by
+    :class:`ControlCost` and the native training batch."""
+    u = np.asarray(u, dtype=np.float64)
+    cost = effort * dt * (u**2).sum(axis=-1)
+    if u_prev is not None and smoothness:
+        cost = cost + smoothness * np.abs(u - u_prev).sum(axis=-1)
+    return cost
+
+
+class ControlCost(gym.Wrapper):
+    """Subtract an effort and an action-rate cost on the jets' deflections ``info["u"]`` from the training reward.
+
+    Why: the benchmark scores control effort (the integral of ||u||^2) and smoothness (mean |du/dt|) beside the
+    ISE, and a policy trained on the ISE alone spends both freely (it passes gyro noise on to the jets). These are
+    the same integrands, weighted, in the training objective only: the reward of record stays the env's.
+    """
+
+    def __init__(self, env: gym.Env, effort: float, smoothness: float) -> None:
+        for name, val in (("effort", effort), ("smoothness", smoothness)):
+            if not np.isfinite(val) or val < 0:
+                raise SJGymValueError(f"{name}: expected a finite number >= 0, got {val!r}")
+        super().__init__(env)
+        self.effort, self.smoothness = float(effort), float(smoothness)
+        self._u_prev: np.ndarray | None = None
+
+    def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
+        self._u_prev = None
+        return self.env.reset(**kwargs)
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        u = np.asarray(info["u"], dtype=np.float64)
+        cost = control_cost(u, self._u_prev, self.env.unwrapped.scenario.dt, self.effort, self.smoothness)
+        self._u_prev = u.copy()
+        return obs, float(reward) - float(cost), terminated, truncated, info
+
+
 class RewardScale(gym.RewardWrapper):
     """Multiply rewards by a constant (keeps the return an exact multiple of the ISE)."""
 

@@ -122,6 +122,10 @@ RESIDUAL_UD = {"residual_bound": 3.0, "residual_target": "desired_control", "act
         ("sj_gym/SyntheticJetRandomized-v0", RESIDUAL_UD),
         ("sj_gym/SyntheticJetRandomized-v0", {"train_lagged_envs": 1}),  # a mixed batch: two step maps, stacked
         ("sj_gym/SyntheticJetDisturbed-v0", {**RESIDUAL_ACTION, "train_lagged_envs": 2}),
+        # the control cost (effort and rate terms, large enough to dominate the reward), the rate reset per episode
+        ("sj_gym/SyntheticJetRandomized-v0", {"effort_penalty": 0.01, "smoothness_penalty": 0.1, "train_lagged_envs": 1}),
+        ("sj_gym/SyntheticJetRandomized-v0", {**RESIDUAL_UD, "effort_penalty": 0.01, "smoothness_penalty": 0.1,
+                                              "train_env_kwargs": {"x_max": 0.8, "randomization": {"paper_jets_probability": 0.5}}}),
     ],
 )
 def test_native_adapter_equals_dummy_vec_env_stack(env_id: str, kw: dict) -> None:
