@@ -80,6 +80,9 @@ def training_distribution(cfg: dict) -> str:
     noise = kw.get("sensor_noise")
     rz = kw.get("randomization", {})
     lagged = hp.get("train_lagged_envs", 0)
+    if rz.get("paper_jets_probability"):
+        jets += f", the paper's Table 2-3 jets in {100 * rz['paper_jets_probability']:g} % of the episodes"
+    cost = [f"{k.split('_')[0]} term {hp[k]:g}" for k in ("effort_penalty", "smoothness_penalty") if hp.get(k)]
     parts = [
         jets,
         f"gyro noise sigma {noise} deg/s" if noise else "no gyro noise",
@@ -89,7 +92,32 @@ def training_distribution(cfg: dict) -> str:
         f"training envelope x_max = {kw['x_max']} deg/s" if "x_max" in kw else "the env's envelope",
         f"{hp['train_episode_seconds']:g} s episodes starting at a uniform time in [0, {hp['train_start_time_max']:g}] s",
     ]
+    if cost:
+        parts.append("training reward minus the control cost (" + ", ".join(cost) + "; sj_gym.wrappers.ControlCost)")
     return "; ".join(parts)
+
+
+ALGORITHMS = {
+    "ppo": "SB3 PPO",
+    "residual-ppo": "SB3 PPO correcting the adaptive inverse",
+    "recurrent-ppo": "sb3-contrib RecurrentPPO",
+    "sac": "SB3 SAC",
+    "tqc": "sb3-contrib TQC",
+    "residual-sac": "SB3 SAC correcting the adaptive inverse",
+    "residual-tqc": "sb3-contrib TQC correcting the adaptive inverse",
+}
+
+
+def algorithm(cfg: dict) -> str:
+    """The learner of a run in words (a residual's target included)."""
+    algo = cfg.get("algo", "ppo")
+    text = ALGORITHMS.get(algo, algo)
+    hp = cfg["hyperparams_resolved"]
+    if algo.startswith("residual-"):
+        where = ("desired deflection u_d (the variant the paper's analysis covers)" if hp.get("residual_target") == "desired_control"
+                 else "normalized command (the ablation)")  # fmt: skip
+        text += f": at most {hp['residual_bound']:g} on the {where}"
+    return text
 
 
 def model_card(folder: Path, board: dict | None = None) -> str:
@@ -108,7 +136,7 @@ def model_card(folder: Path, board: dict | None = None) -> str:
         "",
         "| | |",
         "|---|---|",
-        f"| algorithm | `{algo}` ({'SB3 PPO' if algo == 'ppo' else 'SB3 PPO correcting the adaptive inverse' if algo == 'residual-ppo' else 'sb3-contrib RecurrentPPO'}) |",
+        f"| algorithm | `{algo}` ({algorithm(cfg)}) |",
         f"| env | `{env_id}` |",
         f"| seed | {cfg['seed']} |",
         f"| training | {summary['num_timesteps']} agent steps in {summary['train_wall_s'] / 60:.1f} min ({summary['agent_steps_per_s']:.0f} steps/s) |",
@@ -132,8 +160,9 @@ def model_card(folder: Path, board: dict | None = None) -> str:
             for title, suites in (("In distribution", ind), ("Out of distribution", ood)):
                 if not suites:
                     continue
+                n = len(runs[label])
                 lines += [f"**{title}**: paired IQM ratios to the adaptive inverse on the same episodes (< 1: better), "
-                          f"row `{label}` of the committed leaderboard", "",
+                          f"row `{label}` of the committed leaderboard (this contender's {n} seed{'s' if n > 1 else ''} together)", "",
                           "| suite | " + " | ".join(n for _, n in CARD_METRICS) + " | out of the envelope |",
                           "|---" * (len(CARD_METRICS) + 2) + "|"]  # fmt: skip
                 for s in suites:

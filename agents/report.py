@@ -200,7 +200,10 @@ def figures(board: dict[str, Any], results: list[SuiteResult], specs: list[Contr
     out.mkdir(parents=True, exist_ok=True)
     written = []
     labels = [s.label for s in specs]
-    colors = {lab: plt.cm.tab10(i % 10) for i, lab in enumerate(labels)}
+    colors = {lab: plt.cm.tab20(i % 20) for i, lab in enumerate(labels)}
+    curves = learning_curves_figure(specs, colors, out / "learning_curves.png")
+    if curves is not None:
+        written.append(curves)
     ood = [r for r in results if r.suite.ladder is not None]
     if ood:
         written.append(severity_figure(board, ood, labels, colors, out / "severity.png"))
@@ -274,6 +277,53 @@ def figures(board: dict[str, Any], results: list[SuiteResult], specs: list[Contr
         plt.close(fig)
         written.append(out / "fault_response.png")
     return written
+
+
+def run_directory(run: str) -> Path | None:
+    """The directory of a learned run's controller name (``policy:DIR``, ``ppo:DIR``), or None."""
+    kind, _, path = run.partition(":")
+    p = Path(path)
+    return p if kind in ("policy", "ppo") and p.is_dir() else None
+
+
+def learning_curves_figure(specs: list[ControllerSpec], colors: dict, path: Path) -> Path | None:
+    """Each learned contender's learning curve: the validation ISE (the model-selection episodes, never a suite's)
+    against agent steps and against training wall time, median over its seeds with the range of the seeds; None
+    without a learned row that recorded one (``learning_curve.csv`` of its runs)."""
+    import matplotlib.pyplot as plt
+
+    data: dict[str, list[np.ndarray]] = {}
+    for spec in specs:
+        for run in spec.runs:
+            d = run_directory(run)
+            f = None if d is None else d / "learning_curve.csv"
+            if f is not None and f.is_file():
+                arr = np.genfromtxt(f, delimiter=",", names=True)
+                if arr.size:
+                    data.setdefault(spec.label, []).append(np.atleast_1d(arr))
+    if not data:
+        return None
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    for lab, runs in data.items():
+        n = min(len(r) for r in runs)  # seeds of one contender evaluate at the same steps
+        steps = runs[0]["timesteps"][:n]
+        ise = np.stack([r["ise"][:n] for r in runs])
+        wall = np.median(np.stack([r["wall_s"][:n] for r in runs]), axis=0) / 60
+        med = np.median(ise, axis=0)
+        for ax, x in zip(axes, (steps, wall), strict=True):
+            ax.plot(x, med, color=colors[lab], lw=1.2, label=f"{lab} ({len(runs)} seeds)")
+            ax.fill_between(x, ise.min(0), ise.max(0), color=colors[lab], alpha=0.15, lw=0)
+    for ax, xl in zip(axes, ("agent steps", "training wall time (min, median over seeds)"), strict=True):
+        ax.set_yscale("log")
+        ax.set_xlabel(xl, fontsize=8)
+        ax.set_ylabel("validation ISE (mean over the validation episodes)", fontsize=8)
+        ax.tick_params(labelsize=7)
+    axes[0].legend(fontsize=6)
+    fig.suptitle("Learning curves: median over seeds, band = range of the seeds", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
 
 
 def severity_figure(board: dict[str, Any], ood: list[SuiteResult], labels: list[str], colors: dict, path: Path) -> Path:

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Every measurement the README quotes, then the README's generated sections from them.
-# Takes about 1.5 hours on a 2-core machine (the PPO runs and the contenders' seeds are most of it).
+# Takes about 2 hours on a 2-core machine (the contenders' 30 seeds are most of it).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PYTHON:-python}
@@ -35,24 +35,40 @@ if [ ! -f $RRUN/COMPLETE ]; then
 fi
 $PY evaluate.py --env-id sj_gym/SyntheticJetRandomized-v0 --controllers ppo:$RRUN,ppo:$RUN,adaptive-inverse,fixed-inverse,perfect-inverse --episodes 20 --seed 20000 --figures false --out results/ppo_randomized_trained
 $PY evaluate.py --env-id sj_gym/SyntheticJet-v0 --controllers ppo:$RRUN,ppo:$RUN,adaptive-inverse --figures false --out results/ppo_randomized_trained_on_paper
-# The learned contenders (issue 10): residual PPO over 5 seeds, the generalist (twice: noise-robust and the paper's
-# observation scales) and recurrent PPO over 3, two at a time (about 60 minutes on 2 cores); each writes runs/contenders/SyntheticJetRandomized-v0__<name>__seed<s>.
-C10=runs/contenders
-for job in "residual-ppo 0" "residual-ppo 1" "residual-ppo 2" "residual-ppo 3" "residual-ppo 4" \
-           "generalist-ppo 0" "generalist-ppo 1" "generalist-ppo 2" "recurrent-ppo 0" "recurrent-ppo 1" "recurrent-ppo 2" \
-           "generalist-paper-scales 0" "generalist-paper-scales 1" "generalist-paper-scales 2"; do
-  set -- $job
-  d=$C10/SyntheticJetRandomized-v0__$1__seed$2
-  [ -f $d/COMPLETE ] && continue
-  rm -rf $d
-  case $1 in
-    generalist-ppo) a="--algo ppo --hyperparams configs/generalist.yml" ;;
-    generalist-paper-scales) a="--algo ppo --hyperparams configs/generalist-paper-scales.yml" ;;
-    *) a="--algo $1" ;;
-  esac
-  echo "$a --seed $2 --run-dir $d"
-done | xargs -P 2 -L 1 $PY train.py --env-id sj_gym/SyntheticJetRandomized-v0 --compare false --eval-episodes 3
-# The benchmark over the frozen suites: classical controllers, the committed reference policies and every contender's seeds.
-$PY evaluate.py --suite all --out results/benchmark --controllers \
-  "adaptive-inverse,fixed-inverse,baseline-inverse,perfect-inverse (oracle)=perfect-inverse,ppo-paper=ppo:policies/ppo/SyntheticJet-v0_1,ppo-randomized=ppo:policies/ppo/SyntheticJetRandomized-v0_1,generalist-ppo=ppo:$C10/*generalist-ppo__seed*,generalist-paper-scales=ppo:$C10/*generalist-paper-scales__seed*,residual-ppo=ppo:$C10/*residual-ppo__seed*,recurrent-ppo=ppo:$C10/*recurrent-ppo__seed*"
+# The learned contenders (issues 18-19), two trainings at a time: each seed trains to runs/contenders/<contender>/seed<s>
+# (model selection on the validation episodes) and is exported to policies/<contender>/<EnvName>_<s+1>, the committed
+# folders the leaderboard reads. contender algo hyperparameters env-id seeds:
+CONTENDERS="
+ppo-paper ppo configs/ppo.yml sj_gym/SyntheticJet-v0 0-2
+generalist-ppo ppo configs/generalist.yml sj_gym/SyntheticJetRandomized-v0 0-2
+residual-ppo residual-ppo configs/residual-ppo.yml sj_gym/SyntheticJetRandomized-v0 0-4
+residual-ppo-action residual-ppo configs/residual-ppo-action.yml sj_gym/SyntheticJetRandomized-v0 0-2
+recurrent-ppo recurrent-ppo configs/recurrent-ppo.yml sj_gym/SyntheticJetRandomized-v0 0-2
+sac sac configs/sac.yml sj_gym/SyntheticJetRandomized-v0 0-2
+tqc tqc configs/tqc.yml sj_gym/SyntheticJetRandomized-v0 0-2
+residual-sac residual-sac configs/residual-sac.yml sj_gym/SyntheticJetRandomized-v0 0-2
+residual-tqc residual-tqc configs/residual-tqc.yml sj_gym/SyntheticJetRandomized-v0 0-2
+"
+folder() { case $1 in ppo-paper|generalist-ppo) echo ppo ;; *) echo "$1" ;; esac; }
+echo "$CONTENDERS" | while read -r name algo hp env seeds; do
+  [ -z "$name" ] && continue
+  for s in $(seq "${seeds%-*}" "${seeds#*-}"); do
+    d=runs/contenders/$name/seed$s
+    [ -f $d/COMPLETE ] && continue
+    rm -rf $d
+    echo "--algo $algo --hyperparams $hp --env-id $env --seed $s --run-dir $d"
+  done
+done | xargs -P 2 -L 1 $PY train.py --compare false
+echo "$CONTENDERS" | while read -r name algo hp env seeds; do
+  [ -z "$name" ] && continue
+  for s in $(seq "${seeds%-*}" "${seeds#*-}"); do
+    $PY -m agents.policies runs/contenders/$name/seed$s "policies/$(folder $name)/${env#sj_gym/}_$((s + 1))"
+  done
+done
+$PY -m agents.policies --cards
+# The benchmark over every suite, in and out of distribution: the classical controllers and every committed seed of
+# every contender (committed paths only).
+P=policy:policies
+$PY evaluate.py --suite everything --out results/committed --controllers \
+  "adaptive-inverse,fixed-inverse,baseline-inverse,perfect-inverse (oracle)=perfect-inverse,ppo-paper=$P/ppo/SyntheticJet-v0_*,generalist-ppo=$P/ppo/SyntheticJetRandomized-v0_*,residual-ppo=$P/residual-ppo/*,residual-ppo-action=$P/residual-ppo-action/*,recurrent-ppo=$P/recurrent-ppo/*,sac=$P/sac/*,tqc=$P/tqc/*,residual-sac=$P/residual-sac/*,residual-tqc=$P/residual-tqc/*"
 $PY benchmarks/update_readme.py

@@ -442,54 +442,59 @@ def benchmarks() -> str | None:
     return "\n".join(lines)
 
 
-BENCHMARK = RESULTS / "benchmark"
+BENCHMARK = RESULTS / "committed"  # the one leaderboard: every committed policy, every suite (benchmarks/run_all.sh)
 
 
 def command() -> str:
-    """The benchmark's command line, rebuilt (shell-quoted) from the config it saved."""
-    import shlex
+    """The benchmark's command line, as the scoring module recorded it."""
+    return load(BENCHMARK / "config.json")["command"]
 
-    cfg = load(BENCHMARK / "config.json")
-    if "command" in cfg:  # written since the scoring module records the command line itself
-        return cfg["command"]
-    args = ["--suite", cfg["suite"], "--controllers", cfg["controllers"], "--out", cfg["out"]]
-    return "python evaluate.py " + shlex.join(args + ([] if cfg.get("batch", True) else ["--batch", "false"]))
+
+def in_distribution(md: str) -> str:
+    """The in-distribution block of a leaderboard.md (the out-of-distribution block is the ood section's)."""
+    cut = md.find("**Out of distribution**")
+    return (md if cut < 0 else md[:cut]).strip()
 
 
 def leaderboard() -> str | None:
-    """The benchmark section: evaluate.py --suite all's leaderboard, verbatim, and its figures."""
+    """The benchmark section: the committed leaderboard's in-distribution block, verbatim, its figures, the targets
+    and who wins where."""
     board = load(BENCHMARK / "leaderboard.json")
     if board is None:
         return None
-    keep(BENCHMARK / "leaderboard.json", "data/leaderboard.json")
-    keep(BENCHMARK / "leaderboard.md", "data/leaderboard.md")
+    keep(BENCHMARK / "leaderboard.json", "data/committed_leaderboard.json")
+    keep(BENCHMARK / "leaderboard.md", "data/committed_leaderboard.md")
     figs = {
         n: keep(BENCHMARK / "figures" / f"{n}.png", f"figures/benchmark_{n}.png")
-        for n in ("performance_profile", "pareto", "fault_response")
+        for n in ("performance_profile", "pareto", "fault_response", "learning_curves")
     }
     cells, base = board["cells"], board["baseline"]
     learned = [c for c in board["controllers"] if c["learned"]]
+    ind = [s for s in board["suites"] if not s.startswith("ood-")]
     lines = [
         "## Benchmark: the frozen suites",
         "",
         f"`{command()}` — **{board['wall_s'] / 60:.1f} min** wall on this 2-core machine "
-        f"({sum(len(c['runs']) for c in board['controllers'])} controller runs x {sum(cells[base][s]['n_episodes'] for s in board['suites'])} episodes).",
+        f"({sum(len(c['runs']) for c in board['controllers'])} controller runs x {sum(cells[base][s]['n_episodes'] for s in board['suites'])} "
+        "episodes, in and out of distribution). Every learned row is every committed seed of its contender "
+        "(`policies/<contender>/<EnvName>_<n>`, a test checks each row's glob against the committed runs); "
+        "`benchmarks/run_all.sh` holds the command.",
         "",
-        (BENCHMARK / "leaderboard.md").read_text().strip(),
+        in_distribution((BENCHMARK / "leaderboard.md").read_text()),
         "",
     ]
-    multi = [s for s in board["suites"] if cells[base][s]["n_episodes"] > 1]
-    single = [s for s in board["suites"] if s not in multi]
+    multi = [s for s in ind if cells[base][s]["n_episodes"] > 1]
+    single = [s for s in ind if s not in multi]
     name = lambda s: s.rsplit("-v", 1)[0]  # noqa: E731
     for c in learned:
         cl = cells[c["label"]]
         wins = [name(s) for s in multi if cl[s]["ise_charged_ratio"]["ci_high"] < 1]
         loses = [name(s) for s in multi if cl[s]["ise_charged_ratio"]["ci_low"] > 1]
         single_wins = [name(s) for s in single if cl[s]["ise_charged_ratio"]["iqm"] < 1]
-        eff = [name(s) for s in board["suites"] if cl[s]["control_effort_ratio"]["iqm"] > 1]
+        eff = [name(s) for s in ind if cl[s]["control_effort_ratio"]["iqm"] > 1]
         left = [
             f"{cl[s]['terminated']} of {cl[s]['n_episodes'] * cl[s]['n_runs']} on {name(s)}"
-            for s in board["suites"]
+            for s in ind
             if cl[s]["terminated"]
         ]
         lines.append(
@@ -501,101 +506,99 @@ def leaderboard() -> str | None:
     lines += winners(board)
     lines += [
         "",
-        "| performance profiles (ISE ratio, all multi-episode suites pooled) | ISE against effort per suite |",
+        "| performance profiles (ISE ratio, the in-distribution multi-episode suites pooled) | ISE against effort per suite |",
         "|---|---|",
         f"| ![profiles]({figs['performance_profile']}) | ![pareto]({figs['pareto']}) |",
         "",
         f"![fault response]({figs['fault_response']})",
+        "",
+        "Learning curves per contender (validation ISE on the model-selection episodes, seeds 3e8 + i, disjoint from "
+        "every suite; median and range over the committed seeds):",
+        "",
+        f"![learning curves]({figs['learning_curves']})",
     ]
     return "\n".join(lines)
 
 
-TARGET_SUITES = ("unknown-jets", "jet-damage", "array-failure", "noisy-sensors", "lagged-actuators")
-
-
 def winners(board: dict) -> list[str]:
-    """Per suite: the realizable controller (no oracle) with the lowest paired ISE ratio, and the one with the lowest
-    ratio among those within the effort and smoothness targets (effort <= 1.1, smoothness <= 1.5)."""
+    """Per in-distribution suite: the realizable controller (no oracle) with the lowest paired ISE ratio, and the one
+    with the lowest ratio among those that are within the effort and smoothness targets (both <= 1) and never left
+    the envelope; per out-of-distribution ladder the same at its most severe level."""
     cells, base = board["cells"], board["baseline"]
     labels = [c["label"] for c in board["controllers"] if "oracle" not in c["label"]]
     out = []
-    for s in board["suites"]:
+    suites = [s for s in board["suites"] if not s.startswith("ood-")] + [s for s in board["suites"] if s.startswith("ood-") and s.rsplit("-v", 1)[0].endswith("-3")]
+    for s in suites:
         ratio = {lab: cells[lab][s]["ise_charged_ratio"]["iqm"] for lab in labels}
         best = min(ratio, key=ratio.get)
         frugal = [
             lab for lab in labels
-            if cells[lab][s]["control_effort_ratio"]["iqm"] <= 1.1 and cells[lab][s]["smoothness_u_ratio"]["iqm"] <= 1.5
+            if cells[lab][s]["control_effort_ratio"]["iqm"] <= 1 and cells[lab][s]["smoothness_u_ratio"]["iqm"] <= 1
             and cells[lab][s]["terminated"] == 0
         ]  # fmt: skip
         fb = min(frugal, key=ratio.get) if frugal else None
         eff = cells[best][s]["control_effort_ratio"]["iqm"]
         smooth = cells[best][s]["smoothness_u_ratio"]["iqm"]
-        text = f"{s.rsplit('-v', 1)[0]}: lowest ISE `{best}` ({ratio[best]:.3g}x the adaptive inverse's; effort {eff:.3g}x, smoothness {smooth:.3g}x)"
+        out_n = cells[best][s]["terminated"]
+        text = (f"{s.rsplit('-v', 1)[0]}: lowest ISE `{best}` ({ratio[best]:.3g}x the adaptive inverse's; effort {eff:.3g}x, "
+                f"smoothness {smooth:.3g}x, {out_n} out of the envelope)")  # fmt: skip
         if fb is not None and fb != best:
-            text += f"; within the effort and smoothness targets `{fb}` ({ratio[fb]:.3g}x)"
+            text += f"; within effort and smoothness <= 1 and never out `{fb}` ({ratio[fb]:.3g}x)"
         elif fb is None:
-            text += "; no controller within the effort and smoothness targets"
+            text += "; no controller within effort and smoothness <= 1 that never left the envelope"
         out.append(text)
-    why = (
-        "Why, as far as these runs show: the residual policy keeps the adaptive inverse in the loop, so its effort and "
-        "smoothness start at the paper controller's, and its bounded correction cuts both the adaptation transient and the "
-        "steady-state error of unknown jets; it inherits the "
-        "inverse's robustness to failures (no episode left the envelope). With noisy gyros it passes the noise on: the only "
-        "suite where its smoothness misses the target. The plain PPO policies win ISE by commanding harder and chattering, "
-        "most under noise. On the paper scenario the residual (trained on the randomized distribution) trades the inverse's "
-        "steady state for a faster transient. The generalist and recurrent rows are what their budgets (`configs/generalist.yml`, "
-        "`configs/recurrent-ppo.yml`) buy on the harder distribution: not enough (the recurrent policy leaves the envelope), and observation scales fitted to "
-        "the noise-free scenario make the generalist worse still (`generalist-paper-scales`)."
-    )
     return [
         "",
-        "Who wins where (realizable controllers; paired IQM ratios to `" + base + "`):",
+        "Who wins where (realizable controllers; paired IQM ratios to `" + base + "`; out of distribution at each "
+        "ladder's most severe level):",
         "",
         *(f"- {t}." for t in out),
-        "",
-        why,
     ]
 
 
 def targets_table(board: dict, learned: list[dict]) -> list[str]:
-    """Issue 10's targets for each learned row, paired per episode against the adaptive inverse, worst over the five
-    suites of unknown and failing jets (a check mark where the target holds on all five)."""
+    """Issue 19's targets for each learned row, paired per episode against the adaptive inverse, the worst over every
+    in-distribution suite (paper and paper-disturbed included; the CI over the multi-episode suites, a single
+    episode has none), and over the out-of-distribution suites: ISE ratio <= 1 and no episode out of the envelope."""
     cells = board["cells"]
-    by_name = {s.rsplit("-v", 1)[0]: s for s in board["suites"]}
-    suites = [by_name[n] for n in TARGET_SUITES if n in by_name]
-    if not suites or not learned:
+    ind = [s for s in board["suites"] if not s.startswith("ood-")]
+    ood = [s for s in board["suites"] if s.startswith("ood-")]
+    if not ind or not learned:
         return []
 
-    def worst(label: str, key: str, field: str = "iqm") -> float:
-        return max(cells[label][s][key][field] for s in suites)
+    def worst(label: str, key: str, suites: list[str], field: str = "iqm") -> float:
+        vals = [cells[label][s][key][field] for s in suites]
+        vals = [v for v in vals if v is not None]
+        return max(vals) if vals else float("nan")
 
     rows = []
     for c in learned:
         lab = c["label"]
         cl = cells[lab]
-        out = max(cl[s]["terminated"] for s in suites)  # the worst suite, as every other column
-        paper = by_name.get("paper")
-        paper_ok = paper is not None and all(
-            cl[paper][k]["iqm"] <= 1 for k in ("ise_charged_ratio", "rms_norm_last_10s_charged_ratio", "control_effort_ratio")
-        )
         checks = [
-            (worst(lab, "ise_charged_ratio"), 0.5), (worst(lab, "ise_charged_ratio", "ci_high"), 1.0 - 1e-12),
-            (worst(lab, "rms_norm_last_10s_charged_ratio"), 1.0), (worst(lab, "control_effort_ratio"), 1.1),
-            (worst(lab, "smoothness_u_ratio"), 1.5),
+            (worst(lab, "ise_charged_ratio", ind), 0.5), (worst(lab, "ise_charged_ratio", ind, "ci_high"), 1.0 - 1e-12),
+            (worst(lab, "rms_norm_last_10s_charged_ratio", ind), 1.0), (worst(lab, "control_effort_ratio", ind), 1.0),
+            (worst(lab, "smoothness_u_ratio", ind), 1.0),
         ]  # fmt: skip
         cols = [f"{v:.3g} {'✓' if v <= t else '✗'}" for v, t in checks]
+        out = max(cl[s]["terminated"] for s in ind)
         cols.append(f"{out} {'✓' if out == 0 else '✗'}")
-        cols.append("✓" if paper_ok else "✗")
+        if ood:
+            w = worst(lab, "ise_charged_ratio", ood)
+            o = sum(cl[s]["terminated"] for s in ood)
+            cols += [f"{w:.3g} {'✓' if w <= 1 else '✗'}", f"{o} {'✓' if o == 0 else '✗'}"]
         rows.append([f"`{lab}` ({c['n_runs']} seed{'s' if c['n_runs'] > 1 else ''})", *cols])
     header = [
-        "controller", "ISE ratio IQM (≤ 0.5)", "its CI high (< 1)", "RMS last 10 s (≤ 1)", "effort (≤ 1.1)",
-        "smoothness (≤ 1.5)", "episodes out of the envelope (0)", "paper: ISE, RMS, effort ≤ 1",
+        "controller", "ISE ratio IQM (≤ 0.5)", "its CI high (< 1)", "RMS last 10 s (≤ 1)", "effort (≤ 1)",
+        "smoothness (≤ 1)", "episodes out (0)",
     ]  # fmt: skip
+    if ood:
+        header += ["OOD: ISE ratio (≤ 1)", "OOD: episodes out (0)"]
     return [
         "",
-        "Targets for a learned controller (issue 10), each the worst over unknown-jets, jet-damage, array-failure, "
-        "noisy-sensors and lagged-actuators of the paired IQM ratio to the adaptive inverse (episodes out of the envelope: "
-        "the most on one of these suites, over all seeds):",
+        "Targets for a learned controller (issue 19), each the worst over the in-distribution suites (paper and "
+        "paper-disturbed included) of the paired IQM ratio to the adaptive inverse; episodes out: the most on one "
+        "suite, over all seeds; OOD: the worst ratio over the 18 out-of-distribution suites and their episodes out, summed:",
         "",
         md_table(header, rows),
     ]
@@ -748,17 +751,14 @@ def ood() -> str | None:
     board = load(COMMITTED / "leaderboard.json")
     if board is None:
         return None
-    keep(COMMITTED / "leaderboard.json", "data/committed_leaderboard.json")
-    keep(COMMITTED / "leaderboard.md", "data/committed_leaderboard.md")
     fig = keep(COMMITTED / "figures" / "severity.png", "figures/benchmark_severity.png")
     md = (COMMITTED / "leaderboard.md").read_text()
     block = md[md.index("**Out of distribution**") :].strip()
     lines = [
         "### Out of distribution: committed policies only (measured)",
         "",
-        f"`{board['command']}` — **{board['wall_s'] / 60:.1f} min** wall on this 2-core machine; one committed seed per "
-        "learned row (the reference policies in `policies/`). The in-distribution block of the same run is in "
-        "`docs/data/committed_leaderboard.md`.",
+        "The same run as the leaderboard above (every committed seed of every learned row); the CIs are in "
+        "`docs/data/committed_leaderboard.json`.",
         "",
         block,
         "",
@@ -842,7 +842,7 @@ def excerpt() -> str | None:
     board = load(DOCS / "data" / "committed_leaderboard.json") or {}
     return "\n".join([
         "Paired ISE ratio to the paper's adaptive inverse, IQM [95 % CI] over each in-distribution suite's episodes "
-        "(< 1: better), every row from committed files only (one reference seed per learned contender; "
+        "(< 1: better), every row from committed files only (every committed seed of each learned contender; "
         f"`docs/data/committed_leaderboard.md`, {board.get('wall_s', 0) / 60:.1f} min): `{board.get('command', '')}`",
         "",
         table.strip(),

@@ -174,7 +174,7 @@ def test_committed_policy_loads_acts_and_reproduces_its_recorded_ise(folder: str
     recorded = json.loads((path / "paper_ise.json").read_text())
     env = sj_gym.make("sj_gym/SyntheticJet-v0")
     ctrl = make_controller(f"policy:{path}", env)
-    assert json.loads((path / "config.json").read_text()).get("algo", "ppo") == folder.split("/")[0]
+    assert folder.split("/")[0].startswith(json.loads((path / "config.json").read_text()).get("algo", "ppo"))  # contender folder
     rec = run_episode(env, ctrl, seed=0, record_estimates=False)
     assert np.all(np.isfinite(rec.u))
     assert math.isclose(float((rec.e**2).sum() * rec.dt), recorded["ise"], rel_tol=1e-6)

@@ -38,13 +38,19 @@ sj_gym/SyntheticJetRandomized-v0:
 """
 RESIDUAL = "  residual_bound: 0.2\n"
 RECURRENT = "  policy: MlpLstmPolicy\n"
+# the off-policy learners' own arguments in place of PPO's rollout settings
+OFF_POLICY = "  buffer_size: 2000\n  learning_starts: 64\n  batch_size: 32\n  train_freq: 1\n  gradient_steps: 1\n  tau: 0.01\n"
+COST = "  effort_penalty: 5.0e-5\n  smoothness_penalty: 2.0e-4\n"
+UD = "  residual_bound: 0.5\n  residual_target: desired_control\n"
 
 
 def _train(tmp: Path, algo: str, extra: str) -> Path:
     hp = tmp / f"{algo}.yml"
     text = TINY.replace("  policy_kwargs: {net_arch: [16], log_std_init: -2.0}\n", "")
+    if "buffer_size" in extra:  # SAC / TQC: no rollout settings
+        text = text.replace("  n_steps: 64\n  batch_size: 64\n  n_epochs: 1\n", "")
     pk = "  policy_kwargs: {net_arch: [16], log_std_init: -2.0" + (
-        ", lstm_hidden_size: 8}\n" if algo == "recurrent-ppo" else "}\n"
+        ", lstm_hidden_size: 8}\n" if algo == "recurrent-ppo" else ", n_quantiles: 5}\n" if algo.endswith("tqc") else "}\n"
     )
     hp.write_text(text + extra + pk)
     run_dir = tmp / algo
@@ -97,7 +103,15 @@ def test_fault_randomization_draws_the_suites_kinds_and_is_validated() -> None:
 
 @pytest.mark.parametrize(
     ("algo", "extra"),
-    [("residual-ppo", RESIDUAL), ("residual-ppo", "  residual_bound: 0.5\n  residual_target: desired_control\n"), ("recurrent-ppo", RECURRENT)],
+    [
+        ("residual-ppo", RESIDUAL),
+        ("residual-ppo", UD + COST),
+        ("recurrent-ppo", RECURRENT),
+        ("sac", OFF_POLICY + COST),
+        ("tqc", OFF_POLICY),
+        ("residual-sac", OFF_POLICY + UD),
+        ("residual-tqc", OFF_POLICY + RESIDUAL),
+    ],
 )
 def test_each_contender_trains_loads_and_evaluates_batched_as_one_at_a_time(tmp_path: Path, algo: str, extra: str) -> None:
     """train.py --algo, then the controller on a suite: the batched path gives the sequential path's bits."""
@@ -125,7 +139,9 @@ def test_each_contender_trains_loads_and_evaluates_batched_as_one_at_a_time(tmp_
 def test_train_refuses_an_algo_that_does_not_match_its_hyperparameters(tmp_path: Path) -> None:
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     cases = [
-        (["--algo", "sac"], "--algo: expected one of ['ppo', 'residual-ppo', 'recurrent-ppo'], got 'sac'"),
+        (["--algo", "a2c"], "--algo: expected one of ['ppo', 'residual-ppo', 'recurrent-ppo', 'sac', 'tqc', 'residual-sac', 'residual-tqc'], got 'a2c'"),
+        (["--algo", "sac", "--hyperparams", str(ROOT / "configs" / "ppo.yml")], "key(s) ['clip_range', 'gae_lambda', 'max_grad_norm', 'n_epochs', 'n_steps'] do not apply to --algo sac"),
+        (["--algo", "residual-sac", "--hyperparams", str(ROOT / "configs" / "sac.yml")], "expected residual_bound > 0"),
         (["--algo", "residual-ppo", "--hyperparams", str(ROOT / "configs" / "ppo.yml")], "expected residual_bound > 0"),
         (["--algo", "ppo", "--hyperparams", str(ROOT / "configs" / "recurrent-ppo.yml")], "expected policy MlpPolicy"),
     ]

@@ -32,6 +32,9 @@ sj_gym/SyntheticJet-v0:
   - 0.001
   - 0.05
   action_scale: 0.5
+  residual_bound: 0.0
+  residual_target: action
+  train_lagged_envs: 0
   policy: MlpPolicy
   n_steps: 256
   batch_size: 256

@@ -20,9 +20,10 @@ sj_gym/SyntheticJetRandomized-v0:
       fault_window:
       - 0.0
       - 100.0
+      paper_jets_probability: 0.25
   obs_scale:
   - 0.1
-  - 0.002
+  - 0.05
   - 0.5
   - 0.1
   - 0.002
@@ -34,12 +35,15 @@ sj_gym/SyntheticJetRandomized-v0:
   - 1.0
   - 1.0
   - 1.0
-  - 0.01
-  - 0.001
+  - 0.03
+  - 0.03
   - 0.05
   action_scale: 1.0
-  residual_bound: 0.2
+  residual_bound: 1.0
+  residual_target: desired_control
   train_lagged_envs: 2
+  effort_penalty: 5.0e-05
+  smoothness_penalty: 0.0002
   policy: MlpPolicy
   n_steps: 256
   batch_size: 256

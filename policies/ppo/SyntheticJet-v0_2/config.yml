@@ -1,6 +1,6 @@
 # train.py --hyperparams accepts this file (rl-baselines3-zoo layout)
-sj_gym/SyntheticJetRandomized-v0:
-  n_timesteps: 200000
+sj_gym/SyntheticJet-v0:
+  n_timesteps: 2000000
   n_envs: 8
   action_repeat: 5
   train_episode_seconds: 20.0
@@ -9,17 +9,11 @@ sj_gym/SyntheticJetRandomized-v0:
   normalize:
     norm_obs: false
     norm_reward: true
-  eval_freq: 20000
+  eval_freq: 50000
   action_center: trim
   train_start_time_max: 80.0
   train_env_kwargs:
     x_max: 2.0
-    sensor_noise: 0.03
-    randomization:
-      fault_probability: 0.5
-      fault_window:
-      - 0.0
-      - 100.0
   obs_scale:
   - 0.1
   - 0.002
@@ -39,11 +33,12 @@ sj_gym/SyntheticJetRandomized-v0:
   - 0.05
   action_scale: 0.5
   residual_bound: 0.0
-  train_lagged_envs: 2
-  policy: MlpLstmPolicy
-  n_steps: 128
+  residual_target: action
+  train_lagged_envs: 0
+  policy: MlpPolicy
+  n_steps: 256
   batch_size: 256
-  n_epochs: 5
+  n_epochs: 10
   gamma: 0.99
   gae_lambda: 0.95
   learning_rate: lin_5.0e-4
@@ -54,5 +49,4 @@ sj_gym/SyntheticJetRandomized-v0:
     log_std_init: -2.0
     net_arch:
     - 64
-    lstm_hidden_size: 64
-    enable_critic_lstm: true
+    - 64

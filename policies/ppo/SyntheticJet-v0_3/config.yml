@@ -1,5 +1,5 @@
 # train.py --hyperparams accepts this file (rl-baselines3-zoo layout)
-sj_gym/SyntheticJetRandomized-v0:
+sj_gym/SyntheticJet-v0:
   n_timesteps: 2000000
   n_envs: 8
   action_repeat: 5
@@ -14,15 +14,9 @@ sj_gym/SyntheticJetRandomized-v0:
   train_start_time_max: 80.0
   train_env_kwargs:
     x_max: 2.0
-    sensor_noise: 0.03
-    randomization:
-      fault_probability: 0.5
-      fault_window:
-      - 0.0
-      - 100.0
   obs_scale:
   - 0.1
-  - 0.05
+  - 0.002
   - 0.5
   - 0.1
   - 0.002
@@ -34,12 +28,13 @@ sj_gym/SyntheticJetRandomized-v0:
   - 1.0
   - 1.0
   - 1.0
-  - 0.03
-  - 0.03
+  - 0.01
+  - 0.001
   - 0.05
   action_scale: 0.5
   residual_bound: 0.0
-  train_lagged_envs: 2
+  residual_target: action
+  train_lagged_envs: 0
   policy: MlpPolicy
   n_steps: 256
   batch_size: 256
