@@ -22,7 +22,15 @@ def make_training_env(env_id: str, env_kwargs: dict[str, Any], spec: TrainingSpe
     import gymnasium as gym
 
     import sj_gym
-    from sj_gym.wrappers import ActionRepeat, AffineAction, ControlCost, RandomStartTime, RewardScale, ScaleObservation, TerminationPenalty
+    from sj_gym.wrappers import (
+        ActionRepeat,
+        AffineAction,
+        ControlCost,
+        RandomStartTime,
+        RewardScale,
+        ScaleObservation,
+        TerminationPenalty,
+    )
 
     if full_episode:
         env = sj_gym.make(env_id, **env_kwargs)

@@ -101,6 +101,63 @@ def test_fault_randomization_draws_the_suites_kinds_and_is_validated() -> None:
         Randomization(fault_window=(5.0, 1.0))
 
 
+def test_paper_jets_probability_puts_the_papers_jets_in_the_mix() -> None:
+    """With probability p an episode keeps the scenario's own jets and k3* (Tables 2-3), else a draw; x(0), x_m(0) and
+    faults are drawn either way; p = 0 leaves the stream as without the option."""
+    base = sj_gym.with_overrides("randomized").truth
+    rz = Randomization(paper_jets_probability=0.25)
+    rng = np.random.default_rng(0)
+    paper = 0
+    for _ in range(400):
+        truth, x0, _ = rz.sample(rng, base)
+        same = np.array_equal(truth.theta1, base.theta1) and np.array_equal(truth.theta2, base.theta2)
+        assert same == np.array_equal(truth.k3, base.k3)
+        assert np.all(np.abs(x0) <= 0.5)
+        paper += same
+    assert 0.25 - 0.07 < paper / 400 < 0.25 + 0.07  # binomial(400, 0.25): sd 0.022
+    assert np.array_equal(base.theta1, sj_gym.with_overrides("paper").truth.theta1)  # Table 2
+    a = Randomization().sample(np.random.default_rng(5), base)
+    b = Randomization(paper_jets_probability=0.0).sample(np.random.default_rng(5), base)
+    assert np.array_equal(a[0].theta1, b[0].theta1) and np.array_equal(a[1], b[1])
+    with pytest.raises(ValueError, match=r"randomization.paper_jets_probability: expected a probability in \[0, 1\], got 2"):
+        Randomization(paper_jets_probability=2)
+
+
+def agents_metrics(u: np.ndarray, dt: float) -> tuple[float, float]:
+    from agents.evaluation import _smoothness
+
+    return float((u**2).sum() * dt), _smoothness(u, dt)
+
+
+def test_control_cost_is_the_effort_and_smoothness_integrands() -> None:
+    """The wrapper subtracts c_e dt ||u||^2 + c_s ||u_k - u_(k-1)||_1 per step (no rate term on an episode's first step),
+    so over an episode the cost is c_e * control effort + c_s * (steps - 1) dt * smoothness, with the metrics of
+    agents.evaluation computed from the same episode."""
+    from sj_gym.wrappers import ControlCost
+
+    ce, cs = 3e-3, 2e-2
+    plain, wrapped = gym.make("sj_gym/SyntheticJetRandomized-v0"), ControlCost(gym.make("sj_gym/SyntheticJetRandomized-v0"), ce, cs)
+    ctrl = AdaptiveInverseController(plain.unwrapped.prior)
+    for seed in (3, 4):  # two episodes: the rate term restarts at reset
+        o1, _ = plain.reset(seed=seed)
+        o2, _ = wrapped.reset(seed=seed)
+        ctrl.reset()
+        diff, us = 0.0, []
+        for _ in range(400):
+            a = ctrl.act(o1)
+            o1, r1, *_, info = plain.step(a)
+            o2, r2, *_ = wrapped.step(a)
+            diff += r1 - r2
+            us.append(info["u"])
+        u, dt = np.array(us), plain.unwrapped.scenario.dt
+        expected = ce * (u**2).sum() * dt + cs * np.abs(np.diff(u, axis=0)).sum()
+        assert diff == pytest.approx(expected, rel=1e-9)
+        metrics = agents_metrics(u, dt)  # agents.evaluation's control_effort and smoothness_u of the same u
+        assert expected == pytest.approx(ce * metrics[0] + cs * metrics[1] * dt * (len(u) - 1) * 6, rel=1e-9)
+    with pytest.raises(ValueError, match=r"smoothness: expected a finite number >= 0, got -1"):
+        ControlCost(plain, 0.0, -1)
+
+
 @pytest.mark.parametrize(
     ("algo", "extra"),
     [
