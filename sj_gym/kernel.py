@@ -7,9 +7,14 @@ sensor noise, reward, termination and the clipped float32 observation. The rows 
 independent and each row's arithmetic is the same whatever the batch, so a sub-env of
 the batched env and a single env fed the same actions give bit-identical results.
 
-Packed inputs keep the call cheap (a numba call costs about 65 ns per argument): the
-layouts are written out beside :func:`pack_faults`, :func:`pack_constants` and
-:class:`Simulator`.
+The arrays are laid out quantity-major (structure of arrays: a quantity's values for every
+row are contiguous), so each operation is a loop over rows that the compiler vectorizes
+with the rows in the SIMD lanes; the fields are named for the paper's quantities
+(``THETA1``, ``THETA2``, ``ETA``, ``K3``, ``w``, :func:`fault_fields`). Few, packed arguments keep the
+call cheap (a numba call costs about 65 ns per argument). The per-row arithmetic is the same
+sequence of IEEE operations in a vector lane as in a scalar remainder (no fast-math
+reassociation or contraction; exp is libm's, one row at a time), so a row's bits do not
+depend on the batch.
 
 Sensor noise is drawn in the kernel from a counter-based generator, SplitMix64 (Steele,
 Lea & Flood, OOPSLA 2014): the n-th 64-bit output of the stream with key K is
@@ -36,8 +41,9 @@ CHUNK = 256  # rows per block (one scratch allocation each)
 
 # consts layout (float64): dt, x_max, sqrt(v_min v_max), log(v_max / v_min) / 2, sigma (3), obs low (16), obs high (16)
 C_DT, C_XMAX, C_VMID, C_HLR, C_SIGMA, C_LOW, C_HIGH = 0, 1, 2, 3, 4, 7, 7 + OBS_DIM
-# dims layout (int64): n_state, out_dim, disturbed, noisy, table per row (1: table row i is row i's, 0: row k)
-D_NSTATE, D_OUT, D_DISTURBED, D_NOISY, D_PER_ROW = range(5)
+# dims layout (int64): n_state, out_dim, disturbed, noisy, table per row (1: table row i is row i's, 0: row k),
+# the faults array's gain switches G and drifts E
+D_NSTATE, D_OUT, D_DISTURBED, D_NOISY, D_PER_ROW, D_GAINS, D_DRIFTS = range(7)
 
 _GAMMA = np.uint64(0x9E3779B97F4A7C15)
 _M1, _M2 = np.uint64(0xBF58476D1CE4E5B9), np.uint64(0x94D049BB133111EB)
@@ -75,120 +81,164 @@ def gyro_noise(key: int, k: int, sigma: np.ndarray) -> np.ndarray:
     return out[0]
 
 
+# ---- the structure-of-arrays layout: quantity-major arrays (quantity, row), so each operation is a loop over rows
+# that the compiler vectorizes across them (SIMD lanes are rows). The named fields:
+#   jets (4 * 6, N): THETA1, THETA2, ETA, K3 (Table 2-3's theta1*, theta2*, eta, k3* of each array)
+#   w (n_state + 6, N): the step map's state w = (x, x_m[, delta]) (Sec. VII; delta: the lagged surfaces), then
+#       U_PREV, the previous step's deflections u (a stuck array's memory)
+#   faults (F, N): the fault schedule of :mod:`sj_gym.dynamics` padded to the batch's most events (G gain switches,
+#       E drifts), its fields found by :func:`fault_fields`
+THETA1, THETA2, ETA, K3 = (slice(j * N_ARRAYS, (j + 1) * N_ARRAYS) for j in range(4))
+
+
+def fault_rows(G: int, E: int) -> int:
+    """Rows of the faults array for at most G gain switches and E drifts (see :func:`fault_fields`)."""
+    return G + 2 * (G + 1) * N_ARRAYS + 2 * E + 2 * E * N_ARRAYS + 2 * N_ARRAYS
+
+
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def _row(
-    i,
-    state,
-    ik,
-    rowp,
-    faults,
-    maps,
-    table,
-    consts,
-    a,
-    obs32,
-    res,
-    flags,
-    work,
-    j,
-    n_state,
-    out_dim,
-    dt,
-    x_max,
-    v_mid,
-    hlr,
-    disturbed,
-    noisy,
-    per_row,
-):  # noqa: ANN001, ANN202, E501
-    """One row's step: writes state, ik (k += 1), obs32, res and flags of row i (scratch: work[j]). The scalars are read
-    once per call."""
-    k = ik[i, 0]
-    t = k * dt
-    # ---- the action map and the jets (Eq. 4) with the fault schedule
-    G, E = int(faults[i, 0]), int(faults[i, 1])
-    o_gt = 2
-    o_gs = o_gt + G
-    o_gv = o_gs + (G + 1) * N_ARRAYS
-    o_t0 = o_gv + (G + 1) * N_ARRAYS
-    o_t1 = o_t0 + E
-    o_rate = o_t1 + E
-    o_st = o_rate + E * 2 * N_ARRAYS
-    o_sv = o_st + N_ARRAYS
-    j_gain = 0
-    for g in range(G):
-        if t >= faults[i, o_gt + g]:
-            j_gain += 1
-    clipped = False
-    U, V = 1 + N_STATES, 1 + N_STATES + N_ARRAYS  # columns of u and v in res
+def fault_fields(faults, G, E):  # noqa: ANN001, ANN201
+    """Views of the faults array, by name: gain_time (G, N: +inf where a row has fewer), gain_set and gain_value
+    (G + 1, 6, N: eta overridden, and by what, after each switch), drift_t0, drift_t1 (E, N), drift_rate1, drift_rate2
+    (E, 6, N: theta1*, theta2* rates; 0 where a row has fewer), stuck_time (6, N: +inf: never), stuck_value (6, N:
+    NaN: where it is)."""
+    n = faults.shape[1]
+    o = 0
+    gain_time = faults[o : o + G]
+    o += G
+    gain_set = faults[o : o + (G + 1) * N_ARRAYS].reshape((G + 1, N_ARRAYS, n))
+    o += (G + 1) * N_ARRAYS
+    gain_value = faults[o : o + (G + 1) * N_ARRAYS].reshape((G + 1, N_ARRAYS, n))
+    o += (G + 1) * N_ARRAYS
+    drift_t0 = faults[o : o + E]
+    drift_t1 = faults[o + E : o + 2 * E]
+    o += 2 * E
+    drift_rate1 = faults[o : o + E * N_ARRAYS].reshape((E, N_ARRAYS, n))
+    drift_rate2 = faults[o + E * N_ARRAYS : o + 2 * E * N_ARRAYS].reshape((E, N_ARRAYS, n))
+    o += 2 * E * N_ARRAYS
+    stuck_time = faults[o : o + N_ARRAYS]
+    stuck_value = faults[o + N_ARRAYS : o + 2 * N_ARRAYS]
+    return gain_time, gain_set, gain_value, drift_t0, drift_t1, drift_rate1, drift_rate2, stuck_time, stuck_value
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _jets(lo, hi, t, jets, faults, G, E, n_state, w, a, active, v, u, clipped, v_mid, hlr):  # noqa: ANN001, ANN202
+    """Rows lo..hi-1: the action map v = sqrt(v_min v_max) exp(a log(v_max / v_min) / 2), and the jets' deflections
+    u_i = eta_i (theta2_i - theta1_i / v_i) (Eqs. 2-4) under the fault schedule, into v and u ((6, B) scratch)."""
+    theta1, theta2, eta = jets[THETA1], jets[THETA2], jets[ETA]
+    gain_time, gain_set, gain_value, drift_t0, drift_t1, drift_rate1, drift_rate2, stuck_time, stuck_value = fault_fields(faults, G, E)
+    B = hi - lo
+    for b in range(B):
+        clipped[b] = False
     for m in range(N_ARRAYS):
-        am = a[i, m]
-        if am < -1.0:
-            am, clipped = -1.0, True
-        elif am > 1.0:
-            am, clipped = 1.0, True
-        v = v_mid * math.exp(am * hlr)
-        th1, th2, eta = rowp[i, m], rowp[i, N_ARRAYS + m], rowp[i, 2 * N_ARRAYS + m]
-        if E > 0:
-            f1, f2 = 1.0, 1.0
-            for e in range(E):
-                el = min(max(t - faults[i, o_t0 + e], 0.0), faults[i, o_t1 + e] - faults[i, o_t0 + e])
-                f1 += el * faults[i, o_rate + e * 2 * N_ARRAYS + m]
-                f2 += el * faults[i, o_rate + e * 2 * N_ARRAYS + N_ARRAYS + m]
-            th1, th2 = th1 * f1, th2 * f2
-        if faults[i, o_gs + j_gain * N_ARRAYS + m] != 0.0:
-            eta = faults[i, o_gv + j_gain * N_ARRAYS + m]
-        u = eta * (th2 - th1 / v)
-        if t >= faults[i, o_st + m]:  # stuck: the deflection freezes at its value, or (NaN) where it is
-            sv = faults[i, o_sv + m]
-            if n_state > N_AUG:  # with lag the surface itself freezes: set to the value, and u = delta holds delta' = 0
-                if not math.isnan(sv):
-                    state[i, N_AUG + m] = sv
-                u = state[i, N_AUG + m]
-            else:  # without lag the surface is u: at its value, or the previous step's
-                u = state[i, n_state + m] if math.isnan(sv) else sv
-        res[i, U + m] = u
-        res[i, V + m] = v
+        for b in range(B):
+            am = a[lo + b, m]
+            if am < -1.0 or am > 1.0:
+                clipped[b] = True
+            v[m, b] = min(max(am, -1.0), 1.0) * hlr
+        for b in range(B):  # libm's exp, one row at a time: the same bits in any batch
+            v[m, b] = v_mid * math.exp(v[m, b])
+    for m in range(N_ARRAYS):
+        for b in range(B):
+            i = lo + b
+            th1, th2, eta_m = theta1[m, i], theta2[m, i], eta[m, i]
+            if E > 0:  # drifts (a row with fewer has rates 0: factors of exactly 1)
+                f1, f2 = 1.0, 1.0
+                for e in range(E):
+                    el = min(max(t[b] - drift_t0[e, i], 0.0), drift_t1[e, i] - drift_t0[e, i])
+                    f1 += el * drift_rate1[e, m, i]
+                    f2 += el * drift_rate2[e, m, i]
+                th1, th2 = th1 * f1, th2 * f2
+            for g in range(G):  # the last switch passed sets eta (once set, an array stays set: gain_set is monotone)
+                if t[b] >= gain_time[g, i] and gain_set[g + 1, m, i] != 0.0:
+                    eta_m = gain_value[g + 1, m, i]
+            u[m, b] = eta_m * (th2 - th1 / v[m, b])
+    for m in range(N_ARRAYS):  # stuck arrays: the deflection freezes at its value, or (NaN) where it is
+        for b in range(B):
+            i = lo + b
+            if t[b] >= stuck_time[m, i]:
+                sv = stuck_value[m, i]
+                if n_state > N_AUG:  # with lag the surface itself freezes: set it, and u = delta holds delta' = 0
+                    if not math.isnan(sv) and active[i]:
+                        w[N_AUG + m, i] = sv
+                    u[m, b] = w[N_AUG + m, i] if active[i] else sv
+                else:  # without lag the surface is u: at its value, or the previous step's
+                    u[m, b] = w[n_state + m, i] if math.isnan(sv) else sv
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _block(lo, hi, w, ik, jets, faults, maps, table, consts, dims, a, active, obs32, res, flags):  # noqa: ANN001, ANN202
+    """Rows lo..hi-1 of one step, each operation a loop over the rows (scratch for one block, hot in cache); rows not
+    active get zeros (their outputs are not read) and keep their state."""
+    n_state, out_dim, disturbed, noisy, per_row = dims[D_NSTATE], dims[D_OUT], dims[D_DISTURBED], dims[D_NOISY], dims[D_PER_ROW]
+    G, E = dims[D_GAINS], dims[D_DRIFTS]
+    dt, x_max, v_mid, hlr = consts[C_DT], consts[C_XMAX], consts[C_VMID], consts[C_HLR]
+    B = hi - lo
+    t = np.empty(B)
+    tr = np.empty(B, np.int64)
+    for b in range(B):
+        k = ik[lo + b, 0]
+        t[b] = k * dt
+        tr[b] = lo + b if per_row else k  # the exogenous table's row
+    v, u = np.empty((N_ARRAYS, B)), np.empty((N_ARRAYS, B))
+    clipped = np.empty(B, np.bool_)
+    _jets(lo, hi, t, jets, faults, G, E, n_state, w, a, active, v, u, clipped, v_mid, hlr)
     # ---- the exact step: out = exogenous row (reference, then disturbances) + (w, u) @ maps[:n_state + 6]
-    tr = k
-    if per_row:
-        tr = np.int64(i)
+    out = np.empty((out_dim + N_STATES, B))
     for c in range(out_dim):
-        work[j, c] = table[tr, c]
+        for b in range(B):
+            out[c, b] = table[tr[b], c]
     if disturbed:
+        k3 = jets[K3]
         for q in range(2 * N_ARRAYS):
-            s = table[tr, out_dim + q] * rowp[i, 3 * N_ARRAYS + q % N_ARRAYS]
-            if s != 0.0:
-                for c in range(out_dim):
-                    work[j, c] += s * maps[n_state + N_ARRAYS + q, c]
+            for b in range(B):
+                s = table[tr[b], out_dim + q] * k3[q % N_ARRAYS, lo + b]
+                if s != 0.0:
+                    for c in range(out_dim):
+                        out[c, b] += s * maps[n_state + N_ARRAYS + q, c]
     for r in range(n_state + N_ARRAYS):  # the r and d columns of maps are zero: they come from the table only
-        s = state[i, r] if r < n_state else res[i, U + r - n_state]
-        for c in range(N_AUG):
-            work[j, c] += s * maps[r, c]
-        for c in range(E_COL, out_dim):
-            work[j, c] += s * maps[r, c]
+        for c in range(out_dim):
+            if c >= N_AUG and c < E_COL:
+                continue
+            mrc = maps[r, c]
+            if r < n_state:
+                for b in range(B):
+                    out[c, b] += w[r, lo + b] * mrc
+            else:
+                for b in range(B):
+                    out[c, b] += u[r - n_state, b] * mrc
     # ---- state, reward (true e), termination (true x), measured and clipped observation
-    for r in range(N_AUG):
-        state[i, r] = work[j, r]
-    for r in range(N_AUG, n_state):
-        state[i, r] = work[j, OBS_DIM + r - N_AUG]
-    for m in range(N_ARRAYS):
-        state[i, n_state + m] = res[i, U + m]
-    e0, e1, e2 = work[j, E_COL], work[j, E_COL + 1], work[j, E_COL + 2]
-    res[i, 0] = -dt * (e0 * e0 + e1 * e1 + e2 * e2)
-    res[i, 1], res[i, 2], res[i, 3] = e0, e1, e2
-    for r in range(N_AUG, n_state):
-        res[i, 1 + N_STATES + 2 * N_ARRAYS + r - N_AUG] = work[j, OBS_DIM + r - N_AUG]
-    flags[i, 0] = not (abs(work[j, 0]) <= x_max and abs(work[j, 1]) <= x_max and abs(work[j, 2]) <= x_max)
-    flags[i, 1] = clipped
-    if noisy:
-        _gyro_noise(np.uint64(ik[i, 1]), k + 1, consts, C_SIGMA, work, j, out_dim)
-        for r in range(N_STATES):
-            work[j, r] += work[j, out_dim + r]
-            work[j, E_COL + r] += work[j, out_dim + r]
-    for c in range(OBS_DIM):
-        obs32[i, c] = np.float32(min(max(work[j, c], consts[C_LOW + c]), consts[C_HIGH + c]))
-    ik[i, 0] = k + 1
+    U, V = 1 + N_STATES, 1 + N_STATES + N_ARRAYS  # columns of u and v in res
+    for b in range(B):
+        i = lo + b
+        if not active[i]:
+            res[i, :] = 0.0
+            flags[i, :] = False
+            obs32[i, :] = 0.0
+            continue
+        for r in range(N_AUG):
+            w[r, i] = out[r, b]
+        for r in range(N_AUG, n_state):
+            w[r, i] = out[OBS_DIM + r - N_AUG, b]
+        for m in range(N_ARRAYS):
+            w[n_state + m, i] = u[m, b]
+            res[i, U + m] = u[m, b]
+            res[i, V + m] = v[m, b]
+        e0, e1, e2 = out[E_COL, b], out[E_COL + 1, b], out[E_COL + 2, b]
+        res[i, 0] = -dt * (e0 * e0 + e1 * e1 + e2 * e2)
+        res[i, 1], res[i, 2], res[i, 3] = e0, e1, e2
+        for r in range(N_AUG, n_state):
+            res[i, 1 + N_STATES + 2 * N_ARRAYS + r - N_AUG] = out[OBS_DIM + r - N_AUG, b]
+        flags[i, 0] = not (abs(out[0, b]) <= x_max and abs(out[1, b]) <= x_max and abs(out[2, b]) <= x_max)
+        flags[i, 1] = clipped[b]
+        if noisy:
+            _gyro_noise(np.uint64(ik[i, 1]), ik[i, 0] + 1, consts, C_SIGMA, out.T, b, out_dim)
+            for r in range(N_STATES):
+                out[r, b] += out[out_dim + r, b]
+                out[E_COL + r, b] += out[out_dim + r, b]
+        for c in range(OBS_DIM):
+            obs32[i, c] = np.float32(min(max(out[c, b], consts[C_LOW + c]), consts[C_HIGH + c]))
+        ik[i, 0] += 1
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -201,71 +251,52 @@ def _bad_action(a: np.ndarray) -> int:
     return -1
 
 
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def _rows(lo, hi, state, ik, rowp, faults, maps, table, consts, dims, a, active, obs32, res, flags):  # noqa: ANN001, ANN202
-    """Rows lo..hi-1, with one scratch block (hot in cache); rows not active get zeros (their outputs are not read)."""
-    n_state, out_dim, disturbed, noisy, per_row = dims[D_NSTATE], dims[D_OUT], dims[D_DISTURBED], dims[D_NOISY], dims[D_PER_ROW]
-    dt, x_max, v_mid, hlr = consts[C_DT], consts[C_XMAX], consts[C_VMID], consts[C_HLR]
-    work = np.empty((hi - lo, out_dim + N_STATES))
-    for i in range(lo, hi):
-        if active[i]:
-            _row(
-                i, state, ik, rowp, faults, maps, table, consts, a, obs32, res, flags, work, i - lo,
-                n_state, out_dim, dt, x_max, v_mid, hlr, disturbed, noisy, per_row,
-            )  # fmt: skip
-        else:
-            res[i, :] = 0.0
-            flags[i, :] = False
-            obs32[i, :] = 0.0
-
-
 @numba.njit(cache=True, error_model="numpy")
-def step_rows(state, ik, rowp, faults, maps, table, consts, dims, a, active, obs32, res, flags):  # noqa: ANN001, ANN201
+def step_rows(w, ik, jets, faults, maps, table, consts, dims, a, active, obs32, res, flags):  # noqa: ANN001, ANN201
     """Step every active row (see :class:`Simulator` for the layouts). Returns -1, or the first row whose action is not finite
     (then nothing was changed)."""
     bad = _bad_action(a)
     if bad >= 0:
         return bad
-    n = state.shape[0]
+    n = ik.shape[0]
     for c in range((n + CHUNK - 1) // CHUNK):
-        _rows(
-            c * CHUNK, min(n, (c + 1) * CHUNK), state, ik, rowp, faults, maps, table, consts, dims, a, active, obs32, res, flags
-        )
+        _block(c * CHUNK, min(n, (c + 1) * CHUNK), w, ik, jets, faults, maps, table, consts, dims, a, active, obs32, res, flags)
     return -1
 
 
 @numba.njit(cache=True, parallel=True, error_model="numpy")
-def step_rows_parallel(state, ik, rowp, faults, maps, table, consts, dims, a, active, obs32, res, flags):  # noqa: ANN001, ANN201
+def step_rows_parallel(w, ik, jets, faults, maps, table, consts, dims, a, active, obs32, res, flags):  # noqa: ANN001, ANN201
     """:func:`step_rows` with blocks of rows spread over the cores (same per-row arithmetic, so the same bits)."""
     bad = _bad_action(a)
     if bad >= 0:
         return bad
-    n = state.shape[0]
+    n = ik.shape[0]
     for c in numba.prange((n + CHUNK - 1) // CHUNK):
-        _rows(
-            c * CHUNK, min(n, (c + 1) * CHUNK), state, ik, rowp, faults, maps, table, consts, dims, a, active, obs32, res, flags
-        )
+        _block(c * CHUNK, min(n, (c + 1) * CHUNK), w, ik, jets, faults, maps, table, consts, dims, a, active, obs32, res, flags)
     return -1
 
 
-def pack_faults(sched: dynamics.FaultSchedule) -> np.ndarray:
-    """A fault schedule as one float64 row: G, E, gain times (G), gain set (G+1, 6) as 0/1, gain values (G+1, 6),
-    drift starts (E), ends (E), rates (E, 2, 6), stuck times (6), stuck values (6)."""
+def pack_faults(sched: dynamics.FaultSchedule, G: int, E: int) -> np.ndarray:
+    """A fault schedule as one column of the faults array (:func:`fault_fields`), padded to G gain switches and E
+    drifts with events that never happen (gain switches at +inf; drifts of rate 0)."""
     if sched.gain_times.ndim != 1:
         raise ValueError("pack_faults: expected one schedule (not stacked)")
-    G, E = len(sched.gain_times), len(sched.drift_t0)
-    parts = [
-        [G, E],
-        sched.gain_times,
-        sched.gain_set.astype(np.float64).ravel(),
-        sched.gain_value.ravel(),
-        sched.drift_t0,
-        sched.drift_t1,
-        sched.drift_rates.ravel(),
-        sched.stuck_time,
-        sched.stuck_value,
-    ]
+    g, e = len(sched.gain_times), len(sched.drift_t0)
+    if g > G or e > E:
+        raise ValueError(f"pack_faults: expected at most {G} gain switches and {E} drifts, got {g} and {e}")
+    gain_time = np.full(G, np.inf)
+    gain_time[:g] = sched.gain_times
+    gain_set, gain_value = np.zeros((G + 1, N_ARRAYS)), np.zeros((G + 1, N_ARRAYS))
+    gain_set[: g + 1], gain_value[: g + 1] = sched.gain_set, sched.gain_value
+    t0, t1, rates = np.zeros(E), np.zeros(E), np.zeros((2, E, N_ARRAYS))
+    t0[:e], t1[:e] = sched.drift_t0, sched.drift_t1
+    rates[:, :e] = np.moveaxis(sched.drift_rates, 1, 0)
+    parts = [gain_time, gain_set, gain_value, t0, t1, rates, sched.stuck_time, sched.stuck_value]
     return np.concatenate([np.asarray(p, dtype=np.float64).ravel() for p in parts])
+
+
+def schedule_size(sched: dynamics.FaultSchedule) -> tuple[int, int]:
+    return len(sched.gain_times), len(sched.drift_t0)
 
 
 def pack_constants(dt: float, x_max: float, v_mid: float, half_log_ratio: float, sigma: np.ndarray, low, high) -> np.ndarray:  # noqa: ANN001
@@ -275,11 +306,12 @@ def pack_constants(dt: float, x_max: float, v_mid: float, half_log_ratio: float,
 class Simulator:
     """The state of N rows (episodes) over one step map, stepped by the compiled kernel.
 
-    Arrays (row i is one episode): ``state`` (N, n_state + 6): w = (x, x_m[, delta]), then
-    the previous step's deflections u (a stuck array's memory); ``ik`` (N, 2) int64: the
-    step index k (t = k dt) and the noise key; ``rowp`` (N, 24): theta1*, theta2*, eta, k3*;
-    ``faults`` (N, F): :func:`pack_faults` rows. Outputs of a step: ``obs`` (N, 16) float32,
-    ``res`` (N, 16 + hidden): reward, e (3), u (6), v (6), the lagged deflections;
+    Structure of arrays (quantity, row): ``w`` (n_state + 6, N): w = (x, x_m[, delta]), then the previous step's
+    deflections u (a stuck array's memory); ``jets`` (24, N): theta1*, theta2*, eta, k3* (rows ``THETA1``, ...);
+    ``faults`` (F, N): each row's fault schedule padded to the batch's most events (:func:`fault_fields`).
+    ``state`` and ``rowp`` are the same storage seen row-major ((N, n_state + 6) and (N, 24) views). ``ik`` (N, 2)
+    int64: the step index k (t = k dt) and the noise key. Outputs of a step (row-major, as the envs hand them out):
+    ``obs`` (N, 16) float32, ``res`` (N, 16 + hidden): reward, e (3), u (6), v (6), the lagged deflections;
     ``flags`` (N, 2): terminated, action clipped.
     """
 
@@ -296,13 +328,16 @@ class Simulator:
         self.sigma = np.asarray(sc.sensor_noise, dtype=np.float64)
         am = sc.prior.action_map
         self.consts = pack_constants(sc.dt, sc.x_max, am._mid, am._half_log_ratio, self.sigma, self.low, self.high)
-        self.dims = np.array([disc.n_state, disc.out_dim, 0, int(noisy), 0], dtype=np.int64)
+        self._scenario_schedule = dynamics.fault_schedule(sc.truth, sc.duration)
+        G, E = schedule_size(self._scenario_schedule)
+        self.dims = np.array([disc.n_state, disc.out_dim, 0, int(noisy), 0, G, E], dtype=np.int64)
         self.noisy = noisy
-        self._scenario_faults = pack_faults(dynamics.fault_schedule(sc.truth, sc.duration))
-        self.faults = self._scenario_faults[None, :].repeat(n, axis=0)
-        self.state = np.zeros((n, disc.n_state + N_ARRAYS))
+        self._scenario_faults = pack_faults(self._scenario_schedule, G, E)
+        self.faults = np.ascontiguousarray(np.repeat(self._scenario_faults[:, None], n, axis=1))
+        self.w = np.zeros((disc.n_state + N_ARRAYS, n))
+        self.jets = np.zeros((4 * N_ARRAYS, n))
+        self.state, self.rowp = self.w.T, self.jets.T  # row-major views of the same storage
         self.ik = np.zeros((n, 2), dtype=np.int64)
-        self.rowp = np.zeros((n, 4 * N_ARRAYS))
         self._all = np.ones(n, dtype=bool)
         self._res_width = 1 + N_STATES + 2 * N_ARRAYS + disc.n_hidden
         self.obs, self.res, self.flags = self._outputs()  # (each step writes fresh ones)
@@ -324,29 +359,48 @@ class Simulator:
         per_row = not hasattr(truths, "theta1")
         truths = list(truths) if per_row else [truths]
         self.rowp[rows] = np.stack([np.concatenate([t.theta1, t.theta2, t.eta, t.k3]) for t in truths])
-        packed = [self._packed_faults(t) for t in truths]
-        width = max(len(p) for p in packed)
-        if width > self.faults.shape[1]:  # a longer schedule than any so far: widen (each row reads its own length)
-            self.faults = np.concatenate([self.faults, np.zeros((self.num_rows, width - self.faults.shape[1]))], axis=1)
+        schedules = [self._schedule(t) for t in truths]
+        G = max(int(self.dims[D_GAINS]), *(schedule_size(s)[0] for s in schedules))
+        E = max(int(self.dims[D_DRIFTS]), *(schedule_size(s)[1] for s in schedules))
+        if (G, E) != (self.dims[D_GAINS], self.dims[D_DRIFTS]):  # more events than any row so far: re-pad every row
+            self._repad(G, E)
+        packed = [self._scenario_faults if s is self._scenario_schedule else pack_faults(s, G, E) for s in schedules]
         if per_row:
             for i, p in zip(rows, packed, strict=True):
-                self.faults[i, : len(p)] = p
+                self.faults[:, i] = p
         else:
-            self.faults[rows, : len(packed[0])] = packed[0]
+            self.faults[:, rows] = packed[0][:, None]
         self.state[rows] = 0.0
         self.state[rows, :N_AUG] = w0
         self.ik[rows, 0] = k0
         self.ik[rows, 1] = 0 if keys is None else keys
-        self.dims[D_DISTURBED] = int(np.any(self.rowp[:, 3 * N_ARRAYS :] != 0))  # (once per call, not per row)
+        self.dims[D_DISTURBED] = int(np.any(self.jets[K3] != 0))  # (once per call, not per row)
         self._k_bound = int(self.ik[:, 0].max())
 
-    def _packed_faults(self, truth) -> np.ndarray:  # noqa: ANN001
-        """:func:`pack_faults` of ``truth``'s schedule; the scenario's (computed once) when it has the same events."""
+    def _repad(self, G: int, E: int) -> None:
+        """The faults array re-laid for G gain switches and E drifts, each row's schedule kept (pads never happen)."""
+        old_G, old_E = int(self.dims[D_GAINS]), int(self.dims[D_DRIFTS])
+        old = fault_fields(self.faults, old_G, old_E)
+        faults = np.zeros((fault_rows(G, E), self.num_rows))
+        new = fault_fields(faults, G, E)
+        new[0][:] = np.inf
+        new[0][:old_G] = old[0]
+        for j in (1, 2):
+            new[j][: old_G + 1] = old[j]
+        for j in (3, 4, 5, 6):
+            new[j][:old_E] = old[j]
+        new[7][:], new[8][:] = old[7], old[8]
+        self.faults = faults
+        self.dims[D_GAINS], self.dims[D_DRIFTS] = G, E
+        self._scenario_faults = pack_faults(self._scenario_schedule, G, E)
+
+    def _schedule(self, truth) -> dynamics.FaultSchedule:  # noqa: ANN001
+        """``truth``'s fault schedule; the scenario's (computed once) when it has the same events."""
         sc = self.scenario.truth
         same = truth.faults == sc.faults and truth.eta_switch_time == sc.eta_switch_time
         if same and (truth.eta_after is None) == (sc.eta_after is None):
             same = truth.eta_after is None or np.array_equal(truth.eta_after, sc.eta_after)
-        return self._scenario_faults if same else pack_faults(dynamics.fault_schedule(truth, self.scenario.duration))
+        return self._scenario_schedule if same else dynamics.fault_schedule(truth, self.scenario.duration)
 
     def observe(self, rows: np.ndarray) -> np.ndarray:
         """The float32 observations of ``rows`` at their current step (the reset observation), measured and clipped."""
@@ -369,7 +423,7 @@ class Simulator:
             table = self._exogenous(self.ik[:, 0])
         self.obs, self.res, self.flags = self._outputs()  # fresh outputs: handed out as they are, without copies
         bad = self._kernel(
-            self.state, self.ik, self.rowp, self.faults, self.maps, table, self.consts, self.dims,
+            self.w, self.ik, self.jets, self.faults, self.maps, table, self.consts, self.dims,
             a, self._all if active is None else active, self.obs, self.res, self.flags,
         )  # fmt: skip
         self.dims[D_PER_ROW] = 0
