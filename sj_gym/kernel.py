@@ -139,9 +139,15 @@ def _jets(lo, hi, t, jets, faults, G, E, n_state, w, a, active, v, u, clipped, v
         for b in range(B):  # libm's exp, one row at a time: the same bits in any batch
             v[m, b] = v_mid * math.exp(v[m, b])
     for m in range(N_ARRAYS):
+        th1_m, th2_m, eta0_m = theta1[m, lo:hi], theta2[m, lo:hi], eta[m, lo:hi]  # contiguous rows of the block
+        v_m, u_m = v[m], u[m]
+        if E == 0 and G == 0:  # no drift, no gain switch: the vectorized common case
+            for b in range(B):
+                u_m[b] = eta0_m[b] * (th2_m[b] - th1_m[b] / v_m[b])
+            continue
         for b in range(B):
             i = lo + b
-            th1, th2, eta_m = theta1[m, i], theta2[m, i], eta[m, i]
+            th1, th2, eta_m = th1_m[b], th2_m[b], eta0_m[b]
             if E > 0:  # drifts (a row with fewer has rates 0: factors of exactly 1)
                 f1, f2 = 1.0, 1.0
                 for e in range(E):
@@ -152,7 +158,7 @@ def _jets(lo, hi, t, jets, faults, G, E, n_state, w, a, active, v, u, clipped, v
             for g in range(G):  # the last switch passed sets eta (once set, an array stays set: gain_set is monotone)
                 if t[b] >= gain_time[g, i] and gain_set[g + 1, m, i] != 0.0:
                     eta_m = gain_value[g + 1, m, i]
-            u[m, b] = eta_m * (th2 - th1 / v[m, b])
+            u_m[b] = eta_m * (th2 - th1 / v_m[b])
     for m in range(N_ARRAYS):  # stuck arrays: the deflection freezes at its value, or (NaN) where it is
         for b in range(B):
             i = lo + b
@@ -200,13 +206,15 @@ def _block(lo, hi, w, ik, jets, faults, maps, table, consts, dims, a, active, ob
         for c in range(out_dim):
             if c >= N_AUG and c < E_COL:
                 continue
-            mrc = maps[r, c]
+            mrc, dst = maps[r, c], out[c]
             if r < n_state:
+                src = w[r, lo:hi]
                 for b in range(B):
-                    out[c, b] += w[r, lo + b] * mrc
+                    dst[b] += src[b] * mrc
             else:
+                src_u = u[r - n_state]
                 for b in range(B):
-                    out[c, b] += u[r - n_state, b] * mrc
+                    dst[b] += src_u[b] * mrc
     # ---- state, reward (true e), termination (true x), measured and clipped observation
     U, V = 1 + N_STATES, 1 + N_STATES + N_ARRAYS  # columns of u and v in res
     for b in range(B):
