@@ -46,7 +46,7 @@ residual-ppo-action residual-ppo configs/residual-ppo-action.yml sj_gym/Syntheti
 recurrent-ppo recurrent-ppo configs/recurrent-ppo.yml sj_gym/SyntheticJetRandomized-v0 0-2
 sac sac configs/sac.yml sj_gym/SyntheticJetRandomized-v0 0-2
 tqc tqc configs/tqc.yml sj_gym/SyntheticJetRandomized-v0 0-2
-residual-sac residual-sac configs/residual-sac.yml sj_gym/SyntheticJetRandomized-v0 0-2
+residual-sac residual-sac configs/residual-sac.yml sj_gym/SyntheticJetRandomized-v0 0-4
 residual-tqc residual-tqc configs/residual-tqc.yml sj_gym/SyntheticJetRandomized-v0 0-2
 "
 folder() { case $1 in ppo-paper|generalist-ppo) echo ppo ;; *) echo "$1" ;; esac; }

@@ -121,7 +121,7 @@ def ppo() -> str:
         "",
         f"`python train.py` (defaults of `configs/ppo.yml`, seed {cfg['seed']}): {summary['num_timesteps']:,} agent steps "
         f"({summary['num_timesteps'] * cfg['hyperparams_resolved']['action_repeat']:,} env steps) in {summary['train_wall_s'] / 60:.1f} min of training "
-        f"({summary['agent_steps_per_s']:.0f} agent steps/s). The policy is the EvalCallback's best model; it was trained on SyntheticJet-v0 only and "
+        f"({summary['agent_steps_per_s']:.0f} agent steps/s). The policy is the best model on the validation episodes (seeds 3e8 + i, never a suite's); it was trained on SyntheticJet-v0 only and "
         "is evaluated unchanged on the other ids (same seeded episodes for every controller). ISE:",
         "",
         md_table(["controller", *cols], [[c, *(f"{r[k]:.4g}" if k in r else "–" for k in cols)] for c, r in rows.items()]),
@@ -173,7 +173,7 @@ def ppo() -> str:
         sample = pts[:: max(1, len(pts) // 8)] + ([pts[-1]] if pts and pts[-1] not in pts[:: max(1, len(pts) // 8)] else [])
         lines += [
             "",
-            "Learning curve (paper-scenario ISE of the deterministic policy against agent steps, `learning_curve.csv`):",
+            "Learning curve (mean validation ISE of the deterministic policy against agent steps, `learning_curve.csv`):",
             "",
             md_table(["agent steps", "ISE", "wall s"], [[f"{int(t):,}", f"{float(i):.4g}", w] for t, i, w in sample]),
         ]
@@ -183,7 +183,7 @@ def ppo() -> str:
             {"ppo (default run)": {t: float(i) for t, i, _ in pts}},
             DOCS / "figures" / "ppo_learning_curve.png",
             "agent steps",
-            "PPO: paper-scenario ISE against agent steps (EvalCallback, deterministic policy)",
+            "PPO: validation ISE against agent steps (deterministic policy)",
         )
         lines += ["", f"![learning curve]({png.relative_to(ROOT).as_posix()})"]
     fig = PPO_RUN / "eval" / "figures" / "tracking_errors_SyntheticJet-v0.png"
@@ -336,7 +336,8 @@ def benchmarks() -> str | None:
             )
             + ".",
         ]
-    lines += ["", "Every env steps through one compiled kernel (`sj_gym/kernel.py`, numba, `cache=True`)."]
+    lines += ["", "Every env steps through one compiled kernel (`sj_gym/kernel.py`, numba, `cache=True`), laid out as structure of "
+              "arrays (a quantity of every row contiguous; each operation a loop over the rows)."]
     if step:
         keep(BENCH / "step.json", "data/bench_step.json")
         u = step["us_per_step"]

@@ -129,12 +129,12 @@ def _jets(lo, hi, t, jets, faults, G, E, n_state, w, a, active, v, u, clipped, v
     gain_time, gain_set, gain_value, drift_t0, drift_t1, drift_rate1, drift_rate2, stuck_time, stuck_value = fault_fields(faults, G, E)
     B = hi - lo
     for b in range(B):
-        clipped[b] = False
+        clipped[b] = 0.0
     for m in range(N_ARRAYS):
         for b in range(B):
             am = a[lo + b, m]
             if am < -1.0 or am > 1.0:
-                clipped[b] = True
+                clipped[b] = 1.0
             v[m, b] = min(max(am, -1.0), 1.0) * hlr
         for b in range(B):  # libm's exp, one row at a time: the same bits in any batch
             v[m, b] = v_mid * math.exp(v[m, b])
@@ -180,17 +180,16 @@ def _block(lo, hi, w, ik, jets, faults, maps, table, consts, dims, a, active, ob
     G, E = dims[D_GAINS], dims[D_DRIFTS]
     dt, x_max, v_mid, hlr = consts[C_DT], consts[C_XMAX], consts[C_VMID], consts[C_HLR]
     B = hi - lo
-    t = np.empty(B)
+    scratch = np.empty((2 + 2 * N_ARRAYS + out_dim + N_STATES, B))  # one allocation per block: t, clipped, v, u, out
+    t, clipped, v, u = scratch[0], scratch[1], scratch[2 : 2 + N_ARRAYS], scratch[2 + N_ARRAYS : 2 + 2 * N_ARRAYS]
+    out = scratch[2 + 2 * N_ARRAYS :]
     tr = np.empty(B, np.int64)
     for b in range(B):
         k = ik[lo + b, 0]
         t[b] = k * dt
         tr[b] = lo + b if per_row else k  # the exogenous table's row
-    v, u = np.empty((N_ARRAYS, B)), np.empty((N_ARRAYS, B))
-    clipped = np.empty(B, np.bool_)
     _jets(lo, hi, t, jets, faults, G, E, n_state, w, a, active, v, u, clipped, v_mid, hlr)
     # ---- the exact step: out = exogenous row (reference, then disturbances) + (w, u) @ maps[:n_state + 6]
-    out = np.empty((out_dim + N_STATES, B))
     for c in range(out_dim):
         for b in range(B):
             out[c, b] = table[tr[b], c]
@@ -238,7 +237,7 @@ def _block(lo, hi, w, ik, jets, faults, maps, table, consts, dims, a, active, ob
         for r in range(N_AUG, n_state):
             res[i, 1 + N_STATES + 2 * N_ARRAYS + r - N_AUG] = out[OBS_DIM + r - N_AUG, b]
         flags[i, 0] = not (abs(out[0, b]) <= x_max and abs(out[1, b]) <= x_max and abs(out[2, b]) <= x_max)
-        flags[i, 1] = clipped[b]
+        flags[i, 1] = clipped[b] != 0.0
         if noisy:
             _gyro_noise(np.uint64(ik[i, 1]), ik[i, 0] + 1, consts, C_SIGMA, out.T, b, out_dim)
             for r in range(N_STATES):
