@@ -160,3 +160,20 @@ def test_a_failing_controller_leaves_earlier_results_whole(tmp_path: Path) -> No
         assert "Traceback" not in res.stderr
     assert "file not found" in res.stderr
     assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
+
+
+def test_suites_in_worker_processes_give_the_records_of_one_process() -> None:
+    """score(jobs=2) runs each suite in a spawned worker: the same records, bit for bit, in the same order; a Python
+    object cannot cross into a worker, which is an error naming it, not a silent fallback."""
+    from agents.scoring import score
+
+    ctrls = f"fixed-inverse,ppo-paper=policy:{ROOT / 'policies' / 'ppo' / 'SyntheticJet-v0_1'}"
+    one = score(ctrls, "paper,paper-disturbed")
+    two = score(ctrls, "paper,paper-disturbed", jobs=2)
+    strip = lambda recs: [{k: v for k, v in r.items() if "wall" not in k} for r in recs]  # noqa: E731
+    assert strip(one.records) == strip(two.records)
+    assert one.rows == two.rows
+    with pytest.raises(ValueError, match=r"jobs: expected 1 with controllers given as Python objects \(python:mine"):
+        score({"mine": lambda obs: 0.0 * obs[..., :6]}, "paper,paper-disturbed", jobs=2)
+    with pytest.raises(ValueError, match=r"jobs: expected an int >= 1, got 0"):
+        score("fixed-inverse", "paper,paper-disturbed", jobs=0)

@@ -97,3 +97,32 @@ def test_a_non_finite_action_changes_nothing() -> None:
         venv.step(a)
     np.testing.assert_array_equal(venv._sim.state, state[0])
     np.testing.assert_array_equal(venv._sim.ik, state[1])
+
+
+def test_the_faults_array_holds_each_schedule_by_name_padded_with_events_that_never_happen() -> None:
+    """pack_faults / fault_fields round trip: every field of a schedule read back by name; the padding is gain
+    switches at +inf and drifts of rate 0 (factors of exactly 1), so a row with fewer events steps as it would alone."""
+    from sj_gym import dynamics
+    from sj_gym.model import Truth
+
+    truth = Truth(faults=(Fault("loss", 2, 5.0, value=0.4), Fault("dead", 4, 7.0), Fault("stuck", 1, 3.0, value=0.25),
+                          Fault("drift", 0, 1.0, theta1_rate=0.01, theta2_rate=-0.02, until=9.0)))  # fmt: skip
+    sched = dynamics.fault_schedule(truth, 100.0)
+    G, E = len(sched.gain_times) + 2, len(sched.drift_t0) + 1
+    col = kernel.pack_faults(sched, G, E)
+    assert col.shape == (kernel.fault_rows(G, E),)
+    f = kernel.fault_fields(np.ascontiguousarray(np.stack([col, col], axis=1)), G, E)
+    g, e = len(sched.gain_times), len(sched.drift_t0)
+    np.testing.assert_array_equal(f[0][:g, 0], sched.gain_times)
+    assert np.all(np.isinf(f[0][g:, 0]))
+    np.testing.assert_array_equal(f[1][: g + 1, :, 1], sched.gain_set)
+    np.testing.assert_array_equal(f[2][: g + 1, :, 1], sched.gain_value)
+    np.testing.assert_array_equal(f[3][:e, 0], sched.drift_t0)
+    np.testing.assert_array_equal(f[4][:e, 0], sched.drift_t1)
+    np.testing.assert_array_equal(f[5][:e, :, 0], sched.drift_rates[:, 0])
+    np.testing.assert_array_equal(f[6][:e, :, 0], sched.drift_rates[:, 1])
+    assert not f[5][e:].any() and not f[6][e:].any()
+    np.testing.assert_array_equal(f[7][:, 0], sched.stuck_time)
+    np.testing.assert_array_equal(f[8][:, 0], sched.stuck_value)
+    with pytest.raises(ValueError, match="pack_faults: expected at most 0 gain switches and 0 drifts, got"):
+        kernel.pack_faults(sched, 0, 0)
