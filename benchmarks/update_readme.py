@@ -517,8 +517,40 @@ def leaderboard() -> str | None:
         "every suite; median and range over the committed seeds):",
         "",
         f"![learning curves]({figs['learning_curves']})",
+        *training_table(learned),
     ]
     return "\n".join(lines)
+
+
+def training_table(learned: list[dict]) -> list[str]:
+    """Each contender's training, from its committed folders: agent steps, wall time and rate (median over seeds;
+    trained two at a time on this 2-core machine), and the validation ISE of the selected model (median, range)."""
+    import numpy as np
+
+    rows = []
+    for c in learned:
+        folders = [ROOT / r.partition(":")[2] for r in c["runs"]]
+        summaries = [load(f / "train_summary.json") for f in folders]
+        curves = [np.atleast_1d(np.genfromtxt(f / "learning_curve.csv", delimiter=",", names=True)) for f in folders]
+        if any(s is None for s in summaries):
+            continue
+        best = [float(np.min(cv["ise"])) for cv in curves]
+        wall = [s["train_wall_s"] / 60 for s in summaries]
+        rows.append([
+            f"`{c['label']}`", str(len(folders)), f"{summaries[0]['num_timesteps']:,}", f"{np.median(wall):.1f}",
+            f"{np.median([s['agent_steps_per_s'] for s in summaries]):.0f}",
+            f"{np.median(best):.3g} [{min(best):.3g}, {max(best):.3g}]",
+        ])  # fmt: skip
+    if not rows:
+        return []
+    return [
+        "",
+        "Training of each contender (its committed folders' `train_summary.json` and `learning_curve.csv`; two trainings "
+        "side by side on this 2-core machine, so each had about one core):",
+        "",
+        md_table(["contender", "seeds", "agent steps", "wall min (median)", "agent steps/s (median)",
+                  "validation ISE of the selected model, median [range]"], rows),  # fmt: skip
+    ]
 
 
 def winners(board: dict) -> list[str]:

@@ -214,38 +214,49 @@ def _block(lo, hi, w, ik, jets, faults, maps, table, consts, dims, a, active, ob
                 src_u = u[r - n_state]
                 for b in range(B):
                     dst[b] += src_u[b] * mrc
-    # ---- state, reward (true e), termination (true x), measured and clipped observation
+    # ---- state, reward (true e), termination (true x), measured and clipped observation; each a loop over rows
     U, V = 1 + N_STATES, 1 + N_STATES + N_ARRAYS  # columns of u and v in res
+    act = active[lo:hi]
+    for r in range(n_state + N_ARRAYS):  # rows not active keep their state
+        src = out[r] if r < N_AUG else (out[OBS_DIM + r - N_AUG] if r < n_state else u[r - n_state])
+        dst = w[r, lo:hi]
+        for b in range(B):
+            if act[b]:
+                dst[b] = src[b]
     for b in range(B):
-        i = lo + b
-        if not active[i]:
-            res[i, :] = 0.0
-            flags[i, :] = False
-            obs32[i, :] = 0.0
-            continue
-        for r in range(N_AUG):
-            w[r, i] = out[r, b]
-        for r in range(N_AUG, n_state):
-            w[r, i] = out[OBS_DIM + r - N_AUG, b]
-        for m in range(N_ARRAYS):
-            w[n_state + m, i] = u[m, b]
-            res[i, U + m] = u[m, b]
-            res[i, V + m] = v[m, b]
         e0, e1, e2 = out[E_COL, b], out[E_COL + 1, b], out[E_COL + 2, b]
-        res[i, 0] = -dt * (e0 * e0 + e1 * e1 + e2 * e2)
-        res[i, 1], res[i, 2], res[i, 3] = e0, e1, e2
-        for r in range(N_AUG, n_state):
-            res[i, 1 + N_STATES + 2 * N_ARRAYS + r - N_AUG] = out[OBS_DIM + r - N_AUG, b]
-        flags[i, 0] = not (abs(out[0, b]) <= x_max and abs(out[1, b]) <= x_max and abs(out[2, b]) <= x_max)
-        flags[i, 1] = clipped[b] != 0.0
-        if noisy:
+        res[lo + b, 0] = -dt * (e0 * e0 + e1 * e1 + e2 * e2)
+        flags[lo + b, 0] = not (abs(out[0, b]) <= x_max and abs(out[1, b]) <= x_max and abs(out[2, b]) <= x_max)
+        flags[lo + b, 1] = clipped[b] != 0.0
+    for j in range(N_STATES):
+        for b in range(B):
+            res[lo + b, 1 + j] = out[E_COL + j, b]
+    for m in range(N_ARRAYS):
+        for b in range(B):
+            res[lo + b, U + m] = u[m, b]
+            res[lo + b, V + m] = v[m, b]
+    for r in range(N_AUG, n_state):
+        for b in range(B):
+            res[lo + b, 1 + N_STATES + 2 * N_ARRAYS + r - N_AUG] = out[OBS_DIM + r - N_AUG, b]
+    if noisy:
+        for b in range(B):
+            i = lo + b
             _gyro_noise(np.uint64(ik[i, 1]), ik[i, 0] + 1, consts, C_SIGMA, out.T, b, out_dim)
             for r in range(N_STATES):
                 out[r, b] += out[out_dim + r, b]
                 out[E_COL + r, b] += out[out_dim + r, b]
-        for c in range(OBS_DIM):
-            obs32[i, c] = np.float32(min(max(out[c, b], consts[C_LOW + c]), consts[C_HIGH + c]))
-        ik[i, 0] += 1
+    for c in range(OBS_DIM):
+        low, high = consts[C_LOW + c], consts[C_HIGH + c]
+        for b in range(B):
+            obs32[lo + b, c] = np.float32(min(max(out[c, b], low), high))
+    for b in range(B):
+        i = lo + b
+        if act[b]:
+            ik[i, 0] += 1
+        else:  # zeros (these outputs are not read)
+            res[i, :] = 0.0
+            flags[i, :] = False
+            obs32[i, :] = 0.0
 
 
 @numba.njit(cache=True, error_model="numpy")
