@@ -180,9 +180,10 @@ def _block(lo, hi, w, ik, jets, faults, maps, table, consts, dims, a, active, ob
     G, E = dims[D_GAINS], dims[D_DRIFTS]
     dt, x_max, v_mid, hlr = consts[C_DT], consts[C_XMAX], consts[C_VMID], consts[C_HLR]
     B = hi - lo
-    scratch = np.empty((2 + 2 * N_ARRAYS + out_dim + N_STATES, B))  # one allocation per block: t, clipped, v, u, out
-    t, clipped, v, u = scratch[0], scratch[1], scratch[2 : 2 + N_ARRAYS], scratch[2 + N_ARRAYS : 2 + 2 * N_ARRAYS]
-    out = scratch[2 + 2 * N_ARRAYS :]
+    scratch = np.empty((3 + 2 * N_ARRAYS + out_dim + N_STATES, B))  # one allocation per block: t, clipped, s, v, u, out
+    t, clipped, s = scratch[0], scratch[1], scratch[2]
+    v, u = scratch[3 : 3 + N_ARRAYS], scratch[3 + N_ARRAYS : 3 + 2 * N_ARRAYS]
+    out = scratch[3 + 2 * N_ARRAYS :]
     tr = np.empty(B, np.int64)
     for b in range(B):
         k = ik[lo + b, 0]
@@ -190,17 +191,28 @@ def _block(lo, hi, w, ik, jets, faults, maps, table, consts, dims, a, active, ob
         tr[b] = lo + b if per_row else k  # the exogenous table's row
     _jets(lo, hi, t, jets, faults, G, E, n_state, w, a, active, v, u, clipped, v_mid, hlr)
     # ---- the exact step: out = exogenous row (reference, then disturbances) + (w, u) @ maps[:n_state + 6]
+    same_k = True  # rows in step (a suite's episodes): one table row for the block
+    for b in range(1, B):
+        if tr[b] != tr[0]:
+            same_k = False
     for c in range(out_dim):
-        for b in range(B):
-            out[c, b] = table[tr[b], c]
-    if disturbed:
+        if same_k:
+            row_c = table[tr[0], c]
+            for b in range(B):
+                out[c, b] = row_c
+        else:
+            for b in range(B):
+                out[c, b] = table[tr[b], c]
+    if disturbed:  # b_i k3_i* sin(omega_i t) (and cos): the disturbance columns, scaled by each row's k3*
         k3 = jets[K3]
         for q in range(2 * N_ARRAYS):
             for b in range(B):
-                s = table[tr[b], out_dim + q] * k3[q % N_ARRAYS, lo + b]
-                if s != 0.0:
-                    for c in range(out_dim):
-                        out[c, b] += s * maps[n_state + N_ARRAYS + q, c]
+                s[b] = table[tr[b], out_dim + q] * k3[q % N_ARRAYS, lo + b]
+            for c in range(out_dim):
+                mqc, dst = maps[n_state + N_ARRAYS + q, c], out[c]
+                for b in range(B):
+                    if s[b] != 0.0:
+                        dst[b] += s[b] * mqc
     for r in range(n_state + N_ARRAYS):  # the r and d columns of maps are zero: they come from the table only
         for c in range(out_dim):
             if c >= N_AUG and c < E_COL:
