@@ -2,7 +2,7 @@
 # identify the jets in context. The randomized entry trains on configs/generalist.yml's distribution (paper jets in the
 # mix, noise-proof observation scales).
 sj_gym/SyntheticJetRandomized-v0: &default
-  n_timesteps: 300000          # agent steps: about 8 min on one core (RecurrentPPO trains at ~620 agent steps/s here)
+  n_timesteps: 1000000         # agent steps: about 10 min on one core (~1600 agent steps/s with the MLP critic)
   policy: MlpLstmPolicy
   n_envs: 8
   action_repeat: 5
@@ -26,6 +26,6 @@ sj_gym/SyntheticJetRandomized-v0: &default
   ent_coef: 0.0
   max_grad_norm: 0.5
   policy_kwargs: {log_std_init: -2.0, net_arch: [64], lstm_hidden_size: 64, enable_critic_lstm: false}  # an MLP critic: the update's cost is the actor's LSTM
-  eval_freq: 20000
+  eval_freq: 50000
 sj_gym/SyntheticJet-v0: *default
 sj_gym/SyntheticJetDisturbed-v0: *default
