@@ -36,9 +36,9 @@ def evaluate_main(argv: list[str] | None = None, prog: str = "python evaluate.py
 
         reject_inapplicable(cfg, (*PLAIN_ONLY, "sweep_scales"), "to --suite (the suites fix their envs, episodes and seeds)")
         command = f"{prog} " + shlex.join(sys.argv[1:] if argv is None else argv)
-        run_benchmark(cfg.suite, cfg.controllers, cfg.out, batch=cfg.batch, figures=cfg.figures, command=command)
+        run_benchmark(cfg.suite, cfg.controllers, cfg.out, batch=cfg.batch, figures=cfg.figures, command=command, jobs=cfg.jobs)
         return
-    reject_inapplicable(cfg, ("batch",), "without --suite")
+    reject_inapplicable(cfg, ("batch", "jobs"), "without --suite")
     if cfg.sweep != "none":
         from agents.robustness import run_sweeps
 

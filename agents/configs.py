@@ -13,7 +13,7 @@ from agents.cli import arg
 
 @dataclass
 class TrainConfig:
-    """Train a learned contender (PPO, residual PPO on the adaptive inverse, or recurrent PPO) on a registered sj_gym env,
+    """Train a learned contender (PPO, SAC, TQC, recurrent PPO, or a residual on the adaptive inverse) on a registered sj_gym env,
     then compare it with the paper's controller; or, with --seeds / --tune, a sweep of such runs on Ray Tune."""
 
     env_id: str = arg("sj_gym/SyntheticJet-v0", "registered sj_gym env id")
@@ -22,7 +22,8 @@ class TrainConfig:
     n_envs: int = arg(0, "parallel training envs (0: the hyperparameter file's n_envs)")
     env_kwargs: str = arg("{}", "JSON object of env keyword overrides (training and evaluation)")
     algo: str = arg("ppo", "ppo; residual-ppo (PPO correcting the adaptive inverse, agents/residual.py); "
-                    "recurrent-ppo (sb3-contrib RecurrentPPO, an LSTM policy)")  # fmt: skip
+                    "recurrent-ppo (sb3-contrib RecurrentPPO, an LSTM policy); sac (SB3 SAC); tqc (sb3-contrib TQC); "
+                    "residual-sac, residual-tqc (SAC, TQC correcting the adaptive inverse)")  # fmt: skip
     hyperparams: str = arg("", "YAML file in rl-baselines3-zoo's layout (env id -> settings; default: configs/<algo>.yml)")
     run_dir: str = arg("", "run directory (default: runs/<env>__<algo>__seed<seed>; not with --seeds or --tune: see --sweep-dir)")
     resume: bool = arg(False, "continue the run in --run-dir from its newest checkpoint")
@@ -79,3 +80,4 @@ class EvalConfig:
         "with --suite: run each suite's episodes as one batch of the native vector env per controller (the default; "
         "bit-identical to the one-episode-at-a-time path, which --batch false runs)",
     )
+    jobs: int = arg(1, "with --suite: worker processes, one suite at a time each (the records do not depend on it)")

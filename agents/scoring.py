@@ -36,6 +36,7 @@ def score(
     *,
     batch: bool = True,
     verbose: bool = False,
+    jobs: int = 1,
 ) -> Scores:
     """Score controllers on the frozen suites, paired per episode against the adaptive inverse.
 
@@ -44,6 +45,8 @@ def score(
     ``"policy:RUN_DIR"``, ``"my_policy.py:act"``, ...) or the object itself: a policy function, a factory
     ``f(prior)``, a torch module or a TorchRL policy (:mod:`agents.external`). Without ``adaptive-inverse`` among
     them, its shipped per-episode scores (:mod:`agents.references`) are the baseline: the same numbers as running it.
+    ``jobs`` > 1 runs the suites in that many worker processes (spawned; each suite's records are what one process
+    gives, since every row's arithmetic is independent of the others): controllers must then be named, not objects.
 
     Example, at the end of a training script elsewhere::
 
@@ -67,10 +70,7 @@ def score(
     shipped = BASELINE not in [s.label for s in specs]
     start = time.perf_counter()
     results = []
-    for suite in loaded:
-        if verbose:
-            print(f"{suite.id}: {len(suite.episodes)} episodes x {sum(s.n_runs for s in specs)} controller runs", flush=True)
-        res = (run_suite_batched if batch else run_suite)(suite, specs, verbose=verbose)
+    for suite, res in zip(loaded, _run_suites(loaded, specs, batch, verbose, jobs), strict=True):
         if shipped:
             from agents import references
 
@@ -82,6 +82,34 @@ def score(
     board["reference"] = "shipped" if shipped else "run"
     records = [r for res in results for r in res.records]
     return Scores(records, board, flat_rows(board), rows_specs, results, board["reference"])
+
+
+def _run_one(suite: Any, specs: list[ControllerSpec], batch: bool, verbose: bool) -> Any:
+    """One suite (a worker process gets its name and loads it: the frozen suite is the same pinned file)."""
+    from sj_gym.suites import load_suite
+
+    suite = load_suite(suite) if isinstance(suite, str) else suite
+    if verbose:
+        print(f"{suite.id}: {len(suite.episodes)} episodes x {sum(s.n_runs for s in specs)} controller runs", flush=True)
+    return (run_suite_batched if batch else run_suite)(suite, specs, verbose=verbose)
+
+
+def _run_suites(loaded: list[Any], specs: list[ControllerSpec], batch: bool, verbose: bool, jobs: int) -> list[Any]:
+    """Each suite's result, in order: here, or (``jobs`` > 1) in a pool of spawned worker processes."""
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise ValueError(f"jobs: expected an int >= 1, got {jobs!r}")
+    if jobs == 1 or len(loaded) == 1:
+        return [_run_one(s, specs, batch, verbose) for s in loaded]
+    objects = sorted({r for s in specs for r in s.runs if r.startswith("python:")})
+    if objects:
+        raise ValueError(
+            f"jobs: expected 1 with controllers given as Python objects ({', '.join(objects)}: they live in this process "
+            f"only), got {jobs}; name them by path (PATH.py:NAME, package.module:NAME) to score them in parallel"
+        )
+    import multiprocessing
+
+    with multiprocessing.get_context("spawn").Pool(min(jobs, len(loaded))) as pool:
+        return pool.starmap(_run_one, [(s.name, specs, batch, verbose) for s in loaded], chunksize=1)
 
 
 def flat_rows(board: dict[str, Any]) -> list[dict[str, Any]]:
@@ -124,6 +152,7 @@ def run_benchmark(
     figures: bool = True,
     verbose: bool = True,
     command: str | None = None,
+    jobs: int = 1,
 ) -> dict[str, Any]:
     """:func:`score`, then :func:`write` to ``out`` (checked writable first) and print the leaderboard; returns the
     board. ``command`` is recorded in it (the evaluate.py line that reproduces it; default: built from the rows)."""
@@ -136,7 +165,7 @@ def run_benchmark(
     specs = _specs(controllers)  # every name checked before the output directory is made
     suite_names(suites)
     ensure_writable(out)
-    result = score(specs, suites, batch=batch, verbose=verbose)
+    result = score(specs, suites, batch=batch, verbose=verbose, jobs=jobs)
     if command is None:
         items = [_item(s) for s in specs]
         args = ["--suite", suites, "--controllers", ",".join(i or "" for i in items), "--out", str(out)]
