@@ -139,15 +139,13 @@ def _jets(lo, hi, t, jets, faults, G, E, n_state, w, a, active, v, u, clipped, v
         for b in range(B):  # libm's exp, one row at a time: the same bits in any batch
             v[m, b] = v_mid * math.exp(v[m, b])
     for m in range(N_ARRAYS):
-        th1_m, th2_m, eta0_m = theta1[m, lo:hi], theta2[m, lo:hi], eta[m, lo:hi]  # contiguous rows of the block
-        v_m, u_m = v[m], u[m]
         if E == 0 and G == 0:  # no drift, no gain switch: the vectorized common case
             for b in range(B):
-                u_m[b] = eta0_m[b] * (th2_m[b] - th1_m[b] / v_m[b])
+                u[m, b] = eta[m, lo + b] * (theta2[m, lo + b] - theta1[m, lo + b] / v[m, b])
             continue
         for b in range(B):
             i = lo + b
-            th1, th2, eta_m = th1_m[b], th2_m[b], eta0_m[b]
+            th1, th2, eta_m = theta1[m, i], theta2[m, i], eta[m, i]
             if E > 0:  # drifts (a row with fewer has rates 0: factors of exactly 1)
                 f1, f2 = 1.0, 1.0
                 for e in range(E):
@@ -158,7 +156,7 @@ def _jets(lo, hi, t, jets, faults, G, E, n_state, w, a, active, v, u, clipped, v
             for g in range(G):  # the last switch passed sets eta (once set, an array stays set: gain_set is monotone)
                 if t[b] >= gain_time[g, i] and gain_set[g + 1, m, i] != 0.0:
                     eta_m = gain_value[g + 1, m, i]
-            u_m[b] = eta_m * (th2 - th1 / v_m[b])
+            u[m, b] = eta_m * (th2 - th1 / v[m, b])
     for m in range(N_ARRAYS):  # stuck arrays: the deflection freezes at its value, or (NaN) where it is
         for b in range(B):
             i = lo + b
@@ -180,10 +178,14 @@ def _block(lo, hi, w, ik, jets, faults, maps, table, consts, dims, a, active, ob
     G, E = dims[D_GAINS], dims[D_DRIFTS]
     dt, x_max, v_mid, hlr = consts[C_DT], consts[C_XMAX], consts[C_VMID], consts[C_HLR]
     B = hi - lo
-    scratch = np.empty((3 + 2 * N_ARRAYS + out_dim + N_STATES, B))  # one allocation per block: t, clipped, s, v, u, out
+    # one allocation per block: t, clipped, s, v, u, out, then the step map's input (w, u)
+    n_in = n_state + N_ARRAYS
+    scratch = np.empty((3 + 2 * N_ARRAYS + out_dim + N_STATES + n_in, B))
     t, clipped, s = scratch[0], scratch[1], scratch[2]
     v, u = scratch[3 : 3 + N_ARRAYS], scratch[3 + N_ARRAYS : 3 + 2 * N_ARRAYS]
-    out = scratch[3 + 2 * N_ARRAYS :]
+    o_out = 3 + 2 * N_ARRAYS
+    out = scratch[o_out : o_out + out_dim + N_STATES]
+    inp = scratch[o_out + out_dim + N_STATES :]
     tr = np.empty(B, np.int64)
     for b in range(B):
         k = ik[lo + b, 0]
@@ -209,32 +211,30 @@ def _block(lo, hi, w, ik, jets, faults, maps, table, consts, dims, a, active, ob
             for b in range(B):
                 s[b] = table[tr[b], out_dim + q] * k3[q % N_ARRAYS, lo + b]
             for c in range(out_dim):
-                mqc, dst = maps[n_state + N_ARRAYS + q, c], out[c]
+                mqc = maps[n_state + N_ARRAYS + q, c]
                 for b in range(B):
                     if s[b] != 0.0:
-                        dst[b] += s[b] * mqc
-    for r in range(n_state + N_ARRAYS):  # the r and d columns of maps are zero: they come from the table only
+                        out[c, b] += s[b] * mqc
+    for r in range(n_state):  # the step map's input (w, u), contiguous per quantity
+        for b in range(B):
+            inp[r, b] = w[r, lo + b]
+    for m in range(N_ARRAYS):
+        for b in range(B):
+            inp[n_state + m, b] = u[m, b]
+    for r in range(n_in):  # the r and d columns of maps are zero: they come from the table only
         for c in range(out_dim):
             if c >= N_AUG and c < E_COL:
                 continue
-            mrc, dst = maps[r, c], out[c]
-            if r < n_state:
-                src = w[r, lo:hi]
-                for b in range(B):
-                    dst[b] += src[b] * mrc
-            else:
-                src_u = u[r - n_state]
-                for b in range(B):
-                    dst[b] += src_u[b] * mrc
+            mrc = maps[r, c]
+            for b in range(B):
+                out[c, b] += inp[r, b] * mrc
     # ---- state, reward (true e), termination (true x), measured and clipped observation; each a loop over rows
     U, V = 1 + N_STATES, 1 + N_STATES + N_ARRAYS  # columns of u and v in res
-    act = active[lo:hi]
-    for r in range(n_state + N_ARRAYS):  # rows not active keep their state
-        src = out[r] if r < N_AUG else (out[OBS_DIM + r - N_AUG] if r < n_state else u[r - n_state])
-        dst = w[r, lo:hi]
+    for r in range(n_in):  # rows not active keep their state
+        src = r if r < N_AUG else (OBS_DIM + r - N_AUG if r < n_state else -1)
         for b in range(B):
-            if act[b]:
-                dst[b] = src[b]
+            if active[lo + b]:
+                w[r, lo + b] = out[src, b] if src >= 0 else u[r - n_state, b]
     for b in range(B):
         e0, e1, e2 = out[E_COL, b], out[E_COL + 1, b], out[E_COL + 2, b]
         res[lo + b, 0] = -dt * (e0 * e0 + e1 * e1 + e2 * e2)
@@ -263,7 +263,7 @@ def _block(lo, hi, w, ik, jets, faults, maps, table, consts, dims, a, active, ob
             obs32[lo + b, c] = np.float32(min(max(out[c, b], low), high))
     for b in range(B):
         i = lo + b
-        if act[b]:
+        if active[i]:
             ik[i, 0] += 1
         else:  # zeros (these outputs are not read)
             res[i, :] = 0.0
