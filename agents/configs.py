@@ -13,7 +13,7 @@ from agents.cli import arg
 
 @dataclass
 class TrainConfig:
-    """Train a learned contender (PPO, SAC, TQC, recurrent PPO, or a residual on the adaptive inverse) on a registered sj_gym env,
+    """Train a learned contender (PPO, residual PPO on the adaptive inverse, recurrent PPO, SAC, TQC, residual SAC or TQC) on a registered sj_gym env,
     then compare it with the paper's controller; or, with --seeds / --tune, a sweep of such runs on Ray Tune."""
 
     env_id: str = arg("sj_gym/SyntheticJet-v0", "registered sj_gym env id")

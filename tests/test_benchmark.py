@@ -270,7 +270,7 @@ def test_the_targets_tables_envelope_column_is_the_worst_suite_like_its_caption(
     spec = importlib.util.spec_from_file_location("update_readme", ROOT / "benchmarks" / "update_readme.py")
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
-    suites = [f"{s}-v1" for s in mod.TARGET_SUITES]
+    suites = [f"{s}-v1" for s in ("unknown-jets", "jet-damage", "array-failure", "noisy-sensors", "lagged-actuators")]
     ratio = {"iqm": 0.5, "ci_low": 0.4, "ci_high": 0.6}
     keys = ("ise_charged_ratio", "rms_norm_last_10s_charged_ratio", "control_effort_ratio", "smoothness_u_ratio")
     cells = {s: {**{k: ratio for k in keys}, "terminated": t} for s, t in zip(suites, [2, 3, 0, 0, 1], strict=True)}
@@ -278,7 +278,7 @@ def test_the_targets_tables_envelope_column_is_the_worst_suite_like_its_caption(
     lines = mod.targets_table(board, [{"label": "x", "n_runs": 5}])
     row = lines[-1].splitlines()[-1]
     assert "| 3 ✗ |" in row, row  # the worst suite's 3, not the sum 6
-    assert "the most on one of these suites" in " ".join(lines)
+    assert "episodes out: the most on one suite" in " ".join(lines)
 
 
 def test_ppo_is_an_alias_of_policy_with_identical_results() -> None:

@@ -346,7 +346,8 @@ def test_evaluate_suites_write_a_finite_leaderboard(tmp_path: Path) -> None:
         fixed["ise"] / adaptive["ise"]
     )
     assert "ISE ratio" in (out / "leaderboard.md").read_text() and "ppo-paper (1 seed)" in res.stdout
-    assert {p.name for p in (out / "figures").glob("*.png")} == {"pareto.png"}  # no multi-episode or fault suite here
+    # no multi-episode or fault suite here; the learned row recorded a learning curve
+    assert {p.name for p in (out / "figures").glob("*.png")} == {"pareto.png", "learning_curves.png"}
     sequential = tmp_path / "sequential"  # the one-episode-at-a-time path: the same numbers, bit for bit
     run(
         "evaluate.py",
