@@ -885,6 +885,26 @@ def excerpt() -> str | None:
 SECTIONS["excerpt"] = excerpt
 
 
+def third_party_excerpt() -> str | None:
+    """The README's third-party line: the examples/ controllers scored on every in-distribution suite (the committed
+    copy of the third-party leaderboard in docs/data), ISE ratio IQM per suite."""
+    board = load(DOCS / "data" / "third_party_leaderboard.json")
+    if board is None:
+        return None
+    rows = [[f"`{c['label']}`", *(f"{board['cells'][c['label']][s]['ise_charged_ratio']['iqm']:.3g}" for s in board["suites"])]
+            for c in board["controllers"]]  # fmt: skip
+    return "\n".join([
+        "Third-party controllers (the CleanRL-style actor, the TorchRL policy and the LQR factory of `examples/`, "
+        f"the two nets untrained: the point is the path, not the score) on every in-distribution suite, paired ISE ratio IQM, "
+        f"{board['wall_s']:.0f} s: `{board['command']}`",
+        "",
+        md_table(["controller", *(s.rsplit("-v", 1)[0] for s in board["suites"])], rows),
+    ])  # fmt: skip
+
+
+SECTIONS["third_party_excerpt"] = third_party_excerpt
+
+
 def targets() -> list[Path]:
     """README.md and the docs pages: every file that may hold a generated section."""
     return [ROOT / "README.md", *sorted(DOCS.glob("*.md"))]
