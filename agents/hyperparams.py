@@ -81,7 +81,6 @@ _COMMON = {"policy", "batch_size", "gamma", "learning_rate", "ent_coef", "policy
 _ON_POLICY = _COMMON | {"n_steps", "n_epochs", "gae_lambda", "clip_range", "vf_coef", "max_grad_norm"}
 _OFF_POLICY = _COMMON | {"buffer_size", "learning_starts", "tau", "train_freq", "gradient_steps", "target_entropy"}
 ALGO_KEYS = {"ppo": _ON_POLICY, "sac": _OFF_POLICY, "tqc": _OFF_POLICY | {"top_quantiles_to_drop_per_net"}}
-_PPO_KEYS = _ALGO_KEYS  # the name before the off-policy learners
 
 
 def base_algo(algo: str) -> str:
@@ -122,20 +121,20 @@ class TrainingSpec:
     def from_mapping(cls, raw: dict[str, Any], source: str) -> TrainingSpec:
         raw = {k: v for k, v in raw.items() if k != "search_space"}  # train.py --tune's (agents/sweep.py), not a setting
         own = {f.name: f for f in fields(cls) if f.name != "ppo"}  # the keys of sj_gym's own; the rest, the learner's
-        unknown = sorted(set(raw) - set(own) - set(_PPO_KEYS))
+        unknown = sorted(set(raw) - set(own) - set(_ALGO_KEYS))
         if unknown:
-            raise HyperparameterError(f"{source}: unknown key(s) {unknown}; expected some of {sorted(set(own) | set(_PPO_KEYS))}")
+            raise HyperparameterError(f"{source}: unknown key(s) {unknown}; expected some of {sorted(set(own) | set(_ALGO_KEYS))}")
         kw: dict[str, Any] = {}
         for name, val in raw.items():
-            if name in _PPO_KEYS:
-                expected = _PPO_KEYS[name]
+            if name in _ALGO_KEYS:
+                expected = _ALGO_KEYS[name]
                 if isinstance(val, bool) or not isinstance(val, expected):
                     raise HyperparameterError(
                         f"{source}: {name} expected {_type_name(expected)}, got {val!r} ({type(val).__name__})"
                     )
                 continue
             kw[name] = _coerce(name, val, own[name].type, source)
-        spec = cls(**kw, ppo={k: raw[k] for k in _PPO_KEYS if k in raw})
+        spec = cls(**kw, ppo={k: raw[k] for k in _ALGO_KEYS if k in raw})
         spec.validate(source)
         return spec
 

@@ -151,10 +151,8 @@ class NativeVecEnv(VecEnv):
     def _control_cost(self, u: np.ndarray, active: np.ndarray | None) -> np.ndarray:
         """:class:`~sj_gym.wrappers.ControlCost` in batch: the same ``control_cost`` per row, 0 on rows not stepped."""
         u = np.asarray(u, dtype=np.float64)
-        dt = self.venv.scenario.dt
-        cost = control_cost(u, None, dt, self.effort_penalty, 0.0)
-        rate = control_cost(u, self._u_prev, dt, self.effort_penalty, self.smoothness_penalty)
-        cost = np.where(self._u_valid, rate, cost)
+        prev = np.where(self._u_valid[:, None], self._u_prev, u)  # a row's first step: no change, a rate term of 0
+        cost = control_cost(u, prev, self.venv.scenario.dt, self.effort_penalty, self.smoothness_penalty)
         stepped = np.ones(self.num_envs, dtype=bool) if active is None else active
         self._u_prev[stepped] = u[stepped]
         self._u_valid |= stepped
