@@ -241,10 +241,10 @@ class SyntheticJetEnv(gym.Env[np.ndarray, np.ndarray]):
         if sim.step(as_action(action, (N_ARRAYS,))) >= 0:
             raise non_finite_action(action)
         self._k += 1
-        res = sim.res[0]  # the step's own outputs (fresh arrays): handed out without copies
+        res = sim.res[:, 0]  # the step's own outputs (fresh arrays): handed out without copies
         terminated = self._terminated = bool(sim.flags[0, 0])
         # e: the true error (the reward's), not the measured one
-        info = {"e": res[1:4], "u": res[4:10], "v": res[10:16], "t": self._k * self._dt, "action_clipped": bool(sim.flags[0, 1])}
+        info = {"e": res[1:4], "u": res[4:10], "v": res[10:16], "t": self._k * self._dt, "action_clipped": bool(sim.flags[1, 0])}
         if len(res) > 16:
             info["deflection"] = res[16:]
         if self.render_mode is not None:

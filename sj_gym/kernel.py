@@ -36,14 +36,14 @@ from sj_gym.model import N_ARRAYS, N_STATES
 OBS_DIM, N_AUG = dynamics.OBS_DIM, dynamics.N_AUG
 E_COL = OBS_DIM - N_STATES  # first column of e in the step-end vector
 TABLE_STEPS = 1 << 16  # at most this many precomputed exogenous rows (about 15 MB); beyond, computed per step
-PARALLEL_MIN_ROWS = 4096  # from this batch size on the rows are spread over the cores (numba prange)
+PARALLEL_MIN_ROWS = 512  # from this batch size on the rows are spread over the cores (numba prange)
 CHUNK = 256  # rows per block (one scratch allocation each)
 
 # consts layout (float64): dt, x_max, sqrt(v_min v_max), log(v_max / v_min) / 2, sigma (3), obs low (16), obs high (16)
 C_DT, C_XMAX, C_VMID, C_HLR, C_SIGMA, C_LOW, C_HIGH = 0, 1, 2, 3, 4, 7, 7 + OBS_DIM
 # dims layout (int64): n_state, out_dim, disturbed, noisy, table per row (1: table row i is row i's, 0: row k),
-# the faults array's gain switches G and drifts E
-D_NSTATE, D_OUT, D_DISTURBED, D_NOISY, D_PER_ROW, D_GAINS, D_DRIFTS = range(7)
+# the faults array's gain switches G and drifts E, whether any row's schedule has a stuck array
+D_NSTATE, D_OUT, D_DISTURBED, D_NOISY, D_PER_ROW, D_GAINS, D_DRIFTS, D_STUCK = range(8)
 
 _GAMMA = np.uint64(0x9E3779B97F4A7C15)
 _M1, _M2 = np.uint64(0xBF58476D1CE4E5B9), np.uint64(0x94D049BB133111EB)
@@ -121,27 +121,70 @@ def fault_fields(faults, G, E):  # noqa: ANN001, ANN201
     return gain_time, gain_set, gain_value, drift_t0, drift_t1, drift_rate1, drift_rate2, stuck_time, stuck_value
 
 
+# exp as a fixed sequence of IEEE operations (no libm call), so that the compiler vectorizes it across rows and a row's
+# bits are the same in a SIMD lane as in a scalar remainder: exp(x) = 2^k exp(r), k = round(x / ln 2) (by the 1.5 * 2^52
+# shift), r = x - k ln 2 in two parts (Cody & Waite; fdlibm's split, k ln2_hi exact), exp(r) by its Taylor polynomial to
+# degree 13 on |r| <= ln(2) / 2 (truncation below 1e-17 relative), 2^k built from k's bits. Within 1 ulp of libm's exp for
+# |x| <= 708 (tested); the action map's argument is at most log(v_max / v_min) / 2.
+_LN2_HI, _LN2_LO = 6.93147180369123816490e-01, 1.90821492927058770002e-10
+_INV_LN2, _SHIFT = 1.44269504088896338700e00, 6755399441055744.0
+_C = tuple(1.0 / math.factorial(j) for j in range(14))
+
+
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def _jets(lo, hi, t, jets, faults, G, E, n_state, w, a, active, v, u, clipped, v_mid, hlr):  # noqa: ANN001, ANN202
+def exp_rows(x: np.ndarray, kbuf: np.ndarray) -> None:
+    """x[:] = exp(x) in place, for |x| <= 708 (``kbuf``: float64 scratch at least as long as x)."""
+    n = x.shape[0]
+    kbits = kbuf.view(np.int64)
+    for b in range(n):
+        kbuf[b] = x[b] * _INV_LN2 + _SHIFT
+    for b in range(n):
+        k = kbuf[b] - _SHIFT
+        r = (x[b] - k * _LN2_HI) - k * _LN2_LO
+        p = _C[13]
+        p = p * r + _C[12]
+        p = p * r + _C[11]
+        p = p * r + _C[10]
+        p = p * r + _C[9]
+        p = p * r + _C[8]
+        p = p * r + _C[7]
+        p = p * r + _C[6]
+        p = p * r + _C[5]
+        p = p * r + _C[4]
+        p = p * r + _C[3]
+        p = p * r + _C[2]
+        p = p * r + _C[1]
+        x[b] = p * r + _C[0]
+    for b in range(n):  # the low bits of k + shift are k's: (k + 1023) << 52 is 2^k's bit pattern
+        kbits[b] = (kbits[b] + 1023) << 52
+    for b in range(n):
+        x[b] = x[b] * kbuf[b]
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _jets(lo, hi, t, jets, faults, G, E, stuck, n_state, w, a, active, v, u, clipped, v_mid, hlr, kbuf):  # noqa: ANN001, ANN202
     """Rows lo..hi-1: the action map v = sqrt(v_min v_max) exp(a log(v_max / v_min) / 2), and the jets' deflections
     u_i = eta_i (theta2_i - theta1_i / v_i) (Eqs. 2-4) under the fault schedule, into v and u ((6, B) scratch)."""
     theta1, theta2, eta = jets[THETA1], jets[THETA2], jets[ETA]
     gain_time, gain_set, gain_value, drift_t0, drift_t1, drift_rate1, drift_rate2, stuck_time, stuck_value = fault_fields(faults, G, E)
     B = hi - lo
+    ab = a[lo:hi]
     for b in range(B):
         clipped[b] = 0.0
     for m in range(N_ARRAYS):
+        vm = v[m]
         for b in range(B):
-            am = a[lo + b, m]
-            if am < -1.0 or am > 1.0:
-                clipped[b] = 1.0
-            v[m, b] = min(max(am, -1.0), 1.0) * hlr
-        for b in range(B):  # libm's exp, one row at a time: the same bits in any batch
-            v[m, b] = v_mid * math.exp(v[m, b])
+            am = float(ab[b, m])
+            clipped[b] = max(clipped[b], 1.0 if (am < -1.0 or am > 1.0) else 0.0)
+            vm[b] = min(max(am, -1.0), 1.0) * hlr
+        exp_rows(vm, kbuf)
+        for b in range(B):
+            vm[b] = v_mid * vm[b]
     for m in range(N_ARRAYS):
         if E == 0 and G == 0:  # no drift, no gain switch: the vectorized common case
+            th1, th2, eta_m, vm, um = theta1[m, lo:hi], theta2[m, lo:hi], eta[m, lo:hi], v[m], u[m]
             for b in range(B):
-                u[m, b] = eta[m, lo + b] * (theta2[m, lo + b] - theta1[m, lo + b] / v[m, b])
+                um[b] = eta_m[b] * (th2[b] - th1[b] / vm[b])
             continue
         for b in range(B):
             i = lo + b
@@ -157,7 +200,7 @@ def _jets(lo, hi, t, jets, faults, G, E, n_state, w, a, active, v, u, clipped, v
                 if t[b] >= gain_time[g, i] and gain_set[g + 1, m, i] != 0.0:
                     eta_m = gain_value[g + 1, m, i]
             u[m, b] = eta_m * (th2 - th1 / v[m, b])
-    for m in range(N_ARRAYS):  # stuck arrays: the deflection freezes at its value, or (NaN) where it is
+    for m in range(N_ARRAYS if stuck else 0):  # stuck arrays: the deflection freezes at its value, or (NaN) where it is
         for b in range(B):
             i = lo + b
             if t[b] >= stuck_time[m, i]:
@@ -175,23 +218,21 @@ def _block(lo, hi, w, ik, jets, faults, maps, table, consts, dims, a, active, ob
     """Rows lo..hi-1 of one step, each operation a loop over the rows (scratch for one block, hot in cache); rows not
     active get zeros (their outputs are not read) and keep their state."""
     n_state, out_dim, disturbed, noisy, per_row = dims[D_NSTATE], dims[D_OUT], dims[D_DISTURBED], dims[D_NOISY], dims[D_PER_ROW]
-    G, E = dims[D_GAINS], dims[D_DRIFTS]
+    G, E, stuck = dims[D_GAINS], dims[D_DRIFTS], dims[D_STUCK]
     dt, x_max, v_mid, hlr = consts[C_DT], consts[C_XMAX], consts[C_VMID], consts[C_HLR]
     B = hi - lo
-    # one allocation per block: t, clipped, s, v, u, out, then the step map's input (w, u)
-    n_in = n_state + N_ARRAYS
-    scratch = np.empty((3 + 2 * N_ARRAYS + out_dim + N_STATES + n_in, B))
+    # one allocation per block: t, clipped, s, v, u, then out (the step-end vector, then the gyro noise)
+    scratch = np.empty((3 + 2 * N_ARRAYS + out_dim + N_STATES, B))
     t, clipped, s = scratch[0], scratch[1], scratch[2]
     v, u = scratch[3 : 3 + N_ARRAYS], scratch[3 + N_ARRAYS : 3 + 2 * N_ARRAYS]
-    o_out = 3 + 2 * N_ARRAYS
-    out = scratch[o_out : o_out + out_dim + N_STATES]
-    inp = scratch[o_out + out_dim + N_STATES :]
+    out = scratch[3 + 2 * N_ARRAYS :]
     tr = np.empty(B, np.int64)
+    ikb, act, ob = ik[lo:hi], active[lo:hi], obs32[lo:hi]  # (views of the block's rows: indices b >= 0, vectorizable)
     for b in range(B):
-        k = ik[lo + b, 0]
+        k = ikb[b, 0]
         t[b] = k * dt
         tr[b] = lo + b if per_row else k  # the exogenous table's row
-    _jets(lo, hi, t, jets, faults, G, E, n_state, w, a, active, v, u, clipped, v_mid, hlr)
+    _jets(lo, hi, t, jets, faults, G, E, stuck, n_state, w, a, active, v, u, clipped, v_mid, hlr, s)
     # ---- the exact step: out = exogenous row (reference, then disturbances) + (w, u) @ maps[:n_state + 6]
     same_k = True  # rows in step (a suite's episodes): one table row for the block
     for b in range(1, B):
@@ -208,48 +249,41 @@ def _block(lo, hi, w, ik, jets, faults, maps, table, consts, dims, a, active, ob
     if disturbed:  # b_i k3_i* sin(omega_i t) (and cos): the disturbance columns, scaled by each row's k3*
         k3 = jets[K3]
         for q in range(2 * N_ARRAYS):
+            k3q = k3[q % N_ARRAYS, lo:hi]
             for b in range(B):
-                s[b] = table[tr[b], out_dim + q] * k3[q % N_ARRAYS, lo + b]
+                s[b] = table[tr[b], out_dim + q] * k3q[b]
             for c in range(out_dim):
-                mqc = maps[n_state + N_ARRAYS + q, c]
+                mqc, oc = maps[n_state + N_ARRAYS + q, c], out[c]
                 for b in range(B):
                     if s[b] != 0.0:
-                        out[c, b] += s[b] * mqc
-    for r in range(n_state):  # the step map's input (w, u), contiguous per quantity
-        for b in range(B):
-            inp[r, b] = w[r, lo + b]
-    for m in range(N_ARRAYS):
-        for b in range(B):
-            inp[n_state + m, b] = u[m, b]
-    for r in range(n_in):  # the r and d columns of maps are zero: they come from the table only
+                        oc[b] += s[b] * mqc
+    for r in range(n_state + N_ARRAYS):  # the step map's input (w, u); the r and d columns of maps are zero
+        src = w[r, lo:hi] if r < n_state else u[r - n_state]
         for c in range(out_dim):
             if c >= N_AUG and c < E_COL:
                 continue
-            mrc = maps[r, c]
+            mrc, oc = maps[r, c], out[c]
             for b in range(B):
-                out[c, b] += inp[r, b] * mrc
+                oc[b] += src[b] * mrc
     # ---- state, reward (true e), termination (true x), measured and clipped observation; each a loop over rows
-    U, V = 1 + N_STATES, 1 + N_STATES + N_ARRAYS  # columns of u and v in res
-    for r in range(n_in):  # rows not active keep their state
-        src = r if r < N_AUG else (OBS_DIM + r - N_AUG if r < n_state else -1)
+    U, V = 1 + N_STATES, 1 + N_STATES + N_ARRAYS  # rows of u and v in res
+    for r in range(n_state + N_ARRAYS):  # rows not active keep their state; after w, u (a stuck array's memory)
+        wr = w[r, lo:hi]
+        src = out[r] if r < N_AUG else (out[OBS_DIM + r - N_AUG] if r < n_state else u[r - n_state])
         for b in range(B):
-            if active[lo + b]:
-                w[r, lo + b] = out[src, b] if src >= 0 else u[r - n_state, b]
+            if act[b]:
+                wr[b] = src[b]
+    reward, terminated, action_clipped = res[0, lo:hi], flags[0, lo:hi], flags[1, lo:hi]
     for b in range(B):
         e0, e1, e2 = out[E_COL, b], out[E_COL + 1, b], out[E_COL + 2, b]
-        res[lo + b, 0] = -dt * (e0 * e0 + e1 * e1 + e2 * e2)
-        flags[lo + b, 0] = not (abs(out[0, b]) <= x_max and abs(out[1, b]) <= x_max and abs(out[2, b]) <= x_max)
-        flags[lo + b, 1] = clipped[b] != 0.0
-    for j in range(N_STATES):
+        reward[b] = -dt * (e0 * e0 + e1 * e1 + e2 * e2)
+        terminated[b] = not (abs(out[0, b]) <= x_max and abs(out[1, b]) <= x_max and abs(out[2, b]) <= x_max)
+        action_clipped[b] = clipped[b] != 0.0
+    for q in range(1, res.shape[0]):  # e (3), u (6), v (6), the lagged deflections
+        rq = res[q, lo:hi]
+        src = out[E_COL + q - 1] if q < U else (u[q - U] if q < V else (v[q - V] if q < V + N_ARRAYS else out[OBS_DIM + q - V - N_ARRAYS]))
         for b in range(B):
-            res[lo + b, 1 + j] = out[E_COL + j, b]
-    for m in range(N_ARRAYS):
-        for b in range(B):
-            res[lo + b, U + m] = u[m, b]
-            res[lo + b, V + m] = v[m, b]
-    for r in range(N_AUG, n_state):
-        for b in range(B):
-            res[lo + b, 1 + N_STATES + 2 * N_ARRAYS + r - N_AUG] = out[OBS_DIM + r - N_AUG, b]
+            rq[b] = src[b]
     if noisy:
         for b in range(B):
             i = lo + b
@@ -257,18 +291,16 @@ def _block(lo, hi, w, ik, jets, faults, maps, table, consts, dims, a, active, ob
             for r in range(N_STATES):
                 out[r, b] += out[out_dim + r, b]
                 out[E_COL + r, b] += out[out_dim + r, b]
-    for c in range(OBS_DIM):
-        low, high = consts[C_LOW + c], consts[C_HIGH + c]
-        for b in range(B):
-            obs32[lo + b, c] = np.float32(min(max(out[c, b], low), high))
+    for b in range(B):  # row-major float32 observations, written a row at a time
+        for c in range(OBS_DIM):
+            ob[b, c] = np.float32(min(max(out[c, b], consts[C_LOW + c]), consts[C_HIGH + c]))
     for b in range(B):
-        i = lo + b
-        if active[i]:
-            ik[i, 0] += 1
+        if act[b]:
+            ikb[b, 0] += 1
         else:  # zeros (these outputs are not read)
-            res[i, :] = 0.0
-            flags[i, :] = False
-            obs32[i, :] = 0.0
+            res[:, lo + b] = 0.0
+            flags[:, lo + b] = False
+            ob[b, :] = 0.0
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -340,9 +372,9 @@ class Simulator:
     deflections u (a stuck array's memory); ``jets`` (24, N): theta1*, theta2*, eta, k3* (rows ``THETA1``, ...);
     ``faults`` (F, N): each row's fault schedule padded to the batch's most events (:func:`fault_fields`).
     ``state`` and ``rowp`` are the same storage seen row-major ((N, n_state + 6) and (N, 24) views). ``ik`` (N, 2)
-    int64: the step index k (t = k dt) and the noise key. Outputs of a step (row-major, as the envs hand them out):
-    ``obs`` (N, 16) float32, ``res`` (N, 16 + hidden): reward, e (3), u (6), v (6), the lagged deflections;
-    ``flags`` (N, 2): terminated, action clipped.
+    int64: the step index k (t = k dt) and the noise key. Outputs of a step: ``obs`` (N, 16) float32 (row-major, as
+    the envs hand it out); quantity-major ``res`` (16 + hidden, N): reward, e (3), u (6), v (6), the lagged
+    deflections, and ``flags`` (2, N): terminated, action clipped (the envs hand out row-major views of them).
     """
 
     def __init__(self, sc, num_rows: int, table_steps: int | None = None) -> None:  # noqa: ANN001
@@ -360,7 +392,7 @@ class Simulator:
         self.consts = pack_constants(sc.dt, sc.x_max, am._mid, am._half_log_ratio, self.sigma, self.low, self.high)
         self._scenario_schedule = dynamics.fault_schedule(sc.truth, sc.duration)
         G, E = schedule_size(self._scenario_schedule)
-        self.dims = np.array([disc.n_state, disc.out_dim, 0, int(noisy), 0, G, E], dtype=np.int64)
+        self.dims = np.array([disc.n_state, disc.out_dim, 0, int(noisy), 0, G, E, 0], dtype=np.int64)
         self.noisy = noisy
         self._scenario_faults = pack_faults(self._scenario_schedule, G, E)
         self.faults = np.ascontiguousarray(np.repeat(self._scenario_faults[:, None], n, axis=1))
@@ -376,7 +408,7 @@ class Simulator:
 
     def _outputs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         n = self.num_rows
-        return np.empty((n, OBS_DIM), np.float32), np.empty((n, self._res_width)), np.empty((n, 2), bool)
+        return np.empty((n, OBS_DIM), np.float32), np.empty((self._res_width, n)), np.empty((2, n), bool)
 
     def _exogenous(self, k: np.ndarray) -> np.ndarray:
         """Rows ``T | Ud`` of the exogenous table for step indices ``k``."""
@@ -405,6 +437,7 @@ class Simulator:
         self.ik[rows, 0] = k0
         self.ik[rows, 1] = 0 if keys is None else keys
         self.dims[D_DISTURBED] = int(np.any(self.jets[K3] != 0))  # (once per call, not per row)
+        self.dims[D_STUCK] = int(np.any(fault_fields(self.faults, G, E)[7] < np.inf))
         self._k_bound = int(self.ik[:, 0].max())
 
     def _repad(self, G: int, E: int) -> None:

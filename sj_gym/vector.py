@@ -232,12 +232,12 @@ class SyntheticJetVectorEnv(VectorEnv):
         sim = self._sim
         if sim.step(as_action(actions, (self.num_envs, N_ARRAYS)), active) >= 0:
             raise non_finite_action(actions)
-        res, flags = sim.res, sim.flags  # the step's own outputs (fresh arrays): handed out as views, without copies
-        obs, reward, terminated = sim.obs, res[:, 0].copy(), flags[:, 0].copy()  # (N,) columns: contiguous, as SyncVectorEnv's
-        info = {"e": res[:, 1:4], "u": res[:, 4:10], "v": res[:, 10:16], "t": sim.ik[:, 0] * sim.scenario.dt}
-        info["action_clipped"] = flags[:, 1]
-        if res.shape[1] > 16:
-            info["deflection"] = res[:, 16:]
+        res, flags = sim.res, sim.flags  # the step's own outputs (fresh, quantity-major): handed out as views, without copies
+        obs, reward, terminated = sim.obs, res[0], flags[0]  # (N,) rows: contiguous, as SyncVectorEnv's
+        info = {"e": res[1:4].T, "u": res[4:10].T, "v": res[10:16].T, "t": sim.ik[:, 0] * sim.scenario.dt}
+        info["action_clipped"] = flags[1]
+        if res.shape[0] > 16:
+            info["deflection"] = res[16:].T
         if active is None:
             self._steps += 1
         else:
