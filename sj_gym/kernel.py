@@ -338,6 +338,18 @@ def step_rows_parallel(w, ik, jets, faults, maps, table, consts, dims, a, active
     return -1
 
 
+@numba.njit(cache=True, error_model="numpy")
+def start_rows(rows, w, ik, jets, faults, jet_col, fault_col, w0, k0):  # noqa: ANN001, ANN201
+    """Start the same episode in ``rows``: one truth's jets and fault schedule (columns), w = (w0, zeros), k = k0."""
+    for i in rows:
+        jets[:, i] = jet_col
+        faults[:, i] = fault_col
+        w[:, i] = 0.0
+        w[: w0.shape[0], i] = w0
+        ik[i, 0] = k0
+        ik[i, 1] = 0
+
+
 def pack_faults(sched: dynamics.FaultSchedule, G: int, E: int) -> np.ndarray:
     """A fault schedule as one column of the faults array (:func:`fault_fields`), padded to G gain switches and E
     drifts with events that never happen (gain switches at +inf; drifts of rate 0)."""
@@ -405,6 +417,7 @@ class Simulator:
         self.obs, self.res, self.flags = self._outputs()  # (each step writes fresh ones)
         self._kernel = step_rows_parallel if n >= PARALLEL_MIN_ROWS else step_rows
         self._k_bound = 0  # an upper bound on every row's k, kept without reductions
+        self._scenario_jets: np.ndarray | None = None
 
     def _outputs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         n = self.num_rows
@@ -436,9 +449,27 @@ class Simulator:
         self.state[rows, :N_AUG] = w0
         self.ik[rows, 0] = k0
         self.ik[rows, 1] = 0 if keys is None else keys
-        self.dims[D_DISTURBED] = int(np.any(self.jets[K3] != 0))  # (once per call, not per row)
-        self.dims[D_STUCK] = int(np.any(fault_fields(self.faults, G, E)[7] < np.inf))
-        self._k_bound = int(self.ik[:, 0].max())
+        # the passes that only some rows need: on while any row may need them (cleared when every row restarts)
+        disturbed = any(bool(np.any(t.k3 != 0)) for t in truths)
+        stuck = any(bool(np.any(sch.stuck_time < np.inf)) for sch in schedules)
+        every = len(rows) == self.num_rows
+        self.dims[D_DISTURBED] = int(disturbed or (not every and self.dims[D_DISTURBED]))
+        self.dims[D_STUCK] = int(stuck or (not every and self.dims[D_STUCK]))
+        k_max = int(np.max(k0))
+        self._k_bound = k_max if every else max(self._k_bound, k_max)
+
+    def start_scenario_rows(self, rows: np.ndarray, w0: np.ndarray, k0: int) -> None:
+        """:meth:`set_rows` with the scenario's own truth for every row, no noise key (one compiled call: the
+        autoreset's common case)."""
+        t = self.scenario.truth
+        if self._scenario_jets is None:
+            self._scenario_jets = np.concatenate([t.theta1, t.theta2, t.eta, t.k3]).astype(np.float64)
+        start_rows(rows, self.w, self.ik, self.jets, self.faults, self._scenario_jets, self._scenario_faults, w0, k0)
+        every = len(rows) == self.num_rows
+        disturbed, stuck = bool(np.any(t.k3 != 0)), bool(np.any(self._scenario_schedule.stuck_time < np.inf))
+        self.dims[D_DISTURBED] = int(disturbed or (not every and self.dims[D_DISTURBED]))
+        self.dims[D_STUCK] = int(stuck or (not every and self.dims[D_STUCK]))
+        self._k_bound = k0 if every else max(self._k_bound, k0)
 
     def _repad(self, G: int, E: int) -> None:
         """The faults array re-laid for G gain switches and E drifts, each row's schedule kept (pads never happen)."""
@@ -481,6 +512,8 @@ class Simulator:
 
         Returns -1, or the first row whose action is not finite (then nothing changed)."""
         table = self.table
+        if self._k_bound >= len(table):  # (the bound tightened to the rows' largest k: restarts lower it)
+            self._k_bound = int(self.ik[:, 0].max())
         if self._k_bound >= len(table):  # beyond the table: this step's rows computed per row
             self.dims[D_PER_ROW] = 1
             table = self._exogenous(self.ik[:, 0])

@@ -90,6 +90,8 @@ class SyntheticJetVectorEnv(VectorEnv):
         self._steps = np.zeros(n, dtype=np.int64)
         self._prev_done = np.zeros(n, dtype=bool)
         self._last_obs = np.zeros((n, dynamics.OBS_DIM), dtype=np.float32)
+        self._same_episode = sc.randomization is None and self._row_truths is None and not self._sim.noisy
+        self._first_obs: np.ndarray | None = None  # the same episode's reset observation (1, 16), once computed
 
     @staticmethod
     def _check_row_truths(row_truths: Any, sc: Scenario, num_envs: int) -> tuple[Truth, ...] | None:
@@ -180,15 +182,33 @@ class SyntheticJetVectorEnv(VectorEnv):
         """
         if not self._started:
             raise SJGymStateError("reset_rows() called before reset(): call env.reset() first")
-        sc, sim = self._scenario, self._sim
         rows = np.flatnonzero(mask)
+        obs = self._start_rows(rows, options)
+        self._last_obs = self._last_obs.copy()  # (an array handed out before stays as it was)
+        self._last_obs[rows] = obs  # what a row not stepped by advance(active=...) keeps showing
+        return obs
+
+    def _start_rows(self, rows: np.ndarray, options: dict[str, Any] | None) -> np.ndarray:
+        """New episodes in ``rows``; their reset observations. Every sub-env of a fixed scenario without noise starts
+        the same episode: its state and observation are set without a loop (the autoreset's common case)."""
+        sc, sim = self._scenario, self._sim
+        if not options and self._same_episode:
+            if self._first_obs is None:
+                x0, xm0, k0 = parse_reset_options({}, sc.x0, sc.xm0, sc)
+                self._first_w, self._first_k = np.concatenate([x0, xm0]), k0
+                sim.set_rows(rows, sc.truth, self._first_w, k0)
+                self._first_obs = sim.observe(rows[:1])
+            else:
+                sim.start_scenario_rows(rows, self._first_w, self._first_k)
+            self._steps[rows] = 0
+            return np.repeat(self._first_obs, len(rows), axis=0)
         opts = check_options(options)
         opts.pop("reset_mask", None)
         per_env = {k: v for k, v in opts.items() if np.ndim(v) == {"x0": 2, "xm0": 2, "t0": 1}[k]}
         for key, val in per_env.items():
             if len(val) != self.num_envs:
                 raise SJGymValueError(f"options['{key}']: expected one value per sub-env ({self.num_envs}), got {len(val)}")
-        if sc.randomization is None and not per_env and self._row_truths is None and not sim.noisy:  # the same episode
+        if self._same_episode and not per_env:  # the same episode for every row
             x0, xm0, k0 = parse_reset_options(opts, sc.x0, sc.xm0, sc)
             sim.set_rows(rows, sc.truth, np.concatenate([x0, xm0]), k0)
         else:
@@ -212,10 +232,7 @@ class SyntheticJetVectorEnv(VectorEnv):
                     keys[j] = int(rng.integers(2**63))
             sim.set_rows(rows, truths, w0, k0, keys)
         self._steps[rows] = 0
-        obs = sim.observe(rows)
-        self._last_obs = self._last_obs.copy()  # (an array handed out before stays as it was)
-        self._last_obs[rows] = obs  # what a row not stepped by advance(active=...) keeps showing
-        return obs
+        return sim.observe(rows)
 
     # ------------------------------------------------------------------ stepping
 
@@ -229,6 +246,12 @@ class SyntheticJetVectorEnv(VectorEnv):
         """
         if not self._started:
             raise SJGymStateError("step() called before reset(): call env.reset() first")
+        return self._advance(actions, active, keep_idle=True)
+
+    def _advance(
+        self, actions: Any, active: np.ndarray | None, keep_idle: bool
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """:meth:`advance`; ``keep_idle=False`` leaves the idle rows' observations at zeros (the caller resets them)."""
         sim = self._sim
         if sim.step(as_action(actions, (self.num_envs, N_ARRAYS)), active) >= 0:
             raise non_finite_action(actions)
@@ -240,10 +263,11 @@ class SyntheticJetVectorEnv(VectorEnv):
             info["deflection"] = res[16:].T
         if active is None:
             self._steps += 1
-        else:
+        else:  # (the kernel gave the idle rows reward 0, False flags and zero info)
             self._steps += active
-            idle = ~active
-            obs[idle], reward[idle], terminated[idle] = self._last_obs[idle], 0.0, False
+            if keep_idle:
+                idle = ~active
+                obs[idle] = self._last_obs[idle]
         truncated = self._steps >= self.max_episode_steps  # as TimeLimit: both flags when the last step terminates
         if active is not None:
             truncated &= active
@@ -251,6 +275,8 @@ class SyntheticJetVectorEnv(VectorEnv):
         return obs, reward, terminated, truncated, info
 
     def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        if not self._started:
+            raise SJGymStateError("step() called before reset(): call env.reset() first")
         mode, prev_done = self.autoreset_mode, self._prev_done
         any_prev = bool(prev_done.any())
         if mode == AutoresetMode.DISABLED and any_prev:
@@ -260,31 +286,31 @@ class SyntheticJetVectorEnv(VectorEnv):
             )
         starting = prev_done if (any_prev and mode == AutoresetMode.NEXT_STEP) else None  # reset, not stepped
         if starting is not None:
-            obs, reward, terminated, truncated, step_info = self.advance(actions, active=~starting)
-            obs[starting] = self.reset_rows(starting)
+            carried = ~starting
+            obs, reward, terminated, truncated, step_info = self._advance(actions, carried, keep_idle=False)
+            rows = np.flatnonzero(starting)
+            obs[rows] = self._start_rows(rows, None)  # (obs is the fresh array just stepped: _last_obs too)
         else:
-            obs, reward, terminated, truncated, step_info = self.advance(actions)
+            obs, reward, terminated, truncated, step_info = self._advance(actions, None, keep_idle=False)
         done = terminated | truncated
         ending = done if (mode == AutoresetMode.SAME_STEP and done.any()) else None
-        if starting is None and ending is None:  # the common step: every sub-env carries the step's info
-            mask = np.ones(self.num_envs, dtype=bool)
-            info = {}
+        info: dict[str, Any] = {}
+        if ending is None:  # the kernel gave the rows reset this step zeros in every step key: only the masks differ
+            mask = np.ones(self.num_envs, dtype=bool) if starting is None else carried
             for key, value in step_info.items():
                 info[key], info[f"_{key}"] = value, mask
         else:
-            carried = ~(starting if ending is None else ending if starting is None else starting | ending)
+            carried = ~ending
             info = masked_info(step_info, carried)
-        if ending is not None:
             final_obs = np.full(self.num_envs, None, dtype=object)
             for i in np.flatnonzero(ending):
-                final_obs[i] = obs[i].astype(np.float32)
+                final_obs[i] = obs[i].copy()
             info["final_obs"], info["_final_obs"] = final_obs, ending.copy()
             info["final_info"], info["_final_info"] = masked_info(step_info, ending), ending.copy()
-            obs[ending] = self.reset_rows(ending)
-        if starting is not None or ending is not None:  # the reset's info (t) for those rows, as SyncVectorEnv merges it
-            restarted = ~carried
-            info["t"] = np.where(restarted, self._sim.ik[:, 0] * self.scenario.dt, info.get("t", 0.0))
-            info["_t"] = info.get("_t", np.zeros(self.num_envs, dtype=bool)) | restarted
+            rows = np.flatnonzero(ending)
+            obs[rows] = self._start_rows(rows, None)  # (obs is the fresh array just stepped: _last_obs too)
+        if starting is not None or ending is not None:  # t of every row: the reset's for the rows reset (t = k0 dt)
+            info["t"], info["_t"] = self._sim.ik[:, 0] * self.scenario.dt, np.ones(self.num_envs, dtype=bool)
         self._prev_done = done if mode != AutoresetMode.SAME_STEP else np.zeros(self.num_envs, dtype=bool)
         return obs, reward, terminated, truncated, info
 
