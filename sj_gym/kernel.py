@@ -166,7 +166,9 @@ def _jets(lo, hi, t, jets, faults, G, E, stuck, n_state, w, a, active, v, u, cli
     """Rows lo..hi-1: the action map v = sqrt(v_min v_max) exp(a log(v_max / v_min) / 2), and the jets' deflections
     u_i = eta_i (theta2_i - theta1_i / v_i) (Eqs. 2-4) under the fault schedule, into v and u ((6, B) scratch)."""
     theta1, theta2, eta = jets[THETA1], jets[THETA2], jets[ETA]
-    gain_time, gain_set, gain_value, drift_t0, drift_t1, drift_rate1, drift_rate2, stuck_time, stuck_value = fault_fields(faults, G, E)
+    gain_time, gain_set, gain_value, drift_t0, drift_t1, drift_rate1, drift_rate2, stuck_time, stuck_value = fault_fields(
+        faults, G, E
+    )
     B = hi - lo
     ab = a[lo:hi]
     for b in range(B):
@@ -281,7 +283,11 @@ def _block(lo, hi, w, ik, jets, faults, maps, table, consts, dims, a, active, ob
         action_clipped[b] = clipped[b] != 0.0
     for q in range(1, res.shape[0]):  # e (3), u (6), v (6), the lagged deflections
         rq = res[q, lo:hi]
-        src = out[E_COL + q - 1] if q < U else (u[q - U] if q < V else (v[q - V] if q < V + N_ARRAYS else out[OBS_DIM + q - V - N_ARRAYS]))
+        src = (
+            out[E_COL + q - 1]
+            if q < U
+            else (u[q - U] if q < V else (v[q - V] if q < V + N_ARRAYS else out[OBS_DIM + q - V - N_ARRAYS]))
+        )
         for b in range(B):
             rq[b] = src[b]
     if noisy:
@@ -458,13 +464,15 @@ class Simulator:
         k_max = int(np.max(k0))
         self._k_bound = k_max if every else max(self._k_bound, k_max)
 
-    def start_scenario_rows(self, rows: np.ndarray, w0: np.ndarray, k0: int) -> None:
-        """:meth:`set_rows` with the scenario's own truth for every row, no noise key (one compiled call: the
-        autoreset's common case)."""
+    def start_scenario_rows(self, rows: np.ndarray, w0: np.ndarray, k0: int, keys: np.ndarray | None = None) -> None:
+        """:meth:`set_rows` with the scenario's own truth for every row (one compiled call: the autoreset's common
+        case)."""
         t = self.scenario.truth
         if self._scenario_jets is None:
             self._scenario_jets = np.concatenate([t.theta1, t.theta2, t.eta, t.k3]).astype(np.float64)
         start_rows(rows, self.w, self.ik, self.jets, self.faults, self._scenario_jets, self._scenario_faults, w0, k0)
+        if keys is not None:
+            self.ik[rows, 1] = keys
         every = len(rows) == self.num_rows
         disturbed, stuck = bool(np.any(t.k3 != 0)), bool(np.any(self._scenario_schedule.stuck_time < np.inf))
         self.dims[D_DISTURBED] = int(disturbed or (not every and self.dims[D_DISTURBED]))
@@ -500,6 +508,11 @@ class Simulator:
         """The float32 observations of ``rows`` at their current step (the reset observation), measured and clipped."""
         k = self.ik[rows, 0]
         obs = dynamics.initial_observation(self.state[rows, : self.disc.n_state], k * self.scenario.dt, self.disc, self._ref_amp)
+        return self.measured(obs, rows)
+
+    def measured(self, obs: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        """True observations ``obs`` (float64, one per row of ``rows``, overwritten) as measured at the rows' current
+        step (their noise streams) and clipped, in float32."""
         if self.noisy:
             for j, i in enumerate(rows):
                 noise = gyro_noise(int(self.ik[i, 1]), int(self.ik[i, 0]), self.sigma)

@@ -90,8 +90,8 @@ class SyntheticJetVectorEnv(VectorEnv):
         self._steps = np.zeros(n, dtype=np.int64)
         self._prev_done = np.zeros(n, dtype=bool)
         self._last_obs = np.zeros((n, dynamics.OBS_DIM), dtype=np.float32)
-        self._same_episode = sc.randomization is None and self._row_truths is None and not self._sim.noisy
-        self._first_obs: np.ndarray | None = None  # the same episode's reset observation (1, 16), once computed
+        self._same_episode = sc.randomization is None and self._row_truths is None
+        self._first_obs: np.ndarray | None = None  # the same episode's true reset observation (1, 16), once computed
 
     @staticmethod
     def _check_row_truths(row_truths: Any, sc: Scenario, num_envs: int) -> tuple[Truth, ...] | None:
@@ -189,26 +189,31 @@ class SyntheticJetVectorEnv(VectorEnv):
         return obs
 
     def _start_rows(self, rows: np.ndarray, options: dict[str, Any] | None) -> np.ndarray:
-        """New episodes in ``rows``; their reset observations. Every sub-env of a fixed scenario without noise starts
-        the same episode: its state and observation are set without a loop (the autoreset's common case)."""
+        """New episodes in ``rows``; their reset observations. Every sub-env of a fixed scenario starts the same
+        episode (up to its noise stream): its state is set by one compiled call, its true observation computed once
+        (the autoreset's common case)."""
         sc, sim = self._scenario, self._sim
         if not options and self._same_episode:
             if self._first_obs is None:
                 x0, xm0, k0 = parse_reset_options({}, sc.x0, sc.xm0, sc)
                 self._first_w, self._first_k = np.concatenate([x0, xm0]), k0
-                sim.set_rows(rows, sc.truth, self._first_w, k0)
-                self._first_obs = sim.observe(rows[:1])
-            else:
-                sim.start_scenario_rows(rows, self._first_w, self._first_k)
+                sim.set_rows(rows[:1], sc.truth, self._first_w, k0)
+                self._first_obs = dynamics.initial_observation(
+                    sim.state[rows[:1], : sim.disc.n_state], np.array([k0 * sc.dt]), sim.disc, sc.reference.amplitude
+                )
+            keys = None  # as the single env: the noise key from the sub-env's generator
+            if sim.noisy:
+                keys = np.array([self._rngs[i].integers(2**63) for i in rows], dtype=np.int64)
+            sim.start_scenario_rows(rows, self._first_w, self._first_k, keys)
             self._steps[rows] = 0
-            return np.repeat(self._first_obs, len(rows), axis=0)
+            return sim.measured(np.repeat(self._first_obs, len(rows), axis=0), rows)
         opts = check_options(options)
         opts.pop("reset_mask", None)
         per_env = {k: v for k, v in opts.items() if np.ndim(v) == {"x0": 2, "xm0": 2, "t0": 1}[k]}
         for key, val in per_env.items():
             if len(val) != self.num_envs:
                 raise SJGymValueError(f"options['{key}']: expected one value per sub-env ({self.num_envs}), got {len(val)}")
-        if self._same_episode and not per_env:  # the same episode for every row
+        if self._same_episode and not per_env and not sim.noisy:  # the same episode for every row
             x0, xm0, k0 = parse_reset_options(opts, sc.x0, sc.xm0, sc)
             sim.set_rows(rows, sc.truth, np.concatenate([x0, xm0]), k0)
         else:

@@ -126,3 +126,38 @@ def test_the_faults_array_holds_each_schedule_by_name_padded_with_events_that_ne
     np.testing.assert_array_equal(f[8][:, 0], sched.stuck_value)
     with pytest.raises(ValueError, match="pack_faults: expected at most 0 gain switches and 0 drifts, got"):
         kernel.pack_faults(sched, 0, 0)
+
+
+@pytest.mark.parametrize("scenario", ["paper", "randomized"])
+def test_every_sub_env_of_a_wide_batch_is_the_single_env_through_autoresets(scenario: str) -> None:
+    """67 rows (SIMD lanes and scalar remainders, two blocks over the cores where parallel) through several episode
+    ends: each row, its restarts included (the compiled restart of the same episode, its noise keys), is the single
+    env seeded seed + i and reset the way Gymnasium's NEXT_STEP autoreset resets it, bit for bit."""
+    n, steps = 67, 70
+    kw = {"max_episode_steps": 25, **EVERY_OPTION}
+    venv = sj_gym.vector.SyntheticJetVectorEnv(n, scenario=scenario, **kw)
+    env_id = {"paper": "sj_gym/SyntheticJet-v0", "randomized": "sj_gym/SyntheticJetRandomized-v0"}[scenario]
+    envs = [gym.make(env_id, **kw) for _ in range(n)]
+    ov, _ = venv.reset(seed=40)
+    for i, e in enumerate(envs):
+        np.testing.assert_array_equal(ov[i], e.reset(seed=40 + i)[0])
+    rng = np.random.default_rng(3)
+    done, restarts = np.zeros(n, dtype=bool), 0
+    for k in range(steps):
+        a = rng.uniform(-1.1, 1.1, (n, 6)).astype(np.float32)
+        ov, rv, tv, trv, iv = venv.step(a)
+        for i, e in enumerate(envs):
+            if done[i]:
+                o, info = e.reset()
+                restarts += 1
+                r, t, tr = 0.0, False, False
+            else:
+                o, r, t, tr, info = e.step(a[i])
+            np.testing.assert_array_equal(ov[i], o, err_msg=f"step {k}, row {i}")
+            assert (rv[i], tv[i], trv[i]) == (r, t, tr), f"step {k}, row {i}"
+            assert iv["t"][i] == info["t"]
+            if not done[i]:
+                for key in ("e", "u", "v"):
+                    np.testing.assert_array_equal(iv[key][i], info[key])
+        done = tv | trv
+    assert restarts >= 2 * n  # every row through at least two restarts (the time limit: 25 steps)
