@@ -1,7 +1,7 @@
 """Batched env-steps/s of sj_gym's native vector env against Gymnasium's CartPoleVectorEnv, same N; realism cost.
 
 Random actions from a fixed pool, autoreset on; rates are the median of rounds within
-``--seconds`` per env and N. The realism rows run the same protocol at ``--realism-n``
+``--seconds`` per env and N, after one round of warm-up. The realism rows run the same protocol at ``--realism-n``
 envs with each option on, as ratios of time per step to the env with them off.
 Usage: python benchmarks/bench_vector.py [--sizes 1,64,1024,16384] [--seconds 1.5] [--realism-n 1024]
 """
@@ -30,7 +30,7 @@ def rate(env_id: str, n: int, seconds: float, rounds: int = 3, **kwargs: Any) ->
     else:
         actions = [rng.uniform(-0.3, 0.3, (n, 6)).astype(np.float32) for _ in range(16)]
     out = []
-    for _ in range(rounds):
+    for _ in range(rounds + 1):  # (the first round warms up: compiled code loaded, episodes out of step; not counted)
         steps, start = 0, time.perf_counter()
         while time.perf_counter() - start < seconds / rounds:
             for a in actions:
@@ -38,7 +38,7 @@ def rate(env_id: str, n: int, seconds: float, rounds: int = 3, **kwargs: Any) ->
             steps += len(actions)
         out.append(steps * n / (time.perf_counter() - start))
     env.close()
-    return statistics.median(out)
+    return statistics.median(out[1:])
 
 
 def main() -> None:

@@ -61,24 +61,34 @@ def _uniform(key: np.uint64, n: int) -> float:
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def _gyro_noise(key: np.uint64, k: int, sigma: np.ndarray, s0: int, out: np.ndarray, i: int, o0: int) -> None:
-    """Three N(0, sigma[s0 + j]^2) samples for the observation at step index k (Box-Muller on outputs 4k..4k+3),
-    written to out[i, o0 + j]."""
-    r0 = math.sqrt(-2.0 * math.log(_uniform(key, 4 * k)))
-    a0 = 2.0 * math.pi * _uniform(key, 4 * k + 1)
-    r1 = math.sqrt(-2.0 * math.log(_uniform(key, 4 * k + 2)))
-    a1 = 2.0 * math.pi * _uniform(key, 4 * k + 3)
-    out[i, o0] = sigma[s0] * r0 * math.cos(a0)
-    out[i, o0 + 1] = sigma[s0 + 1] * r0 * math.sin(a0)
-    out[i, o0 + 2] = sigma[s0 + 2] * r1 * math.cos(a1)
+def _gyro_noise_rows(keys, ks, sigma, s0, out, scratch) -> None:  # noqa: ANN001
+    """Three N(0, sigma[s0 + j]^2) samples per row for the observation at step index ks[b] of stream keys[b] (Box-Muller
+    on outputs 4k..4k+3), into out[0..2, b] (``scratch``: (4, B) float64). The generator's integer arithmetic is a
+    loop over rows that vectorizes; log, sin and cos are libm's, a call per value."""
+    n = keys.shape[0]
+    u0, u1, u2, u3 = scratch[0, :n], scratch[1, :n], scratch[2, :n], scratch[3, :n]
+    for b in range(n):
+        key, k = np.uint64(keys[b]), 4 * ks[b]
+        u0[b] = _uniform(key, k)
+        u1[b] = _uniform(key, k + 1)
+        u2[b] = _uniform(key, k + 2)
+        u3[b] = _uniform(key, k + 3)
+    for b in range(n):
+        r0 = math.sqrt(-2.0 * math.log(u0[b]))
+        a0 = 2.0 * math.pi * u1[b]
+        r1 = math.sqrt(-2.0 * math.log(u2[b]))
+        a1 = 2.0 * math.pi * u3[b]
+        out[0, b] = sigma[s0] * r0 * math.cos(a0)
+        out[1, b] = sigma[s0 + 1] * r0 * math.sin(a0)
+        out[2, b] = sigma[s0 + 2] * r1 * math.cos(a1)
 
 
 @numba.njit(cache=True, error_model="numpy")
 def gyro_noise(key: int, k: int, sigma: np.ndarray) -> np.ndarray:
     """The rate-gyro noise (deg/s, (3,)) of the observation at step index ``k`` of the stream ``key``."""
-    out = np.empty((1, N_STATES))
-    _gyro_noise(np.uint64(key), k, sigma, 0, out, 0, 0)
-    return out[0]
+    out = np.empty((N_STATES, 1))
+    _gyro_noise_rows(np.array([key], np.int64), np.array([k], np.int64), sigma, 0, out, np.empty((4, 1)))
+    return out[:, 0]
 
 
 # ---- the structure-of-arrays layout: quantity-major arrays (quantity, row), so each operation is a loop over rows
@@ -121,48 +131,8 @@ def fault_fields(faults, G, E):  # noqa: ANN001, ANN201
     return gain_time, gain_set, gain_value, drift_t0, drift_t1, drift_rate1, drift_rate2, stuck_time, stuck_value
 
 
-# exp as a fixed sequence of IEEE operations (no libm call), so that the compiler vectorizes it across rows and a row's
-# bits are the same in a SIMD lane as in a scalar remainder: exp(x) = 2^k exp(r), k = round(x / ln 2) (by the 1.5 * 2^52
-# shift), r = x - k ln 2 in two parts (Cody & Waite; fdlibm's split, k ln2_hi exact), exp(r) by its Taylor polynomial to
-# degree 13 on |r| <= ln(2) / 2 (truncation below 1e-17 relative), 2^k built from k's bits. Within 1 ulp of libm's exp for
-# |x| <= 708 (tested); the action map's argument is at most log(v_max / v_min) / 2.
-_LN2_HI, _LN2_LO = 6.93147180369123816490e-01, 1.90821492927058770002e-10
-_INV_LN2, _SHIFT = 1.44269504088896338700e00, 6755399441055744.0
-_C = tuple(1.0 / math.factorial(j) for j in range(14))
-
-
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def exp_rows(x: np.ndarray, kbuf: np.ndarray) -> None:
-    """x[:] = exp(x) in place, for |x| <= 708 (``kbuf``: float64 scratch at least as long as x)."""
-    n = x.shape[0]
-    kbits = kbuf.view(np.int64)
-    for b in range(n):
-        kbuf[b] = x[b] * _INV_LN2 + _SHIFT
-    for b in range(n):
-        k = kbuf[b] - _SHIFT
-        r = (x[b] - k * _LN2_HI) - k * _LN2_LO
-        p = _C[13]
-        p = p * r + _C[12]
-        p = p * r + _C[11]
-        p = p * r + _C[10]
-        p = p * r + _C[9]
-        p = p * r + _C[8]
-        p = p * r + _C[7]
-        p = p * r + _C[6]
-        p = p * r + _C[5]
-        p = p * r + _C[4]
-        p = p * r + _C[3]
-        p = p * r + _C[2]
-        p = p * r + _C[1]
-        x[b] = p * r + _C[0]
-    for b in range(n):  # the low bits of k + shift are k's: (k + 1023) << 52 is 2^k's bit pattern
-        kbits[b] = (kbits[b] + 1023) << 52
-    for b in range(n):
-        x[b] = x[b] * kbuf[b]
-
-
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def _jets(lo, hi, t, jets, faults, G, E, stuck, n_state, w, a, active, v, u, clipped, v_mid, hlr, kbuf):  # noqa: ANN001, ANN202
+def _jets(lo, hi, t, jets, faults, G, E, stuck, n_state, w, a, active, v, u, clipped, v_mid, hlr):  # noqa: ANN001, ANN202
     """Rows lo..hi-1: the action map v = sqrt(v_min v_max) exp(a log(v_max / v_min) / 2), and the jets' deflections
     u_i = eta_i (theta2_i - theta1_i / v_i) (Eqs. 2-4) under the fault schedule, into v and u ((6, B) scratch)."""
     theta1, theta2, eta = jets[THETA1], jets[THETA2], jets[ETA]
@@ -179,9 +149,8 @@ def _jets(lo, hi, t, jets, faults, G, E, stuck, n_state, w, a, active, v, u, cli
             am = float(ab[b, m])
             clipped[b] = max(clipped[b], 1.0 if (am < -1.0 or am > 1.0) else 0.0)
             vm[b] = min(max(am, -1.0), 1.0) * hlr
-        exp_rows(vm, kbuf)
-        for b in range(B):
-            vm[b] = v_mid * vm[b]
+        for b in range(B):  # libm's exp, a call per row: the bits of every committed result (see the module notes)
+            vm[b] = v_mid * math.exp(vm[b])
     for m in range(N_ARRAYS):
         if E == 0 and G == 0:  # no drift, no gain switch: the vectorized common case
             th1, th2, eta_m, vm, um = theta1[m, lo:hi], theta2[m, lo:hi], eta[m, lo:hi], v[m], u[m]
@@ -234,7 +203,7 @@ def _block(lo, hi, w, ik, jets, faults, maps, table, consts, dims, a, active, ob
         k = ikb[b, 0]
         t[b] = k * dt
         tr[b] = lo + b if per_row else k  # the exogenous table's row
-    _jets(lo, hi, t, jets, faults, G, E, stuck, n_state, w, a, active, v, u, clipped, v_mid, hlr, s)
+    _jets(lo, hi, t, jets, faults, G, E, stuck, n_state, w, a, active, v, u, clipped, v_mid, hlr)
     # ---- the exact step: out = exogenous row (reference, then disturbances) + (w, u) @ maps[:n_state + 6]
     same_k = True  # rows in step (a suite's episodes): one table row for the block
     for b in range(1, B):
@@ -290,13 +259,17 @@ def _block(lo, hi, w, ik, jets, faults, maps, table, consts, dims, a, active, ob
         )
         for b in range(B):
             rq[b] = src[b]
-    if noisy:
+    if noisy:  # the gyro noise of the observation at k + 1, added to x and to e
+        ksc = np.empty((2, B), np.int64)
         for b in range(B):
-            i = lo + b
-            _gyro_noise(np.uint64(ik[i, 1]), ik[i, 0] + 1, consts, C_SIGMA, out.T, b, out_dim)
-            for r in range(N_STATES):
-                out[r, b] += out[out_dim + r, b]
-                out[E_COL + r, b] += out[out_dim + r, b]
+            ksc[0, b] = ikb[b, 1]
+            ksc[1, b] = ikb[b, 0] + 1
+        _gyro_noise_rows(ksc[0], ksc[1], consts, C_SIGMA, out[out_dim:], np.empty((4, B)))
+        for r in range(N_STATES):
+            xr, er, nr = out[r], out[E_COL + r], out[out_dim + r]
+            for b in range(B):
+                xr[b] += nr[b]
+                er[b] += nr[b]
     for b in range(B):  # row-major float32 observations, written a row at a time
         for c in range(OBS_DIM):
             ob[b, c] = np.float32(min(max(out[c, b], consts[C_LOW + c]), consts[C_HIGH + c]))
