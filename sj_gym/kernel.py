@@ -9,12 +9,15 @@ the batched env and a single env fed the same actions give bit-identical results
 
 The arrays are laid out quantity-major (structure of arrays: a quantity's values for every
 row are contiguous), so each operation is a loop over rows that the compiler vectorizes
-with the rows in the SIMD lanes; the fields are named for the paper's quantities
+with the rows in the SIMD lanes (each block's rows are taken as views indexed from 0, so no negative-index
+wraparound check keeps a loop scalar, in the parallel kernel too); the fields are named for the paper's quantities
 (``THETA1``, ``THETA2``, ``ETA``, ``K3``, ``w``, :func:`fault_fields`). Few, packed arguments keep the
 call cheap (a numba call costs about 65 ns per argument). The per-row arithmetic is the same
 sequence of IEEE operations in a vector lane as in a scalar remainder (no fast-math
-reassociation or contraction; exp is libm's, one row at a time), so a row's bits do not
-depend on the batch.
+reassociation or contraction; exp, log, sin and cos are libm's, a call per value), so a row's bits do not
+depend on the batch. (Vectorized exp/log/sincos written as fixed IEEE sequences, within 1 ulp of libm, were measured:
+about 6 ns per row of the serial kernel's 60; they move a committed policy's paper ISE by about 4e-5 relative, so the
+committed results' bits were kept.)
 
 Sensor noise is drawn in the kernel from a counter-based generator, SplitMix64 (Steele,
 Lea & Flood, OOPSLA 2014): the n-th 64-bit output of the stream with key K is
@@ -440,14 +443,15 @@ class Simulator:
     def start_scenario_rows(self, rows: np.ndarray, w0: np.ndarray, k0: int, keys: np.ndarray | None = None) -> None:
         """:meth:`set_rows` with the scenario's own truth for every row (one compiled call: the autoreset's common
         case)."""
-        t = self.scenario.truth
-        if self._scenario_jets is None:
+        if self._scenario_jets is None:  # (computed once)
+            t = self.scenario.truth
             self._scenario_jets = np.concatenate([t.theta1, t.theta2, t.eta, t.k3]).astype(np.float64)
+            self._scenario_passes = bool(np.any(t.k3 != 0)), bool(np.any(self._scenario_schedule.stuck_time < np.inf))
         start_rows(rows, self.w, self.ik, self.jets, self.faults, self._scenario_jets, self._scenario_faults, w0, k0)
         if keys is not None:
             self.ik[rows, 1] = keys
         every = len(rows) == self.num_rows
-        disturbed, stuck = bool(np.any(t.k3 != 0)), bool(np.any(self._scenario_schedule.stuck_time < np.inf))
+        disturbed, stuck = self._scenario_passes
         self.dims[D_DISTURBED] = int(disturbed or (not every and self.dims[D_DISTURBED]))
         self.dims[D_STUCK] = int(stuck or (not every and self.dims[D_STUCK]))
         self._k_bound = k0 if every else max(self._k_bound, k0)
