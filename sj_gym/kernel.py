@@ -379,6 +379,7 @@ class Simulator:
         self.maps = np.ascontiguousarray(np.concatenate([dynamics.observation_map(disc), dynamics.disturbance_map(disc)]))
         steps = min(sc.max_episode_steps + round(sc.duration / sc.dt) + 2, TABLE_STEPS) if table_steps is None else table_steps
         self.table = self._exogenous(np.arange(steps))
+        self._table_len = len(self.table)
         self.low, self.high = dynamics.observation_bounds(sc)
         noisy = bool(np.any(sc.sensor_noise > 0))
         self.sigma = np.asarray(sc.sensor_noise, dtype=np.float64)
@@ -501,18 +502,20 @@ class Simulator:
         """Step the rows in ``active`` (all by default) under actions ``a`` ((N, 6), float32 or float64, C order).
 
         Returns -1, or the first row whose action is not finite (then nothing changed)."""
-        table = self.table
-        if self._k_bound >= len(table):  # (the bound tightened to the rows' largest k: restarts lower it)
+        table, per_row = self.table, False
+        if self._k_bound >= self._table_len:  # (the bound tightened to the rows' largest k: restarts lower it)
             self._k_bound = int(self.ik[:, 0].max())
-        if self._k_bound >= len(table):  # beyond the table: this step's rows computed per row
-            self.dims[D_PER_ROW] = 1
-            table = self._exogenous(self.ik[:, 0])
-        self.obs, self.res, self.flags = self._outputs()  # fresh outputs: handed out as they are, without copies
+            if self._k_bound >= self._table_len:  # beyond the table: this step's rows computed per row
+                self.dims[D_PER_ROW], per_row = 1, True
+                table = self._exogenous(self.ik[:, 0])
+        n, w = self.num_rows, self._res_width  # fresh outputs: handed out as they are, without copies
+        self.obs, self.res, self.flags = np.empty((n, OBS_DIM), np.float32), np.empty((w, n)), np.empty((2, n), bool)
         bad = self._kernel(
             self.w, self.ik, self.jets, self.faults, self.maps, table, self.consts, self.dims,
             a, self._all if active is None else active, self.obs, self.res, self.flags,
         )  # fmt: skip
-        self.dims[D_PER_ROW] = 0
+        if per_row:
+            self.dims[D_PER_ROW] = 0
         if bad < 0:
             self._k_bound += 1
         return bad
