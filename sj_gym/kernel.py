@@ -212,20 +212,27 @@ def _block(lo, hi, w, ik, jets, faults, maps, table, consts, dims, a, active, ob
     for b in range(1, B):
         if tr[b] != tr[0]:
             same_k = False
-    for c in range(out_dim):
-        if same_k:
+    if same_k:
+        for c in range(out_dim):
             row_c = table[tr[0], c]
             for b in range(B):
                 out[c, b] = row_c
-        else:
-            for b in range(B):
-                out[c, b] = table[tr[b], c]
+    else:  # rows out of step: a row's table entries are contiguous, so each row's are read in one pass
+        for b in range(B):
+            row = table[tr[b]]
+            for c in range(out_dim):
+                out[c, b] = row[c]
     if disturbed:  # b_i k3_i* sin(omega_i t) (and cos): the disturbance columns, scaled by each row's k3*
         k3 = jets[K3]
+        dist = np.empty((2 * N_ARRAYS, B))
+        for b in range(B):
+            row = table[tr[b]]
+            for q in range(2 * N_ARRAYS):
+                dist[q, b] = row[out_dim + q]
         for q in range(2 * N_ARRAYS):
-            k3q = k3[q % N_ARRAYS, lo:hi]
+            k3q, dq = k3[q % N_ARRAYS, lo:hi], dist[q]
             for b in range(B):
-                s[b] = table[tr[b], out_dim + q] * k3q[b]
+                s[b] = dq[b] * k3q[b]
             for c in range(out_dim):
                 mqc, oc = maps[n_state + N_ARRAYS + q, c], out[c]
                 for b in range(B):
@@ -320,6 +327,77 @@ def step_rows_parallel(w, ik, jets, faults, maps, table, consts, dims, a, active
     return -1
 
 
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _restart_block(lo, hi, w, ik, jets, faults, consts, dims, active, obs32, jet_col, fault_col, w0, obs0, k0):  # noqa: ANN001, ANN202
+    """Rows lo..hi-1 not active start the same episode: one truth's jets and fault schedule (columns), w = (w0, zeros),
+    k = k0 (the noise key ik[i, 1] set by the caller), and their reset observation: the true one ``obs0`` (16,),
+    measured (the gyro noise of step k0) and clipped, as :meth:`Simulator.measured` gives it."""
+    B = hi - lo
+    idx = np.empty(B, np.int64)
+    m = 0
+    for b in range(B):
+        if not active[lo + b]:
+            idx[m] = lo + b
+            m += 1
+    if m == 0:
+        return
+    for j in range(m):
+        i = idx[j]
+        jets[:, i] = jet_col
+        faults[:, i] = fault_col
+        w[:, i] = 0.0
+        w[: w0.shape[0], i] = w0
+        ik[i, 0] = k0
+    noise = np.zeros((N_STATES, m))
+    if dims[D_NOISY]:
+        keys, ks = np.empty(m, np.int64), np.full(m, k0, np.int64)
+        for j in range(m):
+            keys[j] = ik[idx[j], 1]
+        _gyro_noise_rows(keys, ks, consts, C_SIGMA, noise, np.empty((4, m)))
+    for j in range(m):
+        i = idx[j]
+        for c in range(OBS_DIM):
+            x = obs0[c]
+            if dims[D_NOISY] and c < N_STATES:
+                x = x + noise[c, j]
+            elif dims[D_NOISY] and c >= E_COL:
+                x = x + noise[c - E_COL, j]
+            obs32[i, c] = np.float32(min(max(x, consts[C_LOW + c]), consts[C_HIGH + c]))
+
+
+@numba.njit(cache=True, error_model="numpy")
+def step_restart_rows(
+    w, ik, jets, faults, maps, table, consts, dims, a, active, obs32, res, flags, jet_col, fault_col, w0, obs0, k0
+):  # noqa: ANN001, ANN201, E501
+    """:func:`step_rows`, and every row not active restarts the same episode (:func:`_restart_block`) in the same pass:
+    the vector env's autoreset of a fixed scenario."""
+    bad = _bad_action(a)
+    if bad >= 0:
+        return bad
+    n = ik.shape[0]
+    for c in range((n + CHUNK - 1) // CHUNK):
+        lo, hi = c * CHUNK, min(n, (c + 1) * CHUNK)
+        _block(lo, hi, w, ik, jets, faults, maps, table, consts, dims, a, active, obs32, res, flags)
+        _restart_block(lo, hi, w, ik, jets, faults, consts, dims, active, obs32, jet_col, fault_col, w0, obs0, k0)
+    return -1
+
+
+@numba.njit(cache=True, parallel=True, error_model="numpy")
+def step_restart_rows_parallel(
+    w, ik, jets, faults, maps, table, consts, dims, a, active, obs32, res, flags, jet_col, fault_col, w0, obs0, k0
+):  # noqa: ANN001, ANN201, E501
+    """:func:`step_restart_rows` with blocks of rows spread over the cores."""
+    bad = _bad_action(a)
+    if bad >= 0:
+        return bad
+    n = ik.shape[0]
+    for c in numba.prange((n + CHUNK - 1) // CHUNK):
+        lo, hi = c * CHUNK, min(n, (c + 1) * CHUNK)
+        _block(lo, hi, w, ik, jets, faults, maps, table, consts, dims, a, active, obs32, res, flags)
+        _restart_block(lo, hi, w, ik, jets, faults, consts, dims, active, obs32, jet_col, fault_col, w0, obs0, k0)
+    return -1
+
+
 @numba.njit(cache=True, error_model="numpy")
 def start_rows(rows, w, ik, jets, faults, jet_col, fault_col, w0, k0):  # noqa: ANN001, ANN201
     """Start the same episode in ``rows``: one truth's jets and fault schedule (columns), w = (w0, zeros), k = k0."""
@@ -399,6 +477,7 @@ class Simulator:
         self._res_width = 1 + N_STATES + 2 * N_ARRAYS + disc.n_hidden
         self.obs, self.res, self.flags = self._outputs()  # (each step writes fresh ones)
         self._kernel = step_rows_parallel if n >= PARALLEL_MIN_ROWS else step_rows
+        self._restart_kernel = step_restart_rows_parallel if n >= PARALLEL_MIN_ROWS else step_restart_rows
         self._k_bound = 0  # an upper bound on every row's k, kept without reductions
         self._scenario_jets: np.ndarray | None = None
 
@@ -502,6 +581,25 @@ class Simulator:
         """Step the rows in ``active`` (all by default) under actions ``a`` ((N, 6), float32 or float64, C order).
 
         Returns -1, or the first row whose action is not finite (then nothing changed)."""
+        return self._launch(self._kernel, a, self._all if active is None else active, ())
+
+    def step_restarting(self, a: np.ndarray, active: np.ndarray, w0: np.ndarray, obs0: np.ndarray, k0: int) -> int:
+        """:meth:`step`, and every row not in ``active`` restarts the scenario's own episode in the same call
+        (:meth:`start_scenario_rows` with w0 and k0; its noise key already in ``ik[:, 1]``), its reset observation
+        the true ``obs0`` (16,) measured and clipped."""
+        if self._scenario_jets is None:
+            self.start_scenario_rows(np.empty(0, np.int64), w0, k0)  # (the template, computed once)
+        disturbed, stuck = self._scenario_passes  # (the restarted rows' passes)
+        if disturbed:
+            self.dims[D_DISTURBED] = 1
+        if stuck:
+            self.dims[D_STUCK] = 1
+        bad = self._launch(self._restart_kernel, a, active, (self._scenario_jets, self._scenario_faults, w0, obs0, k0))
+        if bad < 0:
+            self._k_bound = max(self._k_bound, k0)
+        return bad
+
+    def _launch(self, kernel, a: np.ndarray, active: np.ndarray, extra: tuple) -> int:  # noqa: ANN001
         table, per_row = self.table, False
         if self._k_bound >= self._table_len:  # (the bound tightened to the rows' largest k: restarts lower it)
             self._k_bound = int(self.ik[:, 0].max())
@@ -510,9 +608,9 @@ class Simulator:
                 table = self._exogenous(self.ik[:, 0])
         n, w = self.num_rows, self._res_width  # fresh outputs: handed out as they are, without copies
         self.obs, self.res, self.flags = np.empty((n, OBS_DIM), np.float32), np.empty((w, n)), np.empty((2, n), bool)
-        bad = self._kernel(
+        bad = kernel(
             self.w, self.ik, self.jets, self.faults, self.maps, table, self.consts, self.dims,
-            a, self._all if active is None else active, self.obs, self.res, self.flags,
+            a, active, self.obs, self.res, self.flags, *extra,
         )  # fmt: skip
         if per_row:
             self.dims[D_PER_ROW] = 0

@@ -254,11 +254,23 @@ class SyntheticJetVectorEnv(VectorEnv):
         return self._advance(actions, active, keep_idle=True)
 
     def _advance(
-        self, actions: Any, active: np.ndarray | None, keep_idle: bool
+        self, actions: Any, active: np.ndarray | None, keep_idle: bool, restart: bool = False
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
-        """:meth:`advance`; ``keep_idle=False`` leaves the idle rows' observations at zeros (the caller resets them)."""
+        """:meth:`advance`; ``keep_idle=False`` leaves the idle rows' observations at zeros (the caller resets them);
+        ``restart``: the idle rows restart the scenario's own episode in the same compiled call (a fixed scenario's
+        autoreset; its reset observation computed once)."""
         sim = self._sim
-        if sim.step(as_action(actions, (self.num_envs, N_ARRAYS)), active) >= 0:
+        a = as_action(actions, (self.num_envs, N_ARRAYS))
+        if restart:
+            rows = np.flatnonzero(~active)
+            if sim.noisy:  # as the single env: the noise key from the sub-env's generator (after the action's check)
+                if not np.isfinite(a).all():
+                    raise non_finite_action(actions)
+                sim.ik[rows, 1] = [self._rngs[i].integers(2**63) for i in rows]
+            bad = sim.step_restarting(a, active, self._first_w, self._first_obs[0], self._first_k)
+        else:
+            bad = sim.step(a, active)
+        if bad >= 0:
             raise non_finite_action(actions)
         res, flags = sim.res, sim.flags  # the step's own outputs (fresh, quantity-major): handed out as views, without copies
         obs, reward, terminated = sim.obs, res[0], flags[0]  # (N,) rows: contiguous, as SyncVectorEnv's
@@ -270,7 +282,9 @@ class SyntheticJetVectorEnv(VectorEnv):
             self._steps += 1
         else:  # (the kernel gave the idle rows reward 0, False flags and zero info)
             self._steps += active
-            if keep_idle:
+            if restart:
+                self._steps[rows] = 0
+            elif keep_idle:
                 idle = ~active
                 obs[idle] = self._last_obs[idle]
         truncated = self._steps >= self.max_episode_steps  # as TimeLimit: both flags when the last step terminates
@@ -290,7 +304,10 @@ class SyntheticJetVectorEnv(VectorEnv):
                 "reset them first, reset(options={'reset_mask': mask})"
             )
         starting = prev_done if (any_prev and mode == AutoresetMode.NEXT_STEP) else None  # reset, not stepped
-        if starting is not None:
+        if starting is not None and self._same_episode and self._first_obs is not None:  # restarted in the kernel
+            carried = ~starting
+            obs, reward, terminated, truncated, step_info = self._advance(actions, carried, keep_idle=False, restart=True)
+        elif starting is not None:
             carried = ~starting
             obs, reward, terminated, truncated, step_info = self._advance(actions, carried, keep_idle=False)
             rows = np.flatnonzero(starting)
