@@ -304,7 +304,8 @@ class SyntheticJetVectorEnv(VectorEnv):
                 "reset them first, reset(options={'reset_mask': mask})"
             )
         starting = prev_done if (any_prev and mode == AutoresetMode.NEXT_STEP) else None  # reset, not stepped
-        if starting is not None and self._same_episode and self._first_obs is not None:  # restarted in the kernel
+        restarted_in_kernel = starting is not None and self._same_episode and self._first_obs is not None
+        if restarted_in_kernel:
             carried = ~starting
             obs, reward, terminated, truncated, step_info = self._advance(actions, carried, keep_idle=False, restart=True)
         elif starting is not None:
@@ -332,7 +333,9 @@ class SyntheticJetVectorEnv(VectorEnv):
             rows = np.flatnonzero(ending)
             obs[rows] = self._start_rows(rows, None)  # (obs is the fresh array just stepped: _last_obs too)
         if starting is not None or ending is not None:  # t of every row: the reset's for the rows reset (t = k0 dt)
-            info["t"], info["_t"] = self._sim.ik[:, 0] * self.scenario.dt, np.ones(self.num_envs, dtype=bool)
+            if not restarted_in_kernel:  # (else the step's t, read after the kernel restarted them, is already that)
+                info["t"] = self._sim.ik[:, 0] * self.scenario.dt
+            info["_t"] = np.ones(self.num_envs, dtype=bool)
         self._prev_done = done if mode != AutoresetMode.SAME_STEP else np.zeros(self.num_envs, dtype=bool)
         return obs, reward, terminated, truncated, info
 
