@@ -577,11 +577,28 @@ class Simulator:
                 obs[j, E_COL:OBS_DIM] += noise
         return np.minimum(np.maximum(obs, self.low), self.high).astype(np.float32)
 
-    def step(self, a: np.ndarray, active: np.ndarray | None = None) -> int:
+    def step(self, a: np.ndarray, active: np.ndarray | None = None, _restart: tuple = ()) -> int:
         """Step the rows in ``active`` (all by default) under actions ``a`` ((N, 6), float32 or float64, C order).
+        (``_restart``: :meth:`step_restarting`'s template, for its kernel.)
 
         Returns -1, or the first row whose action is not finite (then nothing changed)."""
-        return self._launch(self._kernel, a, self._all if active is None else active, ())
+        table, per_row = self.table, False
+        if self._k_bound >= self._table_len:  # (the bound tightened to the rows' largest k: restarts lower it)
+            self._k_bound = int(self.ik[:, 0].max())
+            if self._k_bound >= self._table_len:  # beyond the table: this step's rows computed per row
+                self.dims[D_PER_ROW], per_row = 1, True
+                table = self._exogenous(self.ik[:, 0])
+        n, w = self.num_rows, self._res_width  # fresh outputs: handed out as they are, without copies
+        self.obs, self.res, self.flags = np.empty((n, OBS_DIM), np.float32), np.empty((w, n)), np.empty((2, n), bool)
+        bad = (self._restart_kernel if _restart else self._kernel)(
+            self.w, self.ik, self.jets, self.faults, self.maps, table, self.consts, self.dims,
+            a, self._all if active is None else active, self.obs, self.res, self.flags, *_restart,
+        )  # fmt: skip
+        if per_row:
+            self.dims[D_PER_ROW] = 0
+        if bad < 0:
+            self._k_bound += 1
+        return bad
 
     def step_restarting(self, a: np.ndarray, active: np.ndarray, w0: np.ndarray, obs0: np.ndarray, k0: int) -> int:
         """:meth:`step`, and every row not in ``active`` restarts the scenario's own episode in the same call
@@ -594,26 +611,7 @@ class Simulator:
             self.dims[D_DISTURBED] = 1
         if stuck:
             self.dims[D_STUCK] = 1
-        bad = self._launch(self._restart_kernel, a, active, (self._scenario_jets, self._scenario_faults, w0, obs0, k0))
+        bad = self.step(a, active, (self._scenario_jets, self._scenario_faults, w0, obs0, k0))
         if bad < 0:
             self._k_bound = max(self._k_bound, k0)
-        return bad
-
-    def _launch(self, kernel, a: np.ndarray, active: np.ndarray, extra: tuple) -> int:  # noqa: ANN001
-        table, per_row = self.table, False
-        if self._k_bound >= self._table_len:  # (the bound tightened to the rows' largest k: restarts lower it)
-            self._k_bound = int(self.ik[:, 0].max())
-            if self._k_bound >= self._table_len:  # beyond the table: this step's rows computed per row
-                self.dims[D_PER_ROW], per_row = 1, True
-                table = self._exogenous(self.ik[:, 0])
-        n, w = self.num_rows, self._res_width  # fresh outputs: handed out as they are, without copies
-        self.obs, self.res, self.flags = np.empty((n, OBS_DIM), np.float32), np.empty((w, n)), np.empty((2, n), bool)
-        bad = kernel(
-            self.w, self.ik, self.jets, self.faults, self.maps, table, self.consts, self.dims,
-            a, active, self.obs, self.res, self.flags, *extra,
-        )  # fmt: skip
-        if per_row:
-            self.dims[D_PER_ROW] = 0
-        if bad < 0:
-            self._k_bound += 1
         return bad
