@@ -42,7 +42,8 @@ class SyntheticJetVectorEnv(VectorEnv):
     ## Version History
     * v0: initial release (``vector_entry_point`` of every id); one compiled kernel with the single env (bit-identical
       sub-envs); sj-gym 0.2.0: an episode that terminates on the time limit's last step reports ``truncated`` too, as
-      ``TimeLimit`` and ``SyncVectorEnv`` do (it was cleared), and a stuck array with actuator lag freezes its surface.
+      ``TimeLimit`` and ``SyncVectorEnv`` do (it was cleared), and a stuck array with actuator lag freezes its surface;
+      sj-gym 0.3.1: a fixed scenario's autoreset runs in the step's compiled call (same results, bit for bit).
     """
 
     metadata = {"render_modes": [], "autoreset_mode": AutoresetMode.NEXT_STEP}
