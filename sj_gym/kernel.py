@@ -154,37 +154,41 @@ def _jets(lo, hi, t, jets, faults, G, E, stuck, n_state, w, a, active, v, u, cli
             vm[b] = min(max(am, -1.0), 1.0) * hlr
         for b in range(B):  # libm's exp, a call per row: the bits of every committed result (see the module notes)
             vm[b] = v_mid * math.exp(vm[b])
+    f = np.empty((3, B)) if (E > 0 or G > 0) else np.empty((3, 0))  # the drift factors and eta under the schedule
+    f1, f2, eta_f = f[0], f[1], f[2]
     for m in range(N_ARRAYS):
-        if E == 0 and G == 0:  # no drift, no gain switch: the vectorized common case
-            th1, th2, eta_m, vm, um = theta1[m, lo:hi], theta2[m, lo:hi], eta[m, lo:hi], v[m], u[m]
+        th1, th2, eta_m, vm, um = theta1[m, lo:hi], theta2[m, lo:hi], eta[m, lo:hi], v[m], u[m]
+        if E == 0 and G == 0:  # no drift, no gain switch: the common case
             for b in range(B):
                 um[b] = eta_m[b] * (th2[b] - th1[b] / vm[b])
             continue
         for b in range(B):
-            i = lo + b
-            th1, th2, eta_m = theta1[m, i], theta2[m, i], eta[m, i]
-            if E > 0:  # drifts (a row with fewer has rates 0: factors of exactly 1)
-                f1, f2 = 1.0, 1.0
-                for e in range(E):
-                    el = min(max(t[b] - drift_t0[e, i], 0.0), drift_t1[e, i] - drift_t0[e, i])
-                    f1 += el * drift_rate1[e, m, i]
-                    f2 += el * drift_rate2[e, m, i]
-                th1, th2 = th1 * f1, th2 * f2
-            for g in range(G):  # the last switch passed sets eta (once set, an array stays set: gain_set is monotone)
-                if t[b] >= gain_time[g, i] and gain_set[g + 1, m, i] != 0.0:
-                    eta_m = gain_value[g + 1, m, i]
-            u[m, b] = eta_m * (th2 - th1 / v[m, b])
-    for m in range(N_ARRAYS if stuck else 0):  # stuck arrays: the deflection freezes at its value, or (NaN) where it is
+            f1[b], f2[b], eta_f[b] = 1.0, 1.0, eta_m[b]
+        for e in range(E):  # drifts (a row with fewer has rates 0: factors of exactly 1)
+            t0, t1, r1, r2 = drift_t0[e, lo:hi], drift_t1[e, lo:hi], drift_rate1[e, m, lo:hi], drift_rate2[e, m, lo:hi]
+            for b in range(B):
+                el = min(max(t[b] - t0[b], 0.0), t1[b] - t0[b])
+                f1[b] += el * r1[b]
+                f2[b] += el * r2[b]
+        for g in range(G):  # the last switch passed sets eta (once set, an array stays set: gain_set is monotone)
+            gt, gs, gv = gain_time[g, lo:hi], gain_set[g + 1, m, lo:hi], gain_value[g + 1, m, lo:hi]
+            for b in range(B):
+                eta_f[b] = gv[b] if (t[b] >= gt[b] and gs[b] != 0.0) else eta_f[b]
         for b in range(B):
-            i = lo + b
-            if t[b] >= stuck_time[m, i]:
-                sv = stuck_value[m, i]
-                if n_state > N_AUG:  # with lag the surface itself freezes: set it, and u = delta holds delta' = 0
-                    if not math.isnan(sv) and active[i]:
-                        w[N_AUG + m, i] = sv
-                    u[m, b] = w[N_AUG + m, i] if active[i] else sv
-                else:  # without lag the surface is u: at its value, or the previous step's
-                    u[m, b] = w[n_state + m, i] if math.isnan(sv) else sv
+            um[b] = eta_f[b] * (th2[b] * f2[b] - th1[b] * f1[b] / vm[b])
+    for m in range(N_ARRAYS if stuck else 0):  # stuck arrays: the deflection freezes at its value, or (NaN) where it is
+        st, sv, um, act = stuck_time[m, lo:hi], stuck_value[m, lo:hi], u[m], active[lo:hi]
+        if n_state > N_AUG:  # with lag the surface itself freezes: set it, and u = delta holds delta' = 0
+            surface = w[N_AUG + m, lo:hi]
+            for b in range(B):
+                if t[b] >= st[b]:
+                    if not math.isnan(sv[b]) and act[b]:
+                        surface[b] = sv[b]
+                    um[b] = surface[b] if act[b] else sv[b]
+        else:  # without lag the surface is u: at its value, or the previous step's
+            u_prev = w[n_state + m, lo:hi]
+            for b in range(B):
+                um[b] = (u_prev[b] if math.isnan(sv[b]) else sv[b]) if t[b] >= st[b] else um[b]
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
