@@ -135,7 +135,7 @@ def fault_fields(faults, G, E):  # noqa: ANN001, ANN201
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def _jets(lo, hi, t, jets, faults, G, E, stuck, n_state, w, a, active, v, u, clipped, v_mid, hlr):  # noqa: ANN001, ANN202
+def _jets(lo, hi, t, jets, faults, G, E, stuck, n_state, w, a, active, v, u, clipped, v_mid, hlr, f):  # noqa: ANN001, ANN202
     """Rows lo..hi-1: the action map v = sqrt(v_min v_max) exp(a log(v_max / v_min) / 2), and the jets' deflections
     u_i = eta_i (theta2_i - theta1_i / v_i) (Eqs. 2-4) under the fault schedule, into v and u ((6, B) scratch)."""
     theta1, theta2, eta = jets[THETA1], jets[THETA2], jets[ETA]
@@ -154,14 +154,13 @@ def _jets(lo, hi, t, jets, faults, G, E, stuck, n_state, w, a, active, v, u, cli
             vm[b] = min(max(am, -1.0), 1.0) * hlr
         for b in range(B):  # libm's exp, a call per row: the bits of every committed result (see the module notes)
             vm[b] = v_mid * math.exp(vm[b])
-    f = np.empty((3, B)) if (E > 0 or G > 0) else np.empty((3, 0))  # the drift factors and eta under the schedule
-    f1, f2, eta_f = f[0], f[1], f[2]
     for m in range(N_ARRAYS):
         th1, th2, eta_m, vm, um = theta1[m, lo:hi], theta2[m, lo:hi], eta[m, lo:hi], v[m], u[m]
         if E == 0 and G == 0:  # no drift, no gain switch: the common case
             for b in range(B):
                 um[b] = eta_m[b] * (th2[b] - th1[b] / vm[b])
             continue
+        f1, f2, eta_f = f[0], f[1], f[2]  # ((3, B) scratch) the drift factors and eta under the schedule
         for b in range(B):
             f1[b], f2[b], eta_f[b] = 1.0, 1.0, eta_m[b]
         for e in range(E):  # drifts (a row with fewer has rates 0: factors of exactly 1)
@@ -199,18 +198,18 @@ def _block(lo, hi, w, ik, jets, faults, maps, table, consts, dims, a, active, ob
     G, E, stuck = dims[D_GAINS], dims[D_DRIFTS], dims[D_STUCK]
     dt, x_max, v_mid, hlr = consts[C_DT], consts[C_XMAX], consts[C_VMID], consts[C_HLR]
     B = hi - lo
-    # one allocation per block: t, clipped, s, v, u, then out (the step-end vector, then the gyro noise)
-    scratch = np.empty((3 + 2 * N_ARRAYS + out_dim + N_STATES, B))
-    t, clipped, s = scratch[0], scratch[1], scratch[2]
-    v, u = scratch[3 : 3 + N_ARRAYS], scratch[3 + N_ARRAYS : 3 + 2 * N_ARRAYS]
-    out = scratch[3 + 2 * N_ARRAYS :]
+    # one allocation per block: t, clipped, s, the fault factors f, v, u, then out (the step-end vector, then the gyro noise)
+    scratch = np.empty((6 + 2 * N_ARRAYS + out_dim + N_STATES, B))
+    t, clipped, s, f = scratch[0], scratch[1], scratch[2], scratch[3:6]
+    v, u = scratch[6 : 6 + N_ARRAYS], scratch[6 + N_ARRAYS : 6 + 2 * N_ARRAYS]
+    out = scratch[6 + 2 * N_ARRAYS :]
     tr = np.empty(B, np.int64)
     ikb, act, ob = ik[lo:hi], active[lo:hi], obs32[lo:hi]  # (views of the block's rows: indices b >= 0, vectorizable)
     for b in range(B):
         k = ikb[b, 0]
         t[b] = k * dt
         tr[b] = lo + b if per_row else k  # the exogenous table's row
-    _jets(lo, hi, t, jets, faults, G, E, stuck, n_state, w, a, active, v, u, clipped, v_mid, hlr)
+    _jets(lo, hi, t, jets, faults, G, E, stuck, n_state, w, a, active, v, u, clipped, v_mid, hlr, f)
     # ---- the exact step: out = exogenous row (reference, then disturbances) + (w, u) @ maps[:n_state + 6]
     same_k = True  # rows in step (a suite's episodes): one table row for the block
     for b in range(1, B):
