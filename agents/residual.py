@@ -151,7 +151,7 @@ class BatchedBase:
 class NativeResidual:
     """The residual wrappers' logic for :class:`sj_gym.sb3.NativeVecEnv` (its ``residual`` hook), row for row what
     :class:`ResidualOnAdaptiveInverse` / :class:`ResidualOnDesiredControl` do under ActionRepeat in a DummyVecEnv:
-    ``observe`` (the policy's observation), ``action`` (each base step's env action from the held ``r``),
+    ``observe`` (the policy's observation), ``hold`` and ``action`` (each base step's env action from the held ``r``),
     ``after_step`` and ``reset_rows``."""
 
     def __init__(self, prior: Any, n: int, bound: float, target: str = "action") -> None:
@@ -172,10 +172,16 @@ class NativeResidual:
         base = self._a_base if self.target == "action" else self.base.preview(obs)
         return residual_observation(obs, base)
 
-    def action(self, obs: np.ndarray, r: np.ndarray, active: np.ndarray | None) -> np.ndarray:
+    def hold(self, r: np.ndarray) -> np.ndarray:
+        """What the policy's output ``r`` holds over the action repeat (once per agent step): r itself on the action,
+        the correction of u_d (deg) on the desired deflection."""
+        return r if self.target == "action" else desired_control_correction(r, self.bound)
+
+    def action(self, obs: np.ndarray, held: np.ndarray, active: np.ndarray | None) -> np.ndarray:
+        """Each base step's env action from the held output (:meth:`hold`)."""
         if self.target == "action":
-            return residual_action(self._a_base, r, self.bound)
-        return self.base.act(obs, active, ud_correction=desired_control_correction(r, self.bound))
+            return residual_action(self._a_base, held, self.bound)
+        return self.base.act(obs, active, ud_correction=held)
 
     def after_step(self, obs: np.ndarray, active: np.ndarray | None) -> None:
         if self.target == "action":  # the base acts on every new observation, as in the wrapper's step

@@ -108,11 +108,12 @@ class NativeVecEnv(VecEnv):
         term_all = np.zeros(n, dtype=bool)
         trunc_all = np.zeros(n, dtype=bool)
         active: np.ndarray | None = None
+        held = None if self.residual is None else self.residual.hold(r)
         for _ in range(self.action_repeat):
             if self.residual is not None:  # the base acts every base step; the policy's r is held
-                a = self.residual.action(self._raw, r, active)
+                a = self.residual.action(self._raw, held, active)
             obs, rew, term, trunc, info = self.venv.advance(a, active)
-            self._raw = obs.astype(np.float32)
+            self._raw = obs.astype(np.float32, copy=False)  # (a fresh array each step: not written after)
             if self.residual is not None:
                 self.residual.after_step(self._raw, active)
             rew = rew - self.termination_penalty * term
