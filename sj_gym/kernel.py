@@ -330,6 +330,18 @@ def step_rows_parallel(w, ik, jets, faults, maps, table, consts, dims, a, active
     return -1
 
 
+@numba.njit(cache=True, error_model="numpy")
+def start_rows(rows, w, ik, jets, faults, jet_col, fault_col, w0, k0):  # noqa: ANN001, ANN201
+    """Start the same episode in ``rows``: one truth's jets and fault schedule (columns), w = (w0, zeros), k = k0
+    (the noise keys ik[:, 1] are the caller's)."""
+    for i in rows:
+        jets[:, i] = jet_col
+        faults[:, i] = fault_col
+        w[:, i] = 0.0
+        w[: w0.shape[0], i] = w0
+        ik[i, 0] = k0
+
+
 @numba.njit(cache=True, inline="always", error_model="numpy")
 def _restart_block(lo, hi, w, ik, jets, faults, consts, dims, active, obs32, jet_col, fault_col, w0, obs0, k0):  # noqa: ANN001, ANN202
     """Rows lo..hi-1 not active start the same episode: one truth's jets and fault schedule (columns), w = (w0, zeros),
@@ -344,13 +356,7 @@ def _restart_block(lo, hi, w, ik, jets, faults, consts, dims, active, obs32, jet
             m += 1
     if m == 0:
         return
-    for j in range(m):
-        i = idx[j]
-        jets[:, i] = jet_col
-        faults[:, i] = fault_col
-        w[:, i] = 0.0
-        w[: w0.shape[0], i] = w0
-        ik[i, 0] = k0
+    start_rows(idx[:m], w, ik, jets, faults, jet_col, fault_col, w0, k0)
     noise = np.zeros((N_STATES, m))
     if dims[D_NOISY]:
         keys, ks = np.empty(m, np.int64), np.full(m, k0, np.int64)
@@ -399,18 +405,6 @@ def step_restart_rows_parallel(
         _block(lo, hi, w, ik, jets, faults, maps, table, consts, dims, a, active, obs32, res, flags)
         _restart_block(lo, hi, w, ik, jets, faults, consts, dims, active, obs32, jet_col, fault_col, w0, obs0, k0)
     return -1
-
-
-@numba.njit(cache=True, error_model="numpy")
-def start_rows(rows, w, ik, jets, faults, jet_col, fault_col, w0, k0):  # noqa: ANN001, ANN201
-    """Start the same episode in ``rows``: one truth's jets and fault schedule (columns), w = (w0, zeros), k = k0."""
-    for i in rows:
-        jets[:, i] = jet_col
-        faults[:, i] = fault_col
-        w[:, i] = 0.0
-        w[: w0.shape[0], i] = w0
-        ik[i, 0] = k0
-        ik[i, 1] = 0
 
 
 def pack_faults(sched: dynamics.FaultSchedule, G: int, E: int) -> np.ndarray:
@@ -482,7 +476,9 @@ class Simulator:
         self._kernel = step_rows_parallel if n >= PARALLEL_MIN_ROWS else step_rows
         self._restart_kernel = step_restart_rows_parallel if n >= PARALLEL_MIN_ROWS else step_restart_rows
         self._k_bound = 0  # an upper bound on every row's k, kept without reductions
-        self._scenario_jets: np.ndarray | None = None
+        t = sc.truth  # the scenario's own episode, as start_scenario_rows lays it (jets; faults: _scenario_faults)
+        self._scenario_jets = np.concatenate([t.theta1, t.theta2, t.eta, t.k3]).astype(np.float64)
+        self._scenario_passes = bool(np.any(t.k3 != 0)), bool(np.any(self._scenario_schedule.stuck_time < np.inf))
 
     def _outputs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         n = self.num_rows
@@ -514,30 +510,23 @@ class Simulator:
         self.state[rows, :N_AUG] = w0
         self.ik[rows, 0] = k0
         self.ik[rows, 1] = 0 if keys is None else keys
-        # the passes that only some rows need: on while any row may need them (cleared when every row restarts)
         disturbed = any(bool(np.any(t.k3 != 0)) for t in truths)
         stuck = any(bool(np.any(sch.stuck_time < np.inf)) for sch in schedules)
-        every = len(rows) == self.num_rows
+        self._rows_started(len(rows) == self.num_rows, disturbed, stuck, int(np.max(k0)))
+
+    def _rows_started(self, every: bool, disturbed: bool, stuck: bool, k_max: int) -> None:
+        """After rows started: the passes that only some rows need stay on while any row may need them (cleared when
+        every row restarts), and the bound on every row's k."""
         self.dims[D_DISTURBED] = int(disturbed or (not every and self.dims[D_DISTURBED]))
         self.dims[D_STUCK] = int(stuck or (not every and self.dims[D_STUCK]))
-        k_max = int(np.max(k0))
         self._k_bound = k_max if every else max(self._k_bound, k_max)
 
     def start_scenario_rows(self, rows: np.ndarray, w0: np.ndarray, k0: int, keys: np.ndarray | None = None) -> None:
         """:meth:`set_rows` with the scenario's own truth for every row (one compiled call: the autoreset's common
         case)."""
-        if self._scenario_jets is None:  # (computed once)
-            t = self.scenario.truth
-            self._scenario_jets = np.concatenate([t.theta1, t.theta2, t.eta, t.k3]).astype(np.float64)
-            self._scenario_passes = bool(np.any(t.k3 != 0)), bool(np.any(self._scenario_schedule.stuck_time < np.inf))
         start_rows(rows, self.w, self.ik, self.jets, self.faults, self._scenario_jets, self._scenario_faults, w0, k0)
-        if keys is not None:
-            self.ik[rows, 1] = keys
-        every = len(rows) == self.num_rows
-        disturbed, stuck = self._scenario_passes
-        self.dims[D_DISTURBED] = int(disturbed or (not every and self.dims[D_DISTURBED]))
-        self.dims[D_STUCK] = int(stuck or (not every and self.dims[D_STUCK]))
-        self._k_bound = k0 if every else max(self._k_bound, k0)
+        self.ik[rows, 1] = 0 if keys is None else keys
+        self._rows_started(len(rows) == self.num_rows, *self._scenario_passes, k0)
 
     def _repad(self, G: int, E: int) -> None:
         """The faults array re-laid for G gain switches and E drifts, each row's schedule kept (pads never happen)."""
@@ -591,8 +580,7 @@ class Simulator:
             if self._k_bound >= self._table_len:  # beyond the table: this step's rows computed per row
                 self.dims[D_PER_ROW], per_row = 1, True
                 table = self._exogenous(self.ik[:, 0])
-        n, w = self.num_rows, self._res_width  # fresh outputs: handed out as they are, without copies
-        self.obs, self.res, self.flags = np.empty((n, OBS_DIM), np.float32), np.empty((w, n)), np.empty((2, n), bool)
+        self.obs, self.res, self.flags = self._outputs()  # fresh outputs: handed out as they are, without copies
         bad = (self._restart_kernel if _restart else self._kernel)(
             self.w, self.ik, self.jets, self.faults, self.maps, table, self.consts, self.dims,
             a, self._all if active is None else active, self.obs, self.res, self.flags, *_restart,
@@ -607,14 +595,7 @@ class Simulator:
         """:meth:`step`, and every row not in ``active`` restarts the scenario's own episode in the same call
         (:meth:`start_scenario_rows` with w0 and k0; its noise key already in ``ik[:, 1]``), its reset observation
         the true ``obs0`` (16,) measured and clipped."""
-        if self._scenario_jets is None:
-            self.start_scenario_rows(np.empty(0, np.int64), w0, k0)  # (the template, computed once)
-        disturbed, stuck = self._scenario_passes  # (the restarted rows' passes)
-        if disturbed:
-            self.dims[D_DISTURBED] = 1
-        if stuck:
-            self.dims[D_STUCK] = 1
         bad = self.step(a, active, (self._scenario_jets, self._scenario_faults, w0, obs0, k0))
         if bad < 0:
-            self._k_bound = max(self._k_bound, k0)
+            self._rows_started(False, *self._scenario_passes, k0)
         return bad

@@ -306,14 +306,14 @@ class SyntheticJetVectorEnv(VectorEnv):
             )
         starting = prev_done if (any_prev and mode == AutoresetMode.NEXT_STEP) else None  # reset, not stepped
         restarted_in_kernel = starting is not None and self._same_episode and self._first_obs is not None
-        if restarted_in_kernel:
+        if starting is not None:
             carried = ~starting
-            obs, reward, terminated, truncated, step_info = self._advance(actions, carried, keep_idle=False, restart=True)
-        elif starting is not None:
-            carried = ~starting
-            obs, reward, terminated, truncated, step_info = self._advance(actions, carried, keep_idle=False)
-            rows = np.flatnonzero(starting)
-            obs[rows] = self._start_rows(rows, None)  # (obs is the fresh array just stepped: _last_obs too)
+            obs, reward, terminated, truncated, step_info = self._advance(
+                actions, carried, keep_idle=False, restart=restarted_in_kernel
+            )
+            if not restarted_in_kernel:
+                rows = np.flatnonzero(starting)
+                obs[rows] = self._start_rows(rows, None)  # (obs is the fresh array just stepped: _last_obs too)
         else:
             obs, reward, terminated, truncated, step_info = self._advance(actions, None, keep_idle=False)
         done = terminated | truncated
