@@ -35,7 +35,7 @@ def machine() -> dict[str, Any]:
 
 
 def save(name: str, payload: dict[str, Any]) -> Path:
-    from agents.cli import atomic_write_json
+    from agents.files import atomic_write_json
 
     RESULTS.mkdir(parents=True, exist_ok=True)
     path = RESULTS / f"{name}.json"

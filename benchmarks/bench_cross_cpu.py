@@ -3,7 +3,7 @@
 Under each of sj_gym.numeric_env.EMULATIONS (a subprocess with those variables) it recomputes the adaptive inverse's
 shipped records on every suite and every committed policy's paper ISE, and writes the largest relative deviation
 from the shipped numbers per suite and per policy, and whether that family's libm fingerprint is the pinned one, to
-docs/data/cross_cpu_spread.json (read by agents.cross_cpu.tolerance). About 5 minutes on 2 cores.
+docs/data/cross_cpu_spread.json (read by agents.benchmark.cross_cpu.tolerance). About 5 minutes on 2 cores.
 
     python benchmarks/bench_cross_cpu.py
 """
@@ -14,8 +14,8 @@ import time
 
 import _common  # noqa: F401  (the repository on sys.path)
 
-from agents import cross_cpu, references
-from agents.cli import atomic_write_json
+from agents.benchmark import cross_cpu, references
+from agents.files import atomic_write_json
 from sj_gym.numeric_env import EMULATIONS, numeric_environment
 from sj_gym.suites import SUITES
 

@@ -1,5 +1,5 @@
 """Training rates of the learned contenders, agent steps/s in one process: plain PPO on the native batched env (the
-baseline) against the residual on the native batch (the adaptive inverse batched, agents.residual.NativeResidual)
+baseline) against the residual on the native batch (the adaptive inverse batched, agents.controllers.residual.NativeResidual)
 and on the DummyVecEnv stack it replaces, with the committed residual configuration (configs/residual-ppo.yml:
 8 envs, 2 of them lagged, stacked as two native batches), every row with that file's PPO hyperparameters; and
 RecurrentPPO with its own (configs/recurrent-ppo.yml) on the native batch and on DummyVecEnv.
@@ -16,8 +16,9 @@ import time
 import _common
 import torch
 
-from agents.hyperparams import algo_class, default_hyperparams, load_hyperparams
-from agents.training_envs import build_vec_env
+from agents.learning.algorithms import algorithm
+from agents.learning.envs import build_vec_env
+from agents.learning.hyperparams import default_hyperparams, load_hyperparams
 
 ENV = "sj_gym/SyntheticJetRandomized-v0"
 
@@ -30,8 +31,8 @@ def rate(algo: str, vec_env: str, timesteps: int, lagged: bool = True, own: bool
     if not lagged:
         spec = dataclasses.replace(spec, train_lagged_envs=0)
     venv = build_vec_env(ENV, {}, spec, spec.n_envs, 0, full_episode=False, vec_env=vec_env)
-    model = algo_class(algo)(spec.ppo.get("policy", "MlpPolicy"), venv, seed=0, device="cpu", **spec.ppo_kwargs())
-    model.learn(spec.n_envs * spec.ppo.get("n_steps", 256))  # warm-up: one rollout and update (and the kernel's compile)
+    model = algorithm(algo).learner_class()(spec.learner.get("policy", "MlpPolicy"), venv, seed=0, device="cpu", **spec.learner_kwargs())
+    model.learn(spec.n_envs * spec.learner.get("n_steps", 256))  # warm-up: one rollout and update (and the kernel's compile)
     start = time.perf_counter()
     model.learn(timesteps, reset_num_timesteps=False)
     return timesteps / (time.perf_counter() - start)

@@ -17,7 +17,7 @@ import numpy as np
 import yaml
 
 import sj_gym
-from agents import make_controller
+from agents.controllers import make_controller
 from sj_gym.model import GYRO_NOISE_SIGMA
 from sj_gym.suites import load_suite
 

@@ -14,8 +14,8 @@ import _common
 import torch
 from stable_baselines3 import PPO
 
-from agents.hyperparams import default_hyperparams, load_hyperparams
-from agents.training_envs import build_vec_env, make_native_vec_env
+from agents.learning.envs import build_vec_env, make_native_vec_env
+from agents.learning.hyperparams import default_hyperparams, load_hyperparams
 
 DEFAULT_HYPERPARAMS = default_hyperparams("ppo")
 
@@ -29,9 +29,9 @@ def throughput(kind: str, n_envs: int, timesteps: int) -> float:
         venv.seed(0)
     else:
         venv = build_vec_env(ENV, {}, spec, n_envs, 0, full_episode=False, vec_env="dummy")
-    ppo_kw = spec.ppo_kwargs()
+    ppo_kw = spec.learner_kwargs()
     model = PPO("MlpPolicy", venv, seed=0, device="cpu", **ppo_kw)
-    model.learn(n_envs * spec.ppo.get("n_steps", 256))  # warm-up: one rollout and update
+    model.learn(n_envs * spec.learner.get("n_steps", 256))  # warm-up: one rollout and update
     start = time.perf_counter()
     model.learn(timesteps, reset_num_timesteps=False)
     return timesteps / (time.perf_counter() - start)

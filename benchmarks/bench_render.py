@@ -21,7 +21,7 @@ def main() -> None:
     p.add_argument("--frames", type=int, default=300)
     p.add_argument("--rounds", type=int, default=5)
     args = p.parse_args()
-    from agents import make_controller
+    from agents.controllers import make_controller
 
     env = gym.make("sj_gym/SyntheticJet-v0", render_mode="rgb_array")
     obs, _ = env.reset(seed=0)

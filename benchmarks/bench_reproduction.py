@@ -13,8 +13,8 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 import sj_gym
-from agents import make_controller
-from agents.evaluation import run_episode
+from agents.benchmark.episodes import run_episode
+from agents.controllers import make_controller
 
 CONTROLLERS = ("adaptive-inverse", "fixed-inverse", "baseline-inverse", "perfect-inverse")
 IDS = ("sj_gym/SyntheticJet-v0", "sj_gym/SyntheticJetDisturbed-v0")

@@ -2,7 +2,7 @@
 
 Part 1, in this process: the unknown-jets suite x the four classical controllers as one batch per controller (the
 simulation), then the leaderboard of those records (the statistics: IQM and stratified-bootstrap CIs of every paired
-ratio, probabilities of improvement; agents.report.leaderboard). Part 2, as processes: `python evaluate.py --suite
+ratio, probabilities of improvement; agents.benchmark.leaderboard.leaderboard). Part 2, as processes: `python evaluate.py --suite
 unknown-jets --controllers <the four> --figures false`, batched (the default) against `--batch false`.
 Usage: python benchmarks/bench_statistics.py
 """
@@ -17,8 +17,8 @@ from pathlib import Path
 
 import _common
 
-from agents.benchmark import parse_controllers, run_suite_batched
-from agents.report import leaderboard
+from agents.benchmark.leaderboard import leaderboard
+from agents.benchmark.runner import parse_controllers, run_suite_batched
 from sj_gym.suites import load_suite
 
 CLASSICAL = "adaptive-inverse,fixed-inverse,baseline-inverse,perfect-inverse"

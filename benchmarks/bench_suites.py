@@ -15,7 +15,7 @@ import time
 
 import _common
 
-from agents.benchmark import parse_controllers, run_suite, run_suite_batched
+from agents.benchmark.runner import parse_controllers, run_suite, run_suite_batched
 from sj_gym.suites import load_suite, suite_names
 
 CLASSICAL = "adaptive-inverse,fixed-inverse,baseline-inverse,perfect-inverse"

@@ -62,10 +62,10 @@ done | xargs -P 2 -L 1 $PY train.py --compare false
 echo "$CONTENDERS" | while read -r name algo hp env seeds; do
   [ -z "$name" ] && continue
   for s in $(seq "${seeds%-*}" "${seeds#*-}"); do
-    $PY -m agents.policies runs/contenders/$name/seed$s "policies/$(folder $name)/${env#sj_gym/}_$((s + 1))"
+    $PY -m agents.learning.export runs/contenders/$name/seed$s "policies/$(folder $name)/${env#sj_gym/}_$((s + 1))"
   done
 done
-$PY -m agents.policies --cards
+$PY -m agents.learning.export --cards
 # The benchmark over every suite, in and out of distribution: the classical controllers and every committed seed of
 # every contender (committed paths only).
 P=policy:policies

@@ -161,7 +161,7 @@ def ppo() -> str:
     sample = pts[:: max(1, len(pts) // 8)] + ([pts[-1]] if pts and pts[-1] not in pts[:: max(1, len(pts) // 8)] else [])
     png = DOCS / "figures" / "ppo_learning_curve.png"
     if not STRICT:  # the figure is drawn from the committed curve (render only reads it)
-        from agents.plots import bar_plot
+        from agents.benchmark.figures import bar_plot
 
         bar_plot({"ppo (default run)": {t: float(i) for t, i, _ in pts}}, png, "agent steps",
                  "PPO: validation ISE against agent steps (deterministic policy)")  # fmt: skip
@@ -794,7 +794,7 @@ def render(path: Path, names: tuple[str, ...] = CHECKED) -> dict[str, tuple[str,
 def main(only: list[str] | None = None) -> None:
     """Regenerate the generated sections wherever their markers are (README.md, docs/*.md); ``only``: just these.
     A section whose sources are absent is left as it is. In docs pages, figure paths are made relative to docs/."""
-    from agents.cli import atomic_write_text
+    from agents.files import atomic_write_text
 
     for path in targets():
         text = path.read_text()

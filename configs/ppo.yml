@@ -1,6 +1,6 @@
 # PPO hyperparameters per env id, in rl-baselines3-zoo's layout (env id -> settings).
 # Differences from the zoo: policy_kwargs is a YAML mapping (never eval'd), and the
-# sj_gym-specific keys are documented in agents/hyperparams.py (TrainingSpec). Tuning history
+# sj_gym-specific keys are documented in agents/learning/hyperparams.py (TrainingSpec). Tuning history
 # (ISE on the paper scenario, fixed inverse 7.14, adaptive inverse 0.058): see README.
 sj_gym/SyntheticJet-v0: &default
   n_timesteps: 2000000          # agent steps (SB3's count; each is action_repeat env steps)

@@ -1,6 +1,6 @@
 # Residual PPO on the action (the ablation: train.py --algo residual-ppo --hyperparams configs/residual-ppo-action.yml):
 # the adaptive inverse flies, adaptive laws included, and the policy adds a correction of at most residual_bound to
-# each array's normalized command (agents/residual.py). The paper's analysis does not cover it: its laws read the
+# each array's normalized command (agents/controllers/residual.py). The paper's analysis does not cover it: its laws read the
 # uncorrected regressor (docs/contenders.md). configs/residual-ppo.yml is the variant the analysis covers.
 # Same settings as configs/ppo.yml unless noted; no AffineAction (the base command is the centre). The randomized
 # entry trains on the generalist distribution of configs/generalist.yml.

@@ -1,6 +1,6 @@
 # Residual PPO on the desired deflection (train.py --algo residual-ppo): the adaptive inverse flies, adaptive laws
 # included, and the policy moves each array's desired deflection u_d by at most residual_bound deg before the
-# inverse (agents/residual.py, residual_target: desired_control). The laws see exactly what was commanded, so the
+# inverse (agents/controllers/residual.py, residual_target: desired_control). The laws see exactly what was commanded, so the
 # paper's Lyapunov argument still holds with the correction as a bounded input through B (docs/contenders.md:
 # the ultimate bound and its test). configs/residual-ppo-action.yml is the earlier variant on the command (ablation).
 # Training objective: the env's reward minus an effort and an action-rate term on the jets' deflections

@@ -1,5 +1,5 @@
 """A classical controller of one's own, as a factory ``Controller(prior)``: it gets the prior and the observations,
-never the truth (the protocol of ``agents.base.Controller``: ``reset()``, ``act(obs)``).
+never the truth (the protocol of ``agents.controllers.base.Controller``: ``reset()``, ``act(obs)``).
 
     python evaluate.py --suite all --controllers "lqr-fixed=examples/lqr_factory.py:LQRFixedInverse" --out results/mine
 

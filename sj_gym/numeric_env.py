@@ -1,7 +1,7 @@
 """The numeric environment a result was computed in, and what decides whether another machine reproduces it bit for bit.
 
 The env, the paper's controller and the policies' forward passes use one order of IEEE operations on every CPU
-(:mod:`sj_gym.portable`, :mod:`agents.forward`, the numba kernel without fastmath). What still depends on the
+(:mod:`sj_gym.portable`, :mod:`agents.learning.forward`, the numba kernel without fastmath). What still depends on the
 machine is the math library: libm's ``exp``, ``log``, ``sin``, ``cos`` and ``tanh`` (glibc picks an FMA variant on
 x86-64-v3 CPUs, Haswell and AMD Zen on, and another on older ones) and numpy's own versions of them. So a pinned
 number is reproduced bit for bit wherever :func:`libm_fingerprint` equals the one recorded beside it, and to the

@@ -44,7 +44,7 @@ class NativeVecEnv(VecEnv):
         import gymnasium as gym
 
         self.venv = venv
-        self.residual = residual  # a residual policy's base controller (agents.residual.NativeResidual), or None
+        self.residual = residual  # a residual policy's base controller (agents.controllers.residual.NativeResidual), or None
         obs_space = venv.single_observation_space if residual is None else residual.observation_space(venv.single_observation_space)
         self.obs_scale = None if obs_scale is None else np.asarray(obs_scale, dtype=np.float64)
         if self.obs_scale is not None:

@@ -14,7 +14,7 @@ with a second stream above that base. ``train.py`` accepts only seeds below
 episodes) as ``seed + offset`` with offsets below 10**8, so no training run ever sees a test
 episode. Model selection uses the validation episodes (:func:`validation_suite`, seeds
 ``VALIDATION_SEED_BASE + i = 3 * 10**8 + i``); offline datasets use ``2 * 10**8 + i``
-(:mod:`agents.datasets`).
+(:mod:`agents.learning.datasets`).
 
 Regenerate (only for a new version): ``python -m sj_gym.suites --write``.
 """

@@ -1,7 +1,7 @@
 """Training-side wrappers. Each changes only how an agent sees the env, never the physics or the reward of record.
 
 ``evaluate.py`` reproduces exactly the same decision schedule when it runs a learned
-policy (see ``agents.policy.PolicyController``), so metrics stay per base step.
+policy (see ``agents.learning.policy.PolicyController``), so metrics stay per base step.
 """
 
 from __future__ import annotations
@@ -60,7 +60,7 @@ class TerminationPenalty(gym.Wrapper):
 
 def control_cost(u: np.ndarray, u_prev: np.ndarray | None, dt: float, effort: float, smoothness: float) -> np.ndarray:
     """``effort * dt * ||u||^2 + smoothness * ||u - u_prev||_1`` per row (0 rate term where ``u_prev`` is None): the
-    integrands of the benchmark's control-effort and smoothness metrics (``agents.evaluation``), shared by
+    integrands of the benchmark's control-effort and smoothness metrics (``agents.benchmark.episodes``), shared by
     :class:`ControlCost` and the native training batch."""
     u = np.asarray(u, dtype=np.float64)
     cost = effort * dt * (u**2).sum(axis=-1)

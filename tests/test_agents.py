@@ -9,8 +9,8 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import sj_gym
-from agents import AdaptiveInverseController, FixedInverseController, PerfectInverseController, make_controller
-from agents.evaluation import run_episode
+from agents.benchmark.episodes import run_episode
+from agents.controllers import AdaptiveInverseController, FixedInverseController, PerfectInverseController, make_controller
 from sj_gym.env import SyntheticJetEnv
 
 PAPER_IDS = ["sj_gym/SyntheticJet-v0", "sj_gym/SyntheticJetDisturbed-v0"]

@@ -1,5 +1,6 @@
-"""The layout the brief promises, kept by a test: thin scripts over a library that never imports them, and no import
-circle anywhere in sj_gym/, agents/ and the scripts (function-level imports included)."""
+"""The layout the brief promises, kept by a test: thin scripts over a library that never imports them, no import
+circle anywhere in sj_gym/, agents/ and the scripts (function-level imports included), and layers that only import
+downwards: sj_gym, then agents' config and files, controllers, benchmark, learning, the command line."""
 
 from __future__ import annotations
 
@@ -9,6 +10,28 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPTS = ("train", "evaluate")
 MAX_SCRIPT_LINES = 200
+# the layers, bottom first: a module may import its own layer's modules and those of the layers below
+LAYERS = (
+    ("sj_gym",),
+    ("agents.config", "agents.files"),
+    ("agents.controllers",),
+    ("agents.benchmark",),
+    ("agents.learning",),
+    ("agents.cli",),
+    ("agents",),
+    SCRIPTS,
+)
+
+
+def layer_of(module: str) -> int:
+    """The index in :data:`LAYERS` of the longest prefix naming ``module``'s package."""
+    best, rank = -1, -1
+    for i, prefixes in enumerate(LAYERS):
+        for p in prefixes:
+            if (module == p or module.startswith(p + ".")) and len(p) > best:
+                best, rank = len(p), i
+    assert rank >= 0, f"{module} is in no layer"
+    return rank
 
 
 def _modules() -> dict[str, Path]:
@@ -88,7 +111,7 @@ def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
 
 def test_the_import_graph_has_no_circle() -> None:
     graph = import_graph()
-    assert "sj_gym.kernel" in graph and "agents.sweep" in graph and graph["train"]  # the walk found the code
+    assert "sj_gym.kernel" in graph and "agents.learning.tuning" in graph and graph["train"]  # the walk found the code
     assert cycles(graph) == []
 
 
@@ -101,7 +124,7 @@ def test_the_library_never_imports_a_script() -> None:
 def test_the_checker_sees_function_level_imports_and_circles() -> None:
     """The checker itself: a function-level import is an arrow, and a two-module loop is found."""
     graph = import_graph()
-    assert "agents.policy" in graph["agents"]  # agents.make_controller imports it inside the function
+    assert "agents.controllers.external" in graph["agents.controllers.registry"]  # imported inside make_controller
     assert cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
 
 
@@ -109,3 +132,14 @@ def test_the_scripts_are_thin() -> None:
     for script in SCRIPTS:
         lines = len((ROOT / f"{script}.py").read_text().splitlines())
         assert lines <= MAX_SCRIPT_LINES, f"{script}.py has {lines} lines"
+
+
+def test_every_arrow_points_down_the_layers() -> None:
+    graph = import_graph()
+    up = sorted((m, d) for m, deps in graph.items() for d in deps if layer_of(d) > layer_of(m))
+    assert up == []
+
+
+def test_the_layer_check_sees_an_upward_arrow() -> None:
+    assert layer_of("agents.learning.policy") > layer_of("agents.benchmark.runner") > layer_of("agents.controllers.base")
+    assert layer_of("sj_gym.kernel") < layer_of("agents.files") and layer_of("agents") < layer_of("train")

@@ -11,9 +11,9 @@ import pytest
 from scipy import stats
 
 import sj_gym
-from agents.evaluation import EpisodeRecord, episode_metrics, recovery_time
-from agents.report import pareto_front
-from agents.statistics import iqm_ci, paired_ratio, probability_of_improvement
+from agents.benchmark.episodes import EpisodeRecord, episode_metrics, recovery_time
+from agents.benchmark.leaderboard import pareto_front
+from agents.benchmark.statistics import iqm_ci, paired_ratio, probability_of_improvement
 from sj_gym import suites
 from sj_gym.suites import SUITES, TEST_SEED_BASE, load_suite
 
@@ -166,8 +166,8 @@ def test_pareto_front() -> None:
 def test_committed_policy_loads_acts_and_reproduces_its_recorded_ise(folder: str) -> None:
     """rl-trained-agents style folders (policies/<algo>/<EnvName>_<n>): model, config, hyperparameters; evaluate.py's
     path loads them as they are."""
-    from agents import make_controller
-    from agents.evaluation import run_episode
+    from agents.benchmark.episodes import run_episode
+    from agents.controllers import make_controller
 
     path = ROOT / "policies" / folder
     recorded = json.loads((path / "paper_ise.json").read_text())
@@ -176,11 +176,11 @@ def test_committed_policy_loads_acts_and_reproduces_its_recorded_ise(folder: str
     assert folder.split("/")[0].startswith(json.loads((path / "config.json").read_text()).get("algo", "ppo"))  # contender folder
     rec = run_episode(env, ctrl, seed=0, record_estimates=False)
     assert np.all(np.isfinite(rec.u))
-    from agents.cross_cpu import close, tolerance
+    from agents.benchmark.cross_cpu import close, tolerance
 
     rel_tol = tolerance("policies", recorded["numeric_env"]["libm_fingerprint"], folder)  # 0: bit for bit (numeric_env)
     assert close(float((rec.e**2).sum() * rec.dt), recorded["ise"], rel_tol), (recorded["ise"], rel_tol)
-    from agents.hyperparams import TrainingSpec, load_hyperparams
+    from agents.learning.hyperparams import TrainingSpec, load_hyperparams
 
     env_id = json.loads((path / "config.json").read_text())["env_id"]
     spec = load_hyperparams(path / "config.yml", env_id)  # train.py --hyperparams takes the committed file
@@ -190,7 +190,7 @@ def test_committed_policy_loads_acts_and_reproduces_its_recorded_ise(folder: str
 
 def test_batched_controllers_act_like_single_ones() -> None:
     """act((N, 16)) gives the N actions act((16,)) gives, with per-episode estimates and counters."""
-    from agents import make_controller
+    from agents.controllers import make_controller
 
     env = sj_gym.make("sj_gym/SyntheticJetDisturbed-v0")
     rng = np.random.default_rng(0)
@@ -211,7 +211,7 @@ def test_a_suite_in_one_batch_equals_its_episodes_one_at_a_time() -> None:
     """The batched suite path (one native vector env, per-sub-env truths and faults) against the sequential one."""
     import dataclasses
 
-    from agents.benchmark import parse_controllers, run_suite, run_suite_batched
+    from agents.benchmark.runner import parse_controllers, run_suite, run_suite_batched
 
     specs = parse_controllers(f"adaptive-inverse,fixed-inverse,perfect-inverse,ppo:{POLICIES / 'SyntheticJetRandomized-v0_1'}")
     for name in ("jet-damage", "array-failure", "noisy-sensors", "lagged-actuators"):
@@ -225,7 +225,7 @@ def test_a_suite_in_one_batch_equals_its_episodes_one_at_a_time() -> None:
 
 
 def test_a_missing_or_duplicated_record_is_an_error_not_garbage() -> None:
-    from agents.statistics import IncompleteScoresError, score_matrix
+    from agents.benchmark.statistics import IncompleteScoresError, score_matrix
 
     records = [{"controller": "x", "run": r, "episode": e, "ise": float(r + e)} for r in range(2) for e in range(3)]
     np.testing.assert_array_equal(score_matrix(records, "x", "ise"), [[0, 1, 2], [1, 2, 3]])
@@ -238,8 +238,8 @@ def test_a_missing_or_duplicated_record_is_an_error_not_garbage() -> None:
 
 
 def test_one_episode_has_no_ci_in_the_statistics_and_in_the_cells() -> None:
-    from agents.evaluation import bootstrap_summary
-    from agents.report import _ci
+    from agents.benchmark.episodes import bootstrap_summary
+    from agents.benchmark.leaderboard import _ci
 
     cell = iqm_ci(np.array([[0.7]]))
     assert cell == {"iqm": 0.7, "ci_low": None, "ci_high": None}
@@ -254,7 +254,7 @@ def test_one_episode_has_no_ci_in_the_statistics_and_in_the_cells() -> None:
 def test_bootstrap_summary_is_the_percentile_bootstrap_its_docstring_names() -> None:
     """The CI of the mean against an independent percentile bootstrap (numpy, 20000 resamples), on a skewed sample
     where BCa's interval differs by more than the Monte Carlo error."""
-    from agents.evaluation import bootstrap_summary
+    from agents.benchmark.episodes import bootstrap_summary
 
     v = np.random.default_rng(0).lognormal(sigma=2.0, size=15)
     got = bootstrap_summary(v)
@@ -284,7 +284,7 @@ def test_the_targets_tables_envelope_column_is_the_worst_suite_like_its_caption(
 
 
 def test_ppo_is_an_alias_of_policy_with_identical_results() -> None:
-    from agents.benchmark import ControllerSpec, run_suite_batched
+    from agents.benchmark.runner import ControllerSpec, run_suite_batched
 
     path = ROOT / "policies" / "residual-ppo" / "SyntheticJetRandomized-v0_1"
     specs = [ControllerSpec(p, (f"{p}:{path}",), learned=True) for p in ("policy", "ppo")]
@@ -296,7 +296,7 @@ def test_ppo_is_an_alias_of_policy_with_identical_results() -> None:
 def test_a_residual_policy_flies_with_the_prior_it_trained_with() -> None:
     """Trained on the randomized env (whose prior models the disturbances), its adaptive inverse keeps that prior on
     SyntheticJet-v0 (whose prior does not): the correction was learned against that inverse."""
-    from agents import make_controller
+    from agents.controllers import make_controller
 
     env = sj_gym.make("sj_gym/SyntheticJet-v0")
     assert not env.unwrapped.prior.disturbance_model
@@ -343,8 +343,8 @@ def test_suite_groups_and_the_out_of_distribution_block() -> None:
     assert suites.suite_names("ood") == list(suites.OOD_SUITES)
     assert suites.suite_names("everything") == list(suites.SUITES)
     assert suites.suite_names("paper,ood")[1:] == list(suites.OOD_SUITES)
-    from agents.report import markdown
-    from agents.scoring import score
+    from agents.benchmark.leaderboard import markdown
+    from agents.benchmark.scoring import score
 
     board = score(["fixed-inverse"], "unknown-jets,ood-lag-1,ood-lag-2,ood-lag-3").board
     text = markdown(board)
@@ -357,9 +357,9 @@ def test_suite_groups_and_the_out_of_distribution_block() -> None:
 
 @pytest.mark.parametrize("folder", sorted(f"{p.parent.name}/{p.name}" for p in (ROOT / "policies").glob("*/*") if p.is_dir()))
 def test_every_committed_policy_has_its_generated_model_card(folder: str) -> None:
-    from agents.policies import model_card
+    from agents.learning.export import model_card
 
     path = ROOT / "policies" / folder
     card = (path / "README.md").read_text()
-    assert card == model_card(path), "stale card: python -m agents.policies --cards"
+    assert card == model_card(path), "stale card: python -m agents.learning.export --cards"
     assert "training distribution" in card and "**Out of distribution**" in card and "| unknown-jets-v1 |" in card

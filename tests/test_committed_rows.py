@@ -29,7 +29,7 @@ def _tracked() -> set[str]:
 
 
 def test_every_learned_row_is_every_committed_seed_of_its_glob(monkeypatch: pytest.MonkeyPatch) -> None:
-    from agents.benchmark import parse_controllers
+    from agents.benchmark.runner import parse_controllers
 
     board = json.loads(BOARD.read_text())
     argv = shlex.split(board["command"])

@@ -10,7 +10,7 @@ import json
 
 import pytest
 
-from agents import cross_cpu, references
+from agents.benchmark import cross_cpu, references
 from sj_gym.numeric_env import EMULATIONS, libm_fingerprint
 
 SUITES = ["paper", "unknown-jets", "noisy-sensors", "lagged-actuators"]

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import sj_gym
-from agents import make_controller
-from agents.datasets import DATASET_SEED_BASE, dataset_id, write_dataset
+from agents.controllers import make_controller
+from agents.learning.datasets import DATASET_SEED_BASE, dataset_id, write_dataset
 from sj_gym.suites import MAX_TRAIN_SEED, TEST_SEED_BASE
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -25,7 +25,7 @@ def test_the_docs_build_with_warnings_as_errors(tmp_path: Path) -> None:
     cards = (tmp_path / "html" / "environments.html").read_text()
     assert "Version History" in cards and "SyntheticJetVectorEnv" in cards  # generated from the docstrings
     api = (tmp_path / "html" / "api.html").read_text()
-    assert "agents.scoring.score" in api and "sj_gym.suites.load_suite" in api
+    assert "agents.benchmark.scoring.score" in api and "sj_gym.suites.load_suite" in api
 
 
 def test_every_generated_section_has_one_home() -> None:

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 import sj_gym
-from agents.benchmark import SuiteRunError
-from agents.external import ControllerError
-from agents.scoring import score
+from agents.benchmark.runner import SuiteRunError
+from agents.benchmark.scoring import score
+from agents.controllers.external import ControllerError
 from sj_gym.model import Prior
 from tests.test_scripts import ROOT, run
 
@@ -165,7 +165,7 @@ def test_a_failing_controller_leaves_earlier_results_whole(tmp_path: Path) -> No
 def test_suites_in_worker_processes_give_the_records_of_one_process() -> None:
     """score(jobs=2) runs each suite in a spawned worker: the same records, bit for bit, in the same order; a Python
     object cannot cross into a worker, which is an error naming it, not a silent fallback."""
-    from agents.scoring import score
+    from agents.benchmark.scoring import score
 
     ctrls = f"fixed-inverse,ppo-paper=policy:{ROOT / 'policies' / 'ppo' / 'SyntheticJet-v0_1'}"
     one = score(ctrls, "paper,paper-disturbed")

@@ -1,4 +1,4 @@
-"""The deterministic forward pass (agents.forward): a pure-Python second implementation bit for bit, torch within
+"""The deterministic forward pass (agents.learning.forward): a pure-Python second implementation bit for bit, torch within
 round-off, the same bits for a row alone and in any batch, and an error (never a fallback) for what it cannot cover."""
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
-from agents.forward import network_of  # noqa: E402
+from agents.learning.forward import network_of  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 FOLDERS = [
@@ -25,12 +25,12 @@ FOLDERS = [
 def _load(folder: str):  # noqa: ANN202
     import json
 
-    from agents.hyperparams import algo_class
+    from agents.learning.algorithms import algorithm
 
     path = ROOT / "policies" / folder
     algo = json.loads((path / "config.json").read_text()).get("algo", "ppo")
     zips = [p for p in path.glob("*.zip")]
-    return algo_class(algo).load(zips[0], device="cpu")
+    return algorithm(algo).learner_class().load(zips[0], device="cpu")
 
 
 def _python_forward(net, z: np.ndarray, state=None):  # noqa: ANN001, ANN202

@@ -146,7 +146,7 @@ def test_step_order_errors() -> None:
 
 
 def _cli(main: object, argv: list[str]) -> tuple[int, str]:
-    from agents.cli import run_cli
+    from agents.cli.commands import run_cli
 
     err = io.StringIO()
     with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):

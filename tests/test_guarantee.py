@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 
 import sj_gym
-from agents.adaptive_inverse import AdaptiveInverseController
-from agents.residual import guarantee_constants
+from agents.controllers.adaptive_inverse import AdaptiveInverseController
+from agents.controllers.residual import guarantee_constants
 
 ROOT = Path(__file__).resolve().parents[1]
 RHO = 1.0  # the contenders' bound (configs/residual-ppo.yml, residual-sac.yml, residual-tqc.yml: residual_bound)
@@ -197,15 +197,15 @@ def test_a_zero_residual_is_the_paper_controller_through_policy_controller_and_n
     pytest.importorskip("stable_baselines3")
     import torch
 
-    from agents import make_controller
-    from agents.residual import NativeResidual
+    from agents.controllers import make_controller
+    from agents.controllers.residual import NativeResidual
 
     env = sj_gym.make("sj_gym/SyntheticJetRandomized-v0")
     ctrl = make_controller(f"policy:{ROOT / 'policies' / 'residual-ppo' / 'SyntheticJetRandomized-v0_1'}", env)
     with torch.no_grad():
         ctrl.model.policy.action_net.weight.zero_()
         ctrl.model.policy.action_net.bias.zero_()
-    from agents.forward import network_of
+    from agents.learning.forward import network_of
 
     ctrl.network = network_of(ctrl.model)
     paper = AdaptiveInverseController(ctrl._base.prior)

@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 import sj_gym
-from agents import make_controller
-from agents.adaptive_inverse import AdaptiveInverseController
-from agents.residual import ResidualOnAdaptiveInverse, residual_action
+from agents.controllers import make_controller
+from agents.controllers.adaptive_inverse import AdaptiveInverseController
+from agents.controllers.residual import ResidualOnAdaptiveInverse, residual_action
 from sj_gym.model import Randomization
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -124,7 +124,7 @@ def test_paper_jets_probability_puts_the_papers_jets_in_the_mix() -> None:
 
 
 def agents_metrics(u: np.ndarray, dt: float) -> tuple[float, float]:
-    from agents.evaluation import _smoothness
+    from agents.benchmark.episodes import _smoothness
 
     return float((u**2).sum() * dt), _smoothness(u, dt)
 
@@ -132,7 +132,7 @@ def agents_metrics(u: np.ndarray, dt: float) -> tuple[float, float]:
 def test_control_cost_is_the_effort_and_smoothness_integrands() -> None:
     """The wrapper subtracts c_e dt ||u||^2 + c_s ||u_k - u_(k-1)||_1 per step (no rate term on an episode's first step),
     so over an episode the cost is c_e * control effort + c_s * (steps - 1) dt * smoothness, with the metrics of
-    agents.evaluation computed from the same episode."""
+    agents.benchmark.episodes computed from the same episode."""
     from sj_gym.wrappers import ControlCost
 
     ce, cs = 3e-3, 2e-2
@@ -152,7 +152,7 @@ def test_control_cost_is_the_effort_and_smoothness_integrands() -> None:
         u, dt = np.array(us), plain.unwrapped.scenario.dt
         expected = ce * (u**2).sum() * dt + cs * np.abs(np.diff(u, axis=0)).sum()
         assert diff == pytest.approx(expected, rel=1e-9)
-        metrics = agents_metrics(u, dt)  # agents.evaluation's control_effort and smoothness_u of the same u
+        metrics = agents_metrics(u, dt)  # agents.benchmark.episodes's control_effort and smoothness_u of the same u
         assert expected == pytest.approx(ce * metrics[0] + cs * metrics[1] * dt * (len(u) - 1) * 6, rel=1e-9)
     with pytest.raises(ValueError, match=r"smoothness: expected a finite number >= 0, got -1"):
         ControlCost(plain, 0.0, -1)
@@ -172,7 +172,7 @@ def test_control_cost_is_the_effort_and_smoothness_integrands() -> None:
 )
 def test_each_contender_trains_loads_and_evaluates_batched_as_one_at_a_time(tmp_path: Path, algo: str, extra: str) -> None:
     """train.py --algo, then the controller on a suite: the batched path gives the sequential path's bits."""
-    from agents.benchmark import parse_controllers, run_suite, run_suite_batched
+    from agents.benchmark.runner import parse_controllers, run_suite, run_suite_batched
     from sj_gym.suites import load_suite
 
     run_dir = _train(tmp_path, algo, extra)
@@ -325,7 +325,7 @@ def test_the_derived_bound_holds_under_an_adversarial_residual() -> None:
 
 
 def test_a_desired_control_residual_of_zero_is_the_paper_controller_and_r_moves_u_d_by_the_bound() -> None:
-    from agents.residual import ResidualOnDesiredControl, desired_control_correction
+    from agents.controllers.residual import ResidualOnDesiredControl, desired_control_correction
 
     spy = _Spy(gym.make("sj_gym/SyntheticJetDisturbed-v0"))
     env = ResidualOnDesiredControl(spy, bound_deg=0.5)

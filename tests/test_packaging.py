@@ -46,7 +46,7 @@ def test_the_wheel_works_in_a_bare_venv_outside_the_repository(tmp_path: Path) -
     code = (
         "import gymnasium as gym, numpy as np, sj_gym\n"
         "from agents import make_controller\n"
-        "from agents.evaluation import run_episode\n"
+        "from agents.benchmark.episodes import run_episode\n"
         "from sj_gym.suites import load_suite\n"
         "env = gym.make('sj_gym:sj_gym/SyntheticJet-v0', duration=5.0)\n"
         "rec = run_episode(env, make_controller('adaptive-inverse', env), seed=0)\n"

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import sj_gym.vector
-from agents import AdaptiveInverseController
+from agents.controllers import AdaptiveInverseController
 from sj_gym.env import SyntheticJetEnv
 from sj_gym.model import GYRO_NOISE_SIGMA, Fault
 from sj_gym.testing import EVERY_FAULT, SWITCHING_REFERENCE, compare_with_solve_ivp

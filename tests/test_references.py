@@ -1,4 +1,4 @@
-"""The shipped reference scores (agents.references) recomputed from the code: they cannot drift from it."""
+"""The shipped reference scores (agents.benchmark.references) recomputed from the code: they cannot drift from it."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ from typing import Any
 
 import pytest
 
-from agents import cross_cpu, references
+from agents.benchmark import cross_cpu, references
 from sj_gym.suites import SUITES
 
 

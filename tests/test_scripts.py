@@ -145,10 +145,10 @@ def test_train_writes_a_loadable_complete_run_dir(trained_run: Path) -> None:
 def test_saved_policy_round_trip_and_action_repeat_schedule(trained_run: Path) -> None:
     """The controller from the run dir acts like the SB3 model through the training wrappers."""
     import sj_gym
-    from agents import make_controller
-    from agents.hyperparams import TrainingSpec
-    from agents.policy import PolicyController as PPOController
-    from agents.training_envs import make_training_env
+    from agents.controllers import make_controller
+    from agents.learning.envs import make_training_env
+    from agents.learning.hyperparams import TrainingSpec
+    from agents.learning.policy import PolicyController as PPOController
 
     env = sj_gym.make("sj_gym/SyntheticJet-v0", duration=5.0)
     c1, c2 = make_controller(f"ppo:{trained_run}", env), PPOController.load(str(trained_run / "best_model.zip"), env)
@@ -164,7 +164,7 @@ def test_saved_policy_round_trip_and_action_repeat_schedule(trained_run: Path) -
         np.testing.assert_array_equal(a1, a2)
         if k % spec.action_repeat == 0:  # a decision step: the wrapped env sees the same observation
             np.testing.assert_array_equal(wobs, obs)
-            from agents.policy import row_wise_actions
+            from agents.learning.policy import row_wise_actions
             from sj_gym.wrappers import affine_action
 
             z = c1.normalize(wobs)
@@ -410,7 +410,7 @@ def test_two_trainings_in_one_run_dir_one_is_refused(tiny_yaml: Path, tmp_path: 
 
 
 def test_a_run_dir_in_use_is_refused_and_a_dead_holders_lock_is_not(tiny_yaml: Path, tmp_path: Path) -> None:
-    from agents.rundir import LOCK_NAME, locked
+    from agents.learning.rundir import LOCK_NAME, locked
 
     d = tmp_path / "r"
     with locked(d):  # this process holds it: train.py (and --resume) must refuse, writing nothing
@@ -419,7 +419,7 @@ def test_a_run_dir_in_use_is_refused_and_a_dead_holders_lock_is_not(tiny_yaml: P
             assert res.returncode == 2 and f"is in use by another process (pid {os.getpid()})" in res.stderr, res.stderr
             assert len(res.stderr.strip().splitlines()) == 1 and not (d / "config.json").exists()
     # a holder killed with SIGKILL leaves the lock file behind, but not the lock
-    code = "import sys, time; from agents.rundir import locked\nwith locked(sys.argv[1]):\n    print('held', flush=True); time.sleep(120)"
+    code = "import sys, time; from agents.learning.rundir import locked\nwith locked(sys.argv[1]):\n    print('held', flush=True); time.sleep(120)"
     holder = subprocess.Popen([sys.executable, "-c", code, str(d)], env={**os.environ, "PYTHONPATH": str(ROOT)},
                               stdout=subprocess.PIPE, text=True)  # fmt: skip
     try:
@@ -446,9 +446,9 @@ def test_help_describes_what_the_scripts_do(tmp_path: Path) -> None:
 def test_model_selection_flies_the_validation_episodes_never_a_test_episode(trained_run: Path) -> None:
     """best_model.zip is the policy with the lowest mean ISE on the validation episodes (recomputed here), and those
     episodes are disjoint from every frozen suite's (seeds and jets)."""
-    from agents.benchmark import run_batch, suite_batch
-    from agents.evaluation import episode_metrics
-    from agents.policy import PolicyController
+    from agents.benchmark.episodes import episode_metrics
+    from agents.benchmark.runner import run_batch, suite_batch
+    from agents.learning.policy import PolicyController
     from sj_gym.suites import SUITES, TEST_SEED_BASE, VALIDATION_SEED_BASE, load_suite, validation_suite
 
     suite = validation_suite(overrides=json.loads(SHORT))

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from agents import statistics as st
+from agents.benchmark import statistics as st
 
 
 def _scores(seed: int, runs: int, tasks: int) -> np.ndarray:

@@ -123,25 +123,25 @@ def test_an_interrupted_sweep_resumes(yml: Path, tmp_path: Path) -> None:
 
 
 def test_search_writes_zoo_hyperparameters_train_accepts(yml: Path, tmp_path: Path) -> None:
-    from agents.hyperparams import load_hyperparams
+    from agents.learning.hyperparams import load_hyperparams
 
     d = tmp_path / "search"
     sweep(yml, d, "--tune", "2", "--evaluate-suites", "none")
     best = d / "best_hyperparams.yml"
     spec = load_hyperparams(best, "sj_gym/SyntheticJet-v0")
     summary = json.loads((d / "sweep_summary.json").read_text())
-    assert spec.ppo["learning_rate"] == summary["best"]["hp"]["learning_rate"] and len(summary["trials"]) == 2
+    assert spec.learner["learning_rate"] == summary["best"]["hp"]["learning_rate"] and len(summary["trials"]) == 2
 
 
 def test_without_ray_a_sweep_says_what_to_install(tmp_path: Path) -> None:
-    code = "import sys; sys.modules['ray'] = None; sys.path.insert(0, sys.argv[1]); import train; from agents.cli import run_cli; sys.exit(run_cli(train.main, ['--seeds', '0-1']))"
+    code = "import sys; sys.modules['ray'] = None; sys.path.insert(0, sys.argv[1]); import train; from agents.config import run_cli; sys.exit(run_cli(train.main, ['--seeds', '0-1']))"
     out = subprocess.run([sys.executable, "-c", code, str(ROOT)], cwd=tmp_path, capture_output=True, text=True, timeout=120)
     assert out.returncode == 2 and 'pip install -e ".[sweep]"' in out.stderr and len(out.stderr.strip().splitlines()) == 1
 
 
 def test_the_default_sweep_directory_has_no_comma() -> None:
-    from agents.configs import TrainConfig
-    from agents.sweep import default_sweep_dir
+    from agents.config import TrainConfig
+    from agents.learning.tuning import default_sweep_dir
 
     cfg = TrainConfig(seeds="0,2,7-9", algo="residual-ppo")
     assert str(default_sweep_dir(cfg, ["sj_gym/SyntheticJet-v0"])) == "runs/sweep__SyntheticJet-v0__residual-ppo__seeds0_2_7-9"
@@ -157,7 +157,7 @@ def test_options_that_do_not_apply_to_a_sweep_or_a_run_are_refused(yml: Path, tm
 
 
 def test_a_sweep_directory_in_use_is_refused(yml: Path, tmp_path: Path) -> None:
-    from agents.rundir import locked
+    from agents.learning.rundir import locked
 
     d = tmp_path / "busy"
     with locked(d, "--sweep-dir"):

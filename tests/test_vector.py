@@ -92,7 +92,7 @@ def test_make_vec_helper_keeps_duration() -> None:
 
 
 def _spec(**kw):  # noqa: ANN202
-    from agents.hyperparams import TrainingSpec
+    from agents.learning.hyperparams import TrainingSpec
 
     base = {
         "train_episode_seconds": 3.0,
@@ -134,7 +134,7 @@ def test_native_adapter_equals_dummy_vec_env_stack(env_id: str, kw: dict) -> Non
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv
 
-    from agents.training_envs import build_vec_env, make_training_env
+    from agents.learning.envs import build_vec_env, make_training_env
     from sj_gym.model import JET_LAG_TAU
 
     spec, N = _spec(**kw), 3
@@ -166,7 +166,7 @@ def test_short_ppo_run_on_native_adapter() -> None:
     import torch
     from stable_baselines3 import PPO
 
-    from agents.training_envs import make_native_vec_env
+    from agents.learning.envs import make_native_vec_env
 
     torch.set_num_threads(1)
     venv = make_native_vec_env("sj_gym/SyntheticJet-v0", {}, _spec(), 4)

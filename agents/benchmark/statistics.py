@@ -21,6 +21,8 @@ from typing import Any
 
 import numpy as np
 
+from agents.config import CLIError
+
 BASELINE = "adaptive-inverse"
 REPS = 2000  # bootstrap resamples per interval
 CI = 0.95
@@ -54,7 +56,7 @@ def score_matrix(records: list[dict[str, Any]], label: str, metric: str) -> np.n
     return out
 
 
-class IncompleteScoresError(ValueError):
+class IncompleteScoresError(CLIError):
     """The records do not hold one score per (run, episode)."""
 
 

@@ -15,16 +15,17 @@ from typing import Any
 
 import numpy as np
 
-from agents.evaluation import EpisodeRecord, episode_metrics, run_episode
-from agents.external import ControllerError, is_external
+from agents.benchmark.episodes import EpisodeRecord, episode_metrics, run_episode
+from agents.config import CLIError
+from agents.controllers.external import ControllerError, is_external
 from sj_gym.suites import Suite
 
 
-class ControllerSpecError(ValueError):
+class ControllerSpecError(CLIError):
     """A controller spec that names nothing runnable."""
 
 
-class SuiteRunError(ValueError):
+class SuiteRunError(CLIError):
     """A controller failed on a suite: the message names the controller, the suite, the episode and the step."""
 
     @classmethod
@@ -78,9 +79,9 @@ def expand_paths(pattern: str) -> list[str]:
 
 def is_policy(name: str) -> bool:
     """``policy:PATH`` or its alias ``ppo:PATH``: a learned policy of a train.py run."""
-    from agents import POLICY_PREFIXES
+    from agents.controllers import policy_prefixes
 
-    return name.startswith(POLICY_PREFIXES)
+    return name.startswith(policy_prefixes())
 
 
 def parse_controllers(text: str | list[str]) -> list[ControllerSpec]:
@@ -89,7 +90,7 @@ def parse_controllers(text: str | list[str]) -> list[ControllerSpec]:
     A policy path may be a glob (its matches, sorted, are the row's runs); quote an item whose path holds a comma
     (:func:`split_controllers`). ``ppo:`` is an alias of ``policy:`` with identical results.
     """
-    from agents import CONTROLLER_NAMES, ORACLE_CONTROLLERS, PRIOR_CONTROLLERS
+    from agents.controllers import controller_names, is_builtin
 
     specs: list[ControllerSpec] = []
     for item in split_controllers(text) if isinstance(text, str) else list(text):
@@ -100,12 +101,12 @@ def parse_controllers(text: str | list[str]) -> list[ControllerSpec]:
             if not paths:
                 raise ControllerSpecError(f"--controllers: {name!r} matches no run directory or model file")
             specs.append(ControllerSpec(label or name, tuple(f"{prefix}:{p}" for p in paths), learned=True))
-        elif name in PRIOR_CONTROLLERS or name in ORACLE_CONTROLLERS or is_external(name):
+        elif is_builtin(name) or is_external(name):
             specs.append(ControllerSpec(label or name, (name,)))
         else:
             hint = " (a path with a comma must be double-quoted)" if specs and specs[-1].learned else ""
             raise ControllerSpecError(
-                f"--controllers: expected names from {list(CONTROLLER_NAMES)} (optionally LABEL=NAME), got {item!r}{hint}"
+                f"--controllers: expected names from {list(controller_names())} (optionally LABEL=NAME), got {item!r}{hint}"
             )
     if not specs:
         raise ControllerSpecError("--controllers: expected at least one controller")
@@ -130,7 +131,7 @@ def run_suite(suite: Suite, specs: list[ControllerSpec], verbose: bool = False) 
     same for all of a suite's episodes); the others are built per episode from its env's
     prior (the oracle: handed that episode's truth).
     """
-    from agents import make_controller
+    from agents.controllers import make_controller
 
     result = SuiteResult(suite)
     cached: dict[str, Any] = {}
@@ -175,7 +176,7 @@ def suite_batch(suite: Suite) -> tuple[Any, list[int], dict[str, np.ndarray]]:
         if ep.env_id != suite.episodes[0].env_id or any(
             ep.overrides.get(k) != suite.episodes[0].overrides.get(k) for k in shared
         ):
-            raise ValueError(f"suite {suite.id}: episodes differ in {sorted(shared)} or the env id; they cannot share one batch")
+            raise CLIError(f"suite {suite.id}: episodes differ in {sorted(shared)} or the env id; they cannot share one batch")
     venv = SyntheticJetVectorEnv(len(scenarios), scenario=first, row_truths=[sc.truth for sc in scenarios])
     options = {"x0": np.stack([sc.x0 for sc in scenarios]), "xm0": np.stack([sc.xm0 for sc in scenarios])}
     return venv, [ep.seed for ep in suite.episodes], options
@@ -235,10 +236,10 @@ def run_batch(venv: Any, seeds: list[int], options: dict[str, np.ndarray], ctrl:
 def run_suite_batched(suite: Suite, specs: list[ControllerSpec], verbose: bool = False) -> SuiteResult:
     """:func:`run_suite` with each controller run on the whole suite as one batch of the native vector env.
 
-    The metrics go through the same :func:`agents.evaluation.episode_metrics`; the results equal the
+    The metrics go through the same :func:`agents.benchmark.episodes.episode_metrics`; the results equal the
     one-episode-at-a-time path to round-off (``tests/test_benchmark.py``).
     """
-    from agents import make_controller
+    from agents.controllers import make_controller
 
     result = SuiteResult(suite)
     start = time.perf_counter()

@@ -1,4 +1,4 @@
-"""A learned policy of a ``train.py`` run as a :class:`~agents.base.Controller`, with batch-independent forward passes.
+"""A learned policy of a ``train.py`` run as a :class:`~agents.controllers.base.Controller`, with batch-independent forward passes.
 
 ``policy:RUN_DIR`` (``ppo:RUN_DIR`` is an alias) loads any contender: plain, residual or recurrent PPO, SAC or TQC
 (plain or residual), as the run's config.json names it.
@@ -12,12 +12,14 @@ from typing import Any
 
 import numpy as np
 
-from agents.adaptive_inverse import AdaptiveInverseController
-from agents.base import Controller
-from agents.forward import network_of
-from agents.hyperparams import ALGOS, TrainingSpec, algo_class
-from agents.residual import desired_control_correction, residual_action, residual_observation
-from agents.training_envs import action_center, policy_obs_scale
+from agents.config import CLIError
+from agents.controllers.adaptive_inverse import AdaptiveInverseController
+from agents.controllers.base import Controller
+from agents.controllers.residual import desired_control_correction, residual_action, residual_observation
+from agents.learning.algorithms import ALGORITHMS, algorithm
+from agents.learning.envs import action_center, policy_obs_scale
+from agents.learning.forward import network_of
+from agents.learning.hyperparams import TrainingSpec
 from sj_gym.wrappers import affine_action, scale_observation
 
 
@@ -27,7 +29,7 @@ class PolicyController(Controller):
     Observations are normalized with the run's saved VecNormalize statistics; each
     decision is held for ``action_repeat`` base steps, exactly as ``ActionRepeat`` did
     in training. A residual policy (``residual_bound`` > 0) corrects the adaptive inverse,
-    which runs every step (:mod:`agents.residual`); a recurrent one (RecurrentPPO) carries
+    which runs every step (:mod:`agents.controllers.residual`); a recurrent one (RecurrentPPO) carries
     its LSTM state per episode. Works on one observation (16,) or a batch (N, 16).
     """
 
@@ -49,7 +51,7 @@ class PolicyController(Controller):
         residual_target: str = "action",
     ) -> None:
         self.model = model
-        self.network = network_of(model)  # the deterministic forward pass (agents.forward), checked at load
+        self.network = network_of(model)  # the deterministic forward pass (agents.learning.forward), checked at load
         self._center = np.zeros(model.action_space.shape) if center is None else np.asarray(center)
         self._obs_scale = None if obs_scale is None else np.asarray(obs_scale, dtype=np.float64)
         self._scale = scale
@@ -102,7 +104,7 @@ class PolicyController(Controller):
         return np.clip(action[0] if z.ndim == 1 else action, -1.0, 1.0)
 
     def _act_on_desired_control(self, obs: np.ndarray) -> np.ndarray:
-        """The theory-covered residual (agents.residual.ResidualOnDesiredControl): the policy sees (obs, the base's
+        """The theory-covered residual (agents.controllers.residual.ResidualOnDesiredControl): the policy sees (obs, the base's
         uncorrected command), its decision is held for ``action_repeat`` steps, the base acts every step on
         u_d + bound * r."""
         if self._k % self.action_repeat == 0 or self._action is None:
@@ -147,25 +149,25 @@ class PolicyController(Controller):
             cfg = json.loads(cfg_path.read_text())
             spec = cfg["hyperparams_resolved"]
             if not isinstance(spec, dict):
-                raise TypeError(f"hyperparams_resolved is a {type(spec).__name__}")
+                raise CLIError(f"hyperparams_resolved is a {type(spec).__name__}")
         except (OSError, ValueError, KeyError, TypeError) as exc:
-            raise ValueError(
+            raise CLIError(
                 f"{prefix}:{path}: {cfg_path} is not a train.py config ({type(exc).__name__}: {exc}); "
                 "expected the JSON object train.py writes, with 'hyperparams_resolved'"
             ) from None
         tspec = TrainingSpec.from_mapping(dict(spec), f"{prefix}:{path} ({cfg_path.name})")  # every key checked, named
         algo = cfg.get("algo", "ppo")
-        if algo not in ALGOS:
-            raise ValueError(f"{prefix}:{path}: {cfg_path} names algo {algo!r}; expected one of {list(ALGOS)}")
+        if algo not in ALGORITHMS:
+            raise CLIError(f"{prefix}:{path}: {cfg_path} names algo {algo!r}; expected one of {list(ALGORITHMS)}")
         try:
-            model = algo_class(algo).load(model_path, device="cpu")
+            model = algorithm(algo).learner_class().load(model_path, device="cpu")
         except Exception as exc:  # SB3 raises several types on a corrupt zip
-            raise ValueError(f"{prefix}:{path}: cannot load model {model_path} ({type(exc).__name__}: {exc})") from None
+            raise CLIError(f"{prefix}:{path}: cannot load model {model_path} ({type(exc).__name__}: {exc})") from None
         obs_space = getattr(env, "single_observation_space", env.observation_space)  # a batched env: per sub-env
         act_space = getattr(env, "single_action_space", env.action_space)
         expected_obs = (obs_space.shape[0] + (6 if tspec.residual_bound > 0 else 0),)
         if model.observation_space.shape != expected_obs or model.action_space.shape != act_space.shape:
-            raise ValueError(
+            raise CLIError(
                 f"{prefix}:{path}: model spaces {model.observation_space.shape}/{model.action_space.shape} do not match the env's "
                 f"{obs_space.shape}/{act_space.shape}"
             )
@@ -179,7 +181,7 @@ class PolicyController(Controller):
                 with open(stats, "rb") as fh:
                     vn = pickle.load(fh)
             except Exception as exc:
-                raise ValueError(f"{prefix}:{path}: cannot read {stats} ({type(exc).__name__}: {exc})") from None
+                raise CLIError(f"{prefix}:{path}: cannot read {stats} ({type(exc).__name__}: {exc})") from None
             if vn.norm_obs:
                 obs_rms, clip_obs, eps = vn.obs_rms, vn.clip_obs, vn.epsilon
         label = f"{algo}:{run_dir.name}"
@@ -207,15 +209,15 @@ def training_prior(cfg: dict[str, Any], spec: TrainingSpec, env_prior: Any, sour
 
     env_id = cfg.get("env_id")
     if env_id not in sj_gym.ENV_IDS:
-        raise ValueError(f"{source}: config.json env_id expected one of {sorted(sj_gym.ENV_IDS)}, got {env_id!r}")
+        raise CLIError(f"{source}: config.json env_id expected one of {sorted(sj_gym.ENV_IDS)}, got {env_id!r}")
     try:
         kwargs = json.loads(cfg.get("env_kwargs", "{}"))
     except (TypeError, ValueError):
-        raise ValueError(f"{source}: config.json env_kwargs expected a JSON object, got {cfg.get('env_kwargs')!r}") from None
+        raise CLIError(f"{source}: config.json env_kwargs expected a JSON object, got {cfg.get('env_kwargs')!r}") from None
     prior = sj_gym.with_overrides(sj_gym.ENV_IDS[env_id], **{**kwargs, **spec.train_env_kwargs}).prior
     for name in ("v_min", "v_max", "dt"):
         if getattr(prior, name) != getattr(env_prior, name):
-            raise ValueError(
+            raise CLIError(
                 f"{source}: the policy trained with {name} = {getattr(prior, name)}, the env has {getattr(env_prior, name)}; "
                 "expected the same action map and sampling period"
             )
@@ -224,5 +226,5 @@ def training_prior(cfg: dict[str, Any], spec: TrainingSpec, env_prior: Any, sour
 
 def row_wise_actions(model: Any, z: np.ndarray) -> np.ndarray:
     """The deterministic actions of an SB3 policy for the rows of ``z``: the same bits for a row alone, in any batch,
-    on any CPU (:mod:`agents.forward`)."""
+    on any CPU (:mod:`agents.learning.forward`)."""
     return network_of(model).act(z)[0]

@@ -8,15 +8,15 @@ from typing import Any
 
 import numpy as np
 
-from agents.cli import CLIError, atomic_write_json, ensure_writable, parse_env_kwargs
-from agents.comparison import controller_names, make_eval_env
-from agents.configs import EvalConfig
+from agents.benchmark.evaluation import controller_names, make_eval_env
+from agents.config import CLIError, EvalConfig, parse_env_kwargs
+from agents.files import atomic_write_json, ensure_writable
 
 
 def sweep_disturbance(cfg: EvalConfig, names: list[str]) -> dict[str, dict[str, float]]:
     """ISE of every controller on SyntheticJetDisturbed-v0 with k3* scaled (the prior's k3(0) unchanged)."""
-    from agents import make_controller
-    from agents.evaluation import run_episode
+    from agents.benchmark.episodes import run_episode
+    from agents.controllers import make_controller
     from sj_gym.model import TABLE3_K3
 
     env_kwargs = parse_env_kwargs(cfg.env_kwargs)
@@ -32,8 +32,8 @@ def sweep_disturbance(cfg: EvalConfig, names: list[str]) -> dict[str, dict[str, 
 def sweep_mismatch(cfg: EvalConfig, names: list[str]) -> list[dict[str, Any]]:
     """Per-episode ISE on SyntheticJetRandomized-v0 with each episode's relative jet-parameter mismatch
     ``||theta* - theta(0)|| / ||theta(0)||`` (read from the env by this harness, never by a controller)."""
-    from agents import make_controller
-    from agents.evaluation import run_episode
+    from agents.benchmark.episodes import run_episode
+    from agents.controllers import make_controller
 
     env = make_eval_env("sj_gym/SyntheticJetRandomized-v0", parse_env_kwargs(cfg.env_kwargs))
     prior = env.unwrapped.prior
@@ -58,9 +58,9 @@ def sweep_mismatch(cfg: EvalConfig, names: list[str]) -> list[dict[str, Any]]:
 
 
 def run_sweeps(cfg: EvalConfig) -> None:
-    from agents import make_controller
-    from agents.evaluation import check_finite
-    from agents.plots import bar_plot
+    from agents.benchmark.episodes import check_finite
+    from agents.benchmark.figures import bar_plot
+    from agents.controllers import make_controller
 
     out = Path(cfg.out)
     if cfg.sweep not in ("disturbance", "mismatch", "all"):

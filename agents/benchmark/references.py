@@ -1,14 +1,14 @@
 """Shipped reference scores: the adaptive inverse's per-episode metrics on every suite, as data beside the suite.
 
-A leaderboard is paired against the paper's controller (:data:`agents.statistics.BASELINE`). These files let a
+A leaderboard is paired against the paper's controller (:data:`agents.benchmark.statistics.BASELINE`). These files let a
 leaderboard of third-party controllers alone compute its paired ratios without running it, with the same result as
 a run that includes ``adaptive-inverse`` (the records are the same numbers, JSON round-trips floats exactly).
 
 ``sj_gym/suite_data/<suite>-v<version>.adaptive-inverse.json`` holds the records of
-:func:`agents.benchmark.run_suite_batched` without their wall times; its SHA-256 is pinned in :data:`REFERENCES`
+:func:`agents.benchmark.runner.run_suite_batched` without their wall times; its SHA-256 is pinned in :data:`REFERENCES`
 like the suite's, and ``tests/test_references.py`` recomputes every file and compares every metric (<= 1e-9
 relative), so they cannot drift from the code. Regenerate after a change of the numerics (a new version of a suite
-or of the kernel): ``python -m agents.references --write`` (prints the new pins for :data:`REFERENCES`).
+or of the kernel): ``python -m agents.benchmark.references --write`` (prints the new pins for :data:`REFERENCES`).
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from agents.config import CLIError
 from sj_gym.suites import DATA, SUITES, load_suite
 
 BASELINE_NAME = "adaptive-inverse"
@@ -56,7 +57,7 @@ REFERENCES.update({  # the out-of-distribution ladders
 })
 
 
-class ReferenceError(ValueError):
+class ReferenceError(CLIError):
     """A reference file that is missing or does not match its pin."""
 
 
@@ -67,7 +68,7 @@ def reference_path(name: str) -> Path:
 
 def compute(name: str) -> list[dict[str, Any]]:
     """The adaptive inverse's records on suite ``name``, as the benchmark computes them (one batch)."""
-    from agents.benchmark import ControllerSpec, run_suite_batched
+    from agents.benchmark.runner import ControllerSpec, run_suite_batched
 
     res = run_suite_batched(load_suite(name), [ControllerSpec(BASELINE_NAME, (BASELINE_NAME,))])
     return [{k: v for k, v in r.items() if k not in VOLATILE} for r in res.records]
@@ -75,7 +76,7 @@ def compute(name: str) -> list[dict[str, Any]]:
 
 def _serialize(name: str, records: list[dict[str, Any]]) -> bytes:
     suite = load_suite(name)
-    head = {"suite": suite.id, "controller": BASELINE_NAME, "regenerate": "python -m agents.references --write"}
+    head = {"suite": suite.id, "controller": BASELINE_NAME, "regenerate": "python -m agents.benchmark.references --write"}
     lines = ",\n".join("  " + json.dumps(r, sort_keys=True) for r in records)
     return (json.dumps(head)[:-1] + ', "records": [\n' + lines + "\n]}\n").encode()
 
@@ -86,13 +87,13 @@ def load(name: str) -> list[dict[str, Any]]:
         raise ReferenceError(f"reference: expected a suite from {list(REFERENCES)}, got {name!r}")
     path = reference_path(name)
     if not path.is_file():
-        raise ReferenceError(f"reference: {path.name} is missing (regenerate: python -m agents.references --write)")
+        raise ReferenceError(f"reference: {path.name} is missing (regenerate: python -m agents.benchmark.references --write)")
     raw = path.read_bytes()
     actual = hashlib.sha256(raw).hexdigest()
     if actual != REFERENCES[name]:
         raise ReferenceError(
             f"reference {path.name}: SHA-256 {actual}, expected {REFERENCES[name] or '(no pin)'}; "
-            "regenerate with python -m agents.references --write and pin the printed digests"
+            "regenerate with python -m agents.benchmark.references --write and pin the printed digests"
         )
     return json.loads(raw)["records"]
 
@@ -117,5 +118,5 @@ def write(names: list[str] | None = None) -> None:
 
 if __name__ == "__main__":
     if sys.argv[1:] != ["--write"]:
-        sys.exit("usage: python -m agents.references --write")
+        sys.exit("usage: python -m agents.benchmark.references --write")
     write()

@@ -12,8 +12,8 @@ from typing import Any
 
 import numpy as np
 
-from agents.cli import CLIError, atomic_write_json, ensure_writable, parse_env_kwargs
-from agents.configs import EvalConfig
+from agents.config import CLIError, EvalConfig, parse_env_kwargs
+from agents.files import atomic_write_json, ensure_writable
 
 
 def make_eval_env(env_id: str, env_kwargs: dict[str, Any]) -> Any:
@@ -27,9 +27,9 @@ def make_eval_env(env_id: str, env_kwargs: dict[str, Any]) -> Any:
 
 def evaluate(cfg: EvalConfig, verbose: bool = True) -> list[dict[str, Any]]:
     """Run every controller of ``cfg`` and write the outputs; return the metric records."""
-    from agents import make_controller
-    from agents.evaluation import bootstrap_summary, episode_metrics, run_episode
-    from agents.plots import paper_figures
+    from agents.benchmark.episodes import bootstrap_summary, episode_metrics, run_episode
+    from agents.benchmark.figures import paper_figures
+    from agents.controllers import make_controller
 
     if cfg.episodes < 1:
         raise CLIError(f"--episodes: expected >= 1, got {cfg.episodes}")
@@ -83,7 +83,7 @@ def format_table(records: list[dict[str, Any]], summary: dict[str, dict[str, flo
 
 def controller_names(text: str) -> list[str]:
     """The plain evaluation's controllers: the ``--controllers`` items (quoted paths kept whole), labels not taken."""
-    from agents.benchmark import split_controllers
+    from agents.benchmark.runner import split_controllers
 
     names = split_controllers(text)
     if not names:

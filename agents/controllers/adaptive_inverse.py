@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.base import XM, Controller, D, R, X
+from agents.controllers.base import XM, Controller, D, R, X
 from sj_gym import portable
 from sj_gym.model import BASELINE_JET, N_ARRAYS, Prior, Truth
 
@@ -140,7 +140,7 @@ class AdaptiveInverseController(InverseController):
 
         ``ud_correction`` (deg, the shape of u_d) is added to the desired deflection before the inverse, and the laws
         see the corrected command: the residual enters the error equation as a bounded input ``B delta`` only
-        (:mod:`agents.residual`, ``docs/contenders.md``: the guarantee). None: the paper's controller, bit for bit."""
+        (:mod:`agents.controllers.residual`, ``docs/contenders.md``: the guarantee). None: the paper's controller, bit for bit."""
         obs = np.asarray(obs, dtype=np.float64)
         x, d = obs[..., X], obs[..., D]
         e = x - obs[..., XM]

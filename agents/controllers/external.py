@@ -1,13 +1,13 @@
 """Bring your own controller: score any policy or controller on the suites without editing the package.
 
 A third-party controller is named ``PATH.py:NAME`` (a file) or ``package.module:NAME`` (an importable module); from
-Python it may also be the object itself (:func:`agents.scoring.score`). ``NAME`` (dots allowed: ``NAME.attr``) is one
+Python it may also be the object itself (:func:`agents.benchmark.scoring.score`). ``NAME`` (dots allowed: ``NAME.attr``) is one
 of, told apart in this order:
 
 1. a **factory**: a class, or a function whose first parameter is named ``prior``. It is called as ``NAME(prior)``
    (the env's :class:`sj_gym.model.Prior`, never the truth) and must return an object with ``act(obs) -> action``
    for one observation and, optionally, ``reset()`` (called at each episode start) -- the protocol of
-   :class:`agents.base.Controller`. Such an object flies one episode: in a batched suite the factory builds one
+   :class:`agents.controllers.base.Controller`. Such an object flies one episode: in a batched suite the factory builds one
    object per episode (row), so state never mixes between episodes;
 2. a **torch module** (``torch.nn.Module``, e.g. a CleanRL actor): called on ``torch.float32`` observations under
    ``torch.no_grad()``; its output is the action;
@@ -38,16 +38,17 @@ from typing import Any
 
 import numpy as np
 
-from agents.base import Controller
+from agents.config import CLIError
+from agents.controllers.base import Controller
 from sj_gym.model import N_ARRAYS
 
 _MODULE = re.compile(r"^[A-Za-z_][\w]*(\.[A-Za-z_][\w]*)*$")
 _ATTR = re.compile(r"^[A-Za-z_][\w]*(\.[A-Za-z_][\w]*)*$")
-_OBJECTS: dict[str, Any] = {}  # python:<key> -> an object handed over from Python (agents.scoring.score)
+_OBJECTS: dict[str, Any] = {}  # python:<key> -> an object handed over from Python (agents.benchmark.scoring.score)
 _LOADED: dict[tuple[str, str, float], Any] = {}  # (file or module, NAME, mtime) -> the object
 
 
-class ControllerError(ValueError):
+class ControllerError(CLIError):
     """A third-party controller that cannot be loaded, built or stepped; ``step`` (0-based) and ``row`` (the batch
     row, i.e. the suite episode of a batched run) say where, when known."""
 

@@ -22,6 +22,8 @@ from typing import Any
 import numba
 import numpy as np
 
+from agents.config import CLIError
+
 IDENTITY, TANH, RELU = 0, 1, 2
 
 
@@ -134,7 +136,7 @@ def _activation_code(module: Any, where: str) -> int:
         return RELU
     if isinstance(module, torch.nn.Identity):
         return IDENTITY
-    raise ValueError(
+    raise CLIError(
         f"{where}: expected Tanh, ReLU or Identity activations for a deterministic forward pass, got {type(module).__name__}"
     )
 
@@ -153,7 +155,7 @@ def _layers(modules: list[Any], where: str) -> list[Layer]:
             code = _activation_code(module, where)
             out[-1] = Layer(out[-1].weight, out[-1].bias, code)
         else:
-            raise ValueError(
+            raise CLIError(
                 f"{where}: expected Linear layers each followed by at most one activation, got {type(module).__name__}"
             )
     return out
@@ -170,17 +172,17 @@ def network_of(model: Any) -> Network:
     actor = getattr(policy, "actor", None)
     if actor is not None and hasattr(actor, "latent_pi") and hasattr(actor, "mu"):  # SAC's and TQC's squashed Gaussian
         if not isinstance(actor.features_extractor, FlattenExtractor) or getattr(actor, "use_sde", False):
-            raise ValueError(f"{name}: expected a FlattenExtractor actor without gSDE for a deterministic forward pass")
+            raise CLIError(f"{name}: expected a FlattenExtractor actor without gSDE for a deterministic forward pass")
         return Network(tuple(_layers([*actor.latent_pi, actor.mu], name)), low, high, squash=True)
     extractor = getattr(policy, "pi_features_extractor", getattr(policy, "features_extractor", None))
     if not isinstance(extractor, FlattenExtractor) or getattr(policy, "action_net", None) is None:
-        raise ValueError(f"{name}: expected an actor-critic policy with a FlattenExtractor and an action_net")
+        raise CLIError(f"{name}: expected an actor-critic policy with a FlattenExtractor and an action_net")
     layers = tuple(_layers([*policy.mlp_extractor.policy_net, policy.action_net], name))
     lstm = getattr(policy, "lstm_actor", None)
     if lstm is None:
         return Network(layers, low, high)
     if lstm.num_layers != 1 or lstm.bidirectional:
-        raise ValueError(f"{name}: expected a one-layer, one-directional LSTM")
+        raise CLIError(f"{name}: expected a one-layer, one-directional LSTM")
     params = tuple(
         np.ascontiguousarray(getattr(lstm, f).detach().cpu().numpy().astype(np.float64))
         for f in ("weight_ih_l0", "bias_ih_l0", "weight_hh_l0", "bias_hh_l0")

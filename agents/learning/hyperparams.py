@@ -20,9 +20,9 @@ settings. Keys (all optional except as noted), with their types:
   env's reward.
 * ``residual_target`` (``action``, the default, or ``desired_control``): where a residual policy's correction acts:
   on the normalized command (``residual_bound`` in [0, 2]), or on the desired deflection u_d before the inverse
-  (``residual_bound`` in deg, (0, 10]; the variant the paper's analysis covers, :mod:`agents.residual`).
+  (``residual_bound`` in deg, (0, 10]; the variant the paper's analysis covers, :mod:`agents.controllers.residual`).
 * ``residual_bound`` (float; > 0 for ``--algo residual-ppo``): the policy's output corrects the
-  adaptive inverse's action by at most this (:mod:`agents.residual`).
+  adaptive inverse's action by at most this (:mod:`agents.controllers.residual`).
 * ``train_lagged_envs`` (int): this many of the ``n_envs`` training envs fly with actuator lag
   ``JET_LAG_TAU`` (a mixed training batch; the lag is part of the step map, so these are separate envs).
 * ``n_timesteps`` (agent steps, SB3's count), ``n_envs`` (int), ``normalize`` (mapping of
@@ -45,18 +45,16 @@ from typing import Any
 
 import numpy as np
 
-CONFIGS = Path(__file__).resolve().parents[1] / "configs"  # the committed hyperparameter files (configs/<algo>.yml)
+from agents.config import CLIError
+from agents.learning.algorithms import COMMON_KEYS, OFF_POLICY_KEYS, ON_POLICY_KEYS, POLICY_KWARGS, algorithm
+
+CONFIGS = Path(__file__).resolve().parents[2] / "configs"  # the committed hyperparameter files (configs/<algo>.yml)
 CONFIGS_PACKAGE = "agents.zoo_configs"  # the same folder as installed by the wheel (pyproject's package-dir maps it)
 RESIDUAL_TARGETS = {"action": 2.0, "desired_control": 10.0}  # where a residual acts -> the largest bound (units)
-# train.py --algo: PPO, PPO on the adaptive inverse, sb3-contrib RecurrentPPO, SAC and TQC (off-policy), and the
-# off-policy learners on the adaptive inverse
-ALGOS = ("ppo", "residual-ppo", "recurrent-ppo", "sac", "tqc", "residual-sac", "residual-tqc")
-
-LSTM_KWARGS = ("lstm_hidden_size", "enable_critic_lstm", "shared_lstm")  # RecurrentPPO's MlpLstmPolicy (one LSTM layer)
-CRITIC_KWARGS = ("n_critics", "n_quantiles")  # SAC's and TQC's critics (n_quantiles: TQC's)
 
 # the learning algorithm's own arguments, and their types: the union is accepted in a file; check_algo() then
-# rejects a key that the run's algorithm does not take (an option that does not apply is an error)
+# rejects a key that the run's algorithm does not take (an option that does not apply is an error;
+# agents.learning.algorithms holds which algorithm takes which)
 _ALGO_KEYS: dict[str, type | tuple[type, ...]] = {
     "policy": str,
     "n_steps": int,
@@ -78,19 +76,9 @@ _ALGO_KEYS: dict[str, type | tuple[type, ...]] = {
     "target_entropy": (int, float, str),
     "top_quantiles_to_drop_per_net": int,
 }
-_COMMON = {"policy", "batch_size", "gamma", "learning_rate", "ent_coef", "policy_kwargs"}
-_ON_POLICY = _COMMON | {"n_steps", "n_epochs", "gae_lambda", "clip_range", "vf_coef", "max_grad_norm"}
-_OFF_POLICY = _COMMON | {"buffer_size", "learning_starts", "tau", "train_freq", "gradient_steps", "target_entropy"}
-ALGO_KEYS = {"ppo": _ON_POLICY, "sac": _OFF_POLICY, "tqc": _OFF_POLICY | {"top_quantiles_to_drop_per_net"}}
 
 
-def base_algo(algo: str) -> str:
-    """The learning algorithm of ``algo``: ``ppo`` (also residual and recurrent), ``sac`` or ``tqc``."""
-    name = algo.removeprefix("residual-")
-    return "ppo" if name in ("ppo", "recurrent-ppo") else name
-
-
-class HyperparameterError(ValueError):
+class HyperparameterError(CLIError):
     """A hyperparameter file or value that cannot be used."""
 
 
@@ -111,17 +99,17 @@ class TrainingSpec:
     train_env_kwargs: dict[str, Any] = field(default_factory=dict)  # env overrides for training only (e.g. x_max)
     obs_scale: Any = None  # None, or 16 fixed divisors (ScaleObservation), applied in training and evaluation
     action_scale: float = 1.0
-    residual_bound: float = 0.0  # > 0: the policy corrects the adaptive inverse by at most this (agents.residual)
+    residual_bound: float = 0.0  # > 0: the policy corrects the adaptive inverse by at most this (agents.controllers.residual)
     residual_target: str = "action"  # "action" (normalized command) or "desired_control" (u_d in deg: the theory's)
     train_lagged_envs: int = 0  # this many of the n_envs training envs have actuator lag JET_LAG_TAU (a mixed batch)
     effort_penalty: float = 0.0  # training reward - this * dt * ||u||^2 (sj_gym.wrappers.ControlCost)
     smoothness_penalty: float = 0.0  # training reward - this * ||u_k - u_(k-1)||_1 per base step (ControlCost)
-    ppo: dict[str, Any] = field(default_factory=dict)  # the learning algorithm's own arguments (PPO's, SAC's, TQC's)
+    learner: dict[str, Any] = field(default_factory=dict)  # the learning algorithm's own arguments (PPO's, SAC's, TQC's)
 
     @classmethod
     def from_mapping(cls, raw: dict[str, Any], source: str) -> TrainingSpec:
-        raw = {k: v for k, v in raw.items() if k != "search_space"}  # train.py --tune's (agents/sweep.py), not a setting
-        own = {f.name: f for f in fields(cls) if f.name != "ppo"}  # the keys of sj_gym's own; the rest, the learner's
+        raw = {k: v for k, v in raw.items() if k != "search_space"}  # train.py --tune's (agents/learning/tuning.py), not a setting
+        own = {f.name: f for f in fields(cls) if f.name != "learner"}  # the keys of sj_gym's own; the rest, the learner's
         unknown = sorted(set(raw) - set(own) - set(_ALGO_KEYS))
         if unknown:
             raise HyperparameterError(f"{source}: unknown key(s) {unknown}; expected some of {sorted(set(own) | set(_ALGO_KEYS))}")
@@ -135,7 +123,7 @@ class TrainingSpec:
                     )
                 continue
             kw[name] = _coerce(name, val, own[name].type, source)
-        spec = cls(**kw, ppo={k: raw[k] for k in _ALGO_KEYS if k in raw})
+        spec = cls(**kw, learner={k: raw[k] for k in _ALGO_KEYS if k in raw})
         spec.validate(source)
         return spec
 
@@ -149,20 +137,20 @@ class TrainingSpec:
                 f"{self.train_episode_seconds}, {self.reward_scale}, {self.termination_penalty}"
             )
         for key in ("learning_rate", "clip_range"):
-            val = self.ppo.get(key)
+            val = self.learner.get(key)
             if isinstance(val, str) and not _is_linear(val):
                 raise HyperparameterError(f"{source}: {key} expected a number or 'lin_<number>', got {val!r}")
         for key in ("ent_coef", "target_entropy"):  # SAC's 'auto' / 'auto_<initial>'
-            val = self.ppo.get(key)
+            val = self.learner.get(key)
             if isinstance(val, str) and not _is_auto(val):
                 raise HyperparameterError(f"{source}: {key} expected a number, 'auto' or 'auto_<number>', got {val!r}")
-        self._validate_ppo(source)
+        self._validate_learner(source)
         for name in ("effort_penalty", "smoothness_penalty"):
             val = getattr(self, name)
             if not (np.isfinite(val) and val >= 0):
                 raise HyperparameterError(f"{source}: {name} expected a finite number >= 0, got {val!r}")
-        pk = self.ppo.get("policy_kwargs", {})
-        known = {"net_arch", "log_std_init", "ortho_init", "activation_fn", "squash_output", *LSTM_KWARGS, *CRITIC_KWARGS}
+        pk = self.learner.get("policy_kwargs", {})
+        known = {"net_arch", "log_std_init", "ortho_init", "activation_fn", "squash_output", *POLICY_KWARGS}
         bad = sorted(set(pk) - known)
         if bad:
             raise HyperparameterError(f"{source}: policy_kwargs has unknown key(s) {bad}")
@@ -171,9 +159,9 @@ class TrainingSpec:
                 f"{source}: policy_kwargs.activation_fn expected 'tanh' or 'relu', got {pk['activation_fn']!r}"
             )
 
-    def _validate_ppo(self, source: str) -> None:
+    def _validate_learner(self, source: str) -> None:
         """The ranges SB3's PPO asserts or silently misuses, checked here with the key's name."""
-        ppo = self.ppo
+        kw = self.learner
         ranges = {
             "gamma": (0.0, 1.0, True),
             "gae_lambda": (0.0, 1.0, True),
@@ -184,7 +172,7 @@ class TrainingSpec:
             "clip_range": (0.0, None, False),
         }
         for key, (lo, hi, closed) in ranges.items():
-            val = ppo.get(key)
+            val = kw.get(key)
             if val is None or isinstance(val, str):
                 continue
             ok = np.isfinite(val) and (val >= lo if closed else val > lo) and (hi is None or val <= hi)
@@ -192,19 +180,19 @@ class TrainingSpec:
                 bound = f"in [{lo:g}, {hi:g}]" if hi is not None else (f">= {lo:g}" if closed else f"> {lo:g}")
                 raise HyperparameterError(f"{source}: {key} expected a finite number {bound}, got {val!r}")
         for key in ("n_steps", "batch_size", "n_epochs"):
-            if key in ppo and ppo[key] < 1:
-                raise HyperparameterError(f"{source}: {key} expected an int >= 1, got {ppo[key]}")
+            if key in kw and kw[key] < 1:
+                raise HyperparameterError(f"{source}: {key} expected an int >= 1, got {kw[key]}")
         for key in ("buffer_size", "train_freq", "gradient_steps", "top_quantiles_to_drop_per_net"):
-            if key in ppo and ppo[key] < (0 if key == "top_quantiles_to_drop_per_net" else 1):
-                raise HyperparameterError(f"{source}: {key} expected an int >= {0 if key.startswith('top') else 1}, got {ppo[key]}")
-        if "learning_starts" in ppo and ppo["learning_starts"] < 0:
-            raise HyperparameterError(f"{source}: learning_starts expected an int >= 0, got {ppo['learning_starts']}")
-        if "tau" in ppo and not (np.isfinite(ppo["tau"]) and 0 < ppo["tau"] <= 1):
-            raise HyperparameterError(f"{source}: tau expected a number in (0, 1], got {ppo['tau']!r}")
-        rollout = ppo.get("n_steps", 2048) * self.n_envs
-        batch = ppo.get("batch_size", 64)
+            if key in kw and kw[key] < (0 if key == "top_quantiles_to_drop_per_net" else 1):
+                raise HyperparameterError(f"{source}: {key} expected an int >= {0 if key.startswith('top') else 1}, got {kw[key]}")
+        if "learning_starts" in kw and kw["learning_starts"] < 0:
+            raise HyperparameterError(f"{source}: learning_starts expected an int >= 0, got {kw['learning_starts']}")
+        if "tau" in kw and not (np.isfinite(kw["tau"]) and 0 < kw["tau"] <= 1):
+            raise HyperparameterError(f"{source}: tau expected a number in (0, 1], got {kw['tau']!r}")
+        rollout = kw.get("n_steps", 2048) * self.n_envs
+        batch = kw.get("batch_size", 64)
         if self.off_policy:
-            if batch < 1 or batch > ppo.get("buffer_size", 1_000_000):
+            if batch < 1 or batch > kw.get("buffer_size", 1_000_000):
                 raise HyperparameterError(f"{source}: expected 1 <= batch_size <= buffer_size, got {batch}")
         elif rollout < 2 or batch < 2 or batch > rollout:
             raise HyperparameterError(
@@ -236,29 +224,28 @@ class TrainingSpec:
     @property
     def off_policy(self) -> bool:
         """Whether the file holds an off-policy learner's arguments (SAC's or TQC's, never PPO's)."""
-        return bool(set(self.ppo) & (_OFF_POLICY - _COMMON)) and not set(self.ppo) & (_ON_POLICY - _COMMON)
+        return bool(set(self.learner) & (OFF_POLICY_KEYS - COMMON_KEYS)) and not set(self.learner) & (ON_POLICY_KEYS - COMMON_KEYS)
 
     def check_algo(self, algo: str, source: str) -> None:
         """Reject the arguments ``algo``'s learner does not take (``n_steps`` for SAC, ``tau`` for PPO, ...)."""
-        allowed = ALGO_KEYS[base_algo(algo)]
-        extra = sorted(set(self.ppo) - allowed)
+        entry = algorithm(algo)
+        extra = sorted(set(self.learner) - entry.keys)
         if extra:
             raise HyperparameterError(
-                f"{source}: key(s) {extra} do not apply to --algo {algo} ({base_algo(algo).upper()} takes {sorted(allowed)})"
+                f"{source}: key(s) {extra} do not apply to --algo {algo} ({entry.learner} takes {sorted(entry.keys)})"
             )
-        pk = set(self.ppo.get("policy_kwargs", {}))
-        own = {"ppo": {"ortho_init", *LSTM_KWARGS}, "sac": {"n_critics"}, "tqc": set(CRITIC_KWARGS)}[base_algo(algo)]
-        foreign = sorted(pk & ({"ortho_init", *LSTM_KWARGS, *CRITIC_KWARGS} - own))
-        if base_algo(algo) == "ppo" and isinstance(self.ppo.get("ent_coef"), str):
-            raise HyperparameterError(f"{source}: ent_coef expected a number for --algo {algo}, got {self.ppo['ent_coef']!r}")
+        pk = set(self.learner.get("policy_kwargs", {}))
+        foreign = sorted(pk & (POLICY_KWARGS - entry.policy_kwargs))
+        if entry.numeric_ent_coef and isinstance(self.learner.get("ent_coef"), str):
+            raise HyperparameterError(f"{source}: ent_coef expected a number for --algo {algo}, got {self.learner['ent_coef']!r}")
         if foreign:
             raise HyperparameterError(f"{source}: policy_kwargs {foreign} do not apply to --algo {algo}")
 
-    def ppo_kwargs(self) -> dict[str, Any]:
+    def learner_kwargs(self) -> dict[str, Any]:
         """Keyword arguments for the SB3 learner (``PPO``, ``SAC``, ``TQC``; schedules and activation names resolved)."""
         import torch
 
-        kw = {k: v for k, v in self.ppo.items() if k != "policy"}
+        kw = {k: v for k, v in self.learner.items() if k != "policy"}
         for key in ("learning_rate", "clip_range"):
             if isinstance(kw.get(key), str):
                 kw[key] = linear_schedule(kw[key])
@@ -270,7 +257,7 @@ class TrainingSpec:
         return kw
 
     def to_json(self) -> dict[str, Any]:
-        return {**{f.name: getattr(self, f.name) for f in fields(self) if f.name != "ppo"}, **self.ppo}
+        return {**{f.name: getattr(self, f.name) for f in fields(self) if f.name != "learner"}, **self.learner}
 
 
 def linear_schedule(text: str) -> Any:
@@ -359,32 +346,16 @@ def load_hyperparams(path: str | Path, env_id: str) -> TrainingSpec:
     return TrainingSpec.from_mapping(dict(raw), f"{p}[{env_id}]")
 
 
-def algo_class(algo: str) -> Any:
-    """The SB3 class that trains and loads ``algo``."""
-    if base_algo(algo) == "sac":
-        from stable_baselines3 import SAC
-
-        return SAC
-    if base_algo(algo) == "tqc":
-        try:
-            from sb3_contrib import TQC
-        except ImportError:
-            raise ImportError(f'{algo} needs sb3-contrib: pip install -e ".[train]"') from None
-        return TQC
-    if algo == "recurrent-ppo":
-        try:
-            from sb3_contrib import RecurrentPPO
-        except ImportError:
-            raise ImportError('recurrent-ppo needs sb3-contrib: pip install -e ".[train]"') from None
-        return RecurrentPPO
-    from stable_baselines3 import PPO
-
-    return PPO
-
-
 def configs_dir() -> Path:
     """The repository's ``configs/`` in a checkout, else the wheel's copy of it (``agents/zoo_configs``)."""
-    return CONFIGS if CONFIGS.is_dir() else Path(__file__).resolve().parent / CONFIGS_PACKAGE.rsplit(".", 1)[1]
+    if CONFIGS.is_dir():
+        return CONFIGS
+    import importlib.util
+
+    spec = importlib.util.find_spec(CONFIGS_PACKAGE)
+    if spec is None or not spec.submodule_search_locations:
+        raise FileNotFoundError(f"hyperparameters: neither {CONFIGS} nor the package {CONFIGS_PACKAGE} exists")
+    return Path(next(iter(spec.submodule_search_locations)))
 
 
 def default_hyperparams(algo: str) -> str:

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.evaluation import AXES, EpisodeRecord
+from agents.benchmark.episodes import AXES, EpisodeRecord
 
 # (file stem, paper figure, what it shows)
 FIGURES = {

@@ -1,8 +1,8 @@
 """Pinned numbers recomputed, and compared with what is shipped: how far another CPU family moves them.
 
-Two kinds of pinned numbers: the adaptive inverse's shipped records on every suite (:mod:`agents.references`) and
+Two kinds of pinned numbers: the adaptive inverse's shipped records on every suite (:mod:`agents.benchmark.references`) and
 every committed policy's recorded paper ISE (``policies/*/*/paper_ise.json``). :func:`fresh` recomputes them here;
-run under one of :data:`sj_gym.numeric_env.EMULATIONS` (``python -m agents.cross_cpu``, as a subprocess with those
+run under one of :data:`sj_gym.numeric_env.EMULATIONS` (``python -m agents.benchmark.cross_cpu``, as a subprocess with those
 variables) it computes them as that CPU family would. :func:`tolerance` is what a test may allow on this machine:
 0 where libm's fingerprint is the pinned one (bit for bit), else the measured spread (``benchmarks/bench_cross_cpu.py``
 writes ``docs/data/cross_cpu_spread.json``, per suite and per policy) times :data:`MARGIN`. The spread is large
@@ -20,7 +20,9 @@ import sys
 from pathlib import Path
 from typing import Any
 
-ROOT = Path(__file__).resolve().parents[1]
+from agents.config import CLIError
+
+ROOT = Path(__file__).resolve().parents[2]
 POLICIES = ROOT / "policies"
 SPREAD = ROOT / "docs" / "data" / "cross_cpu_spread.json"
 KINDS = ("references", "policies")
@@ -42,7 +44,7 @@ def _numbers(records: list[dict[str, Any]], name: str) -> dict[str, float]:
 
 def recorded(suites: list[str], policies: list[str]) -> dict[str, dict[str, float]]:
     """The shipped numbers."""
-    from agents import references
+    from agents.benchmark import references
 
     refs: dict[str, float] = {}
     for name in suites:
@@ -54,8 +56,9 @@ def recorded(suites: list[str], policies: list[str]) -> dict[str, dict[str, floa
 def fresh(suites: list[str], policies: list[str]) -> dict[str, dict[str, float]]:
     """The same numbers computed now, on this machine."""
     import sj_gym
-    from agents import make_controller, references
-    from agents.evaluation import run_episode
+    from agents.benchmark import references
+    from agents.benchmark.episodes import run_episode
+    from agents.controllers import make_controller
 
     refs: dict[str, float] = {}
     for name in suites:
@@ -71,7 +74,7 @@ def fresh(suites: list[str], policies: list[str]) -> dict[str, dict[str, float]]
 def fresh_under(emulation: dict[str, str], suites: list[str], policies: list[str], timeout: float = 1200) -> dict[str, Any]:
     """:func:`fresh` in a subprocess with ``emulation``'s variables, with that process's libm fingerprint."""
     env = {**os.environ, **emulation}
-    cmd = [sys.executable, "-m", "agents.cross_cpu", ",".join(suites), ",".join(policies)]
+    cmd = [sys.executable, "-m", "agents.benchmark.cross_cpu", ",".join(suites), ",".join(policies)]
     out = subprocess.run(cmd, env=env, cwd=ROOT, capture_output=True, text=True, timeout=timeout)
     if out.returncode != 0:
         raise RuntimeError(f"{' '.join(cmd)} failed under {emulation}:\n{out.stderr[-3000:]}")
@@ -81,7 +84,7 @@ def fresh_under(emulation: dict[str, str], suites: list[str], policies: list[str
 def max_relative(a: dict[str, float], b: dict[str, float]) -> float:
     """The largest |a - b| / max(|b|, 1e-300) over the keys of ``b`` (which ``a`` must have)."""
     if set(a) != set(b):
-        raise ValueError(f"cross_cpu: expected the same numbers, got {sorted(set(a) ^ set(b))[:5]} on one side only")
+        raise CLIError(f"cross_cpu: expected the same numbers, got {sorted(set(a) ^ set(b))[:5]} on one side only")
     return max((abs(a[k] - b[k]) / max(abs(b[k]), 1e-300) for k in b), default=0.0)
 
 
@@ -104,12 +107,12 @@ def tolerance(kind: str, pinned_fingerprint: str, group: str) -> float:
     from sj_gym.numeric_env import libm_fingerprint
 
     if kind not in KINDS:
-        raise ValueError(f"tolerance: expected a kind from {KINDS}, got {kind!r}")
+        raise CLIError(f"tolerance: expected a kind from {KINDS}, got {kind!r}")
     if libm_fingerprint() == pinned_fingerprint:
         return 0.0
     spread = json.loads(SPREAD.read_text())["emulations"].values()
     if not all(group in e["max_relative"][kind] for e in spread):
-        raise ValueError(f"tolerance: no measured spread for {kind} {group!r}: rerun python benchmarks/bench_cross_cpu.py")
+        raise CLIError(f"tolerance: no measured spread for {kind} {group!r}: rerun python benchmarks/bench_cross_cpu.py")
     return MARGIN * max(e["max_relative"][kind][group] for e in spread)
 
 

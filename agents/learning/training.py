@@ -1,12 +1,12 @@
 """Training a learned contender: one run directory, resumable, checkpointed on SIGINT/SIGTERM, locked while in use.
 
 The run directory holds config.json (resolved config and hyperparameters), model.zip,
-best_model.zip (the best on the validation episodes, :class:`agents.callbacks.ValidationCallback`),
+best_model.zip (the best on the validation episodes, :class:`agents.learning.callbacks.ValidationCallback`),
 vecnormalize.pkl, checkpoints/, progress.csv, learning_curve.csv (mean validation ISE against timesteps), the
 comparison under eval/, and COMPLETE once everything is written. Ctrl-C saves a
 checkpoint (so does SIGTERM, whatever signal disposition the process inherited; the exit status is
 128 + the signal number); ``resume`` continues from the newest readable one, keeping the timestep count.
-Two processes never share a run directory (:mod:`agents.rundir`).
+Two processes never share a run directory (:mod:`agents.learning.rundir`).
 """
 
 from __future__ import annotations
@@ -23,10 +23,10 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from agents.cli import CLIError, atomic_write_json, atomic_write_text, ensure_writable, parse_env_kwargs, reject_inapplicable
-from agents.configs import TrainConfig
-from agents.hyperparams import default_hyperparams
-from agents.rundir import locked
+from agents.config import CLIError, TrainConfig, parse_env_kwargs, reject_inapplicable
+from agents.files import atomic_write_json, atomic_write_text, ensure_writable
+from agents.learning.hyperparams import default_hyperparams
+from agents.learning.rundir import locked
 
 SWEEP_ONLY = ("seeds", "sweep_dir", "max_concurrent", "address", "tune", "evaluate_suites")  # TrainConfig's sweep fields
 
@@ -42,13 +42,13 @@ def train(cfg: TrainConfig, on_eval: Any = None, hp_overrides: dict[str, Any] | 
     ``hp_overrides`` replace hyperparameters of the file's entry (a search trial's sample).
     """
     import sj_gym
-    from agents.hyperparams import ALGOS, TrainingSpec, load_hyperparams
-    from agents.training_envs import VEC_ENVS
+    from agents.learning.algorithms import algorithm
+    from agents.learning.envs import VEC_ENVS
+    from agents.learning.hyperparams import TrainingSpec, load_hyperparams
     from sj_gym.suites import MAX_TRAIN_SEED
 
     reject_inapplicable(cfg, SWEEP_ONLY, "to a single run (a sweep is --seeds or --tune)")
-    if cfg.algo not in ALGOS:
-        raise CLIError(f"--algo: expected one of {list(ALGOS)}, got {cfg.algo!r}")
+    entry = algorithm(cfg.algo)
     if not cfg.hyperparams:
         cfg = dataclasses.replace(cfg, hyperparams=default_hyperparams(cfg.algo))
 
@@ -63,15 +63,15 @@ def train(cfg: TrainConfig, on_eval: Any = None, hp_overrides: dict[str, Any] | 
     spec = load_hyperparams(cfg.hyperparams, cfg.env_id)
     if hp_overrides:
         spec = TrainingSpec.from_mapping({**spec.to_json(), **hp_overrides}, f"{cfg.hyperparams}[{cfg.env_id}] + search sample")
-    residual = cfg.algo.startswith("residual-")
+    residual = entry.residual
     if (spec.residual_bound > 0) != residual:
         raise CLIError(
             f"--algo {cfg.algo}: expected residual_bound {'> 0' if residual else '= 0'} in {cfg.hyperparams}"
             f"[{cfg.env_id}], got {spec.residual_bound}"
         )
+    if spec.learner.get("policy", "MlpPolicy") != entry.policy:
+        raise CLIError(f"--algo {cfg.algo}: expected policy {entry.policy}, got {spec.learner.get('policy', 'MlpPolicy')}")
     spec.check_algo(cfg.algo, f"{cfg.hyperparams}[{cfg.env_id}]")
-    if (cfg.algo == "recurrent-ppo") != (spec.ppo.get("policy", "MlpPolicy") == "MlpLstmPolicy"):
-        raise CLIError(f"--algo {cfg.algo}: expected policy {'MlpLstmPolicy' if cfg.algo == 'recurrent-ppo' else 'MlpPolicy'}")
     if cfg.total_timesteps < 0 or cfg.n_envs < 0:
         raise CLIError(f"--total-timesteps and --n-envs: expected >= 0, got {cfg.total_timesteps}, {cfg.n_envs}")
     if cfg.vec_env not in VEC_ENVS:
@@ -102,9 +102,9 @@ def _train_locked(
     from stable_baselines3.common.vec_env import VecNormalize
 
     import sj_gym
-    from agents.callbacks import ValidationCallback
-    from agents.hyperparams import algo_class
-    from agents.training_envs import build_vec_env
+    from agents.learning.algorithms import algorithm
+    from agents.learning.callbacks import ValidationCallback
+    from agents.learning.envs import build_vec_env
 
     checkpoints = run_dir / "checkpoints"
     resume_from: Path | None = None
@@ -134,7 +134,7 @@ def _train_locked(
 
     venv = build_vec_env(cfg.env_id, env_kwargs, spec, spec.n_envs, cfg.seed, full_episode=False, vec_env=cfg.vec_env)
     if spec.normalize:
-        norm = {"gamma": spec.ppo.get("gamma", 0.99), **spec.normalize}
+        norm = {"gamma": spec.learner.get("gamma", 0.99), **spec.normalize}
         stats_path = _checkpoint_stats(resume_from) if resume_from else None
         if stats_path is not None:
             venv = VecNormalize.load(str(stats_path), venv)
@@ -143,11 +143,11 @@ def _train_locked(
             venv = VecNormalize(venv, **norm)
 
     if resume_from is not None:
-        model = algo_class(cfg.algo).load(resume_from, env=venv, device="cpu")
+        model = algorithm(cfg.algo).learner_class().load(resume_from, env=venv, device="cpu")
         done_before = model.num_timesteps
     else:
-        Algo = algo_class(cfg.algo)
-        model = Algo(spec.ppo.get("policy", "MlpPolicy"), venv, seed=cfg.seed, device="cpu", verbose=0, **spec.ppo_kwargs())
+        Algo = algorithm(cfg.algo).learner_class()
+        model = Algo(spec.learner.get("policy", "MlpPolicy"), venv, seed=cfg.seed, device="cpu", verbose=0, **spec.learner_kwargs())
         done_before = 0
     model.set_logger(configure(str(run_dir), ["csv", "tensorboard"] if _has_tensorboard() else ["csv"]))
 
@@ -170,10 +170,10 @@ def _train_locked(
                 progress_bar=progress_bar,
             )
     except KeyboardInterrupt as exc:
-        path = checkpoints / f"ppo_{model.num_timesteps}_steps.zip"
+        path = checkpoints / f"model_{model.num_timesteps}_steps.zip"
         _save_model(model, path)
         if isinstance(model.get_env(), VecNormalize):
-            model.get_env().save(str(checkpoints / f"ppo_vecnormalize_{model.num_timesteps}_steps.pkl"))
+            model.get_env().save(str(checkpoints / f"vecnormalize_{model.num_timesteps}_steps.pkl"))
         signum = getattr(exc, "signum", signal.SIGINT)
         print(
             f"interrupted by {signal.Signals(signum).name} at {model.num_timesteps} steps; checkpoint {path}; "
@@ -195,8 +195,8 @@ def _train_locked(
     venv.close()
 
     if cfg.compare:
-        from agents.comparison import evaluate
-        from agents.configs import EvalConfig
+        from agents.benchmark.evaluation import evaluate
+        from agents.config import EvalConfig
 
         evaluate(
             EvalConfig(
@@ -241,7 +241,7 @@ def checkpoint_on_signals() -> Iterator[None]:
 
 def newest_readable_checkpoint(checkpoints: Path) -> Path:
     """The checkpoint with the most steps whose zip is intact; a truncated newer one is skipped, saying so."""
-    zips = list(checkpoints.glob("ppo_*_steps.zip")) if checkpoints.is_dir() else []
+    zips = list(checkpoints.glob("model_*_steps.zip")) if checkpoints.is_dir() else []
     if not zips:
         raise CLIError(f"--resume: no checkpoint in {checkpoints}")
     for path in sorted(zips, key=_steps_of, reverse=True):
@@ -280,7 +280,7 @@ def _save_model(model: Any, path: Path) -> None:
 
 def _checkpoint_stats(ckpt: Path) -> Path | None:
     steps = ckpt.stem.split("_")[-2]
-    p = ckpt.parent / f"ppo_vecnormalize_{steps}_steps.pkl"
+    p = ckpt.parent / f"vecnormalize_{steps}_steps.pkl"
     return p if p.exists() else None
 
 

@@ -1,7 +1,7 @@
 """Offline datasets: roll-outs of a controller written as a Minari dataset (``sj_gym/<controller>-v0``).
 
-    python -m agents.datasets --controller adaptive-inverse --episodes 10 --out data/minari
-    python -m agents.datasets --controller policy:policies/residual-ppo/SyntheticJetRandomized-v0_1 --out data/minari
+    python -m agents.learning.datasets --controller adaptive-inverse --episodes 10 --out data/minari
+    python -m agents.learning.datasets --controller policy:policies/residual-ppo/SyntheticJetRandomized-v0_1 --out data/minari
 
 Each dataset holds the observations, actions, rewards, terminations and truncations of every step, and the infos
 that matter: ``e`` (the true tracking error, the reward's) and ``u`` (the jets' deflections); at the reset step,
@@ -22,6 +22,8 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from agents.config import CLIError
 
 DATASET_SEED_BASE = 2 * 10**8
 ENV_ID = "sj_gym/SyntheticJetRandomized-v0"
@@ -52,9 +54,9 @@ def write_dataset(
 ) -> Any:
     """Roll ``controller`` out for ``episodes`` episodes and write them as a Minari dataset under ``out``."""
     if episodes < 1:
-        raise ValueError(f"--episodes: expected >= 1, got {episodes}")
+        raise CLIError(f"--episodes: expected >= 1, got {episodes}")
     if not (10**8 <= seed_base and seed_base + episodes <= 10**9):
-        raise ValueError(f"seed_base: expected seeds in [1e8, 1e9) (disjoint from training and test), got {seed_base}")
+        raise CLIError(f"seed_base: expected seeds in [1e8, 1e9) (disjoint from training and test), got {seed_base}")
     try:
         import minari  # noqa: F401
         from minari import DataCollector  # noqa: F401 - minari[create]
@@ -77,7 +79,7 @@ def _collect(controller: str, episodes: int, env_kwargs: dict[str, Any] | None, 
     from minari import DataCollector, StepDataCallback
 
     import sj_gym
-    from agents import make_controller
+    from agents.controllers import make_controller
 
     class Step(StepDataCallback):
         """The step data with the infos that matter (the same keys at reset and at every step)."""

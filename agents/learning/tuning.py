@@ -24,10 +24,11 @@ import time
 from pathlib import Path
 from typing import Any
 
-from agents.cli import CLIError, atomic_write_json, atomic_write_text, ensure_writable, parse_env_kwargs, reject_inapplicable
-from agents.rundir import locked
+from agents.config import CLIError, parse_env_kwargs, reject_inapplicable
+from agents.files import atomic_write_json, atomic_write_text, ensure_writable
+from agents.learning.rundir import locked
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 INSTALL_HINT = 'a sweep needs Ray Tune: pip install -e ".[sweep]"'
 
 
@@ -75,8 +76,8 @@ def _trial(config: dict[str, Any]) -> None:
     """One Ray Tune trial: a train.py run in its own run directory, continued from its own checkpoint if it has one."""
     from ray import tune
 
-    from agents.configs import TrainConfig
-    from agents.training import train
+    from agents.config import TrainConfig
+    from agents.learning.training import train
 
     if config.get("crash_once") and not Path(config["crash_once"]).exists():  # fault injection for the tests
         Path(config["crash_once"]).write_text("crashed once\n")
@@ -91,7 +92,7 @@ def _trial(config: dict[str, Any]) -> None:
     if (run_dir / "COMPLETE").exists():  # a finished trial of an interrupted sweep
         tune.report({"ise": best_ise(run_dir), "timesteps": -1})
         return
-    resume = (run_dir / "checkpoints").is_dir() and any((run_dir / "checkpoints").glob("ppo_*_steps.zip"))
+    resume = (run_dir / "checkpoints").is_dir() and any((run_dir / "checkpoints").glob("model_*_steps.zip"))
     cfg = dataclasses.replace(cfg, resume=resume)
     train(cfg, on_eval=lambda n, ise: tune.report({"ise": ise, "timesteps": n}), hp_overrides=config.get("hp"))
     tune.report({"ise": best_ise(run_dir), "timesteps": -1})
@@ -134,7 +135,8 @@ def _search_space(entry: dict[str, Any], source: str) -> dict[str, Any]:
 def sweep_main(cfg: Any) -> Path:
     """``train.py --seeds ...`` or ``--tune N``: validate everything, run the trials on Ray Tune, evaluate, summarize."""
     import sj_gym  # noqa: F401
-    from agents.hyperparams import ALGOS, default_hyperparams, load_hyperparams
+    from agents.learning.algorithms import algorithm
+    from agents.learning.hyperparams import default_hyperparams, load_hyperparams
 
     try:
         import ray  # noqa: F401 - the install hint, before any work
@@ -155,8 +157,7 @@ def sweep_main(cfg: Any) -> Path:
         suite_names(cfg.evaluate_suites)
     parse_env_kwargs(cfg.env_kwargs)
     reject_inapplicable(cfg, ("run_dir",), "to a sweep (its runs live under --sweep-dir, one per env id and seed)")
-    if cfg.algo not in ALGOS:
-        raise CLIError(f"--algo: expected one of {list(ALGOS)}, got {cfg.algo!r}")
+    algorithm(cfg.algo)
     cfg = dataclasses.replace(cfg, hyperparams=cfg.hyperparams or default_hyperparams(cfg.algo))
     specs = {e: load_hyperparams(cfg.hyperparams, e) for e in env_ids}  # every entry checked before any trial
     sweep_dir = Path(cfg.sweep_dir or default_sweep_dir(cfg, env_ids)).resolve()
@@ -285,8 +286,8 @@ def _evaluate(cfg: Any, sweep_dir: Path, env_ids: list[str]) -> dict[str, Any]:
     import numpy as np
     from scipy import stats
 
-    from agents.benchmark import ControllerSpec
-    from agents.scoring import run_benchmark
+    from agents.benchmark.runner import ControllerSpec
+    from agents.benchmark.scoring import run_benchmark
 
     a = cfg.algo
     rows = [ControllerSpec("adaptive-inverse", ("adaptive-inverse",))]

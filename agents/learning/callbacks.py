@@ -60,7 +60,7 @@ class ValidationCallback(BaseCallback):
         self.best = float("inf")
 
     def _init_callback(self) -> None:
-        from agents.benchmark import suite_batch
+        from agents.benchmark.runner import suite_batch
 
         self.venv, self.seeds, self.options = suite_batch(self.suite)
         self.curve.start(self.num_timesteps)
@@ -70,9 +70,9 @@ class ValidationCallback(BaseCallback):
     def validation_ise(self) -> float:
         from stable_baselines3.common.vec_env import VecNormalize
 
-        from agents.benchmark import run_batch
-        from agents.evaluation import episode_metrics
-        from agents.policy import PolicyController
+        from agents.benchmark.episodes import episode_metrics
+        from agents.benchmark.runner import run_batch
+        from agents.learning.policy import PolicyController
 
         env = self.model.get_env()
         ctrl = PolicyController.from_model(self.model, self.spec, self.venv, "validation",

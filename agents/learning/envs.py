@@ -3,7 +3,7 @@ termination penalty, reward scale, action repeat, residual wrapper, affine actio
 VecEnv that batches them: sj_gym's native batched env where the spec allows, else DummyVecEnv / SubprocVecEnv.
 
 Evaluation always runs the unwrapped-reward env for the full scenario; the policy controller
-(:mod:`agents.policy`) reproduces ``ActionRepeat``'s schedule itself.
+(:mod:`agents.learning.policy`) reproduces ``ActionRepeat``'s schedule itself.
 """
 
 from __future__ import annotations
@@ -12,7 +12,8 @@ from typing import Any
 
 import numpy as np
 
-from agents.hyperparams import TrainingSpec
+from agents.config import CLIError
+from agents.learning.hyperparams import TrainingSpec
 
 VEC_ENVS = ("native", "dummy", "subproc")
 
@@ -47,7 +48,7 @@ def make_training_env(env_id: str, env_kwargs: dict[str, Any], spec: TrainingSpe
         if spec.train_start_time_max > 0:
             env = RandomStartTime(env, spec.train_start_time_max)
     if spec.residual_bound > 0:
-        from agents.residual import ResidualOnAdaptiveInverse, ResidualOnDesiredControl
+        from agents.controllers.residual import ResidualOnAdaptiveInverse, ResidualOnDesiredControl
 
         env = (
             ResidualOnDesiredControl(env, spec.residual_bound)
@@ -96,9 +97,9 @@ def build_vec_env(
         return lambda: Monitor(make_training_env(env_id, kw, spec, full_episode=full_episode))
 
     if vec_env not in VEC_ENVS:
-        raise ValueError(f"--vec-env: expected one of {list(VEC_ENVS)}, got {vec_env!r}")
+        raise CLIError(f"--vec-env: expected one of {list(VEC_ENVS)}, got {vec_env!r}")
     # native: one batched env per step map (a mixed lagged batch is two, stacked), the residual's base controller in
-    # batch (agents.residual.NativeResidual); row for row the DummyVecEnv stack (tests/test_vector.py)
+    # batch (agents.controllers.residual.NativeResidual); row for row the DummyVecEnv stack (tests/test_vector.py)
     if vec_env == "native" and not full_episode:
         k = spec.train_lagged_envs
         parts = [make_native_vec_env(env_id, env_kwargs, spec, n_envs - k)] if n_envs > k else []
@@ -116,7 +117,7 @@ def build_vec_env(
 def make_native_vec_env(env_id: str, env_kwargs: dict[str, Any], spec: TrainingSpec, n_envs: int) -> Any:
     """The batched env behind SB3's VecEnv API, with the training wrappers done in batch (sj_gym.sb3)."""
     import sj_gym
-    from agents.residual import NativeResidual
+    from agents.controllers.residual import NativeResidual
     from sj_gym.sb3 import NativeVecEnv
     from sj_gym.vector import SyntheticJetVectorEnv
 

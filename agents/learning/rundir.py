@@ -12,7 +12,7 @@ import os
 from collections.abc import Iterator
 from pathlib import Path
 
-from agents.cli import CLIError
+from agents.config import CLIError
 
 LOCK_NAME = ".lock"
 

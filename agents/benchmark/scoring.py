@@ -11,9 +11,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from agents.benchmark import ControllerSpec, SuiteRunError, parse_controllers, run_suite, run_suite_batched
-from agents.external import ControllerError
-from agents.report import leaderboard
+from agents.benchmark.leaderboard import leaderboard
+from agents.benchmark.runner import ControllerSpec, SuiteRunError, parse_controllers, run_suite, run_suite_batched
+from agents.config import CLIError
+from agents.controllers.external import ControllerError
 
 
 @dataclass
@@ -43,19 +44,19 @@ def score(
     ``controllers``: a ``--controllers`` string; a list of its items or of :class:`ControllerSpec` rows; or a mapping
     ``label -> controller``, where a controller is any ``--controllers`` name (``"adaptive-inverse"``,
     ``"policy:RUN_DIR"``, ``"my_policy.py:act"``, ...) or the object itself: a policy function, a factory
-    ``f(prior)``, a torch module or a TorchRL policy (:mod:`agents.external`). Without ``adaptive-inverse`` among
-    them, its shipped per-episode scores (:mod:`agents.references`) are the baseline: the same numbers as running it.
+    ``f(prior)``, a torch module or a TorchRL policy (:mod:`agents.controllers.external`). Without ``adaptive-inverse`` among
+    them, its shipped per-episode scores (:mod:`agents.benchmark.references`) are the baseline: the same numbers as running it.
     ``jobs`` > 1 runs the suites in that many worker processes (spawned; each suite's records are what one process
     gives, since every row's arithmetic is independent of the others): controllers must then be named, not objects.
 
     Example, at the end of a training script elsewhere::
 
-        from agents.scoring import score
+        from agents.benchmark.scoring import score
         result = score({"mine": lambda obs: my_actor(obs)}, suites="unknown-jets")
         print(result.rows)
     """
-    from agents import make_controller
-    from agents.statistics import BASELINE
+    from agents.benchmark.statistics import BASELINE
+    from agents.controllers import make_controller
     from sj_gym.suites import load_suite, suite_names
 
     specs = _specs(controllers)
@@ -72,7 +73,7 @@ def score(
     results = []
     for suite, res in zip(loaded, _run_suites(loaded, specs, batch, verbose, jobs), strict=True):
         if shipped:
-            from agents import references
+            from agents.benchmark import references
 
             res.records = [dict(r) for r in references.load(suite.name)] + res.records
         results.append(res)
@@ -97,12 +98,12 @@ def _run_one(suite: Any, specs: list[ControllerSpec], batch: bool, verbose: bool
 def _run_suites(loaded: list[Any], specs: list[ControllerSpec], batch: bool, verbose: bool, jobs: int) -> list[Any]:
     """Each suite's result, in order: here, or (``jobs`` > 1) in a pool of spawned worker processes."""
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
-        raise ValueError(f"jobs: expected an int >= 1, got {jobs!r}")
+        raise CLIError(f"jobs: expected an int >= 1, got {jobs!r}")
     if jobs == 1 or len(loaded) == 1:
         return [_run_one(s, specs, batch, verbose) for s in loaded]
     objects = sorted({r for s in specs for r in s.runs if r.startswith("python:")})
     if objects:
-        raise ValueError(
+        raise CLIError(
             f"jobs: expected 1 with controllers given as Python objects ({', '.join(objects)}: they live in this process "
             f"only), got {jobs}; name them by path (PATH.py:NAME, package.module:NAME) to score them in parallel"
         )
@@ -129,9 +130,9 @@ def flat_rows(board: dict[str, Any]) -> list[dict[str, Any]]:
 
 def write(scores: Scores, out: str | Path, figures: bool = True, config: dict[str, Any] | None = None) -> None:
     """metrics.json, leaderboard.json / .md, config.json and (optionally) figures/ under ``out``, each written whole."""
-    from agents.cli import atomic_write_json, atomic_write_text, ensure_writable
-    from agents.report import figures as write_figures
-    from agents.report import finite_board, markdown
+    from agents.benchmark.leaderboard import figures as write_figures
+    from agents.benchmark.leaderboard import finite_board, markdown
+    from agents.files import atomic_write_json, atomic_write_text, ensure_writable
 
     out = Path(out)
     ensure_writable(out)
@@ -158,8 +159,8 @@ def run_benchmark(
     board. ``command`` is recorded in it (the evaluate.py line that reproduces it; default: built from the rows)."""
     import shlex
 
-    from agents.cli import ensure_writable
-    from agents.report import markdown
+    from agents.benchmark.leaderboard import markdown
+    from agents.files import ensure_writable
     from sj_gym.suites import suite_names
 
     specs = _specs(controllers)  # every name checked before the output directory is made
@@ -170,7 +171,7 @@ def run_benchmark(
         items = [_item(s) for s in specs]
         args = ["--suite", suites, "--controllers", ",".join(i or "" for i in items), "--out", str(out)]
         args += [] if batch else ["--batch", "false"]
-        command = "python evaluate.py " + shlex.join(args) if all(items) else "agents.scoring.run_benchmark (runs in config.json)"
+        command = "python evaluate.py " + shlex.join(args) if all(items) else "agents.benchmark.scoring.run_benchmark (runs in config.json)"
     result.board["command"] = command
     write(result, out, figures, config={"suite": suites, "out": str(out), "batch": batch, "command": command})
     if verbose:
@@ -181,7 +182,7 @@ def run_benchmark(
 
 def _specs(controllers: Any) -> list[ControllerSpec]:
     """Rows from any of :func:`score`'s forms (objects are registered under ``python:<label>``)."""
-    from agents.external import register
+    from agents.controllers.external import register
 
     if isinstance(controllers, Mapping):
         items = []

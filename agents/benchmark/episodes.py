@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.base import Controller
+from agents.controllers.base import Controller
 
 AXES = ("roll", "pitch", "yaw")
 

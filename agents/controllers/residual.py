@@ -4,7 +4,7 @@ bounded correction, in one of two places.
 **On the desired deflection** (:class:`ResidualOnDesiredControl`, the variant the theory covers): the correction
 ``delta = bound_deg * clip(r, -1, 1)`` (deg per array) is added to u_d before the inverse (Eq. 6), and the laws
 (Eqs. 14-16, 26) see the corrected command; the correction is limited to the inverse's reach
-(:meth:`~agents.adaptive_inverse.AdaptiveInverseController.limit_correction`) and the estimates are projected onto a
+(:meth:`~agents.controllers.adaptive_inverse.AdaptiveInverseController.limit_correction`) and the estimates are projected onto a
 compact set. The error equation becomes ``e' = A_m e + B u~ + B delta``: the laws cancel the ``u~`` term as in the
 paper, so ``V' <= -e^T Q e + 2 e^T P B delta``; while the paper's own command stays in the inverse's reach the
 mean-square tracking error obeys ``int_0^T ||e||^2 dt <= 2 V(0) / lambda + 4 beta^2 T / lambda^2`` and V, hence every
@@ -30,7 +30,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from agents.adaptive_inverse import AdaptiveInverseController
+from agents.controllers.adaptive_inverse import AdaptiveInverseController
 from sj_gym.model import N_ARRAYS
 
 

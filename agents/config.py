@@ -1,14 +1,84 @@
 """The typed configs of the two scripts (CleanRL's ``Args``): one dataclass each, whose fields carry their ``--help``.
 
 They live in the library because the library runs them (a sweep builds a :class:`TrainConfig` per trial); the
-scripts parse them (:func:`agents.cli.parse_config`) and make one call.
+scripts parse them (:func:`agents.config.parse_config`) and make one call.
 """
 
 from __future__ import annotations
 
+import argparse
+import dataclasses
+import json
 from dataclasses import dataclass
+from typing import Any, TypeVar
 
-from agents.cli import arg
+T = TypeVar("T")
+
+
+class CLIError(ValueError):
+    """An error to report as one line and exit 2."""
+
+
+def arg(default: Any, help: str) -> Any:  # noqa: A002 - mirrors argparse
+    """A dataclass field with its ``--help`` text."""
+    return dataclasses.field(default=default, metadata={"help": help})
+
+
+def _parse_bool(text: str) -> bool:
+    low = text.lower()
+    if low in ("1", "true", "yes", "on"):
+        return True
+    if low in ("0", "false", "no", "off"):
+        return False
+    raise argparse.ArgumentTypeError(f"expected a boolean (true/false), got {text!r}")
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a bad argument is reported like every other CLI error: one ``error: ...`` line, exit 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise CLIError(message)
+
+
+def parse_config(cls: type[T], argv: list[str] | None = None, description: str | None = None) -> T:
+    """Parse ``argv`` into an instance of dataclass ``cls``; every field becomes ``--field-name``."""
+    parser = _Parser(description=description or cls.__doc__, formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    types = {f.name: f.type for f in dataclasses.fields(cls)}
+    for f in dataclasses.fields(cls):
+        typ = types[f.name]
+        typ = (
+            typ
+            if isinstance(typ, type)
+            else {"int": int, "float": float, "str": str, "bool": bool}.get(str(typ).split(" ")[0], str)
+        )
+        kw: dict[str, Any] = {"default": f.default, "help": f.metadata.get("help", "")}
+        kw["type"] = _parse_bool if typ is bool else typ
+        if typ is bool:
+            kw["nargs"] = "?"
+            kw["const"] = True
+        parser.add_argument("--" + f.name.replace("_", "-"), dest=f.name, **kw)
+    ns = parser.parse_args(argv)
+    return cls(**vars(ns))
+
+
+def parse_env_kwargs(text: str, flag: str = "--env-kwargs") -> dict[str, Any]:
+    """A JSON object of env keyword overrides (``--env-kwargs``)."""
+    try:
+        kw = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise CLIError(f"{flag}: expected a JSON object, got {text!r} ({exc.msg})") from None
+    if not isinstance(kw, dict):
+        raise CLIError(f"{flag}: expected a JSON object, got {type(kw).__name__}")
+    return kw
+
+
+def reject_inapplicable(cfg: Any, names: list[str] | tuple[str, ...], why: str) -> None:
+    """An option that does not apply is an error, not ignored: fail if any of ``names`` differs from its default."""
+    for f in dataclasses.fields(cfg):
+        if f.name in names and getattr(cfg, f.name) != f.default:
+            flag = "--" + f.name.replace("_", "-")
+            raise CLIError(f"{flag}: does not apply {why}; got {getattr(cfg, f.name)!r} (leave it at {f.default!r})")
+
 
 
 @dataclass
@@ -21,7 +91,7 @@ class TrainConfig:
     total_timesteps: int = arg(0, "agent steps to train (0: the hyperparameter file's n_timesteps)")
     n_envs: int = arg(0, "parallel training envs (0: the hyperparameter file's n_envs)")
     env_kwargs: str = arg("{}", "JSON object of env keyword overrides (training and evaluation)")
-    algo: str = arg("ppo", "ppo; residual-ppo (PPO correcting the adaptive inverse, agents/residual.py); "
+    algo: str = arg("ppo", "ppo; residual-ppo (PPO correcting the adaptive inverse, agents/controllers/residual.py); "
                     "recurrent-ppo (sb3-contrib RecurrentPPO, an LSTM policy); sac (SB3 SAC); tqc (sb3-contrib TQC); "
                     "residual-sac, residual-tqc (SAC, TQC correcting the adaptive inverse)")  # fmt: skip
     hyperparams: str = arg("", "YAML file in rl-baselines3-zoo's layout (env id -> settings; default: configs/<algo>.yml)")
@@ -55,7 +125,7 @@ class EvalConfig:
         "comma-separated, each NAME or LABEL=NAME: adaptive-inverse, fixed-inverse, baseline-inverse, perfect-inverse (oracle), "
         "policy:RUN_DIR_OR_MODEL (a glob: one run per match; ppo: is an alias), or your own: PATH.py:NAME or "
         "package.module:NAME (a policy function, a factory NAME(prior), a torch module or a TorchRL policy; see "
-        "agents/external.py); double-quote an item whose path holds a comma",
+        "agents/controllers/external.py); double-quote an item whose path holds a comma",
     )
     episodes: int = arg(1, "episodes per controller; episode i is reset with seed + i")
     seed: int = arg(0, "seed of the first episode")

@@ -1,27 +1,45 @@
 """The two commands, as functions: ``train.py`` and ``evaluate.py`` in a checkout, ``sj-gym-train`` and
 ``sj-gym-evaluate`` from an installed wheel (``[project.scripts]``). Each parses its typed config
-(:mod:`agents.configs`) and makes one call into the library."""
+(:mod:`agents.config`) and makes one call into the library."""
 
 from __future__ import annotations
 
+import json
 import shlex
 import sys
+from typing import Any
 
-from agents.cli import CLIError, parse_config, reject_inapplicable, run_cli
-from agents.configs import EvalConfig, TrainConfig
+from agents.config import CLIError, EvalConfig, TrainConfig, parse_config, reject_inapplicable
 
 PLAIN_ONLY = ("env_id", "episodes", "seed", "env_kwargs")  # the suites fix their own envs, episodes and seeds
 
 
+def run_cli(main: Any, argv: list[str] | None = None) -> int:
+    """Call ``main(argv)``; bad input (a flag, a file, a spec: :class:`~agents.config.CLIError` and its kind, sj_gym's
+    validation errors, gymnasium's, a missing file or package) becomes one ``error: ...`` line and exit status 2.
+    Anything else is a bug and keeps its traceback."""
+    from gymnasium.error import Error as GymError
+
+    from sj_gym._validation import SJGymTypeError, SJGymValueError
+
+    user_errors = (CLIError, SJGymValueError, SJGymTypeError, GymError, FileNotFoundError, ImportError, json.JSONDecodeError)
+    try:
+        main(argv)
+    except user_errors as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
 def train_main(argv: list[str] | None = None) -> None:
-    """One training run (:func:`agents.training.train`), or a sweep with ``--seeds`` / ``--tune``."""
+    """One training run (:func:`agents.learning.training.train`), or a sweep with ``--seeds`` / ``--tune``."""
     cfg = parse_config(TrainConfig, argv)
     if cfg.seeds or cfg.tune:
-        from agents.sweep import sweep_main
+        from agents.learning.tuning import sweep_main
 
         sweep_main(cfg)
     else:
-        from agents.training import train
+        from agents.learning.training import train
 
         train(cfg)
 
@@ -32,7 +50,7 @@ def evaluate_main(argv: list[str] | None = None, prog: str = "python evaluate.py
     if cfg.suite != "none" and cfg.sweep != "none":
         raise CLIError("--suite and --sweep: expected one of them, got both")
     if cfg.suite != "none":
-        from agents.scoring import run_benchmark
+        from agents.benchmark.scoring import run_benchmark
 
         reject_inapplicable(cfg, (*PLAIN_ONLY, "sweep_scales"), "to --suite (the suites fix their envs, episodes and seeds)")
         command = f"{prog} " + shlex.join(sys.argv[1:] if argv is None else argv)
@@ -40,12 +58,12 @@ def evaluate_main(argv: list[str] | None = None, prog: str = "python evaluate.py
         return
     reject_inapplicable(cfg, ("batch", "jobs"), "without --suite")
     if cfg.sweep != "none":
-        from agents.robustness import run_sweeps
+        from agents.benchmark.robustness import run_sweeps
 
         reject_inapplicable(cfg, ("env_id",), "to --sweep (each sweep names its env)")
         run_sweeps(cfg)
     else:
-        from agents.comparison import evaluate
+        from agents.benchmark.evaluation import evaluate
 
         reject_inapplicable(cfg, ("sweep_scales",), "without --sweep disturbance or all")
         evaluate(cfg)

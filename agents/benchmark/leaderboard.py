@@ -1,7 +1,7 @@
 """The benchmark report: leaderboard (markdown + JSON), performance profiles, ISE-effort Pareto plots, a fault response.
 
-Every number comes from the per-episode records of :mod:`agents.benchmark` through
-:mod:`agents.statistics` (rliable's semantics, vectorized); nothing is typed in.
+Every number comes from the per-episode records of :mod:`agents.benchmark.runner` through
+:mod:`agents.benchmark.statistics` (rliable's semantics, vectorized); nothing is typed in.
 """
 
 from __future__ import annotations
@@ -11,8 +11,8 @@ from typing import Any
 
 import numpy as np
 
-from agents.benchmark import ControllerSpec, SuiteResult
-from agents.statistics import BASELINE, finite, iqm_ci, paired_ratio, probability_of_improvement, score_matrix
+from agents.benchmark.runner import ControllerSpec, SuiteResult
+from agents.benchmark.statistics import BASELINE, finite, iqm_ci, paired_ratio, probability_of_improvement, score_matrix
 from sj_gym.suites import FAULT_SUITES
 
 RATIO_METRICS = {
@@ -195,7 +195,7 @@ def figures(board: dict[str, Any], results: list[SuiteResult], specs: list[Contr
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from agents.statistics import performance_profile
+    from agents.benchmark.statistics import performance_profile
 
     out.mkdir(parents=True, exist_ok=True)
     written = []

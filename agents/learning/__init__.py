@@ -1,0 +1,5 @@
+"""Learning contenders: the algorithms (one registry, :mod:`~agents.learning.algorithms`), their hyperparameter files
+(:mod:`~agents.learning.hyperparams`), training envs (:mod:`~agents.learning.envs`), one training run
+(:mod:`~agents.learning.training`), Ray Tune sweeps of runs (:mod:`~agents.learning.tuning`), a learned policy as a
+controller (:mod:`~agents.learning.policy`, with its batch-independent forward pass :mod:`~agents.learning.forward`),
+export and model cards (:mod:`~agents.learning.export`) and offline datasets (:mod:`~agents.learning.datasets`)."""
