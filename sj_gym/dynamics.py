@@ -233,20 +233,10 @@ class FaultSchedule:
     drift_rates: np.ndarray  # (E, 2, 6): rows theta1, theta2; one-hot over the arrays
     stuck_time: np.ndarray  # (6,)
     stuck_value: np.ndarray  # (6,)
-    # which kinds occur (set once: the step reads them every time)
-    has_gain: bool = field(init=False)
-    has_drift: bool = field(init=False)
-    has_stuck: bool = field(init=False)
-    empty: bool = field(init=False)
+    has_gain: bool = field(init=False)  # whether any gain switch happens (effective_gain reads it every call)
 
     def __post_init__(self) -> None:
-        flags = {
-            "has_gain": bool(np.isfinite(self.gain_times).any()),
-            "has_drift": bool(np.any(self.drift_rates != 0)),
-            "has_stuck": bool(np.isfinite(self.stuck_time).any()),
-        }
-        for name, value in {**flags, "empty": not any(flags.values())}.items():
-            object.__setattr__(self, name, value)
+        object.__setattr__(self, "has_gain", bool(np.isfinite(self.gain_times).any()))
 
 
 def fault_schedule(truth: Truth, duration: float) -> FaultSchedule:

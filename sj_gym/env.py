@@ -9,7 +9,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from sj_gym import dynamics
+from sj_gym import dynamics, kernel
 from sj_gym._validation import MAX_TIME, SJGymTypeError, SJGymValueError, check_array, check_scalar
 from sj_gym.dynamics import observation_bounds
 from sj_gym.kernel import Simulator
@@ -244,15 +244,15 @@ class SyntheticJetEnv(gym.Env[np.ndarray, np.ndarray]):
             raise non_finite_action(action)
         self._k += 1
         res = sim.res[:, 0]  # the step's own outputs (fresh arrays): handed out without copies
-        terminated = self._terminated = bool(sim.flags[0, 0])
+        terminated = self._terminated = bool(sim.flags[kernel.FLAG_TERMINATED, 0])
         # e: the true error (the reward's), not the measured one
-        info = {"e": res[1:4], "u": res[4:10], "v": res[10:16], "t": self._k * self._dt, "action_clipped": bool(sim.flags[1, 0])}
+        info = {"e": res[kernel.RES_E], "u": res[kernel.RES_U], "v": res[kernel.RES_V], "t": self._k * self._dt, "action_clipped": bool(sim.flags[kernel.FLAG_CLIPPED, 0])}
         if len(res) > 16:
-            info["deflection"] = res[16:]
+            info["deflection"] = res[kernel.RES_DEFLECTION]
         if self.render_mode is not None:
-            self._history[self._n_history % len(self._history)] = np.concatenate((sim.state[0, : dynamics.N_AUG], res[10:16]))
+            self._history[self._n_history % len(self._history)] = np.concatenate((sim.state[0, : dynamics.N_AUG], res[kernel.RES_V]))
             self._n_history += 1
-        return sim.obs[0], float(res[0]), terminated, False, info
+        return sim.obs[0], float(res[kernel.RES_REWARD]), terminated, False, info
 
     def render(self) -> np.ndarray | None:
         """An HxWx3 uint8 frame: the last 10 s of x against x_m per axis, and the six input signals."""

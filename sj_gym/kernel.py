@@ -29,6 +29,7 @@ not on how many rows are stepped or in which order. K is drawn from the episode'
 from __future__ import annotations
 
 import math
+import types
 
 import numba
 import numpy as np
@@ -37,7 +38,11 @@ from sj_gym import dynamics
 from sj_gym.model import N_ARRAYS, N_STATES
 
 OBS_DIM, N_AUG = dynamics.OBS_DIM, dynamics.N_AUG
-E_COL = OBS_DIM - N_STATES  # first column of e in the step-end vector
+# the step-end vector (the step map's output, one column per row): the observation (x, x_m, r, d, e), then the
+# lagged surfaces delta (with lag); r and d are the exogenous columns, whose step-map rows are zero
+E_COL = OBS_DIM - N_STATES  # first column of e
+EXO = slice(N_AUG, E_COL)  # r and d
+DELTA_COL = OBS_DIM  # first lagged surface
 TABLE_STEPS = 1 << 16  # at most this many precomputed exogenous rows (about 15 MB); beyond, computed per step
 PARALLEL_MIN_ROWS = 512  # from this batch size on the rows are spread over the cores (numba prange)
 CHUNK = 256  # rows per block (one scratch allocation each)
@@ -47,6 +52,13 @@ C_DT, C_XMAX, C_VMID, C_HLR, C_SIGMA, C_LOW, C_HIGH = 0, 1, 2, 3, 4, 7, 7 + OBS_
 # dims layout (int64): n_state, out_dim, disturbed, noisy, table per row (1: table row i is row i's, 0: row k),
 # the faults array's gain switches G and drifts E, whether any row's schedule has a stuck array
 D_NSTATE, D_OUT, D_DISTURBED, D_NOISY, D_PER_ROW, D_GAINS, D_DRIFTS, D_STUCK = range(8)
+# the step's outputs, quantity-major res (rows of res; the envs' info keys): reward, e, u, v, the lagged surfaces
+RES_REWARD = 0
+RES_E = slice(1, 1 + N_STATES)
+RES_U = slice(RES_E.stop, RES_E.stop + N_ARRAYS)
+RES_V = slice(RES_U.stop, RES_U.stop + N_ARRAYS)
+RES_DEFLECTION = slice(RES_V.stop, None)
+FLAG_TERMINATED, FLAG_CLIPPED = 0, 1  # rows of flags
 
 _GAMMA = np.uint64(0x9E3779B97F4A7C15)
 _M1, _M2 = np.uint64(0xBF58476D1CE4E5B9), np.uint64(0x94D049BB133111EB)
@@ -104,33 +116,63 @@ def gyro_noise(key: int, k: int, sigma: np.ndarray) -> np.ndarray:
 THETA1, THETA2, ETA, K3 = (slice(j * N_ARRAYS, (j + 1) * N_ARRAYS) for j in range(4))
 
 
+# the faults array, one table: each field's name, what it is indexed by (G gain switches, "G+1": before the first
+# switch and after each, E drifts, "1": once) and its values per index (6: one per array); its rows in this order
+FAULT_LAYOUT = (
+    ("gain_time", "G", 1),  # when switch g happens (+inf where a row has fewer)
+    ("gain_set", "G+1", N_ARRAYS),  # eta overridden (1.0) after the switch ...
+    ("gain_value", "G+1", N_ARRAYS),  # ... and by what
+    ("drift_t0", "E", 1),  # drift e runs from t0 ...
+    ("drift_t1", "E", 1),  # ... to t1
+    ("drift_rate1", "E", N_ARRAYS),  # theta1* rate (0 where a row has fewer)
+    ("drift_rate2", "E", N_ARRAYS),  # theta2* rate
+    ("stuck_time", "1", N_ARRAYS),  # +inf: never
+    ("stuck_value", "1", N_ARRAYS),  # NaN: where it is
+)
+FAULT_NAMES = tuple(name for name, _, _ in FAULT_LAYOUT)
+_STUCK_TIME = FAULT_NAMES.index("stuck_time")
+_INDEXED_BY = {"G": 0, "G+1": 1, "E": 2, "1": 3}
+_FIELD_INDEX = np.array([_INDEXED_BY[by] for _, by, _ in FAULT_LAYOUT], np.int64)
+_FIELD_WIDTH = np.array([width for _, _, width in FAULT_LAYOUT], np.int64)
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def fault_offsets(G: int, E: int) -> np.ndarray:
+    """Each field's first row in the faults array for G gain switches and E drifts, and the total (the last)."""
+    out = np.empty(len(_FIELD_INDEX) + 1, np.int64)
+    out[0] = 0
+    for j in range(len(_FIELD_INDEX)):
+        by = _FIELD_INDEX[j]
+        count = G if by == 0 else (G + 1 if by == 1 else (E if by == 2 else 1))
+        out[j + 1] = out[j] + count * _FIELD_WIDTH[j]
+    return out
+
+
 def fault_rows(G: int, E: int) -> int:
-    """Rows of the faults array for at most G gain switches and E drifts (see :func:`fault_fields`)."""
-    return G + 2 * (G + 1) * N_ARRAYS + 2 * E + 2 * E * N_ARRAYS + 2 * N_ARRAYS
+    """Rows of the faults array for at most G gain switches and E drifts (:data:`FAULT_LAYOUT`)."""
+    return int(fault_offsets(G, E)[-1])
+
+
+def field_count(name: str, G: int, E: int) -> int:
+    """How many gain switches, drifts, or (once) entries field ``name`` holds."""
+    by = dict((n, b) for n, b, _ in FAULT_LAYOUT)[name]
+    return {"G": G, "G+1": G + 1, "E": E, "1": 1}[by]
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
 def fault_fields(faults, G, E):  # noqa: ANN001, ANN201
-    """Views of the faults array, by name: gain_time (G, N: +inf where a row has fewer), gain_set and gain_value
-    (G + 1, 6, N: eta overridden, and by what, after each switch), drift_t0, drift_t1 (E, N), drift_rate1, drift_rate2
-    (E, 6, N: theta1*, theta2* rates; 0 where a row has fewer), stuck_time (6, N: +inf: never), stuck_value (6, N:
-    NaN: where it is)."""
+    """Views of the faults array, by the names of :data:`FAULT_LAYOUT` and in its order: gain_time (G, N),
+    gain_set and gain_value (G + 1, 6, N), drift_t0 and drift_t1 (E, N), drift_rate1 and drift_rate2 (E, 6, N),
+    stuck_time and stuck_value (6, N)."""
     n = faults.shape[1]
-    o = 0
-    gain_time = faults[o : o + G]
-    o += G
-    gain_set = faults[o : o + (G + 1) * N_ARRAYS].reshape((G + 1, N_ARRAYS, n))
-    o += (G + 1) * N_ARRAYS
-    gain_value = faults[o : o + (G + 1) * N_ARRAYS].reshape((G + 1, N_ARRAYS, n))
-    o += (G + 1) * N_ARRAYS
-    drift_t0 = faults[o : o + E]
-    drift_t1 = faults[o + E : o + 2 * E]
-    o += 2 * E
-    drift_rate1 = faults[o : o + E * N_ARRAYS].reshape((E, N_ARRAYS, n))
-    drift_rate2 = faults[o + E * N_ARRAYS : o + 2 * E * N_ARRAYS].reshape((E, N_ARRAYS, n))
-    o += 2 * E * N_ARRAYS
-    stuck_time = faults[o : o + N_ARRAYS]
-    stuck_value = faults[o + N_ARRAYS : o + 2 * N_ARRAYS]
+    o = fault_offsets(G, E)
+    gain_time = faults[o[0] : o[1]]
+    gain_set = faults[o[1] : o[2]].reshape((G + 1, N_ARRAYS, n))
+    gain_value = faults[o[2] : o[3]].reshape((G + 1, N_ARRAYS, n))
+    drift_t0, drift_t1 = faults[o[3] : o[4]], faults[o[4] : o[5]]
+    drift_rate1 = faults[o[5] : o[6]].reshape((E, N_ARRAYS, n))
+    drift_rate2 = faults[o[6] : o[7]].reshape((E, N_ARRAYS, n))
+    stuck_time, stuck_value = faults[o[7] : o[8]], faults[o[8] : o[9]]
     return gain_time, gain_set, gain_value, drift_t0, drift_t1, drift_rate1, drift_rate2, stuck_time, stuck_value
 
 
@@ -227,72 +269,57 @@ def _block(lo, hi, w, ik, jets, faults, maps, table, consts, dims, a, active, ob
                 out[c, b] = row[c]
     if disturbed:  # b_i k3_i* sin(omega_i t) (and cos): the disturbance columns, scaled by each row's k3*
         k3 = jets[K3]
+        table_d0, maps_d0 = out_dim, n_state + N_ARRAYS  # the table's disturbance columns; maps' disturbance rows
         dist = np.empty((2 * N_ARRAYS, B))
         for b in range(B):
             row = table[tr[b]]
             for q in range(2 * N_ARRAYS):
-                dist[q, b] = row[out_dim + q]
+                dist[q, b] = row[table_d0 + q]
         for q in range(2 * N_ARRAYS):
             k3q, dq = k3[q % N_ARRAYS, lo:hi], dist[q]
             for b in range(B):
                 s[b] = dq[b] * k3q[b]
             for c in range(out_dim):
-                mqc, oc = maps[n_state + N_ARRAYS + q, c], out[c]
+                mqc, oc = maps[maps_d0 + q, c], out[c]
                 for b in range(B):
                     if s[b] != 0.0:
                         oc[b] += s[b] * mqc
-    for r in range(n_state + N_ARRAYS):  # the step map's input (w, u); the r and d columns of maps are zero
+    for r in range(n_state + N_ARRAYS):  # the step map's input (w, u); its rows of maps, then u's
         src = w[r, lo:hi] if r < n_state else u[r - n_state]
         for c in range(out_dim):
-            if c >= N_AUG and c < E_COL:
+            if c >= EXO.start and c < EXO.stop:  # r and d: the exogenous columns (zero in maps)
                 continue
             mrc, oc = maps[r, c], out[c]
             for b in range(B):
                 oc[b] += src[b] * mrc
     if stuck and n_state > N_AUG:  # a stuck lagged surface ends the step exactly where _jets froze it (u = delta:
-        stuck_time = fault_fields(faults, G, E)[7]  # delta' = 0, which the rounded step map keeps only to an ulp)
+        stuck_time = fault_fields(faults, G, E)[_STUCK_TIME]  # delta' = 0, which the rounded step map keeps only to an ulp)
         for m in range(N_ARRAYS):
-            st, um, om = stuck_time[m, lo:hi], u[m], out[OBS_DIM + m]
+            st, um, om = stuck_time[m, lo:hi], u[m], out[DELTA_COL + m]
             for b in range(B):
                 if t[b] >= st[b] and act[b]:
                     om[b] = um[b]
     # ---- state, reward (true e), termination (true x), measured and clipped observation; each a loop over rows
-    U, V = 1 + N_STATES, 1 + N_STATES + N_ARRAYS  # rows of u and v in res
-    for r in range(n_state + N_ARRAYS):  # rows not active keep their state; after w, u (a stuck array's memory)
-        wr = w[r, lo:hi]
-        src = out[r] if r < N_AUG else (out[OBS_DIM + r - N_AUG] if r < n_state else u[r - n_state])
-        for b in range(B):
-            if act[b]:
-                wr[b] = src[b]
-    reward, terminated, action_clipped = res[0, lo:hi], flags[0, lo:hi], flags[1, lo:hi]
+    # rows not active keep their state: w = (x, x_m) and delta from the step-end vector, then u (a stuck array's memory)
+    _copy_rows(w, 0, out, 0, N_AUG, lo, act, True)
+    _copy_rows(w, N_AUG, out, DELTA_COL, n_state - N_AUG, lo, act, True)
+    _copy_rows(w, n_state, u, 0, N_ARRAYS, lo, act, True)
+    reward, terminated, action_clipped = res[RES_REWARD, lo:hi], flags[FLAG_TERMINATED, lo:hi], flags[FLAG_CLIPPED, lo:hi]
     for b in range(B):
-        e0, e1, e2 = out[E_COL, b], out[E_COL + 1, b], out[E_COL + 2, b]
-        reward[b] = -dt * (e0 * e0 + e1 * e1 + e2 * e2)
-        terminated[b] = not (abs(out[0, b]) <= x_max and abs(out[1, b]) <= x_max and abs(out[2, b]) <= x_max)
+        e_roll, e_pitch, e_yaw = out[E_COL, b], out[E_COL + 1, b], out[E_COL + 2, b]  # e = x - x_m (deg/s)
+        roll, pitch, yaw = out[0, b], out[1, b], out[2, b]  # the body rates x (deg/s)
+        reward[b] = -dt * (e_roll * e_roll + e_pitch * e_pitch + e_yaw * e_yaw)
+        terminated[b] = not (abs(roll) <= x_max and abs(pitch) <= x_max and abs(yaw) <= x_max)
         action_clipped[b] = clipped[b] != 0.0
-    for q in range(1, res.shape[0]):  # e (3), u (6), v (6), the lagged deflections
-        rq = res[q, lo:hi]
-        src = (
-            out[E_COL + q - 1]
-            if q < U
-            else (u[q - U] if q < V else (v[q - V] if q < V + N_ARRAYS else out[OBS_DIM + q - V - N_ARRAYS]))
-        )
-        for b in range(B):
-            rq[b] = src[b]
-    if noisy:  # the gyro noise of the observation at k + 1, added to x and to e
-        ksc = np.empty((2, B), np.int64)
-        for b in range(B):
-            ksc[0, b] = ikb[b, 1]
-            ksc[1, b] = ikb[b, 0] + 1
-        _gyro_noise_rows(ksc[0], ksc[1], consts, C_SIGMA, out[out_dim:], np.empty((4, B)))
-        for r in range(N_STATES):
-            xr, er, nr = out[r], out[E_COL + r], out[out_dim + r]
-            for b in range(B):
-                xr[b] += nr[b]
-                er[b] += nr[b]
-    for b in range(B):  # row-major float32 observations, written a row at a time
-        for c in range(OBS_DIM):
-            ob[b, c] = np.float32(min(max(out[c, b], consts[C_LOW + c]), consts[C_HIGH + c]))
+    _copy_rows(res, RES_E.start, out, E_COL, N_STATES, lo, act, False)  # the true e (before the noise)
+    _copy_rows(res, RES_U.start, u, 0, N_ARRAYS, lo, act, False)
+    _copy_rows(res, RES_V.start, v, 0, N_ARRAYS, lo, act, False)
+    _copy_rows(res, RES_DEFLECTION.start, out, DELTA_COL, res.shape[0] - RES_DEFLECTION.start, lo, act, False)
+    ksc = np.empty((2, B), np.int64)  # the observation at k + 1 of each row's noise stream
+    for b in range(B):
+        ksc[0, b] = ikb[b, 1]
+        ksc[1, b] = ikb[b, 0] + 1
+    _measure(out, ksc[0], ksc[1], consts, noisy, out[out_dim:], ob)
     for b in range(B):
         if act[b]:
             ikb[b, 0] += 1
@@ -300,6 +327,47 @@ def _block(lo, hi, w, ik, jets, faults, maps, table, consts, dims, a, active, ob
             res[:, lo + b] = 0.0
             flags[:, lo + b] = False
             ob[b, :] = 0.0
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _copy_rows(dst, d0, src, s0, n, lo, act, only_active):  # noqa: ANN001, ANN202
+    """dst[d0 + j, lo + b] = src[s0 + j, b] for j < n and the block's rows b (with ``only_active``: the active ones)."""
+    for j in range(n):
+        dj, sj = dst[d0 + j, lo : lo + act.shape[0]], src[s0 + j]
+        for b in range(act.shape[0]):
+            if act[b] or not only_active:
+                dj[b] = sj[b]
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _measure(x, keys, ks, consts, noisy, noise, obs32) -> None:  # noqa: ANN001
+    """The measurement, the same for a step, a restart and a reset: true observations ``x`` (quantity-major
+    (16 or more, B) float64, overwritten) plus the gyro noise of step ``ks[b]`` of stream ``keys[b]`` on x and e
+    (``noise``: (3, B) scratch), clipped to the observation box and cast, into ``obs32`` (B, 16) float32."""
+    n = obs32.shape[0]
+    if noisy:
+        _gyro_noise_rows(keys, ks, consts, C_SIGMA, noise, np.empty((4, n)))
+        for r in range(N_STATES):
+            xr, er, nr = x[r], x[E_COL + r], noise[r]
+            for b in range(n):
+                xr[b] += nr[b]
+                er[b] += nr[b]
+    for b in range(n):  # row-major float32 observations, written a row at a time
+        for c in range(OBS_DIM):
+            obs32[b, c] = np.float32(min(max(x[c, b], consts[C_LOW + c]), consts[C_HIGH + c]))
+
+
+@numba.njit(cache=True, error_model="numpy")
+def measure(obs, keys, ks, consts, noisy) -> np.ndarray:  # noqa: ANN001
+    """:func:`_measure` of row-major true observations ``obs`` (B, 16) float64 (the reset observations)."""
+    n = obs.shape[0]
+    x = np.empty((OBS_DIM, n))
+    for b in range(n):
+        for c in range(OBS_DIM):
+            x[c, b] = obs[b, c]
+    out = np.empty((n, OBS_DIM), np.float32)
+    _measure(x, keys, ks, consts, noisy, np.empty((N_STATES, n)), out)
+    return out
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -312,29 +380,47 @@ def _bad_action(a: np.ndarray) -> int:
     return -1
 
 
-@numba.njit(cache=True, error_model="numpy")
-def step_rows(w, ik, jets, faults, maps, table, consts, dims, a, active, obs32, res, flags):  # noqa: ANN001, ANN201
-    """Step every active row (see :class:`Simulator` for the layouts). Returns -1, or the first row whose action is not finite
-    (then nothing was changed)."""
-    bad = _bad_action(a)
-    if bad >= 0:
-        return bad
-    n = ik.shape[0]
-    for c in range((n + CHUNK - 1) // CHUNK):
-        _block(c * CHUNK, min(n, (c + 1) * CHUNK), w, ik, jets, faults, maps, table, consts, dims, a, active, obs32, res, flags)
-    return -1
-
-
-@numba.njit(cache=True, parallel=True, error_model="numpy")
-def step_rows_parallel(w, ik, jets, faults, maps, table, consts, dims, a, active, obs32, res, flags):  # noqa: ANN001, ANN201
-    """:func:`step_rows` with blocks of rows spread over the cores (same per-row arithmetic, so the same bits)."""
+def _step(w, ik, jets, faults, maps, table, consts, dims, a, active, obs32, res, flags):  # noqa: ANN001, ANN202
+    """Step every active row (see :class:`Simulator` for the layouts), a block of rows per iteration (numba.prange:
+    spread over the cores in the parallel compilation, a plain loop in the serial one). Returns -1, or the first row
+    whose action is not finite (then nothing was changed)."""
     bad = _bad_action(a)
     if bad >= 0:
         return bad
     n = ik.shape[0]
     for c in numba.prange((n + CHUNK - 1) // CHUNK):
-        _block(c * CHUNK, min(n, (c + 1) * CHUNK), w, ik, jets, faults, maps, table, consts, dims, a, active, obs32, res, flags)
+        lo, hi = c * CHUNK, min(n, (c + 1) * CHUNK)
+        _block(lo, hi, w, ik, jets, faults, maps, table, consts, dims, a, active, obs32, res, flags)
     return -1
+
+
+def _step_restart(w, ik, jets, faults, maps, table, consts, dims, a, active, obs32, res, flags, jet_col, fault_col, w0, obs0, k0):  # noqa: ANN001, ANN202, E501
+    """:func:`_step`, and every row not active restarts the same episode (:func:`_restart_block`) in the same pass:
+    the vector env's autoreset of a fixed scenario."""
+    bad = _bad_action(a)
+    if bad >= 0:
+        return bad
+    n = ik.shape[0]
+    for c in numba.prange((n + CHUNK - 1) // CHUNK):
+        lo, hi = c * CHUNK, min(n, (c + 1) * CHUNK)
+        _block(lo, hi, w, ik, jets, faults, maps, table, consts, dims, a, active, obs32, res, flags)
+        _restart_block(lo, hi, w, ik, jets, faults, consts, dims, active, obs32, jet_col, fault_col, w0, obs0, k0)
+    return -1
+
+
+def _compiled(body, parallel: bool):  # noqa: ANN001, ANN202
+    """``body`` compiled serial or parallel (the same source: the same per-row arithmetic, so the same bits). Each is a
+    copy of the function under its own name, so numba's on-disk cache, keyed by the function's name and not by its
+    options (numba issue 6845), keeps the two apart."""
+    name = f"{body.__name__.lstrip('_')}_rows{'_parallel' if parallel else ''}"
+    code = body.__code__.replace(co_name=name, co_qualname=name)
+    twin = types.FunctionType(code, body.__globals__, name, body.__defaults__, body.__closure__)
+    twin.__doc__ = body.__doc__
+    return numba.njit(cache=True, parallel=parallel, error_model="numpy")(twin)
+
+
+step_rows, step_rows_parallel = _compiled(_step, False), _compiled(_step, True)
+step_restart_rows, step_restart_rows_parallel = _compiled(_step_restart, False), _compiled(_step_restart, True)
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -353,7 +439,7 @@ def start_rows(rows, w, ik, jets, faults, jet_col, fault_col, w0, k0):  # noqa: 
 def _restart_block(lo, hi, w, ik, jets, faults, consts, dims, active, obs32, jet_col, fault_col, w0, obs0, k0):  # noqa: ANN001, ANN202
     """Rows lo..hi-1 not active start the same episode: one truth's jets and fault schedule (columns), w = (w0, zeros),
     k = k0 (the noise key ik[i, 1] set by the caller), and their reset observation: the true one ``obs0`` (16,),
-    measured (the gyro noise of step k0) and clipped, as :meth:`Simulator.measured` gives it."""
+    measured (the gyro noise of step k0) and clipped (:func:`_measure`)."""
     B = hi - lo
     idx = np.empty(B, np.int64)
     m = 0
@@ -364,73 +450,38 @@ def _restart_block(lo, hi, w, ik, jets, faults, consts, dims, active, obs32, jet
     if m == 0:
         return
     start_rows(idx[:m], w, ik, jets, faults, jet_col, fault_col, w0, k0)
-    noise = np.zeros((N_STATES, m))
-    if dims[D_NOISY]:
-        keys, ks = np.empty(m, np.int64), np.full(m, k0, np.int64)
-        for j in range(m):
-            keys[j] = ik[idx[j], 1]
-        _gyro_noise_rows(keys, ks, consts, C_SIGMA, noise, np.empty((4, m)))
+    x, keys, ks = np.empty((OBS_DIM, m)), np.empty(m, np.int64), np.full(m, k0, np.int64)
     for j in range(m):
-        i = idx[j]
+        keys[j] = ik[idx[j], 1]
         for c in range(OBS_DIM):
-            x = obs0[c]
-            if dims[D_NOISY] and c < N_STATES:
-                x = x + noise[c, j]
-            elif dims[D_NOISY] and c >= E_COL:
-                x = x + noise[c - E_COL, j]
-            obs32[i, c] = np.float32(min(max(x, consts[C_LOW + c]), consts[C_HIGH + c]))
-
-
-@numba.njit(cache=True, error_model="numpy")
-def step_restart_rows(
-    w, ik, jets, faults, maps, table, consts, dims, a, active, obs32, res, flags, jet_col, fault_col, w0, obs0, k0
-):  # noqa: ANN001, ANN201, E501
-    """:func:`step_rows`, and every row not active restarts the same episode (:func:`_restart_block`) in the same pass:
-    the vector env's autoreset of a fixed scenario."""
-    bad = _bad_action(a)
-    if bad >= 0:
-        return bad
-    n = ik.shape[0]
-    for c in range((n + CHUNK - 1) // CHUNK):
-        lo, hi = c * CHUNK, min(n, (c + 1) * CHUNK)
-        _block(lo, hi, w, ik, jets, faults, maps, table, consts, dims, a, active, obs32, res, flags)
-        _restart_block(lo, hi, w, ik, jets, faults, consts, dims, active, obs32, jet_col, fault_col, w0, obs0, k0)
-    return -1
-
-
-@numba.njit(cache=True, parallel=True, error_model="numpy")
-def step_restart_rows_parallel(
-    w, ik, jets, faults, maps, table, consts, dims, a, active, obs32, res, flags, jet_col, fault_col, w0, obs0, k0
-):  # noqa: ANN001, ANN201, E501
-    """:func:`step_restart_rows` with blocks of rows spread over the cores."""
-    bad = _bad_action(a)
-    if bad >= 0:
-        return bad
-    n = ik.shape[0]
-    for c in numba.prange((n + CHUNK - 1) // CHUNK):
-        lo, hi = c * CHUNK, min(n, (c + 1) * CHUNK)
-        _block(lo, hi, w, ik, jets, faults, maps, table, consts, dims, a, active, obs32, res, flags)
-        _restart_block(lo, hi, w, ik, jets, faults, consts, dims, active, obs32, jet_col, fault_col, w0, obs0, k0)
-    return -1
+            x[c, j] = obs0[c]
+    ob = np.empty((m, OBS_DIM), np.float32)
+    _measure(x, keys, ks, consts, dims[D_NOISY], np.empty((N_STATES, m)), ob)
+    for j in range(m):
+        obs32[idx[j]] = ob[j]
 
 
 def pack_faults(sched: dynamics.FaultSchedule, G: int, E: int) -> np.ndarray:
-    """A fault schedule as one column of the faults array (:func:`fault_fields`), padded to G gain switches and E
+    """A fault schedule as one column of the faults array (:data:`FAULT_LAYOUT`), padded to G gain switches and E
     drifts with events that never happen (gain switches at +inf; drifts of rate 0)."""
     if sched.gain_times.ndim != 1:
         raise ValueError("pack_faults: expected one schedule (not stacked)")
     g, e = len(sched.gain_times), len(sched.drift_t0)
     if g > G or e > E:
         raise ValueError(f"pack_faults: expected at most {G} gain switches and {E} drifts, got {g} and {e}")
-    gain_time = np.full(G, np.inf)
-    gain_time[:g] = sched.gain_times
-    gain_set, gain_value = np.zeros((G + 1, N_ARRAYS)), np.zeros((G + 1, N_ARRAYS))
-    gain_set[: g + 1], gain_value[: g + 1] = sched.gain_set, sched.gain_value
-    t0, t1, rates = np.zeros(E), np.zeros(E), np.zeros((2, E, N_ARRAYS))
-    t0[:e], t1[:e] = sched.drift_t0, sched.drift_t1
-    rates[:, :e] = np.moveaxis(sched.drift_rates, 1, 0)
-    parts = [gain_time, gain_set, gain_value, t0, t1, rates, sched.stuck_time, sched.stuck_value]
-    return np.concatenate([np.asarray(p, dtype=np.float64).ravel() for p in parts])
+    given = {  # each field as the schedule holds it (its leading axis: the events it has)
+        "gain_time": sched.gain_times, "gain_set": sched.gain_set, "gain_value": sched.gain_value,
+        "drift_t0": sched.drift_t0, "drift_t1": sched.drift_t1,
+        "drift_rate1": sched.drift_rates[:, 0], "drift_rate2": sched.drift_rates[:, 1],
+        "stuck_time": sched.stuck_time, "stuck_value": sched.stuck_value,
+    }  # fmt: skip
+    parts = []
+    for name, _, width in FAULT_LAYOUT:
+        field = np.full((field_count(name, G, E), width), np.inf if name == "gain_time" else 0.0)
+        value = np.asarray(given[name], dtype=np.float64).reshape(-1, width)
+        field[: len(value)] = value
+        parts.append(field.ravel())
+    return np.concatenate(parts)
 
 
 def schedule_size(sched: dynamics.FaultSchedule) -> tuple[int, int]:
@@ -541,13 +592,9 @@ class Simulator:
         old = fault_fields(self.faults, old_G, old_E)
         faults = np.zeros((fault_rows(G, E), self.num_rows))
         new = fault_fields(faults, G, E)
-        new[0][:] = np.inf
-        new[0][:old_G] = old[0]
-        for j in (1, 2):
-            new[j][: old_G + 1] = old[j]
-        for j in (3, 4, 5, 6):
-            new[j][:old_E] = old[j]
-        new[7][:], new[8][:] = old[7], old[8]
+        new[FAULT_NAMES.index("gain_time")][:] = np.inf
+        for j, (name, by, _) in enumerate(FAULT_LAYOUT):  # (a field held once is its view's whole leading axis)
+            new[j][: field_count(name, old_G, old_E) if by != "1" else None] = old[j]
         self.faults = faults
         self.dims[D_GAINS], self.dims[D_DRIFTS] = G, E
         self._scenario_faults = pack_faults(self._scenario_schedule, G, E)
@@ -567,14 +614,10 @@ class Simulator:
         return self.measured(obs, rows)
 
     def measured(self, obs: np.ndarray, rows: np.ndarray) -> np.ndarray:
-        """True observations ``obs`` (float64, one per row of ``rows``, overwritten) as measured at the rows' current
-        step (their noise streams) and clipped, in float32."""
-        if self.noisy:
-            for j, i in enumerate(rows):
-                noise = gyro_noise(int(self.ik[i, 1]), int(self.ik[i, 0]), self.sigma)
-                obs[j, :N_STATES] += noise
-                obs[j, E_COL:OBS_DIM] += noise
-        return np.minimum(np.maximum(obs, self.low), self.high).astype(np.float32)
+        """True observations ``obs`` (float64, one per row of ``rows``) as measured at the rows' current step (their
+        noise streams) and clipped, in float32: the kernel's measurement (:func:`measure`)."""
+        keys, ks = self.ik[rows, 1], self.ik[rows, 0]
+        return measure(np.ascontiguousarray(obs, dtype=np.float64), keys, ks, self.consts, self.dims[D_NOISY])
 
     def step(self, a: np.ndarray, active: np.ndarray | None = None, _restart: tuple = ()) -> int:
         """Step the rows in ``active`` (all by default) under actions ``a`` ((N, 6), float32 or float64, C order).

@@ -16,7 +16,10 @@ episode. Model selection uses the validation episodes (:func:`validation_suite`,
 ``VALIDATION_SEED_BASE + i = 3 * 10**8 + i``); offline datasets use ``2 * 10**8 + i``
 (:mod:`agents.learning.datasets`).
 
-Regenerate (only for a new version): ``python -m sj_gym.suites --write``.
+Every suite is one entry of :data:`SUITE_SPECS` (:func:`register_suite`: its name, version, group and the
+function that builds its episodes); its pins (the file's SHA-256 and its shipped reference scores') are data, in
+``suite_data/pins.json``. One command regenerates a suite and rewrites every pin:
+``python -m agents.benchmark.references --write [NAME ...]`` (only for a new version: a frozen file never changes).
 """
 
 from __future__ import annotations
@@ -24,7 +27,8 @@ from __future__ import annotations
 import hashlib
 import json
 import sys
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -40,44 +44,13 @@ VALIDATION_SEED_BASE = 3 * 10**8  # model selection: randomized episodes at thes
 N_VALIDATION = 5
 N_UNKNOWN_JETS = 50
 
-# name -> (version, SHA-256 of the file): pinned, so that a changed episode list is a new version.
-SUITES: dict[str, tuple[int, str]] = {
-    "paper": (1, "35ed7be42ed3616af3e190ae68cc009085ff806fd175bbfac6f2341be063fb2d"),
-    "paper-disturbed": (1, "12f803269844052789a7828f3fea7e5858ee3d939218cef0c19b85f661c5812e"),
-    "unknown-jets": (1, "f0e80b1af853c942c774e2e8a655a6c55506e0fddd68b392b98cd8f2f1df5953"),
-    "jet-damage": (1, "0ae2b866bdb5ab639944a70b0836948acd680a43060e0548199d45a8c7bf74fb"),
-    "array-failure": (1, "f352fa333a5aaf92fe896cca768b5572549710da47ec69278470f2e58428f949"),
-    "noisy-sensors": (1, "8fa614467ecbc2d5c6e5947105096990bdc889c499a2817ee3cede8139c0da63"),
-    "lagged-actuators": (1, "58dae6a611c283ecccd776489dc5da3849cff0883a69f3b0204c0cba403f3f3b"),
-}
-IN_DISTRIBUTION = tuple(SUITES)  # the suites above; the out-of-distribution ladders follow (OOD_SUITES)
-SUITES.update(
-    {
-        "ood-noise-1": (1, "95778c6efef47e3a5e5933a802ba63c6379dd1e4a3aa3e87737e45235165f10b"),
-        "ood-noise-2": (1, "556a6d1e165a7a8fadaa4f5582fda929d987611b1a89139e07ece5b7c365cea2"),
-        "ood-noise-3": (1, "447156c255acb611abb0d271d84e16279aeccbe5bad49313aa7d8287fa502686"),
-        "ood-lag-1": (1, "8239be68a2566892958da3abe2f65bb8f0e7f06ecbaaeb621bc9a99ac9bfdbe0"),
-        "ood-lag-2": (1, "8d707bdc4ac2d1f3e211cb95d9de6e75f6ca5fc37b55c14a2eebef1f107a7b36"),
-        "ood-lag-3": (1, "e990f71be8383109553beea56840009be802dc523dfbf2caef3dc9bd52bbd607"),
-        "ood-loss-1": (1, "d7c653c542053905f258adcf76d525dc0e175c3b452524fb388d6c746845ed2b"),
-        "ood-loss-2": (1, "e14ff32c6139abb794f09c518f7100811ce5f0137f145a6a069a33c7fb1116c2"),
-        "ood-loss-3": (1, "709d039cb8c1f2972c98e9c60aad90569009adb08e21f25a6784b40c13d8c241"),
-        "ood-failures-1": (1, "bf449f88ea9bca76b313fb77bca265287c6eb08f214acc1da6d852bd4d0ae641"),
-        "ood-failures-2": (1, "8fb5d2f3e42449350c73fe623a9f72e21bff06d526d6782242e1b9df6cff74cf"),
-        "ood-failures-3": (1, "1ba43461ae0b9d85d78e3d63b22eef74c15535c57d2ca75dafcabd14769da530"),
-        "ood-jets-1": (1, "967ae2f952943e85c3c70dd34ef94a1df83ab06d246059c6a1e05b12ed5d98b2"),
-        "ood-jets-2": (1, "89103870b2a50a908b8865bf68f29d9b0a0712face70b39dff44d12b2d60df53"),
-        "ood-jets-3": (1, "95213a22ce6a9b5a50342ced46e2fd159538286a54333204ab1276c5ed2d012d"),
-        "ood-disturbance-1": (1, "7dd7fc41180fc6cb45a443a1f8fbd165eb58160489c914013ccd6e8daec09b75"),
-        "ood-disturbance-2": (1, "4243421d7e5b79cb1d51f898ae12dd5f962d2b832677067b67ec7da3af5c8b56"),
-        "ood-disturbance-3": (1, "3be393198cf45f1471c4ee1783209ea5f8d7154c070c6e10a3e745e1cf296a34"),
-    }
-)
+PINS = DATA / "pins.json"  # name -> version, the file's SHA-256 and its reference scores' (agents.benchmark.references)
 FAULT_SUITES = ("jet-damage", "array-failure")
 
 # Out-of-distribution severity ladders: each level a suite of the shared jets, beyond every contender's training
 # distribution (README, "Training distributions"); never in any training mix (their seeds are test seeds).
-# ladder -> (what varies, unit, the training distribution's most severe value, the three levels)
+# ladder -> (what varies, unit, the training distribution's most severe value, the three levels); COUNTERPART: the
+# in-distribution suite each ladder's level 1 is compared with (how gracefully a controller degrades)
 LADDERS: dict[str, tuple[str, str, float, tuple[float, ...]]] = {
     "noise": ("rate-gyro noise sigma", "deg/s", GYRO_NOISE_SIGMA, (0.06, 0.12, 0.24)),
     "lag": ("actuator lag tau", "s", JET_LAG_TAU, (0.1, 0.2, 0.4)),
@@ -86,7 +59,8 @@ LADDERS: dict[str, tuple[str, str, float, tuple[float, ...]]] = {
     "jets": ("theta1* scale (theta2* scaled by its inverse square root)", "x", 1.0, (1.5, 2.0, 3.0)),
     "disturbance": ("disturbance amplitude k3* scale", "x", 1.0, (3.0, 6.0, 10.0)),
 }
-OOD_SUITES = tuple(f"ood-{ladder}-{level}" for ladder in LADDERS for level in (1, 2, 3))
+COUNTERPART = {"noise": "noisy-sensors", "lag": "lagged-actuators", "loss": "jet-damage", "failures": "array-failure",
+               "jets": "unknown-jets", "disturbance": "unknown-jets"}  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -129,8 +103,10 @@ def suite_path(name: str, version: int) -> Path:
 
 def load_suite(name: str) -> Suite:
     """The suite ``name`` (current version), checked against its pinned SHA-256."""
+    if name not in SUITE_SPECS:
+        raise SJGymValueError(f"suite: expected one of {list(SUITE_SPECS)} or 'all', got {name!r}")
     if name not in SUITES:
-        raise SJGymValueError(f"suite: expected one of {list(SUITES)} or 'all', got {name!r}")
+        raise SJGymValueError(f"suite {name}: not pinned in {PINS.name} (write it: python -m agents.benchmark.references --write {name})")
     version, digest = SUITES[name]
     path = suite_path(name, version)
     raw = path.read_bytes()
@@ -148,12 +124,12 @@ def load_suite(name: str) -> Suite:
 def suite_names(spec: str) -> list[str]:
     """``"all"`` (the in-distribution suites), ``"ood"`` (the out-of-distribution ladders), ``"everything"``, or a
     comma-separated list of those groups and suite names."""
-    groups = {"all": IN_DISTRIBUTION, "ood": OOD_SUITES, "everything": tuple(SUITES)}
+    groups = {"all": group("in"), "ood": group("ood"), "everything": tuple(SUITE_SPECS)}
     names: list[str] = []
     for item in (x.strip() for x in spec.split(",") if x.strip()):
         for n in groups.get(item, (item,)):
-            if n not in SUITES:
-                raise SJGymValueError(f"--suite: expected 'all', 'ood', 'everything' or names from {list(SUITES)}, got {n!r}")
+            if n not in SUITE_SPECS:
+                raise SJGymValueError(f"--suite: expected 'all', 'ood', 'everything' or names from {list(SUITE_SPECS)}, got {n!r}")
             if n not in names:
                 names.append(n)
     if not names:
@@ -196,102 +172,131 @@ def _with(episodes: list[dict[str, Any]], extra: list[dict[str, Any]]) -> list[d
     return [{**e, "overrides": {**e["overrides"], **x}} for e, x in zip(episodes, extra, strict=True)]
 
 
-def generate() -> dict[str, dict[str, Any]]:
-    """Every suite's content (what ``--write`` freezes)."""
-    jets = _unknown_jets(N_UNKNOWN_JETS)
-    rng = np.random.default_rng(np.random.SeedSequence(TEST_SEED_BASE, spawn_key=(1,)))  # the fault stream
-    damage, failure = [], []
-    for _ in jets:
+class Draws:
+    """What the suites share, drawn once per generation in a fixed order: the unknown jets, and two fault streams
+    (spawn key 1: the in-distribution fault suites', 2: the ladders'), consumed by the builders in registry order."""
+
+    def __init__(self) -> None:
+        self.jets = _unknown_jets(N_UNKNOWN_JETS)
+        self.faults = np.random.default_rng(np.random.SeedSequence(TEST_SEED_BASE, spawn_key=(1,)))
+        self.ood_faults = np.random.default_rng(np.random.SeedSequence(TEST_SEED_BASE, spawn_key=(2,)))
+
+
+Build = Callable[[Draws], tuple[str, list[dict[str, Any]]]]  # draws -> (description, episodes)
+
+
+@dataclass(frozen=True)
+class SuiteSpec:
+    """One registered suite: ``build`` returns its description and episodes from the shared draws; ``group`` is
+    ``"in"`` (in distribution) or ``"ood"`` (a severity ladder's level, ``severity`` in the ladder's unit)."""
+
+    name: str
+    version: int
+    group: str
+    build: Build = field(repr=False)
+    ladder: str | None = None
+    severity: float | None = None
+
+
+SUITE_SPECS: dict[str, SuiteSpec] = {}
+SUITES: dict[str, tuple[int, str]] = {}  # name -> (version, SHA-256 of its file): the registered suites' pins
+
+
+def read_pins() -> dict[str, dict[str, Any]]:
+    return json.loads(PINS.read_text()) if PINS.is_file() else {}
+
+
+def register_suite(spec: SuiteSpec) -> SuiteSpec:
+    """Add a suite to :data:`SUITE_SPECS` (and, once pinned in ``pins.json`` at its version, to :data:`SUITES`)."""
+    if spec.group not in ("in", "ood"):
+        raise SJGymValueError(f"register_suite: group expected 'in' or 'ood', got {spec.group!r}")
+    if spec.name in SUITE_SPECS or spec.name in ("all", "ood", "everything"):
+        raise SJGymValueError(f"register_suite: {spec.name!r} is already a suite or a group")
+    SUITE_SPECS[spec.name] = spec
+    pin = read_pins().get(spec.name)
+    if pin is not None and pin["version"] == spec.version:
+        SUITES[spec.name] = (spec.version, pin["sha256"])
+    return spec
+
+
+def unregister_suite(name: str) -> None:
+    """Remove a suite (a test's toy entry)."""
+    SUITE_SPECS.pop(name)
+    SUITES.pop(name, None)
+
+
+def group(name: str) -> tuple[str, ...]:
+    """The registered suites of a group (``"in"`` or ``"ood"``), in registry order."""
+    return tuple(n for n, sp in SUITE_SPECS.items() if sp.group == name)
+
+
+def _static(description: str, env_id: str) -> Build:
+    paper_seed = TEST_SEED_BASE + 500_000
+    return lambda draws: (description, [{"env_id": env_id, "seed": paper_seed, "overrides": {}}])
+
+
+def _damage(draws: Draws) -> tuple[str, list[dict[str, Any]]]:
+    rng, extra = draws.faults, []
+    for _ in draws.jets:
         n_hit = int(rng.integers(1, 3))
         arrays = sorted(rng.choice(N_ARRAYS, n_hit, replace=False).tolist())
         t = round(float(rng.uniform(20.0, 60.0)), 2)
-        damage.append(
-            {
-                "faults": [
-                    {"kind": "loss", "array": a, "time": t, "value": round(1 - float(rng.uniform(0.2, 0.7)), 4)} for a in arrays
-                ]
-            }
-        )
-    for _ in jets:
+        extra.append({"faults": [
+            {"kind": "loss", "array": a, "time": t, "value": round(1 - float(rng.uniform(0.2, 0.7)), 4)} for a in arrays
+        ]})  # fmt: skip
+    return "unknown-jets, and one or two arrays lose 20-70 % of their effectiveness at one time in [20, 60] s.", _with(draws.jets, extra)
+
+
+def _failure(draws: Draws) -> tuple[str, list[dict[str, Any]]]:
+    rng, extra = draws.faults, []
+    for _ in draws.jets:
         kind = ["dead", "stuck"][int(rng.integers(0, 2))]
-        failure.append(
-            {
-                "faults": [
-                    {"kind": kind, "array": int(rng.integers(0, N_ARRAYS)), "time": round(float(rng.uniform(20.0, 60.0)), 2)}
-                ]
-            }
-        )
-    paper_seed = TEST_SEED_BASE + 500_000
-    desc = {
-        "paper": (
-            "Sec. VII.A: Table 2 jets, no disturbance, Eq. 36, the paper's initial states.",
-            [{"env_id": "sj_gym/SyntheticJet-v0", "seed": paper_seed, "overrides": {}}],
-        ),
-        "paper-disturbed": (
-            "Sec. VII.B: as Sec. VII.A plus the disturbances of Table 3.",
-            [{"env_id": "sj_gym/SyntheticJetDisturbed-v0", "seed": paper_seed, "overrides": {}}],
-        ),
-        "unknown-jets": (
-            f"{N_UNKNOWN_JETS} draws of SyntheticJetRandomized-v0 (jets, k3*, x(0), x_m(0)), seeds {TEST_SEED_BASE}+i.",
-            jets,
-        ),
-        "jet-damage": (
-            "unknown-jets, and one or two arrays lose 20-70 % of their effectiveness at one time in [20, 60] s.",
-            _with(jets, damage),
-        ),
-        "array-failure": (
-            "unknown-jets, and one array goes dead or sticks (frozen at its deflection) at a time in [20, 60] s.",
-            _with(jets, failure),
-        ),
-        "noisy-sensors": (
-            f"unknown-jets with rate-gyro noise sigma = {GYRO_NOISE_SIGMA} deg/s per axis (MEMS class).",
-            _with(jets, [{"sensor_noise": GYRO_NOISE_SIGMA}] * len(jets)),
-        ),
-        "lagged-actuators": (
-            f"unknown-jets with a first-order actuator lag tau = {JET_LAG_TAU} s on every array.",
-            _with(jets, [{"actuator_lag": JET_LAG_TAU}] * len(jets)),
-        ),
-    }
-    out = {name: {"name": name, "version": SUITES[name][0], "description": d, "episodes": eps} for name, (d, eps) in desc.items()}
-    for name, content in _ood(jets).items():
-        out[name] = {"name": name, "version": SUITES.get(name, (1, ""))[0], **content}
-    return out
+        extra.append({"faults": [{"kind": kind, "array": int(rng.integers(0, N_ARRAYS)), "time": round(float(rng.uniform(20.0, 60.0)), 2)}]})
+    return "unknown-jets, and one array goes dead or sticks (frozen at its deflection) at a time in [20, 60] s.", _with(draws.jets, extra)
 
 
-def _ood(jets: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
-    """The severity ladders (LADDERS) on the shared jets; faults from their own stream (spawn key 2)."""
-    rng = np.random.default_rng(np.random.SeedSequence(TEST_SEED_BASE, spawn_key=(2,)))
-    out: dict[str, dict[str, Any]] = {}
-    for ladder, (what, unit, trained, levels) in LADDERS.items():
-        for level, sev in enumerate(levels, start=1):
-            extra: list[dict[str, Any]] = []
-            for ep in jets:
-                o = ep["overrides"]
-                if ladder == "noise":
-                    extra.append({"sensor_noise": sev})
-                elif ladder == "lag":
-                    extra.append({"actuator_lag": sev})
-                elif ladder in ("loss", "failures"):
-                    arrays = sorted(rng.choice(N_ARRAYS, int(sev), replace=False).tolist())
-                    t = round(float(rng.uniform(20.0, 60.0)), 2)
-                    if ladder == "loss":
-                        faults = [
-                            {"kind": "loss", "array": a, "time": t, "value": round(float(rng.uniform(0.1, 0.2)), 4)}
-                            for a in arrays
-                        ]
-                    else:
-                        faults = [{"kind": ["dead", "stuck"][int(rng.integers(0, 2))], "array": a, "time": t} for a in arrays]
-                    extra.append({"faults": faults})
-                elif ladder == "jets":
-                    extra.append({"theta1": [sev * v for v in o["theta1"]], "theta2": [v / sev**0.5 for v in o["theta2"]]})
+def _level(ladder: str, sev: float) -> Build:
+    """A severity ladder's level on the shared jets (its faults from the ladders' stream)."""
+    what, unit, trained, _ = LADDERS[ladder]
+
+    def build(draws: Draws) -> tuple[str, list[dict[str, Any]]]:
+        rng, extra = draws.ood_faults, []
+        for ep in draws.jets:
+            o = ep["overrides"]
+            if ladder == "noise":
+                extra.append({"sensor_noise": sev})
+            elif ladder == "lag":
+                extra.append({"actuator_lag": sev})
+            elif ladder in ("loss", "failures"):
+                arrays = sorted(rng.choice(N_ARRAYS, int(sev), replace=False).tolist())
+                t = round(float(rng.uniform(20.0, 60.0)), 2)
+                if ladder == "loss":
+                    faults = [{"kind": "loss", "array": a, "time": t, "value": round(float(rng.uniform(0.1, 0.2)), 4)} for a in arrays]
                 else:
-                    extra.append({"k3": [sev * v for v in o["k3"]]})
-            out[f"ood-{ladder}-{level}"] = {
-                "description": f"out of distribution: unknown-jets with {what} = {sev:g} {unit} (training: at most {trained:g}).",
-                "ladder": ladder,
-                "severity": float(sev),
-                "episodes": _with(jets, extra),
-            }
+                    faults = [{"kind": ["dead", "stuck"][int(rng.integers(0, 2))], "array": a, "time": t} for a in arrays]
+                extra.append({"faults": faults})
+            elif ladder == "jets":
+                extra.append({"theta1": [sev * v for v in o["theta1"]], "theta2": [v / sev**0.5 for v in o["theta2"]]})
+            else:
+                extra.append({"k3": [sev * v for v in o["k3"]]})
+        desc = f"out of distribution: unknown-jets with {what} = {sev:g} {unit} (training: at most {trained:g})."
+        return desc, _with(draws.jets, extra)
+
+    return build
+
+
+def generate(names: tuple[str, ...] = ()) -> dict[str, dict[str, Any]]:
+    """Every registered suite's content (what :func:`write` freezes), or those of ``names``. Every builder runs, in
+    registry order, so a suite's draws never depend on which are asked for."""
+    draws, out = Draws(), {}
+    for name, spec in SUITE_SPECS.items():
+        description, episodes = spec.build(draws)
+        if names and name not in names:
+            continue
+        content: dict[str, Any] = {"name": name, "version": spec.version, "description": description}
+        if spec.group == "ood":
+            content.update(ladder=spec.ladder, severity=float(spec.severity))
+        out[name] = {**content, "episodes": episodes}
     return out
 
 
@@ -302,21 +307,56 @@ def _serialize(content: dict[str, Any]) -> bytes:
     return (json.dumps(head)[:-1] + ', "episodes": [\n' + lines + "\n]}\n").encode()
 
 
-def write(force: bool = False, only: tuple[str, ...] = ()) -> None:
-    """Write every suite file; an existing file of the same version must not change (unless ``force``)."""
+def write(only: tuple[str, ...] = (), force: bool = False) -> dict[str, str]:
+    """Write the suite files of ``only`` (default: every registered suite) and their pins' SHA-256 in ``pins.json``;
+    an existing file of the same version must not change (unless ``force``). Returns name -> the new SHA-256."""
     DATA.mkdir(exist_ok=True)
-    for name, content in generate().items():
-        if only and name not in only:
-            continue
+    written = {}
+    for name, content in generate(only).items():
         path = suite_path(name, content["version"])
         raw = _serialize(content)
         if path.exists() and path.read_bytes() != raw and not force:
             raise SJGymValueError(f"{path.name} exists with other content: a frozen suite needs a new version")
         path.write_bytes(raw)
-        print(f'    "{name}": ({content["version"]}, "{hashlib.sha256(raw).hexdigest()}"),')
+        written[name] = hashlib.sha256(raw).hexdigest()
+    pins = read_pins()
+    for name, digest in written.items():
+        old = pins.get(name, {})
+        keep = old.get("reference_sha256", "") if old.get("sha256") == digest else ""  # a new file: its scores are new too
+        pins[name] = {"version": SUITE_SPECS[name].version, "sha256": digest, "reference_sha256": keep}
+        SUITES[name] = (SUITE_SPECS[name].version, digest)
+    write_pins(pins)
+    return written
 
 
-if __name__ == "__main__":
-    if sys.argv[1:] != ["--write"]:
-        sys.exit("usage: python -m sj_gym.suites --write")
-    write()
+def write_pins(pins: dict[str, dict[str, Any]]) -> None:
+    """``pins.json``, whole or not at all."""
+    tmp = PINS.with_name(f".{PINS.name}.tmp")
+    tmp.write_text(json.dumps(pins, indent=1) + "\n")
+    tmp.replace(PINS)
+
+
+# ---- the registry: every suite, in the order their draws are made
+for _name, _desc, _env in (
+    ("paper", "Sec. VII.A: Table 2 jets, no disturbance, Eq. 36, the paper's initial states.", "sj_gym/SyntheticJet-v0"),
+    ("paper-disturbed", "Sec. VII.B: as Sec. VII.A plus the disturbances of Table 3.", "sj_gym/SyntheticJetDisturbed-v0"),
+):
+    register_suite(SuiteSpec(_name, 1, "in", _static(_desc, _env)))
+register_suite(SuiteSpec("unknown-jets", 1, "in", lambda d: (
+    f"{N_UNKNOWN_JETS} draws of SyntheticJetRandomized-v0 (jets, k3*, x(0), x_m(0)), seeds {TEST_SEED_BASE}+i.", d.jets
+)))  # fmt: skip
+register_suite(SuiteSpec("jet-damage", 1, "in", _damage))
+register_suite(SuiteSpec("array-failure", 1, "in", _failure))
+register_suite(SuiteSpec("noisy-sensors", 1, "in", lambda d: (
+    f"unknown-jets with rate-gyro noise sigma = {GYRO_NOISE_SIGMA} deg/s per axis (MEMS class).",
+    _with(d.jets, [{"sensor_noise": GYRO_NOISE_SIGMA}] * len(d.jets)),
+)))  # fmt: skip
+register_suite(SuiteSpec("lagged-actuators", 1, "in", lambda d: (
+    f"unknown-jets with a first-order actuator lag tau = {JET_LAG_TAU} s on every array.",
+    _with(d.jets, [{"actuator_lag": JET_LAG_TAU}] * len(d.jets)),
+)))  # fmt: skip
+for _ladder, (*_, _levels) in LADDERS.items():
+    for _i, _sev in enumerate(_levels, start=1):
+        register_suite(SuiteSpec(f"ood-{_ladder}-{_i}", 1, "ood", _level(_ladder, _sev), _ladder, float(_sev)))
+IN_DISTRIBUTION = group("in")  # the built-in suites (a suite registered later is in its group's group())
+OOD_SUITES = group("ood")

@@ -276,11 +276,11 @@ class SyntheticJetVectorEnv(VectorEnv):
         if bad >= 0:
             raise non_finite_action(actions)
         res, flags = sim.res, sim.flags  # the step's own outputs (fresh, quantity-major): handed out as views, without copies
-        obs, reward, terminated = sim.obs, res[0], flags[0]  # (N,) rows: contiguous, as SyncVectorEnv's
-        info = {"e": res[1:4].T, "u": res[4:10].T, "v": res[10:16].T, "t": sim.ik[:, 0] * sim.scenario.dt}
-        info["action_clipped"] = flags[1]
+        obs, reward, terminated = sim.obs, res[kernel.RES_REWARD], flags[kernel.FLAG_TERMINATED]  # (N,) rows: contiguous, as SyncVectorEnv's
+        info = {"e": res[kernel.RES_E].T, "u": res[kernel.RES_U].T, "v": res[kernel.RES_V].T, "t": sim.ik[:, 0] * sim.scenario.dt}
+        info["action_clipped"] = flags[kernel.FLAG_CLIPPED]
         if res.shape[0] > 16:
-            info["deflection"] = res[16:].T
+            info["deflection"] = res[kernel.RES_DEFLECTION].T
         if active is None:
             self._steps += 1
         else:  # (the kernel gave the idle rows reward 0, False flags and zero info)

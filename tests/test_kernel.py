@@ -161,3 +161,27 @@ def test_every_sub_env_of_a_wide_batch_is_the_single_env_through_autoresets(scen
                     np.testing.assert_array_equal(iv[key][i], info[key])
         done = tv | trv
     assert restarts >= 2 * n  # every row through at least two restarts (the time limit: 25 steps)
+
+
+def test_the_kernels_jets_are_dynamics_effective_gain_and_drift_factors() -> None:
+    """The kernel's deflections u_i = eta_i(t) (theta2_i f2_i(t) - theta1_i f1_i(t) / v_i) (Eqs. 2-4 under the fault
+    schedule) against :mod:`sj_gym.dynamics`' own look-ups, at every step of an episode with gain losses at two times
+    and two overlapping drifts: the jet physics has one definition, which the compiled kernel follows."""
+    from sj_gym import dynamics
+
+    faults = [Fault("loss", 0, 0.05, value=0.5), Fault("dead", 3, 0.12), Fault("drift", 2, 0.0, theta1_rate=0.4, until=0.1),
+              Fault("drift", 2, 0.08, theta2_rate=-0.3, until=0.28), Fault("drift", 4, 0.03, theta1_rate=0.2, until=0.08)]  # fmt: skip
+    env = sj_gym.make("sj_gym/SyntheticJet-v0", faults=faults)
+    env.reset(seed=0)
+    truth = env.unwrapped.reveal_truth()
+    sched = dynamics.fault_schedule(truth, env.unwrapped.scenario.duration)
+    action_map = env.unwrapped.prior.action_map
+    rng = np.random.default_rng(0)
+    for k in range(40):
+        a = rng.uniform(-1.2, 1.2, 6).astype(np.float32)
+        _, _, _, _, info = env.step(a)
+        t = k * env.unwrapped.scenario.dt
+        v = action_map.to_voltage(np.clip(a.astype(np.float64), -1.0, 1.0))
+        f1, f2 = dynamics.drift_factors(t, sched)
+        u = dynamics.effective_gain(t, truth.eta, sched) * (truth.theta2 * f2 - truth.theta1 * f1 / v)
+        np.testing.assert_allclose(info["u"], u, rtol=1e-14, atol=0, err_msg=f"step {k}")

@@ -148,10 +148,10 @@ def test_saved_policy_round_trip_and_action_repeat_schedule(trained_run: Path) -
     from agents.controllers import make_controller
     from agents.learning.envs import make_training_env
     from agents.learning.hyperparams import TrainingSpec
-    from agents.learning.policy import PolicyController as PPOController
+    from agents.learning.policy import PolicyController
 
     env = sj_gym.make("sj_gym/SyntheticJet-v0", duration=5.0)
-    c1, c2 = make_controller(f"ppo:{trained_run}", env), PPOController.load(str(trained_run / "best_model.zip"), env)
+    c1, c2 = make_controller(f"ppo:{trained_run}", env), PolicyController.load(str(trained_run / "best_model.zip"), env)
     cfg = json.loads((trained_run / "config.json").read_text())["hyperparams_resolved"]
     spec = TrainingSpec.from_mapping({k: cfg[k] for k in ("action_repeat", "action_center", "action_scale")}, "test")
     wrapped = make_training_env("sj_gym/SyntheticJet-v0", {"duration": 5.0}, spec, full_episode=True)
@@ -249,15 +249,15 @@ def test_signals_save_a_checkpoint_and_resume_continues(
     res = _interrupt(tiny_yaml, d, tmp_path, sig, inherited)
     assert res.returncode == code, res.stderr
     assert f"interrupted by {signal.Signals(sig).name}" in res.stderr
-    ckpts = sorted((d / "checkpoints").glob("ppo_*_steps.zip"))
+    ckpts = sorted((d / "checkpoints").glob("model_*_steps.zip"))
     assert ckpts and not (d / "COMPLETE").exists()
     done = max(int(p.stem.split("_")[1]) for p in ckpts)
     assert "validation ISE" in res.stderr  # stderr is not a terminal: one line per evaluation instead of a progress bar
     if sig != signal.SIGINT or inherited != signal.SIG_DFL:
         return
-    (d / "checkpoints" / "ppo_99999999_steps.zip").write_bytes(b"PK\x03\x04 truncated")  # a newer, truncated checkpoint
+    (d / "checkpoints" / "model_99999999_steps.zip").write_bytes(b"PK\x03\x04 truncated")  # a newer, truncated checkpoint
     res = resume(d, tiny_yaml, done + 512, tmp_path)
-    assert "ppo_99999999_steps.zip is unreadable" in res.stderr and "falling back" in res.stderr
+    assert "model_99999999_steps.zip is unreadable" in res.stderr and "falling back" in res.stderr
     assert json.loads((d / "train_summary.json").read_text())["num_timesteps"] >= done + 512
     assert (d / "COMPLETE").exists()
 

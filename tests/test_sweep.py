@@ -134,7 +134,7 @@ def test_search_writes_zoo_hyperparameters_train_accepts(yml: Path, tmp_path: Pa
 
 
 def test_without_ray_a_sweep_says_what_to_install(tmp_path: Path) -> None:
-    code = "import sys; sys.modules['ray'] = None; sys.path.insert(0, sys.argv[1]); import train; from agents.config import run_cli; sys.exit(run_cli(train.main, ['--seeds', '0-1']))"
+    code = "import sys; sys.modules['ray'] = None; sys.path.insert(0, sys.argv[1]); import train; from agents.cli.commands import run_cli; sys.exit(run_cli(train.main, ['--seeds', '0-1']))"
     out = subprocess.run([sys.executable, "-c", code, str(ROOT)], cwd=tmp_path, capture_output=True, text=True, timeout=120)
     assert out.returncode == 2 and 'pip install -e ".[sweep]"' in out.stderr and len(out.stderr.strip().splitlines()) == 1
 

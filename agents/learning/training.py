@@ -239,9 +239,16 @@ def checkpoint_on_signals() -> Iterator[None]:
             signal.signal(sig, old)
 
 
+CHECKPOINTS = ("model_*_steps.zip", "ppo_*_steps.zip")  # (ppo_: the name of every algorithm's before 0.4, still resumed)
+
+
+def checkpoints_in(checkpoints: Path) -> list[Path]:
+    return [p for pattern in CHECKPOINTS for p in checkpoints.glob(pattern)] if checkpoints.is_dir() else []
+
+
 def newest_readable_checkpoint(checkpoints: Path) -> Path:
     """The checkpoint with the most steps whose zip is intact; a truncated newer one is skipped, saying so."""
-    zips = list(checkpoints.glob("model_*_steps.zip")) if checkpoints.is_dir() else []
+    zips = checkpoints_in(checkpoints)
     if not zips:
         raise CLIError(f"--resume: no checkpoint in {checkpoints}")
     for path in sorted(zips, key=_steps_of, reverse=True):
@@ -259,7 +266,7 @@ def newest_readable_checkpoint(checkpoints: Path) -> Path:
 
 def _steps_of(path: Path) -> int:
     try:
-        return int(path.stem.split("_")[1])
+        return int(path.stem.split("_")[-2])
     except (IndexError, ValueError):
         return -1
 
@@ -280,8 +287,10 @@ def _save_model(model: Any, path: Path) -> None:
 
 def _checkpoint_stats(ckpt: Path) -> Path | None:
     steps = ckpt.stem.split("_")[-2]
-    p = ckpt.parent / f"vecnormalize_{steps}_steps.pkl"
-    return p if p.exists() else None
+    for p in (ckpt.parent / f"vecnormalize_{steps}_steps.pkl", ckpt.parent / f"ppo_vecnormalize_{steps}_steps.pkl"):
+        if p.exists():
+            return p
+    return None
 
 
 def _has_tensorboard() -> bool:

@@ -77,7 +77,7 @@ def _trial(config: dict[str, Any]) -> None:
     from ray import tune
 
     from agents.config import TrainConfig
-    from agents.learning.training import train
+    from agents.learning.training import checkpoints_in, train
 
     if config.get("crash_once") and not Path(config["crash_once"]).exists():  # fault injection for the tests
         Path(config["crash_once"]).write_text("crashed once\n")
@@ -92,7 +92,7 @@ def _trial(config: dict[str, Any]) -> None:
     if (run_dir / "COMPLETE").exists():  # a finished trial of an interrupted sweep
         tune.report({"ise": best_ise(run_dir), "timesteps": -1})
         return
-    resume = (run_dir / "checkpoints").is_dir() and any((run_dir / "checkpoints").glob("model_*_steps.zip"))
+    resume = bool(checkpoints_in(run_dir / "checkpoints"))
     cfg = dataclasses.replace(cfg, resume=resume)
     train(cfg, on_eval=lambda n, ise: tune.report({"ise": ise, "timesteps": n}), hp_overrides=config.get("hp"))
     tune.report({"ise": best_ise(run_dir), "timesteps": -1})
