@@ -80,14 +80,16 @@ def reject_inapplicable(cfg: Any, names: list[str] | tuple[str, ...], why: str) 
             raise CLIError(f"{flag}: does not apply {why}; got {getattr(cfg, f.name)!r} (leave it at {f.default!r})")
 
 
-
 @dataclass
 class TrainConfig:
     """Train a learned contender (PPO, residual PPO on the adaptive inverse, recurrent PPO, SAC, TQC, residual SAC or TQC) on a registered sj_gym env,
     then compare it with the paper's controller; or, with --seeds / --tune, a sweep of such runs on Ray Tune."""
 
     env_id: str = arg("sj_gym/SyntheticJet-v0", "registered sj_gym env id")
-    seed: int = arg(0, "seed of everything (training envs seed+i, eval env seed+10000, torch, numpy)")
+    seed: int = arg(
+        0,
+        "seed of everything: training envs seed+i, torch, numpy; the comparison after training seed+20000 on the randomized env (else 0); model selection flies the validation episodes",
+    )
     total_timesteps: int = arg(0, "agent steps to train (0: the hyperparameter file's n_timesteps)")
     n_envs: int = arg(0, "parallel training envs (0: the hyperparameter file's n_envs)")
     env_kwargs: str = arg("{}", "JSON object of env keyword overrides (training and evaluation)")

@@ -31,7 +31,9 @@ def rate(algo: str, vec_env: str, timesteps: int, lagged: bool = True, own: bool
     if not lagged:
         spec = dataclasses.replace(spec, train_lagged_envs=0)
     venv = build_vec_env(ENV, {}, spec, spec.n_envs, 0, full_episode=False, vec_env=vec_env)
-    model = algorithm(algo).learner_class()(spec.learner.get("policy", "MlpPolicy"), venv, seed=0, device="cpu", **spec.learner_kwargs())
+    model = algorithm(algo).learner_class()(
+        spec.learner.get("policy", "MlpPolicy"), venv, seed=0, device="cpu", **spec.learner_kwargs()
+    )
     model.learn(spec.n_envs * spec.learner.get("n_steps", 256))  # warm-up: one rollout and update (and the kernel's compile)
     start = time.perf_counter()
     model.learn(timesteps, reset_num_timesteps=False)
@@ -49,7 +51,9 @@ def main() -> None:
         "residual-ppo (DummyVecEnv, 6 + 2 lagged)": rate("residual-ppo", "dummy", args.timesteps),
         "ppo (native, 8 unlagged)": rate("ppo", "native", args.timesteps, lagged=False),
         "residual-ppo (native, 8 unlagged)": rate("residual-ppo", "native", args.timesteps, lagged=False),
-        "recurrent-ppo (native, stacked; configs/recurrent-ppo.yml)": rate("recurrent-ppo", "native", args.timesteps // 4, own=True),
+        "recurrent-ppo (native, stacked; configs/recurrent-ppo.yml)": rate(
+            "recurrent-ppo", "native", args.timesteps // 4, own=True
+        ),
         "recurrent-ppo (DummyVecEnv; configs/recurrent-ppo.yml)": rate("recurrent-ppo", "dummy", args.timesteps // 4, own=True),
     }
     base = res["ppo (native, 6 + 2 lagged stacked)"]

@@ -23,7 +23,7 @@ extensions = ["myst_parser", "sphinx.ext.autodoc"]
 source_suffix = {".md": "markdown"}
 myst_enable_extensions = ["colon_fence"]
 myst_heading_anchors = 3
-exclude_patterns = ["_build", "data", "Thumbs.db", ".DS_Store"]
+exclude_patterns = ["_build", "data", "sections", "Thumbs.db", ".DS_Store"]  # sections/: included by the pages
 html_theme = "furo"
 html_title = f"sj-gym {release}"
 autodoc_member_order = "bysource"
@@ -52,8 +52,7 @@ def _escape_rst(app, what, name, obj, options, lines) -> None:  # noqa: ANN001
     for i, line in enumerate(lines):
         pieces = re.split(r"(``.*?``|`[^`]*`_?|:\w+:`[^`]*`)", line)
         lines[i] = "".join(
-            p if p.startswith((":", "`")) else re.sub(r"(?<![*\\])(?<!^)\*(?!\*)", r"\\*", p).replace("|", "\\|")
-            for p in pieces
+            p if p.startswith((":", "`")) else re.sub(r"(?<![*\\])(?<!^)\*(?!\*)", r"\\*", p).replace("|", "\\|") for p in pieces
         )
 
 

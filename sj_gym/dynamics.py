@@ -150,7 +150,7 @@ def unit_forcing(t: np.ndarray | float, disc: Discretization) -> np.ndarray:
 
 
 def observed_signals(t: np.ndarray | float, disc: Discretization, ref_amp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The observed ``r(t)`` and ``d(t)`` (``d_i = sin(omega_i t)``, Eq. 23), as :func:`exogenous_tables` forms them."""
+    """The observed ``r(t)`` and ``d(t)`` (``d_i = sin(omega_i t)``, Eq. 23), as :func:`exogenous_at` forms them."""
     gs = unit_forcing(t, disc)[..., : disc.n_signals]
     return (gs[..., : disc.n_ref] * ref_amp).sum(-1), gs[..., disc.n_ref :]
 
@@ -191,7 +191,7 @@ def disturbance_map(disc: Discretization) -> np.ndarray:
 
 
 def exogenous_at(k: np.ndarray, disc: Discretization, ref_amp: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`exogenous_tables`' rows for arbitrary step indices ``k`` (any shape): no table. Batch-safe."""
+    """The exogenous table's rows (the reference's and the disturbances' columns) for step indices ``k`` (any shape). Batch-safe."""
     k = np.asarray(k)
     return _exogenous(unit_forcing(k * disc.dt, disc), unit_forcing((k + 1) * disc.dt, disc), disc, ref_amp)
 
@@ -210,7 +210,7 @@ def _exogenous(start: np.ndarray, end: np.ndarray, disc: Discretization, ref_amp
 
 
 def initial_observation(w0: np.ndarray, t0: np.ndarray | float, disc: Discretization, ref_amp: np.ndarray) -> np.ndarray:
-    """The (noise-free) observation at a reset, in float64 (the layout of :func:`advance_observe`, without hidden states)."""
+    """The (noise-free) observation at a reset, in float64 (the layout of the kernel's step-end vector, without the lagged surfaces)."""
     r, d = observed_signals(t0, disc, ref_amp)
     return np.concatenate((w0[..., :N_AUG], np.asarray(r)[..., None], d, tracking_error(w0)), axis=-1)
 
@@ -233,10 +233,13 @@ class FaultSchedule:
     drift_rates: np.ndarray  # (E, 2, 6): rows theta1, theta2; one-hot over the arrays
     stuck_time: np.ndarray  # (6,)
     stuck_value: np.ndarray  # (6,)
-    has_gain: bool = field(init=False)  # whether any gain switch happens (effective_gain reads it every call)
+    # which kinds occur (set once: effective_gain and the oracle read them every step)
+    has_gain: bool = field(init=False)
+    has_drift: bool = field(init=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "has_gain", bool(np.isfinite(self.gain_times).any()))
+        object.__setattr__(self, "has_drift", bool(np.any(self.drift_rates != 0)))
 
 
 def fault_schedule(truth: Truth, duration: float) -> FaultSchedule:

@@ -246,11 +246,19 @@ class SyntheticJetEnv(gym.Env[np.ndarray, np.ndarray]):
         res = sim.res[:, 0]  # the step's own outputs (fresh arrays): handed out without copies
         terminated = self._terminated = bool(sim.flags[kernel.FLAG_TERMINATED, 0])
         # e: the true error (the reward's), not the measured one
-        info = {"e": res[kernel.RES_E], "u": res[kernel.RES_U], "v": res[kernel.RES_V], "t": self._k * self._dt, "action_clipped": bool(sim.flags[kernel.FLAG_CLIPPED, 0])}
+        info = {
+            "e": res[kernel.RES_E],
+            "u": res[kernel.RES_U],
+            "v": res[kernel.RES_V],
+            "t": self._k * self._dt,
+            "action_clipped": bool(sim.flags[kernel.FLAG_CLIPPED, 0]),
+        }
         if len(res) > 16:
             info["deflection"] = res[kernel.RES_DEFLECTION]
         if self.render_mode is not None:
-            self._history[self._n_history % len(self._history)] = np.concatenate((sim.state[0, : dynamics.N_AUG], res[kernel.RES_V]))
+            self._history[self._n_history % len(self._history)] = np.concatenate(
+                (sim.state[0, : dynamics.N_AUG], res[kernel.RES_V])
+            )
             self._n_history += 1
         return sim.obs[0], float(res[kernel.RES_REWARD]), terminated, False, info
 

@@ -8,6 +8,9 @@ It reproduces, in batch, what that stack does per env: the time limit of
 :class:`~sj_gym.wrappers.ActionRepeat` (sub-envs that end inside a repeat stop there),
 SB3's autoreset (``terminal_observation``, ``TimeLimit.truncated``) and Monitor's
 ``info["episode"]`` statistics.
+
+This is sj_gym's one module that needs stable-baselines3 (the ``train`` extra); nothing else in sj_gym imports it,
+so the core package installs and runs without SB3.
 """
 
 from __future__ import annotations
@@ -17,7 +20,11 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvStepReturn
+
+try:
+    from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvStepReturn
+except ImportError:  # pragma: no cover - exercised by tests/test_packaging.py's bare venv
+    raise ImportError('sj_gym.sb3 needs stable-baselines3: pip install "sj-gym[train]"') from None
 
 from sj_gym.vector import SyntheticJetVectorEnv
 from sj_gym.wrappers import affine_action, control_cost, scale_observation
@@ -45,7 +52,9 @@ class NativeVecEnv(VecEnv):
 
         self.venv = venv
         self.residual = residual  # a residual policy's base controller (agents.controllers.residual.NativeResidual), or None
-        obs_space = venv.single_observation_space if residual is None else residual.observation_space(venv.single_observation_space)
+        obs_space = (
+            venv.single_observation_space if residual is None else residual.observation_space(venv.single_observation_space)
+        )
         self.obs_scale = None if obs_scale is None else np.asarray(obs_scale, dtype=np.float64)
         if self.obs_scale is not None:
             obs_space = gym.spaces.Box(-10.0, 10.0, obs_space.shape, np.float32)
@@ -226,4 +235,3 @@ class StackedVecEnv(VecEnv):
 
     def env_is_wrapped(self, wrapper_class: type, indices: Any = None) -> list[bool]:
         return [False] * len(self._get_indices(indices))
-

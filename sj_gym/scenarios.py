@@ -89,7 +89,7 @@ class Scenario:
         from sj_gym.dynamics import drift_factors, fault_schedule
 
         sched = fault_schedule(self.truth, self.duration)
-        if not np.any(sched.drift_rates != 0):
+        if not sched.has_drift:
             return
         times = np.concatenate([[0.0, self.duration], sched.drift_t0, sched.drift_t1])
         low = drift_factors(times, sched).min(axis=0)  # factors are piecewise linear in t: extremes at breakpoints

@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -106,7 +105,9 @@ def load_suite(name: str) -> Suite:
     if name not in SUITE_SPECS:
         raise SJGymValueError(f"suite: expected one of {list(SUITE_SPECS)} or 'all', got {name!r}")
     if name not in SUITES:
-        raise SJGymValueError(f"suite {name}: not pinned in {PINS.name} (write it: python -m agents.benchmark.references --write {name})")
+        raise SJGymValueError(
+            f"suite {name}: not pinned in {PINS.name} (write it: python -m agents.benchmark.references --write {name})"
+        )
     version, digest = SUITES[name]
     path = suite_path(name, version)
     raw = path.read_bytes()
@@ -129,7 +130,9 @@ def suite_names(spec: str) -> list[str]:
     for item in (x.strip() for x in spec.split(",") if x.strip()):
         for n in groups.get(item, (item,)):
             if n not in SUITE_SPECS:
-                raise SJGymValueError(f"--suite: expected 'all', 'ood', 'everything' or names from {list(SUITE_SPECS)}, got {n!r}")
+                raise SJGymValueError(
+                    f"--suite: expected 'all', 'ood', 'everything' or names from {list(SUITE_SPECS)}, got {n!r}"
+                )
             if n not in names:
                 names.append(n)
     if not names:
@@ -244,15 +247,25 @@ def _damage(draws: Draws) -> tuple[str, list[dict[str, Any]]]:
         extra.append({"faults": [
             {"kind": "loss", "array": a, "time": t, "value": round(1 - float(rng.uniform(0.2, 0.7)), 4)} for a in arrays
         ]})  # fmt: skip
-    return "unknown-jets, and one or two arrays lose 20-70 % of their effectiveness at one time in [20, 60] s.", _with(draws.jets, extra)
+    return "unknown-jets, and one or two arrays lose 20-70 % of their effectiveness at one time in [20, 60] s.", _with(
+        draws.jets, extra
+    )
 
 
 def _failure(draws: Draws) -> tuple[str, list[dict[str, Any]]]:
     rng, extra = draws.faults, []
     for _ in draws.jets:
         kind = ["dead", "stuck"][int(rng.integers(0, 2))]
-        extra.append({"faults": [{"kind": kind, "array": int(rng.integers(0, N_ARRAYS)), "time": round(float(rng.uniform(20.0, 60.0)), 2)}]})
-    return "unknown-jets, and one array goes dead or sticks (frozen at its deflection) at a time in [20, 60] s.", _with(draws.jets, extra)
+        extra.append(
+            {
+                "faults": [
+                    {"kind": kind, "array": int(rng.integers(0, N_ARRAYS)), "time": round(float(rng.uniform(20.0, 60.0)), 2)}
+                ]
+            }
+        )
+    return "unknown-jets, and one array goes dead or sticks (frozen at its deflection) at a time in [20, 60] s.", _with(
+        draws.jets, extra
+    )
 
 
 def _level(ladder: str, sev: float) -> Build:
@@ -271,7 +284,9 @@ def _level(ladder: str, sev: float) -> Build:
                 arrays = sorted(rng.choice(N_ARRAYS, int(sev), replace=False).tolist())
                 t = round(float(rng.uniform(20.0, 60.0)), 2)
                 if ladder == "loss":
-                    faults = [{"kind": "loss", "array": a, "time": t, "value": round(float(rng.uniform(0.1, 0.2)), 4)} for a in arrays]
+                    faults = [
+                        {"kind": "loss", "array": a, "time": t, "value": round(float(rng.uniform(0.1, 0.2)), 4)} for a in arrays
+                    ]
                 else:
                     faults = [{"kind": ["dead", "stuck"][int(rng.integers(0, 2))], "array": a, "time": t} for a in arrays]
                 extra.append({"faults": faults})

@@ -276,7 +276,11 @@ class SyntheticJetVectorEnv(VectorEnv):
         if bad >= 0:
             raise non_finite_action(actions)
         res, flags = sim.res, sim.flags  # the step's own outputs (fresh, quantity-major): handed out as views, without copies
-        obs, reward, terminated = sim.obs, res[kernel.RES_REWARD], flags[kernel.FLAG_TERMINATED]  # (N,) rows: contiguous, as SyncVectorEnv's
+        obs, reward, terminated = (
+            sim.obs,
+            res[kernel.RES_REWARD],
+            flags[kernel.FLAG_TERMINATED],
+        )  # (N,) rows: contiguous, as SyncVectorEnv's
         info = {"e": res[kernel.RES_E].T, "u": res[kernel.RES_U].T, "v": res[kernel.RES_V].T, "t": sim.ik[:, 0] * sim.scenario.dt}
         info["action_clipped"] = flags[kernel.FLAG_CLIPPED]
         if res.shape[0] > 16:

@@ -113,7 +113,9 @@ def test_controllers_never_read_truth(env_pair) -> None:  # noqa: ANN001 - fixtu
     assert not np.allclose(pa.act(oa), pb.act(ob))
 
 
-@pytest.mark.parametrize("name", ["adaptive-inverse", "fixed-inverse", "baseline-inverse", "policy:policies/ppo/SyntheticJet-v0_1"])
+@pytest.mark.parametrize(
+    "name", ["adaptive-inverse", "fixed-inverse", "baseline-inverse", "policy:policies/ppo/SyntheticJet-v0_1"]
+)
 def test_make_controller_never_reads_truth(name: str) -> None:
     """The path every reported number takes: a controller from ``make_controller`` acts bit-identically on a
     given observation sequence after the env's hidden truth is replaced; the oracle's actions change."""

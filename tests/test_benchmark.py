@@ -238,8 +238,8 @@ def test_a_missing_or_duplicated_record_is_an_error_not_garbage() -> None:
 
 
 def test_one_episode_has_no_ci_in_the_statistics_and_in_the_cells() -> None:
-    from agents.benchmark.episodes import bootstrap_summary
     from agents.benchmark.leaderboard import _ci
+    from agents.benchmark.statistics import bootstrap_summary
 
     cell = iqm_ci(np.array([[0.7]]))
     assert cell == {"iqm": 0.7, "ci_low": None, "ci_high": None}
@@ -254,7 +254,7 @@ def test_one_episode_has_no_ci_in_the_statistics_and_in_the_cells() -> None:
 def test_bootstrap_summary_is_the_percentile_bootstrap_its_docstring_names() -> None:
     """The CI of the mean against an independent percentile bootstrap (numpy, 20000 resamples), on a skewed sample
     where BCa's interval differs by more than the Monte Carlo error."""
-    from agents.benchmark.episodes import bootstrap_summary
+    from agents.benchmark.statistics import bootstrap_summary
 
     v = np.random.default_rng(0).lognormal(sigma=2.0, size=15)
     got = bootstrap_summary(v)
@@ -262,25 +262,57 @@ def test_bootstrap_summary_is_the_percentile_bootstrap_its_docstring_names() -> 
     low, high = np.percentile(means, [2.5, 97.5])
     assert got["ci95_low"] == pytest.approx(low, rel=0.05) and got["ci95_high"] == pytest.approx(high, rel=0.05)
     bca = stats.bootstrap((v,), np.mean, n_resamples=20_000, method="BCa", rng=np.random.default_rng(2)).confidence_interval
-    assert abs(bca.high - high) > 0.15 * high and abs(bca.low - low) > 0.15 * low  # the methods are distinguishable on this sample
+    assert (
+        abs(bca.high - high) > 0.15 * high and abs(bca.low - low) > 0.15 * low
+    )  # the methods are distinguishable on this sample
     assert "percentile" in bootstrap_summary.__doc__ and "BCa" not in bootstrap_summary.__doc__
 
 
-def test_the_targets_tables_envelope_column_is_the_worst_suite_like_its_caption() -> None:
-    import importlib.util
+def test_the_targets_envelope_check_is_the_worst_suite_like_its_caption() -> None:
+    from agents.benchmark.reports import findings, sections
 
-    spec = importlib.util.spec_from_file_location("update_readme", ROOT / "benchmarks" / "update_readme.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
     suites = [f"{s}-v1" for s in ("unknown-jets", "jet-damage", "array-failure", "noisy-sensors", "lagged-actuators")]
     ratio = {"iqm": 0.5, "ci_low": 0.4, "ci_high": 0.6}
     keys = ("ise_charged_ratio", "rms_norm_last_10s_charged_ratio", "control_effort_ratio", "smoothness_u_ratio")
     cells = {s: {**{k: ratio for k in keys}, "terminated": t} for s, t in zip(suites, [2, 3, 0, 0, 1], strict=True)}
     board = {"suites": suites, "cells": {"x": cells}}
-    lines = mod.targets_table(board, [{"label": "x", "n_runs": 5}])
-    row = lines[-1].splitlines()[-1]
-    assert "| 3 ✗ |" in row, row  # the worst suite's 3, not the sum 6
-    assert "episodes out: the most on one suite" in " ".join(lines)
+    checks = {c.target: c for c in findings.target_checks(board, "x")}
+    assert checks["episodes out (0)"].value == 3 and not checks["episodes out (0)"].met  # the worst suite's 3, not the sum 6
+    assert checks["ISE ratio IQM (≤ 0.5)"].met and checks["its CI high (< 1)"].met and checks["effort (≤ 1)"].met
+    lines = sections.targets_table(board, [{"label": "x", "n_runs": 5}])
+    assert "| 3 ✗ |" in lines[-1].splitlines()[-1] and "episodes out: the most on one suite" in " ".join(lines)
+
+
+def _board(ratios: dict[str, dict[str, float]], out: dict[str, dict[str, int]] | None = None) -> dict:
+    """A leaderboard of paired ratios (label -> suite -> ISE ratio IQM; effort and smoothness 1) on 10 episodes each."""
+    suites = sorted({s for r in ratios.values() for s in r})
+    cell = lambda r, t: {"ise_charged_ratio": {"iqm": r, "ci_low": r, "ci_high": r}, "control_effort_ratio": {"iqm": 1.0},  # noqa: E731
+                         "smoothness_u_ratio": {"iqm": 1.0}, "terminated": t, "n_episodes": 10, "n_runs": 1}  # fmt: skip
+    cells = {lab: {s: cell(v, (out or {}).get(lab, {}).get(s, 0)) for s, v in r.items()} for lab, r in ratios.items()}
+    controllers = [{"label": lab, "learned": lab != "adaptive-inverse", "n_runs": 1, "runs": []} for lab in ratios]
+    return {"suites": suites, "cells": cells, "baseline": "adaptive-inverse", "controllers": controllers}
+
+
+def test_degradation_finds_a_cliff_by_either_rule_and_calls_the_rest_graceful() -> None:
+    from agents.benchmark.reports import findings
+
+    ladder = {"unknown-jets-v1": 0.5, "ood-jets-1-v1": 0.6, "ood-jets-2-v1": 7.0, "ood-jets-3-v1": 8.0}
+    noise = {"noisy-sensors-v1": 0.5, "ood-noise-1-v1": 0.5, "ood-noise-2-v1": 0.6, "ood-noise-3-v1": 0.7}
+    board = _board({"x": {**ladder, **noise}}, out={"x": {"ood-noise-3-v1": 1}})  # 1 of 10: 10 %, a cliff
+    d = findings.degradation(board, "x")
+    assert [c.level for c in d["jets"]] == [2] and d["jets"][0].previous == 0.6  # 7.0 >= 10 x 0.6; 8.0 < 10 x 7.0
+    assert [(c.level, c.out_fraction) for c in d["noise"]] == [(3, 0.1)]
+    board = _board({"x": {**ladder, "ood-jets-2-v1": 5.9}, "y": ladder})
+    assert findings.degradation(board, "x")["jets"] == []  # 5.9 < 6.0: graceful
+
+
+def test_winners_are_the_lowest_ratio_and_the_lowest_within_effort_smoothness_and_the_envelope() -> None:
+    from agents.benchmark.reports import findings
+
+    board = _board({"adaptive-inverse": {"unknown-jets-v1": 1.0}, "a": {"unknown-jets-v1": 0.3}, "b": {"unknown-jets-v1": 0.6}},
+                   out={"a": {"unknown-jets-v1": 2}})  # fmt: skip
+    (w,) = findings.winners(board)
+    assert (w.best, w.ratio, w.out, w.frugal, w.frugal_ratio) == ("a", 0.3, 2, "b", 0.6)
 
 
 def test_ppo_is_an_alias_of_policy_with_identical_results() -> None:

@@ -17,14 +17,19 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def test_dataset_ids_and_the_seed_range() -> None:
     assert dataset_id("adaptive-inverse") == "sj_gym/adaptive-inverse-v0"
-    assert dataset_id("policy:policies/residual-ppo/SyntheticJetRandomized-v0_1") == "sj_gym/residual-ppo-syntheticjetrandomized-1-v0"
+    assert (
+        dataset_id("policy:policies/residual-ppo/SyntheticJetRandomized-v0_1")
+        == "sj_gym/residual-ppo-syntheticjetrandomized-1-v0"
+    )
     assert MAX_TRAIN_SEED <= DATASET_SEED_BASE < TEST_SEED_BASE  # disjoint from training and from every suite
     with pytest.raises(ValueError, match="--episodes: expected >= 1"):
         write_dataset(episodes=0)
 
 
 @pytest.mark.parametrize("controller", ["adaptive-inverse", "policy:policies/residual-ppo/SyntheticJetRandomized-v0_1"])
-def test_a_written_dataset_loads_back_as_the_same_roll_outs(tmp_path: Path, controller: str, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_a_written_dataset_loads_back_as_the_same_roll_outs(
+    tmp_path: Path, controller: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
     minari = pytest.importorskip("minari")
     pytest.importorskip("h5py")
     kw = {"duration": 2.0}

@@ -20,25 +20,20 @@ def test_the_docs_build_with_warnings_as_errors(tmp_path: Path) -> None:
         capture_output=True, text=True, timeout=300,
     )  # fmt: skip
     assert out.returncode == 0, out.stderr[-4000:]
-    for page in ("index", "getting-started", "environments", "realism", "benchmark", "contenders", "scaling", "performance", "paper", "api"):
+    for page in (
+        "index",
+        "getting-started",
+        "environments",
+        "realism",
+        "benchmark",
+        "contenders",
+        "scaling",
+        "performance",
+        "paper",
+        "api",
+    ):
         assert (tmp_path / "html" / f"{page}.html").is_file(), page
     cards = (tmp_path / "html" / "environments.html").read_text()
     assert "Version History" in cards and "SyntheticJetVectorEnv" in cards  # generated from the docstrings
     api = (tmp_path / "html" / "api.html").read_text()
     assert "agents.benchmark.scoring.score" in api and "sj_gym.suites.load_suite" in api
-
-
-def test_every_generated_section_has_one_home() -> None:
-    """Each generated section's markers sit in exactly one file (README.md or a docs page), and the generator knows them."""
-    import importlib.util
-    import re
-
-    spec = importlib.util.spec_from_file_location("update_readme", ROOT / "benchmarks" / "update_readme.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    homes: dict[str, list[str]] = {}
-    for path in mod.targets():
-        for name in re.findall(r"<!-- BEGIN generated:(\w+) -->", path.read_text()):
-            homes.setdefault(name, []).append(path.name)
-    assert set(homes) == set(mod.SECTIONS), (sorted(homes), sorted(mod.SECTIONS))
-    assert all(len(v) == 1 for v in homes.values()), homes

@@ -113,7 +113,9 @@ def test_the_example_factory_never_reads_the_truth() -> None:
     name = f"{EXAMPLES}/lqr_factory.py:LQRFixedInverse"
 
     def actions(swap: bool) -> np.ndarray:
-        env.unwrapped._truth = dataclasses.replace(original, theta1=original.theta1 * 1.3, eta=np.full(6, 0.7)) if swap else original
+        env.unwrapped._truth = (
+            dataclasses.replace(original, theta1=original.theta1 * 1.3, eta=np.full(6, 0.7)) if swap else original
+        )
         ctrl = agents.make_controller(name, env)
         ctrl.reset()
         return np.array([ctrl.act(o) for o in obs_seq])
@@ -130,12 +132,23 @@ def _bad(tmp_path: Path, body: str) -> str:
 @pytest.mark.parametrize(
     ("body", "attr", "message"),
     [
-        ("def act(obs):\n    return np.zeros(5)\n", "act", r"episode 0, step 0: returned an action of shape \(5,\), expected \(6,\)"),
+        (
+            "def act(obs):\n    return np.zeros(5)\n",
+            "act",
+            r"episode 0, step 0: returned an action of shape \(5,\), expected \(6,\)",
+        ),
         ("def act(obs):\n    return np.full(obs.shape[:-1] + (6,), 'a')\n", "act", r"step 0: returned an action of dtype <U1"),
-        ("def act(obs):\n    a = np.zeros(obs.shape[:-1] + (6,))\n    a[..., 2] = np.nan if obs.ndim == 1 else 0\n"
-         "    if obs.ndim == 2: a[7, 1] = np.inf\n    return a\n", "act", r"episode 7, step 0: returned a non-finite action \(inf\)"),
-        ("class F:\n    def __init__(self, prior):\n        raise RuntimeError('no jets')\n", "F",
-         r"episode 0, before the first step: its factory raised RuntimeError: no jets"),
+        (
+            "def act(obs):\n    a = np.zeros(obs.shape[:-1] + (6,))\n    a[..., 2] = np.nan if obs.ndim == 1 else 0\n"
+            "    if obs.ndim == 2: a[7, 1] = np.inf\n    return a\n",
+            "act",
+            r"episode 7, step 0: returned a non-finite action \(inf\)",
+        ),
+        (
+            "class F:\n    def __init__(self, prior):\n        raise RuntimeError('no jets')\n",
+            "F",
+            r"episode 0, before the first step: its factory raised RuntimeError: no jets",
+        ),
         ("def act(obs):\n    return np.zeros(obs.shape[:-1] + (6,))\n", "missing", r"has no attribute 'missing'"),
     ],
 )
@@ -151,7 +164,9 @@ def test_bad_third_party_controllers_fail_in_one_line_naming_controller_suite_ep
 
 def test_a_failing_controller_leaves_earlier_results_whole(tmp_path: Path) -> None:
     out = tmp_path / "o"
-    run("evaluate.py", "--suite", "paper", "--controllers", "fixed-inverse", "--out", str(out), "--figures", "false", cwd=tmp_path)
+    run(
+        "evaluate.py", "--suite", "paper", "--controllers", "fixed-inverse", "--out", str(out), "--figures", "false", cwd=tmp_path
+    )
     before = {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()}
     bad = _bad(tmp_path, "def act(obs):\n    return np.full(obs.shape[:-1] + (6,), np.nan)\n")
     for name in (f"{bad}:act", f"{tmp_path}/nope.py:act"):

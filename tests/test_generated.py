@@ -1,40 +1,58 @@
-"""Generated means regenerated: the sections of README.md and docs/*.md that come from committed result files are
-rebuilt from those files alone and must equal the committed text; a missing source is an error naming both."""
+"""Generated means regenerated: the sections of README.md and docs/sections/ that come from committed result files
+are rebuilt from those files alone and must equal the committed text; a missing source is an error naming both."""
 
 from __future__ import annotations
 
-import importlib.util
+import re
 from pathlib import Path
 
 import pytest
 
+from agents.benchmark import reports
+from agents.benchmark.reports import sources
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _update_readme():  # noqa: ANN202
-    spec = importlib.util.spec_from_file_location("update_readme", ROOT / "benchmarks" / "update_readme.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+def test_every_section_rebuilds_from_committed_files_to_its_committed_text() -> None:
+    rendered = reports.render()
+    assert set(rendered) == set(reports.SECTIONS)
+    for name, (committed, rebuilt) in rendered.items():
+        assert committed == rebuilt, f"section {name!r} differs from its sources (python benchmarks/update_readme.py {name})"
 
 
-def test_every_checked_section_rebuilds_from_committed_files_to_its_committed_text() -> None:
-    ur = _update_readme()
-    seen = set()
-    for path in ur.targets():
-        for name, (committed, rebuilt) in ur.render(path).items():
-            seen.add(name)
-            assert committed == rebuilt, (
-                f"{path.relative_to(ROOT)}: section {name!r} differs from its sources (python benchmarks/update_readme.py {name})"
-            )
-    assert seen == set(ur.CHECKED)  # every checked section has its markers somewhere
+def test_every_section_has_one_home_that_shows_it() -> None:
+    """A README section between its markers there only; a docs section in docs/sections/, included by one page."""
+    readme = (ROOT / "README.md").read_text()
+    pages = {p.name: p.read_text() for p in (ROOT / "docs").glob("*.md")}
+    for name in reports.SECTIONS:
+        if name in reports.README_SECTIONS:
+            assert readme.count(f"<!-- BEGIN generated:{name} -->") == 1, name
+        else:
+            homes = [p for p, text in pages.items() if f"```{{include}} sections/{name}.md" in text]
+            assert len(homes) == 1 and reports.generated_path(name).is_file(), (name, homes)
+    assert not any(re.search(r"<!-- BEGIN generated:", t) for t in pages.values())
 
 
 def test_a_missing_source_is_an_error_naming_the_section_and_the_file(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    ur = _update_readme()
-    monkeypatch.setattr(ur, "DOCS", tmp_path / "docs")
-    monkeypatch.setattr(ur, "ROOT", tmp_path)
+    (tmp_path / "README.md").write_text((ROOT / "README.md").read_text())
+    monkeypatch.setattr(sources, "DOCS", tmp_path / "docs")
+    monkeypatch.setattr(sources, "ROOT", tmp_path)
     with pytest.raises(
-        ur.MissingSource, match=r"generated section 'excerpt': source docs/data/committed_leaderboard.md is missing"
+        reports.MissingSource, match=r"generated section 'excerpt': source docs/data/committed_leaderboard.md is missing"
     ):
-        ur.render(ROOT / "README.md", ("excerpt",))
+        reports.render(("excerpt",))
+
+
+def test_a_changed_source_changes_its_section(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The check can fail: a committed copy with one number changed no longer rebuilds to the committed text."""
+    import shutil
+
+    shutil.copytree(ROOT / "docs" / "data", tmp_path / "docs" / "data")
+    shutil.copytree(ROOT / "docs" / "sections", tmp_path / "docs" / "sections")
+    path = tmp_path / "docs" / "data" / "bench_learners.json"
+    path.write_text(re.sub(r'("timesteps": )(\d+)', lambda m: m.group(1) + str(int(m.group(2)) + 1), path.read_text(), count=1))
+    monkeypatch.setattr(sources, "DOCS", tmp_path / "docs")
+    monkeypatch.setattr(sources, "ROOT", tmp_path)
+    committed, rebuilt = reports.render(("learners",))["learners"]
+    assert committed != rebuilt

@@ -136,7 +136,10 @@ def test_control_cost_is_the_effort_and_smoothness_integrands() -> None:
     from sj_gym.wrappers import ControlCost
 
     ce, cs = 3e-3, 2e-2
-    plain, wrapped = gym.make("sj_gym/SyntheticJetRandomized-v0"), ControlCost(gym.make("sj_gym/SyntheticJetRandomized-v0"), ce, cs)
+    plain, wrapped = (
+        gym.make("sj_gym/SyntheticJetRandomized-v0"),
+        ControlCost(gym.make("sj_gym/SyntheticJetRandomized-v0"), ce, cs),
+    )
     ctrl = AdaptiveInverseController(plain.unwrapped.prior)
     for seed in (3, 4):  # two episodes: the rate term restarts at reset
         o1, _ = plain.reset(seed=seed)
@@ -196,8 +199,14 @@ def test_each_contender_trains_loads_and_evaluates_batched_as_one_at_a_time(tmp_
 def test_train_refuses_an_algo_that_does_not_match_its_hyperparameters(tmp_path: Path) -> None:
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     cases = [
-        (["--algo", "a2c"], "--algo: expected one of ['ppo', 'residual-ppo', 'recurrent-ppo', 'sac', 'tqc', 'residual-sac', 'residual-tqc'], got 'a2c'"),
-        (["--algo", "sac", "--hyperparams", str(ROOT / "configs" / "ppo.yml")], "key(s) ['clip_range', 'gae_lambda', 'max_grad_norm', 'n_epochs', 'n_steps'] do not apply to --algo sac"),
+        (
+            ["--algo", "a2c"],
+            "--algo: expected one of ['ppo', 'residual-ppo', 'recurrent-ppo', 'sac', 'tqc', 'residual-sac', 'residual-tqc'], got 'a2c'",
+        ),
+        (
+            ["--algo", "sac", "--hyperparams", str(ROOT / "configs" / "ppo.yml")],
+            "key(s) ['clip_range', 'gae_lambda', 'max_grad_norm', 'n_epochs', 'n_steps'] do not apply to --algo sac",
+        ),
         (["--algo", "residual-sac", "--hyperparams", str(ROOT / "configs" / "sac.yml")], "expected residual_bound > 0"),
         (["--algo", "residual-ppo", "--hyperparams", str(ROOT / "configs" / "ppo.yml")], "expected residual_bound > 0"),
         (["--algo", "ppo", "--hyperparams", str(ROOT / "configs" / "recurrent-ppo.yml")], "expected policy MlpPolicy"),
@@ -259,7 +268,6 @@ def test_a_nonzero_residual_moves_the_command_by_exactly_the_bounded_correction(
         np.testing.assert_allclose(spy.received[-1], expected, rtol=0, atol=1e-6)
         moved += int(np.any(np.abs(spy.received[-1] - a_inv) > 0.5 * bound * min(abs(r), 1)))
     assert moved > 100  # the correction really moved the command (not everything sat at the clip)
-
 
 
 def _lyapunov(env, ctrl) -> float:  # noqa: ANN001 - Eq. 18 (with Eq. 28's k3 term); a test may read the truth

@@ -94,7 +94,9 @@ def test_a_registered_algorithm_trains_end_to_end(tmp_path: Path) -> None:
         "sj_gym/SyntheticJet-v0:\n  n_timesteps: 256\n  n_envs: 2\n  action_repeat: 5\n  train_episode_seconds: 5.0\n"
         "  n_steps: 64\n  batch_size: 64\n  n_epochs: 1\n  eval_freq: 256\n  policy_kwargs: {net_arch: [8]}\n"
     )
-    algorithms.register(algorithms.Algorithm("toy-ppo", learner="stable_baselines3:PPO", keys=algorithms.ON_POLICY_KEYS, card="a toy PPO"))
+    algorithms.register(
+        algorithms.Algorithm("toy-ppo", learner="stable_baselines3:PPO", keys=algorithms.ON_POLICY_KEYS, card="a toy PPO")
+    )
     try:
         run = train(TrainConfig(algo="toy-ppo", hyperparams=str(hp), run_dir=str(tmp_path / "run"), env_kwargs='{"duration": 5.0}',
                                 progress_bar="false"))  # fmt: skip
@@ -103,7 +105,9 @@ def test_a_registered_algorithm_trains_end_to_end(tmp_path: Path) -> None:
     assert json.loads((run / "config.json").read_text())["algo"] == "toy-ppo" and (run / "best_model.zip").is_file()
 
 
-def test_a_registered_suite_is_written_pinned_and_scored_with_one_command(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_a_registered_suite_is_written_pinned_and_scored_with_one_command(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     """A toy suite: one register_suite call, then the one command writes its file, its reference scores and its pins."""
     for name in ("paper", "unknown-jets"):  # the toy's data folder holds copies of the pinned files it is built beside
         (tmp_path / suites.suite_path(name, 1).name).write_bytes(suites.suite_path(name, 1).read_bytes())

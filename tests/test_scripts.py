@@ -394,7 +394,9 @@ def test_two_trainings_in_one_run_dir_one_is_refused(tiny_yaml: Path, tmp_path: 
     d = tmp_path / "shared"
     args = [sys.executable, str(ROOT / "train.py"), "--hyperparams", str(tiny_yaml), "--run-dir", str(d)]
     args += ["--env-kwargs", SHORT, "--compare", "false"]
-    procs = [subprocess.Popen(args, cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for _ in range(2)]
+    procs = [
+        subprocess.Popen(args, cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for _ in range(2)
+    ]
     try:
         outs = [p.communicate(timeout=240) for p in procs]
     finally:
@@ -458,6 +460,11 @@ def test_model_selection_flies_the_validation_episodes_never_a_test_episode(trai
     venv, seeds, options = suite_batch(suite)
     ctrl = PolicyController.load(str(trained_run / "best_model.zip"), venv)
     recs = run_batch(venv, seeds, options, ctrl)
-    ise = np.mean([episode_metrics(r, ctrl, e.env_id, e.seed, i)["ise_charged"] for i, (r, e) in enumerate(zip(recs, suite.episodes, strict=True))])
+    ise = np.mean(
+        [
+            episode_metrics(r, ctrl, e.env_id, e.seed, i)["ise_charged"]
+            for i, (r, e) in enumerate(zip(recs, suite.episodes, strict=True))
+        ]
+    )
     curve = [float(line.split(",")[1]) for line in (trained_run / "learning_curve.csv").read_text().splitlines()[1:]]
     assert len(curve) >= 2 and ise == pytest.approx(min(curve), rel=1e-5)

@@ -107,10 +107,21 @@ def _spec(**kw):  # noqa: ANN202
     return dataclasses.replace(TrainingSpec(), **{**base, **kw})
 
 
-RESIDUAL_ACTION = {"residual_bound": 1.0, "action_center": None, "action_scale": 1.0, "action_repeat": 7,
-                   "train_env_kwargs": {"x_max": 0.8}}  # large corrections, a tight envelope: rows end mid-repeat, apart
-RESIDUAL_UD = {"residual_bound": 3.0, "residual_target": "desired_control", "action_center": None, "action_scale": 1.0,
-               "action_repeat": 7, "train_env_kwargs": {"x_max": 0.8}}
+RESIDUAL_ACTION = {
+    "residual_bound": 1.0,
+    "action_center": None,
+    "action_scale": 1.0,
+    "action_repeat": 7,
+    "train_env_kwargs": {"x_max": 0.8},
+}  # large corrections, a tight envelope: rows end mid-repeat, apart
+RESIDUAL_UD = {
+    "residual_bound": 3.0,
+    "residual_target": "desired_control",
+    "action_center": None,
+    "action_scale": 1.0,
+    "action_repeat": 7,
+    "train_env_kwargs": {"x_max": 0.8},
+}
 
 
 @pytest.mark.parametrize(
@@ -124,8 +135,15 @@ RESIDUAL_UD = {"residual_bound": 3.0, "residual_target": "desired_control", "act
         ("sj_gym/SyntheticJetDisturbed-v0", {**RESIDUAL_ACTION, "train_lagged_envs": 2}),
         # the control cost (effort and rate terms, large enough to dominate the reward), the rate reset per episode
         ("sj_gym/SyntheticJetRandomized-v0", {"effort_penalty": 0.01, "smoothness_penalty": 0.1, "train_lagged_envs": 1}),
-        ("sj_gym/SyntheticJetRandomized-v0", {**RESIDUAL_UD, "effort_penalty": 0.01, "smoothness_penalty": 0.1,
-                                              "train_env_kwargs": {"x_max": 0.8, "randomization": {"paper_jets_probability": 0.5}}}),
+        (
+            "sj_gym/SyntheticJetRandomized-v0",
+            {
+                **RESIDUAL_UD,
+                "effort_penalty": 0.01,
+                "smoothness_penalty": 0.1,
+                "train_env_kwargs": {"x_max": 0.8, "randomization": {"paper_jets_probability": 0.5}},
+            },
+        ),
     ],
 )
 def test_native_adapter_equals_dummy_vec_env_stack(env_id: str, kw: dict) -> None:

@@ -175,24 +175,3 @@ def check_finite(record: Any, path: str = "metrics") -> None:
             check_finite(v, f"{path}[{i}]")
     elif isinstance(record, float) and not np.isfinite(record):
         raise ValueError(f"{path}: expected a finite number, got {record}")
-
-
-def bootstrap_summary(values: np.ndarray, seed: int = 0) -> dict[str, float | None]:
-    """Mean, median, IQM and a 95 % percentile-bootstrap CI of the mean (scipy.stats.bootstrap, 2000 resamples).
-
-    One value has no CI: ``ci95_low`` and ``ci95_high`` are None then (never a zero-width interval).
-    """
-    from scipy import stats
-
-    v = np.asarray(values, dtype=float)
-    out = {"n": int(len(v)), "mean": float(v.mean()), "median": float(np.median(v)), "iqm": float(stats.trim_mean(v, 0.25))}
-    if len(v) >= 2 and np.ptp(v) > 0:
-        res = stats.bootstrap(
-            (v,), np.mean, confidence_level=0.95, n_resamples=2000, method="percentile", rng=np.random.default_rng(seed)
-        )
-        out["ci95_low"], out["ci95_high"] = float(res.confidence_interval.low), float(res.confidence_interval.high)
-    elif len(v) >= 2:  # every value the same: every resample's mean is that value
-        out["ci95_low"] = out["ci95_high"] = float(v.mean())
-    else:
-        out["ci95_low"] = out["ci95_high"] = None
-    return out

@@ -27,8 +27,9 @@ def make_eval_env(env_id: str, env_kwargs: dict[str, Any]) -> Any:
 
 def evaluate(cfg: EvalConfig, verbose: bool = True) -> list[dict[str, Any]]:
     """Run every controller of ``cfg`` and write the outputs; return the metric records."""
-    from agents.benchmark.episodes import bootstrap_summary, episode_metrics, run_episode
+    from agents.benchmark.episodes import episode_metrics, run_episode
     from agents.benchmark.figures import paper_figures
+    from agents.benchmark.statistics import bootstrap_summary
     from agents.controllers import make_controller
 
     if cfg.episodes < 1:

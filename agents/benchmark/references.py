@@ -27,7 +27,6 @@ BASELINE_NAME = "adaptive-inverse"
 VOLATILE = ("wall_s",)  # fields that measure the machine, not the controller: not shipped
 
 
-
 def pinned() -> dict[str, str]:
     """Suite name -> the SHA-256 of its reference file (``suite_data/pins.json``, beside the suite's own pin)."""
     return {n: pin["reference_sha256"] for n, pin in read_pins().items() if n in SUITES}
@@ -104,5 +103,7 @@ def write(names: list[str] | None = None) -> None:
 
 if __name__ == "__main__":
     if sys.argv[1:2] != ["--write"]:
-        sys.exit("usage: python -m agents.benchmark.references --write [SUITE ...]  (writes the suites, their reference scores and every pin)")
+        sys.exit(
+            "usage: python -m agents.benchmark.references --write [SUITE ...]  (writes the suites, their reference scores and every pin)"
+        )
     write(sys.argv[2:] or None)

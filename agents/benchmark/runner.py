@@ -271,4 +271,3 @@ class _Fixed:
 
     def diagnostics(self) -> dict[str, Any]:
         return self._diagnostics
-

@@ -119,7 +119,12 @@ def flat_rows(board: dict[str, Any]) -> list[dict[str, Any]]:
     for c in board["controllers"]:
         for sid in board["suites"]:
             cell = board["cells"][c["label"]][sid]
-            row: dict[str, Any] = {"controller": c["label"], "suite": sid, "n_runs": cell["n_runs"], "n_episodes": cell["n_episodes"]}
+            row: dict[str, Any] = {
+                "controller": c["label"],
+                "suite": sid,
+                "n_runs": cell["n_runs"],
+                "n_episodes": cell["n_episodes"],
+            }
             for key, val in cell.items():
                 if isinstance(val, dict) and "iqm" in val:
                     row.update({f"{key}_iqm": val["iqm"], f"{key}_ci_low": val["ci_low"], f"{key}_ci_high": val["ci_high"]})
@@ -130,7 +135,7 @@ def flat_rows(board: dict[str, Any]) -> list[dict[str, Any]]:
 
 def write(scores: Scores, out: str | Path, figures: bool = True, config: dict[str, Any] | None = None) -> None:
     """metrics.json, leaderboard.json / .md, config.json and (optionally) figures/ under ``out``, each written whole."""
-    from agents.benchmark.leaderboard import figures as write_figures
+    from agents.benchmark.figures import leaderboard_figures as write_figures
     from agents.benchmark.leaderboard import finite_board, markdown
     from agents.files import atomic_write_json, atomic_write_text, ensure_writable
 
@@ -171,7 +176,11 @@ def run_benchmark(
         items = [_item(s) for s in specs]
         args = ["--suite", suites, "--controllers", ",".join(i or "" for i in items), "--out", str(out)]
         args += [] if batch else ["--batch", "false"]
-        command = "python evaluate.py " + shlex.join(args) if all(items) else "agents.benchmark.scoring.run_benchmark (runs in config.json)"
+        command = (
+            "python evaluate.py " + shlex.join(args)
+            if all(items)
+            else "agents.benchmark.scoring.run_benchmark (runs in config.json)"
+        )
     result.board["command"] = command
     write(result, out, figures, config={"suite": suites, "out": str(out), "batch": batch, "command": command})
     if verbose:

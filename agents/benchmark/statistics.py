@@ -1,5 +1,6 @@
 """Aggregate statistics for the benchmark, vectorized in numpy (rliable's semantics, Agarwal et al., 2021): IQM,
-stratified-bootstrap CIs, probability of improvement and performance profiles.
+stratified-bootstrap CIs, probability of improvement and performance profiles; and, for the plain evaluation's
+summary.json, a percentile-bootstrap CI of the mean (:func:`bootstrap_summary`, scipy).
 
 Scores are arranged as rliable expects, ``(num_runs, num_tasks)``: runs are training seeds
 (one for a deterministic controller), tasks are a suite's episodes. Comparisons are paired:
@@ -138,3 +139,24 @@ def _fraction_below(samples: np.ndarray, taus: np.ndarray, presorted: bool = Fal
 def finite(value: float) -> float | None:
     """JSON-safe: finite floats pass, anything else becomes None (never NaN in a file)."""
     return float(value) if np.isfinite(value) else None
+
+
+def bootstrap_summary(values: np.ndarray, seed: int = 0) -> dict[str, float | None]:
+    """Mean, median, IQM and a 95 % percentile-bootstrap CI of the mean (scipy.stats.bootstrap, 2000 resamples).
+
+    One value has no CI: ``ci95_low`` and ``ci95_high`` are None then (never a zero-width interval).
+    """
+    from scipy import stats
+
+    v = np.asarray(values, dtype=float)
+    out = {"n": int(len(v)), "mean": float(v.mean()), "median": float(np.median(v)), "iqm": float(stats.trim_mean(v, 0.25))}
+    if len(v) >= 2 and np.ptp(v) > 0:
+        res = stats.bootstrap(
+            (v,), np.mean, confidence_level=0.95, n_resamples=2000, method="percentile", rng=np.random.default_rng(seed)
+        )
+        out["ci95_low"], out["ci95_high"] = float(res.confidence_interval.low), float(res.confidence_interval.high)
+    elif len(v) >= 2:  # every value the same: every resample's mean is that value
+        out["ci95_low"] = out["ci95_high"] = float(v.mean())
+    else:
+        out["ci95_low"] = out["ci95_high"] = None
+    return out

@@ -294,4 +294,3 @@ class FactoryController(ExternalController):
         self._check_finite(action)
         self._step += 1
         return action
-

@@ -134,7 +134,6 @@ def desired_control_correction(r: np.ndarray, bound_deg: float) -> np.ndarray:
     return bound_deg * np.clip(np.asarray(r, dtype=np.float64), -1.0, 1.0)
 
 
-
 class BatchedBase:
     """The adaptive inverse for a batch of training envs: per-row estimates that reset and advance row by row (rows
     whose episode has ended, or that are resetting, keep or restart theirs; the arithmetic is the controller's own)."""

@@ -91,7 +91,9 @@ def algorithm(name: str, flag: str = "--algo") -> Algorithm:
 
 _PPO = dict(learner="stable_baselines3:PPO", keys=ON_POLICY_KEYS, policy_kwargs=frozenset({"ortho_init"}), numeric_ent_coef=True)
 _SAC = dict(learner="stable_baselines3:SAC", keys=OFF_POLICY_KEYS, policy_kwargs=frozenset({"n_critics"}))
-_TQC = dict(learner="sb3_contrib:TQC", keys=OFF_POLICY_KEYS | {"top_quantiles_to_drop_per_net"}, policy_kwargs=frozenset(CRITIC_KWARGS))
+_TQC = dict(
+    learner="sb3_contrib:TQC", keys=OFF_POLICY_KEYS | {"top_quantiles_to_drop_per_net"}, policy_kwargs=frozenset(CRITIC_KWARGS)
+)
 _ON_INVERSE = " correcting the adaptive inverse"
 register(Algorithm("ppo", card="SB3 PPO", **_PPO))
 register(Algorithm("residual-ppo", card="SB3 PPO" + _ON_INVERSE, residual=True, **_PPO))

@@ -64,7 +64,11 @@ class ValidationCallback(BaseCallback):
 
         self.venv, self.seeds, self.options = suite_batch(self.suite)
         self.curve.start(self.num_timesteps)
-        rows = (self.run_dir / "learning_curve.csv").read_text().splitlines()[1:] if (self.run_dir / "learning_curve.csv").exists() else []
+        rows = (
+            (self.run_dir / "learning_curve.csv").read_text().splitlines()[1:]
+            if (self.run_dir / "learning_curve.csv").exists()
+            else []
+        )
         self.best = min((float(r.split(",")[1]) for r in rows), default=float("inf"))  # a resumed run keeps its best
 
     def validation_ise(self) -> float:
@@ -78,7 +82,10 @@ class ValidationCallback(BaseCallback):
         ctrl = PolicyController.from_model(self.model, self.spec, self.venv, "validation",
                                            env if isinstance(env, VecNormalize) else None, self.prior)  # fmt: skip
         records = run_batch(self.venv, self.seeds, self.options, ctrl)
-        ises = [episode_metrics(r, ctrl, e.env_id, e.seed, i)["ise_charged"] for i, (r, e) in enumerate(zip(records, self.suite.episodes, strict=True))]
+        ises = [
+            episode_metrics(r, ctrl, e.env_id, e.seed, i)["ise_charged"]
+            for i, (r, e) in enumerate(zip(records, self.suite.episodes, strict=True))
+        ]
         return float(sum(ises) / len(ises))
 
     def _on_step(self) -> bool:

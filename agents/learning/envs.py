@@ -82,7 +82,13 @@ def action_center(env: Any, spec: TrainingSpec) -> np.ndarray:
 
 
 def build_vec_env(
-    env_id: str, env_kwargs: dict[str, Any], spec: TrainingSpec, n_envs: int, seed: int, full_episode: bool, vec_env: str = "native"
+    env_id: str,
+    env_kwargs: dict[str, Any],
+    spec: TrainingSpec,
+    n_envs: int,
+    seed: int,
+    full_episode: bool,
+    vec_env: str = "native",
 ) -> Any:
     """The training (or, ``full_episode``, the evaluation) VecEnv of ``spec``: native where it can, else Dummy/Subproc."""
     from stable_baselines3.common.monitor import Monitor
@@ -133,7 +139,9 @@ def make_native_vec_env(env_id: str, env_kwargs: dict[str, Any], spec: TrainingS
         action_scale=spec.action_scale,
         start_time_max=spec.train_start_time_max,
         obs_scale=policy_obs_scale(spec),
-        residual=NativeResidual(scenario.prior, n_envs, spec.residual_bound, spec.residual_target) if spec.residual_bound > 0 else None,
+        residual=NativeResidual(scenario.prior, n_envs, spec.residual_bound, spec.residual_target)
+        if spec.residual_bound > 0
+        else None,
         effort_penalty=spec.effort_penalty,
         smoothness_penalty=spec.smoothness_penalty,
     )

@@ -91,7 +91,9 @@ def training_distribution(cfg: dict) -> str:
         f"gyro noise sigma {noise} deg/s" if noise else "no gyro noise",
         f"actuator lag 0.05 s on {lagged} of the {hp['n_envs']} training envs" if lagged else "no actuator lag",
         f"a fault (1-2 arrays losing 20-70 %, one dead or one stuck) in {100 * rz['fault_probability']:g} % of the episodes, "
-        f"at a uniform time in {rz.get('fault_window', [0, 100])} s" if rz.get("fault_probability") else "no faults",
+        f"at a uniform time in {rz.get('fault_window', [0, 100])} s"
+        if rz.get("fault_probability")
+        else "no faults",
         f"training envelope x_max = {kw['x_max']} deg/s" if "x_max" in kw else "the env's envelope",
         f"{hp['train_episode_seconds']:g} s episodes starting at a uniform time in [0, {hp['train_start_time_max']:g}] s",
     ]
@@ -140,7 +142,7 @@ def model_card(folder: Path, board: dict | None = None) -> str:
         "Use:",
         "",
         "```bash",
-        f"python evaluate.py --suite all --controllers \"mine=policy:{rel}\" --out results/mine",
+        f'python evaluate.py --suite all --controllers "mine=policy:{rel}" --out results/mine',
         "```",
         "",
     ]

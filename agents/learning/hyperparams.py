@@ -108,11 +108,15 @@ class TrainingSpec:
 
     @classmethod
     def from_mapping(cls, raw: dict[str, Any], source: str) -> TrainingSpec:
-        raw = {k: v for k, v in raw.items() if k != "search_space"}  # train.py --tune's (agents/learning/tuning.py), not a setting
+        raw = {
+            k: v for k, v in raw.items() if k != "search_space"
+        }  # train.py --tune's (agents/learning/tuning.py), not a setting
         own = {f.name: f for f in fields(cls) if f.name != "learner"}  # the keys of sj_gym's own; the rest, the learner's
         unknown = sorted(set(raw) - set(own) - set(_ALGO_KEYS))
         if unknown:
-            raise HyperparameterError(f"{source}: unknown key(s) {unknown}; expected some of {sorted(set(own) | set(_ALGO_KEYS))}")
+            raise HyperparameterError(
+                f"{source}: unknown key(s) {unknown}; expected some of {sorted(set(own) | set(_ALGO_KEYS))}"
+            )
         kw: dict[str, Any] = {}
         for name, val in raw.items():
             if name in _ALGO_KEYS:
@@ -184,7 +188,9 @@ class TrainingSpec:
                 raise HyperparameterError(f"{source}: {key} expected an int >= 1, got {kw[key]}")
         for key in ("buffer_size", "train_freq", "gradient_steps", "top_quantiles_to_drop_per_net"):
             if key in kw and kw[key] < (0 if key == "top_quantiles_to_drop_per_net" else 1):
-                raise HyperparameterError(f"{source}: {key} expected an int >= {0 if key.startswith('top') else 1}, got {kw[key]}")
+                raise HyperparameterError(
+                    f"{source}: {key} expected an int >= {0 if key.startswith('top') else 1}, got {kw[key]}"
+                )
         if "learning_starts" in kw and kw["learning_starts"] < 0:
             raise HyperparameterError(f"{source}: learning_starts expected an int >= 0, got {kw['learning_starts']}")
         if "tau" in kw and not (np.isfinite(kw["tau"]) and 0 < kw["tau"] <= 1):
@@ -208,7 +214,9 @@ class TrainingSpec:
                 f"{source}: train_lagged_envs expected an int in [0, n_envs = {self.n_envs}], got {self.train_lagged_envs}"
             )
         if self.residual_target not in RESIDUAL_TARGETS:
-            raise HyperparameterError(f"{source}: residual_target expected one of {list(RESIDUAL_TARGETS)}, got {self.residual_target!r}")
+            raise HyperparameterError(
+                f"{source}: residual_target expected one of {list(RESIDUAL_TARGETS)}, got {self.residual_target!r}"
+            )
         top = RESIDUAL_TARGETS[self.residual_target]
         if not (np.isfinite(self.residual_bound) and 0 <= self.residual_bound <= top):
             raise HyperparameterError(
@@ -224,7 +232,9 @@ class TrainingSpec:
     @property
     def off_policy(self) -> bool:
         """Whether the file holds an off-policy learner's arguments (SAC's or TQC's, never PPO's)."""
-        return bool(set(self.learner) & (OFF_POLICY_KEYS - COMMON_KEYS)) and not set(self.learner) & (ON_POLICY_KEYS - COMMON_KEYS)
+        return bool(set(self.learner) & (OFF_POLICY_KEYS - COMMON_KEYS)) and not set(self.learner) & (
+            ON_POLICY_KEYS - COMMON_KEYS
+        )
 
     def check_algo(self, algo: str, source: str) -> None:
         """Reject the arguments ``algo``'s learner does not take (``n_steps`` for SAC, ``tau`` for PPO, ...)."""

@@ -76,7 +76,7 @@ class PolicyController(Controller):
 
     def normalize(self, obs: np.ndarray) -> np.ndarray:
         if self._obs_scale is not None:
-                obs = scale_observation(obs, self._obs_scale, 10.0)
+            obs = scale_observation(obs, self._obs_scale, 10.0)
         if self._obs_rms is None:
             return obs.astype(np.float32)
         z = (obs - self._obs_rms.mean) / np.sqrt(self._obs_rms.var + self._eps)
@@ -141,7 +141,9 @@ class PolicyController(Controller):
         try:
             import torch  # noqa: F401  (a clear error before SB3 fails on it)
         except ImportError:
-            raise ImportError(f'{prefix}:{path}: a learned policy needs torch and stable-baselines3: pip install "sj-gym[train]"') from None
+            raise ImportError(
+                f'{prefix}:{path}: a learned policy needs torch and stable-baselines3: pip install "sj-gym[train]"'
+            ) from None
         cfg_path = run_dir / "config.json"
         if not cfg_path.is_file():
             raise FileNotFoundError(f"{prefix}:{path}: {cfg_path} missing (not a train.py run directory)")
@@ -176,7 +178,9 @@ class PolicyController(Controller):
             best_stats = run_dir / "best_vecnormalize.pkl"  # the statistics the best model was selected with
             stats = best_stats if model_path.name == "best_model.zip" and best_stats.is_file() else run_dir / "vecnormalize.pkl"
             if not stats.is_file():
-                raise FileNotFoundError(f"{prefix}:{path}: the model was trained on normalized observations but {stats} is missing")
+                raise FileNotFoundError(
+                    f"{prefix}:{path}: the model was trained on normalized observations but {stats} is missing"
+                )
             try:
                 with open(stats, "rb") as fh:
                     vn = pickle.load(fh)
@@ -190,7 +194,9 @@ class PolicyController(Controller):
                    policy_obs_scale(tspec), tspec.residual_bound, prior, tspec.residual_target)  # fmt: skip
 
     @classmethod
-    def from_model(cls, model: Any, spec: TrainingSpec, env: Any, label: str, vecnormalize: Any = None, prior: Any = None) -> PolicyController:
+    def from_model(
+        cls, model: Any, spec: TrainingSpec, env: Any, label: str, vecnormalize: Any = None, prior: Any = None
+    ) -> PolicyController:
         """A model in memory (training's validation): the transforms of ``spec``, the observation statistics of the
         training ``vecnormalize`` (if it normalizes observations), a residual's base controller from ``prior``."""
         obs_rms, clip_obs, eps = None, 10.0, 1e-8

@@ -147,7 +147,9 @@ def _train_locked(
         done_before = model.num_timesteps
     else:
         Algo = algorithm(cfg.algo).learner_class()
-        model = Algo(spec.learner.get("policy", "MlpPolicy"), venv, seed=cfg.seed, device="cpu", verbose=0, **spec.learner_kwargs())
+        model = Algo(
+            spec.learner.get("policy", "MlpPolicy"), venv, seed=cfg.seed, device="cpu", verbose=0, **spec.learner_kwargs()
+        )
         done_before = 0
     model.set_logger(configure(str(run_dir), ["csv", "tensorboard"] if _has_tensorboard() else ["csv"]))
 
@@ -155,7 +157,9 @@ def _train_locked(
     # appends (a resumed run continues the same file); without a progress bar, one line per evaluation on stderr
     # model selection on the validation episodes (never a test episode), the learning curve beside it
     train_prior = sj_gym.with_overrides(sj_gym.ENV_IDS[cfg.env_id], **{**env_kwargs, **spec.train_env_kwargs}).prior
-    eval_cb = ValidationCallback(spec, train_prior, env_kwargs, run_dir, spec.eval_freq // n_envs, log=not progress_bar, on_eval=on_eval)
+    eval_cb = ValidationCallback(
+        spec, train_prior, env_kwargs, run_dir, spec.eval_freq // n_envs, log=not progress_bar, on_eval=on_eval
+    )
     ckpt_cb = CheckpointCallback(
         save_freq=max(1, spec.eval_freq // n_envs), save_path=str(checkpoints), name_prefix="ppo", save_vecnormalize=True
     )
@@ -299,5 +303,3 @@ def _has_tensorboard() -> bool:
     except ImportError:
         return False
     return True
-
-

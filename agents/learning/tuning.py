@@ -86,9 +86,7 @@ def _trial(config: dict[str, Any]) -> None:
         run_dir = run_dir_of(Path(config["sweep_dir"]), config["env_id"], config["seed"], config["train"].get("algo", "ppo"))
     else:  # a search trial
         run_dir = Path(config["sweep_dir"]) / f"trial_{tune.get_context().get_trial_id()}"
-    cfg = TrainConfig(
-        **{**config["train"], "env_id": config["env_id"], "seed": config["seed"], "run_dir": str(run_dir)}
-    )
+    cfg = TrainConfig(**{**config["train"], "env_id": config["env_id"], "seed": config["seed"], "run_dir": str(run_dir)})
     if (run_dir / "COMPLETE").exists():  # a finished trial of an interrupted sweep
         tune.report({"ise": best_ise(run_dir), "timesteps": -1})
         return

@@ -1,0 +1,369 @@
+"""The generated sections of measured runs: the paper reproduction, the default PPO run, the robustness sweeps and
+the performance benchmarks (each from its committed copy, :mod:`agents.benchmark.reports.sources`)."""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+from agents.benchmark.reports import sources
+from agents.benchmark.reports.sources import DOCS, PPO_RUN, RESULTS, bench, data, figure, ise_table, md_table, source
+
+PAPER_SAYS = {
+    "tracking_errors_SyntheticJet-v0": "Fig. 9: e(t) asymptotically approaches zero; a transient at 50 s from the change of r(t), after which the error again approaches zero.",
+    "desired_control_SyntheticJet-v0": "Fig. 10: the control signals u_d(t) of Eq. 11; beyond 50 s they are governed by the reference of Eq. 36.",
+    "input_signals_SyntheticJet-v0": "Fig. 11: v_i(t) depend on r(t), hence their sinusoidal components and the change at 50 s.",
+    "control_errors_SyntheticJet-v0": "Fig. 12: u_i - u_di do not converge to zero; some approach values that are not insignificant.",
+    "weighted_control_errors_SyntheticJet-v0": "Fig. 13: the weighted control error B(u - u_d) is much closer to zero than the individual u_i - u_di.",
+    "parameter_estimates_SyntheticJet-v0": "Sec. VII.A: the parameter errors converge to fixed constants (only boundedness is guaranteed, not convergence to theta*).",
+    "tracking_errors_SyntheticJetDisturbed-v0": "Fig. 14: with disturbances the errors still go to zero; the transient is slightly more pronounced and lasts longer.",
+    "control_errors_SyntheticJetDisturbed-v0": "Fig. 15: u_i - u_di do not all converge to zero, as in the no-disturbance case.",
+}
+
+
+def reproduction() -> str:
+    dirs = {
+        "SyntheticJet-v0, dt 0.01": RESULTS / "paper",
+        "SyntheticJet-v0, dt 0.001": RESULTS / "paper_dt0.001",
+        "SyntheticJetDisturbed-v0, dt 0.01": RESULTS / "paper_disturbed",
+        "SyntheticJetDisturbed-v0, dt 0.001": RESULTS / "paper_disturbed_dt0.001",
+    }
+    cols, rows = ise_table(dirs, "reproduction")
+    lines = [
+        "## Reproduction of Sec. VII",
+        "",
+        "ISE (sum of ‖e‖² dt over 100 s, one episode each; `evaluate.py`, see `benchmarks/run_all.sh`):",
+        "",
+    ]
+    lines.append(
+        md_table(["controller", *cols], [[c, *(f"{r[k]:.4g}" if k in r else "–" for k in cols)] for c, r in rows.items()])
+    )
+    m = data(RESULTS / "paper" / "metrics.json", "data/paper_metrics.json", "reproduction")
+    for rec in m:
+        if rec["controller"] == "adaptive-inverse":
+            lines += [
+                "",
+                f"Adaptive inverse on SyntheticJet-v0 (dt 0.01): RMS error over the last 10 s "
+                f"{json.dumps({k: round(v, 5) for k, v in rec['rms_error_last_10s'].items()})} deg/s; "
+                f"assumption-(7) violations {rec['assumption7_violations']}, saturations {rec['saturations']}.",
+            ]
+    lines += ["", "| reproduced figure | what the paper states |", "|---|---|"]
+    for stem, text in PAPER_SAYS.items():
+        env = stem.rsplit("_", 1)[1]
+        src = RESULTS / ("paper" if env == "SyntheticJet-v0" else "paper_disturbed") / "figures" / f"{stem}.png"
+        lines.append(f"| ![{stem}]({figure(src, f'figures/{stem}.png', 'reproduction')}) | {text} |")
+    return "\n".join(lines)
+
+
+def ppo() -> str:
+    """The default training run (``python train.py``) against the classical controllers, from its committed copies."""
+    summary = data(PPO_RUN / "train_summary.json", "data/ppo_train_summary.json", "ppo")
+    cfg = data(PPO_RUN / "config.json", "data/ppo_config.json", "ppo")
+    dirs = {
+        "SyntheticJet-v0": PPO_RUN / "eval",
+        "SyntheticJetDisturbed-v0": RESULTS / "ppo_disturbed",
+        "SyntheticJetRandomized-v0 (mean over episodes)": RESULTS / "ppo_randomized",
+    }
+    cols, rows = ise_table(dirs, "ppo")
+    rows = {("ppo (default run)" if k.startswith("ppo:") else k): v for k, v in rows.items()}
+    lines = [
+        "## PPO against the paper's controller (the default run)",
+        "",
+        f"`python train.py` (defaults of `configs/ppo.yml`, seed {cfg['seed']}): {summary['num_timesteps']:,} agent steps "
+        f"({summary['num_timesteps'] * cfg['hyperparams_resolved']['action_repeat']:,} env steps) in {summary['train_wall_s'] / 60:.1f} min of training "
+        f"({summary['agent_steps_per_s']:.0f} agent steps/s). The policy is the best model on the validation episodes (seeds 3e8 + i, never a suite's); it was trained on SyntheticJet-v0 only and "
+        "is evaluated unchanged on the other ids (same seeded episodes for every controller). ISE:",
+        "",
+        md_table(["controller", *cols], [[c, *(f"{r[k]:.4g}" if k in r else "–" for k in cols)] for c, r in rows.items()]),
+    ]
+    if "ppo (default run)" in rows and "fixed-inverse" in rows and "SyntheticJet-v0" in rows["ppo (default run)"]:
+        p, f, a = (
+            rows["ppo (default run)"]["SyntheticJet-v0"],
+            rows["fixed-inverse"]["SyntheticJet-v0"],
+            rows["adaptive-inverse"]["SyntheticJet-v0"],
+        )
+        lines += [
+            "",
+            f"On the paper scenario PPO's ISE is 1/{f / p:.0f} of the fixed inverse's (target: at most 1/40) and {p / a:.2f}x the adaptive inverse's.",
+        ]
+    curve = source(PPO_RUN / "learning_curve.csv", "data/ppo_learning_curve.csv", "ppo")
+    pts = [line.split(",") for line in curve.read_text().splitlines()[1:]]
+    sample = pts[:: max(1, len(pts) // 8)] + ([pts[-1]] if pts and pts[-1] not in pts[:: max(1, len(pts) // 8)] else [])
+    png = DOCS / "figures" / "ppo_learning_curve.png"
+    if not sources.STRICT:  # the figure is drawn from the committed curve (render only reads it)
+        from agents.benchmark.figures import bar_plot
+
+        bar_plot({"ppo (default run)": {t: float(i) for t, i, _ in pts}}, png, "agent steps",
+                 "PPO: validation ISE against agent steps (deterministic policy)")  # fmt: skip
+    lines += [
+        "",
+        "Learning curve (mean validation ISE of the deterministic policy against agent steps, `learning_curve.csv`):",
+        "",
+        md_table(["agent steps", "ISE", "wall s"], [[f"{int(t):,}", f"{float(i):.4g}", w] for t, i, w in sample]),
+        "",
+        f"![learning curve]({figure(png, 'figures/ppo_learning_curve.png', 'ppo')})",
+        "",
+        "Tracking errors of the three controllers on the paper scenario (PPO's small fast oscillations are visible in pitch):",
+        "",
+        f"![ppo tracking errors]({figure(PPO_RUN / 'eval' / 'figures' / 'tracking_errors_SyntheticJet-v0.png', 'figures/ppo_tracking_errors_SyntheticJet-v0.png', 'ppo')})",
+    ]
+    return "\n".join(lines)
+
+
+def sweep() -> str:
+    dist = data(RESULTS / "sweep" / "sweep_disturbance.json", "data/sweep_disturbance.json", "sweep")
+    mis = data(RESULTS / "sweep" / "sweep_mismatch.json", "data/sweep_mismatch.json", "sweep")
+    lines = [
+        "## Robustness sweeps",
+        "",
+        "`python evaluate.py --sweep all --controllers ... --episodes 30 --out results/sweep`",
+        "",
+    ]
+    if dist is not None:
+        scales = list(next(iter(dist.values())))
+        lines += [
+            "ISE on SyntheticJetDisturbed-v0 with k3* scaled (multiples of Table 3):",
+            "",
+            md_table(["controller", *scales], [[c, *(f"{r[s]:.4g}" for s in scales)] for c, r in dist.items()]),
+            "",
+            "Table 3 gives equal amplitudes and frequencies to each symmetric pair of arrays, whose B columns are opposite in roll and yaw: "
+            "the disturbance then acts on the strongly damped pitch axis only, which is why the amplitude barely matters here. "
+            "The randomized env draws each array's amplitude independently.",
+            "",
+        ]
+        lines.append(
+            f"![disturbance sweep]({figure(RESULTS / 'sweep' / 'sweep_disturbance.png', 'figures/sweep_disturbance.png', 'sweep')})"
+        )
+    if mis is not None:
+        import numpy as np
+
+        names = list(dict.fromkeys(r["controller"] for r in mis))
+        rows = []
+        for n in names:
+            v = np.array([r["ise"] for r in mis if r["controller"] == n])
+            mm = np.array([r["mismatch"] for r in mis if r["controller"] == n])
+            rows.append(
+                [
+                    n,
+                    str(len(v)),
+                    f"{np.median(v):.4g}",
+                    f"{np.mean(v):.4g}",
+                    f"{np.corrcoef(mm, v)[0, 1]:+.2f}" if len(v) > 2 else "–",
+                ]
+            )
+        lines += [
+            "",
+            "SyntheticJetRandomized-v0, per-episode jet mismatch ‖theta* − theta(0)‖ / ‖theta(0)‖:",
+            "",
+            md_table(["controller", "episodes", "median ISE", "mean ISE", "corr(mismatch, ISE)"], rows),
+        ]
+        lines += [
+            "",
+            f"![mismatch sweep]({figure(RESULTS / 'sweep' / 'sweep_mismatch.png', 'figures/sweep_mismatch.png', 'sweep')})",
+        ]
+    return "\n".join(lines)
+
+
+def benchmarks() -> str | None:
+    lines = [
+        "## Performance",
+        "",
+        "Measured by the scripts in `benchmarks/` (each prints its table and writes `benchmarks/results/*.json`; the figures below come from those files, copied into `docs/data/`).",
+    ]
+    step, vec, ppo_b, rep, mem, acc, render, startup, suites = (
+        bench(n) for n in ("step", "vector", "ppo", "reproduction", "memory", "accuracy", "render", "startup", "suites")
+    )
+    if not any((step, vec, ppo_b, rep, mem, acc, render, startup, suites)):
+        return None
+    anym = next((b for b in (step, vec, ppo_b, rep, mem, acc, render, startup, suites) if b), None)
+    if anym:
+        m = anym["machine"]
+        lines += ["", f"Machine: {m['cpu']}, {m['cores']} cores, Python {m['python']}, numpy {m['numpy']}, {m['date']}."]
+    if acc:
+        _acc_lines(lines, acc)
+    lines += [
+        "",
+        "Every env steps through one compiled kernel (`sj_gym/kernel.py`, numba, `cache=True`), laid out as structure of "
+        "arrays (a quantity of every row contiguous; each operation a loop over the rows).",
+    ]
+    if step:
+        _step_lines(lines, step)
+    if vec:
+        _vec_lines(lines, vec)
+    if startup:
+        _startup_lines(lines, startup)
+    if suites:
+        _suites_lines(lines, suites)
+    if ppo_b:
+        _ppo_b_lines(lines, ppo_b)
+    if rep:
+        _rep_lines(lines, rep)
+    if render:
+        _render_lines(lines, render)
+    clip = bench("obs_clipping")
+    if clip:
+        _clip_lines(lines, clip)
+    if mem:
+        _mem_lines(lines, mem)
+    return "\n".join(lines)
+
+
+def _acc_lines(lines: list[str], acc: Any) -> None:
+    errs = ", ".join(f"{e:.1e} at dt = {dt}" for dt, e in acc["worst_relative_error"].items())
+    lines += [
+        "",
+        f"- Integration accuracy against `solve_ivp` (DOP853, rtol 1e-12), {acc['steps']} random ZOH steps (`bench_accuracy.py`): worst relative state error {errs} (target ≤ 1e-9)"
+        + (
+            "; with the realism options at dt = 0.01: "
+            + ", ".join(f"{k} {v:.1e}" for k, v in acc["realism_worst_relative_error"].items())
+            if "realism_worst_relative_error" in acc
+            else ""
+        )
+        + ".",
+    ]
+
+
+def _step_lines(lines: list[str], step: Any) -> None:
+    u = step["us_per_step"]
+    lines += [
+        "",
+        f"- Single env step through `gymnasium.make` (`bench_step.py`): {u['sj_gym/SyntheticJet-v0']:.2f} µs vs Pendulum-v1 {u['Pendulum-v1']:.2f} µs, "
+        f"ratio **{step['ratio_vs_pendulum']:.2f}** (target ≤ 0.6).",
+    ]
+    if "realism_ratio_vs_off" in step:
+        lines[-1] += (
+            " Realism options on, time per step as a ratio to off (target ≤ 1.15): "
+            + ", ".join(f"{k} {v:.2f}" for k, v in step["realism_ratio_vs_off"].items())
+            + "."
+        )
+
+
+def _vec_lines(lines: list[str], vec: Any) -> None:
+    rows = [
+        [n, f"{r['sj_gym']:.3g}", f"{r['CartPoleVectorEnv']:.3g}", f"{r['ratio']:.2f}"] for n, r in vec["env_steps_per_s"].items()
+    ]
+    par = f"; the rows are spread over the cores from N = {vec['parallel_min_rows']}" if "parallel_min_rows" in vec else ""
+    lines += [
+        "",
+        f"- Batched env-steps/s against Gymnasium's CartPoleVectorEnv (`bench_vector.py`; target ≥ 1.5 at N = 1024 and 16384{par}):",
+        "",
+        md_table(["N", "sj_gym", "CartPoleVectorEnv", "ratio"], rows),
+    ]
+    if "realism_ratio_vs_off" in vec:
+        lines += [
+            "",
+            f"  Realism options at N = {vec['realism_n']}, time per step as a ratio to off (target ≤ 1.15): "
+            + ", ".join(f"{k} {v:.2f}" for k, v in vec["realism_ratio_vs_off"].items())
+            + ".",
+        ]
+
+
+def _startup_lines(lines: list[str], startup: Any) -> None:
+    c, w = startup["cold"], startup["warm_median"]
+    lines += [
+        "",
+        f"- Start-up in a fresh process (`bench_startup.py`): `import sj_gym` {w['import_s']:.2f} s; `gym.make` + reset + first step "
+        f"**{w['make_first_step_s']:.2f} s** with a warm numba cache (target < 2 s), {c['make_first_step_s']:.2f} s the first time "
+        f"(compiling the kernel); the parallel kernel's first compile {c['vector_make_first_step_s']:.2f} s, then {w['vector_make_first_step_s']:.2f} s.",
+    ]
+
+
+def _suites_lines(lines: list[str], suites: Any) -> None:
+    u, a = suites["unknown_jets_classical"], suites["all_suites_leaderboard"]
+    seq = (
+        f" against {a['sequential_s']:.0f} s one episode at a time ({a['speedup']:.1f}x, bit-identical metrics: {a['identical']})"
+        if "sequential_s" in a
+        else ""
+    )
+    lines += [
+        "",
+        f"- Suite evaluation (`bench_suites.py`, each suite one batch of the native vector env per controller, `evaluate.py --suite`'s default): "
+        f"unknown-jets × the 4 classical controllers **{u['batched_s']:.1f} s** (target ≤ 10 s) against {u['sequential_s']:.1f} s one episode at a time "
+        f"({u['speedup']:.1f}x; bit-identical metrics: {u['identical']}); every suite ({a['episodes']} episodes) × {a['controller_runs']} controllers, "
+        f"the committed PPO policies included, **{a['batched_s']:.0f} s** (target ≤ 120 s){seq}.",
+    ]
+
+
+def _ppo_b_lines(lines: list[str], ppo_b: Any) -> None:
+    r = ppo_b["agent_steps_per_s"]
+    lines += [
+        "",
+        f"- PPO end to end at n_envs = {ppo_b['n_envs']} (`bench_ppo.py`): native adapter {r['native']:.0f} agent steps/s vs DummyVecEnv {r['dummy']:.0f}, "
+        f"**{ppo_b['ratio_native_vs_dummy']:.2f}x** (target ≥ 1.3x); each agent step is {ppo_b['action_repeat']} env steps.",
+    ]
+
+
+def _rep_lines(lines: list[str], rep: Any) -> None:
+    ivp = sum(rep["solve_ivp_s"].values()) / len(rep["solve_ivp_s"])
+    lines += [
+        "",
+        f"- Paper reproduction, 2 scenarios × 4 controllers × 100 s at dt = 0.01 (`bench_reproduction.py`): **{rep['wall_s']:.2f} s** wall (target ≤ 5 s); "
+        f"one closed-loop run {rep['per_run_s']:.2f} s vs {ivp:.2f} s for `solve_ivp` (RK45, rtol 1e-8) on the same continuous closed loop ({rep['speedup_vs_solve_ivp']:.1f}x).",
+    ]
+
+
+def _render_lines(lines: list[str], render: Any) -> None:
+    lines += [
+        "",
+        f"- Rendering (`bench_render.py`): **{render['ms_per_frame']:.2f} ms** per rgb_array frame with a full 10 s window "
+        f"(real time at dt = {render['dt']} needs ≤ {render['real_time_budget_ms']:g} ms; the first frame, which draws the static background, "
+        f"{render['first_frame_ms']:.0f} ms); `render_fps` = {render['render_fps']}, one frame per simulated step.",
+    ]
+
+
+def _clip_lines(lines: list[str], clip: Any) -> None:
+    parts = []
+    for cfg, by_noise in clip["clipped_fraction"].items():
+        for noise, frac in by_noise.items():
+            name, worst = max(frac.items(), key=lambda kv: kv[1])
+            parts.append(f"`{cfg}` at sigma = {float(noise):g} deg/s: {name} {worst:.1%}")
+    lines += [
+        "",
+        f"- Observation clipping (`bench_obs_clipping.py`, the adaptive inverse on {clip['episodes']} unknown-jets episodes): the most "
+        "clipped scaled entry, as a fraction of steps at ScaleObservation's ±10, " + "; ".join(parts) + ".",
+    ]
+
+
+def _mem_lines(lines: list[str], mem: Any) -> None:
+    lines += [
+        "",
+        f"- Memory over {mem['rss_mib'][-1][0]:,} steps of the randomized env (`bench_memory.py`): RSS {mem['rss_mib'][1][1]:.1f} → {mem['rss_mib'][-1][1]:.1f} MiB "
+        f"({mem['growth_mib']:+.2f} MiB).",
+    ]
+
+
+def learners() -> str | None:
+    """Training rates of the contenders against plain PPO (benchmarks/bench_learners.py)."""
+    data = bench("learners", "learners")
+    rows = [[k, f"{v:.0f}", f"{data['ratio_to_plain_ppo'][k]:.2f}"] for k, v in data["agent_steps_per_s"].items()]
+    return "\n".join([
+        "### Learners on the native batch (measured)",
+        "",
+        f"`python benchmarks/bench_learners.py` ({data['timesteps']} agent steps per row after a warm-up rollout, one "
+        "process, `configs/residual-ppo.yml`'s PPO hyperparameters for every row, on `" + data["env_id"] + "`):",
+        "",
+        md_table(["learner (VecEnv)", "agent steps/s", "x plain PPO"], rows),
+    ])  # fmt: skip
+
+
+def statistics_speed() -> str | None:
+    """The leaderboard's statistics against the simulation, and evaluate.py --suite as a process (bench_statistics.py)."""
+    d = bench("statistics", "statistics_speed")
+    sim = d["simulation_s"]
+    rows = [
+        ["simulation: unknown-jets x 4 classical controllers, one batch each", f"{sim:.2f}", "1"],
+        ["the leaderboard's statistics of those records (vectorized, rliable's semantics)", f"{d['statistics_s']:.3f}", f"{d['statistics_s'] / sim:.3f}"],
+        ["`evaluate.py --suite unknown-jets` (whole process, batched)", f"{d['process_batched_s']:.1f}", f"{d['process_batched_s'] / sim:.2f}"],
+        ["the same with `--batch false` (one episode at a time)", f"{d['process_sequential_s']:.1f}", f"{d['process_sequential_s'] / sim:.1f}"],
+    ]  # fmt: skip
+    return "\n".join([
+        "### Statistics and suite evaluation (measured)",
+        "",
+        "`python benchmarks/bench_statistics.py` (one process for the first two rows, warm; subprocesses for the others):",
+        "",
+        md_table(["what", "s", "x simulation"], rows),
+        "",
+        f"Statistics / simulation {d['statistics_s'] / sim:.2f} (issue target <= 0.10); the whole process "
+        f"{d['process_batched_s']:.1f} s (target <= 6 s), {d['process_sequential_s'] / d['process_batched_s']:.1f}x the "
+        "one-episode-at-a-time process (target >= 10x).",
+    ])  # fmt: skip

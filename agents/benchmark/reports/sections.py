@@ -1,0 +1,272 @@
+"""The generated sections of the committed leaderboards: the benchmark (in distribution, its targets, who wins where
+and the training table), out of distribution, the third-party controllers, the README's excerpts and the seed
+sweep. Every number comes from a committed file (:mod:`agents.benchmark.reports.sources`) through
+:mod:`agents.benchmark.reports.findings`."""
+
+from __future__ import annotations
+
+from agents.benchmark.reports import findings, sources
+from agents.benchmark.reports.sources import BENCHMARK, SEED_SWEEP, THIRD_PARTY, data, figure, load, md_table, source
+
+
+def in_distribution(md: str) -> str:
+    """The in-distribution block of a leaderboard.md (the out-of-distribution block is the ood section's)."""
+    cut = md.find("**Out of distribution**")
+    return (md if cut < 0 else md[:cut]).strip()
+
+
+def leaderboard() -> str | None:
+    """The benchmark section: the committed leaderboard's in-distribution block, verbatim, its figures, the targets
+    and who wins where."""
+    board = load(source(BENCHMARK / "leaderboard.json", "data/committed_leaderboard.json", "leaderboard"))
+    board_md = source(BENCHMARK / "leaderboard.md", "data/committed_leaderboard.md", "leaderboard").read_text()
+    figs = {
+        n: figure(BENCHMARK / "figures" / f"{n}.png", f"figures/benchmark_{n}.png", "leaderboard")
+        for n in ("performance_profile", "pareto", "fault_response", "learning_curves")
+    }
+    cells, base = board["cells"], board["baseline"]
+    learned = [c for c in board["controllers"] if c["learned"]]
+    lines = [
+        "## Benchmark: the frozen suites",
+        "",
+        f"`{board['command']}` — **{board['wall_s'] / 60:.1f} min** wall on this 2-core machine "
+        f"({sum(len(c['runs']) for c in board['controllers'])} controller runs x {sum(cells[base][s]['n_episodes'] for s in board['suites'])} "
+        "episodes, in and out of distribution). Every learned row is every committed seed of its contender "
+        "(`policies/<contender>/<EnvName>_<n>`, a test checks each row's glob against the committed runs); "
+        "`benchmarks/run_all.sh` holds the command.",
+        "",
+        in_distribution(board_md),
+        "",
+    ]
+    for st in findings.standings(board):
+        left = [f"{n} of {total} on {s}" for s, n, total in st.out]
+        lines.append(
+            f"- `{st.label}` ({st.n_runs} seed{'s' if st.n_runs > 1 else ''}): ISE below the adaptive inverse's with the whole 95 % CI on "
+            f"{', '.join(st.wins) or 'no suite'}, above it on {', '.join(st.loses) or 'no suite'}; lower on the single episodes of {', '.join(st.single_wins) or 'none'}; "
+            f"more control effort (IQM ratio > 1) on {', '.join(st.more_effort) or 'no suite'}; episodes that left the envelope: {', '.join(left) or 'none'}."
+        )
+    lines += targets_table(board, learned)
+    lines += winners(board)
+    lines += [
+        "",
+        "| performance profiles (ISE ratio, the in-distribution multi-episode suites pooled) | ISE against effort per suite |",
+        "|---|---|",
+        f"| ![profiles]({figs['performance_profile']}) | ![pareto]({figs['pareto']}) |",
+        "",
+        f"![fault response]({figs['fault_response']})",
+        "",
+        "Learning curves per contender (validation ISE on the model-selection episodes, seeds 3e8 + i, disjoint from "
+        "every suite; median and range over the committed seeds):",
+        "",
+        f"![learning curves]({figs['learning_curves']})",
+        *training_table(board),
+    ]
+    return "\n".join(lines)
+
+
+def training_table(board: dict) -> list[str]:
+    """Each contender's training, from its committed folders (:func:`findings.training`): agent steps, wall time and
+    rate (median over seeds; trained two at a time on this 2-core machine), and the validation ISE of the selected
+    model (median, range)."""
+    import numpy as np
+
+    rows = [[
+        f"`{t.label}`", str(t.seeds), f"{t.agent_steps:,}", f"{t.wall_min:.1f}", f"{t.agent_steps_per_s:.0f}",
+        f"{np.median(t.selected_ise):.3g} [{min(t.selected_ise):.3g}, {max(t.selected_ise):.3g}]",
+    ] for t in findings.training(board, sources.ROOT)]  # fmt: skip
+    if not rows:
+        return []
+    return [
+        "",
+        "Training of each contender (its committed folders' `train_summary.json` and `learning_curve.csv`; two trainings "
+        "side by side on this 2-core machine, so each had about one core):",
+        "",
+        md_table(
+            [
+                "contender",
+                "seeds",
+                "agent steps",
+                "wall min (median)",
+                "agent steps/s (median)",
+                "validation ISE of the selected model, median [range]",
+            ],
+            rows,
+        ),  # fmt: skip
+    ]
+
+
+def winners(board: dict) -> list[str]:
+    """Who wins where (:func:`findings.winners`), as the leaderboard section's list."""
+    out = []
+    for w in findings.winners(board):
+        text = (f"{findings.short(w.suite)}: lowest ISE `{w.best}` ({w.ratio:.3g}x the adaptive inverse's; effort {w.effort:.3g}x, "
+                f"smoothness {w.smoothness:.3g}x, {w.out} out of the envelope)")  # fmt: skip
+        if w.frugal is not None and w.frugal != w.best:
+            text += f"; within effort and smoothness <= 1 and never out `{w.frugal}` ({w.frugal_ratio:.3g}x)"
+        elif w.frugal is None:
+            text += "; no controller within effort and smoothness <= 1 that never left the envelope"
+        out.append(text)
+    return [
+        "",
+        "Who wins where (realizable controllers; paired IQM ratios to `" + board["baseline"] + "`; out of distribution at each "
+        "ladder's most severe level):",
+        "",
+        *(f"- {t}." for t in out),
+    ]
+
+
+def targets_table(board: dict, learned: list[dict]) -> list[str]:
+    """Issue 19's targets for each learned row (:func:`findings.target_checks`), one row each."""
+    if not findings.in_distribution(board) or not learned:
+        return []
+    rows = []
+    for c in learned:
+        checks = findings.target_checks(board, c["label"])
+        cols = [
+            f"{ch.value:.3g} {'✓' if ch.met else '✗'}" if isinstance(ch.value, float) else f"{ch.value} {'✓' if ch.met else '✗'}"
+            for ch in checks
+        ]
+        rows.append([f"`{c['label']}` ({c['n_runs']} seed{'s' if c['n_runs'] > 1 else ''})", *cols])
+    header = ["controller", *(ch.target for ch in findings.target_checks(board, learned[0]["label"]))]
+    return [
+        "",
+        "Targets for a learned controller (issue 19), each the worst over the in-distribution suites (paper and "
+        "paper-disturbed included) of the paired IQM ratio to the adaptive inverse; episodes out: the most on one "
+        "suite, over all seeds; OOD: the worst ratio over the 18 out-of-distribution suites and their episodes out, summed:",
+        "",
+        md_table(header, rows),
+    ]
+
+
+def seeds() -> str | None:
+    """The default configuration over 5 seeds on Ray Tune (train.py --seeds 0-4), against the same 5 runs one after another."""
+    summary = data(SEED_SWEEP / "sweep_summary.json", "data/seeds_sweep_summary.json", "seeds")
+    board = data(SEED_SWEEP / "benchmark" / "leaderboard.json", "data/seeds_leaderboard.json", "seeds")
+    per_seed = summary["benchmark"]["per_seed_iqm_ise"]["ppo-SyntheticJet-v0"]
+    suites = board["suites"]
+    short = [x.rsplit("-v", 1)[0] for x in suites]
+    cells = board["cells"]
+    rows = [[f"seed {sd}"] + [f"{per_seed[sd][x]:.3g}" for x in suites] for sd in sorted(per_seed, key=int)]
+    ppo = cells["ppo-SyntheticJet-v0"]
+    rows.append(
+        ["**IQM [95 % CI], 5 seeds**"]
+        + [f"{ppo[x]['ise']['iqm']:.3g} [{ppo[x]['ise']['ci_low']:.3g}, {ppo[x]['ise']['ci_high']:.3g}]" for x in suites]
+    )
+    rows.append(["adaptive inverse (IQM)"] + [f"{cells['adaptive-inverse'][x]['ise']['iqm']:.3g}" for x in suites])
+    rows.append(
+        ["**ratio to the adaptive inverse, IQM [95 % CI]**"]
+        + [
+            f"{ppo[x]['ise_charged_ratio']['iqm']:.3g} [{ppo[x]['ise_charged_ratio']['ci_low']:.3g}, {ppo[x]['ise_charged_ratio']['ci_high']:.3g}]"
+            for x in suites
+        ]
+    )
+    return "\n".join([
+        "## The default configuration over 5 seeds (Ray Tune)",
+        "",
+        f"`python train.py --seeds 0-4` (the defaults of `configs/ppo.yml`; one trial per seed on Ray Tune, embedded, "
+        f"{summary['max_concurrent']} trials at a time on this {summary['cores']}-core machine), then every trial's best policy "
+        "on the benchmark suites (one batch per suite, `--batch`). ISE (terminated episodes charged), IQM over each suite's episodes per "
+        "seed, and over seeds x episodes with a stratified-bootstrap CI:",
+        "",
+        md_table(["", *short], rows),
+        "",
+        f"Wall time of the training: **{summary['wall_s'] / 60:.1f} min** for the 5-seed sweep.",
+        "",
+        "This sweep ran before the compiled step kernel and the portable numerics, which changed the last bits of every "
+        "step; training is chaotic in them, so the same command now trains other policies of the same distribution: "
+        "this table is a record of that code, not a reproduction of today's.",
+    ])  # fmt: skip
+
+
+def third_party() -> str | None:
+    """Third-party controllers (examples/) scored on every suite against the shipped reference scores."""
+    board = load(source(THIRD_PARTY / "leaderboard.json", "data/third_party_leaderboard.json", "third_party"))
+    source(THIRD_PARTY / "leaderboard.md", "data/third_party_leaderboard.md", "third_party")
+    cells = board["cells"]
+    rows = [c for c in board["controllers"] if c["label"] != board["baseline"]]
+    suites = board["suites"]
+
+    def cell(c: dict, s: str) -> str:
+        r = cells[c["label"]][s]["ise_charged_ratio"]
+        ci = "" if r["ci_low"] is None else f" [{r['ci_low']:.3g}, {r['ci_high']:.3g}]"
+        return f"{r['iqm']:.3g}{ci}"
+
+    table = md_table(
+        ["controller", *(s.rsplit("-v", 1)[0] for s in suites)], [[c["label"], *(cell(c, s) for s in suites)] for c in rows]
+    )
+    return "\n".join([
+        "### Third-party controllers on every suite (measured)",
+        "",
+        f"`{board['command']}` — {board['wall_s']:.0f} s wall on this 2-core machine; the adaptive inverse's scores "
+        f"{'shipped with the suites (not re-run)' if board.get('reference') == 'shipped' else 'run here'}.",
+        "",
+        "ISE ratio to the adaptive inverse, IQM [95 % CI] over the suite's episodes (untrained nets of the two torch "
+        "examples: they show the plumbing, not a controller; `lqr-fixed` is the paper's LQR through the prior's initial "
+        "jet estimates, without adaptation):",
+        "",
+        table,
+        "",
+        "Full leaderboard: `docs/data/third_party_leaderboard.md`.",
+    ])  # fmt: skip
+
+
+def ood() -> str | None:
+    """Every committed policy and the classical controllers on every suite, in and out of distribution."""
+    board = load(source(BENCHMARK / "leaderboard.json", "data/committed_leaderboard.json", "ood"))
+    fig = figure(BENCHMARK / "figures" / "severity.png", "figures/benchmark_severity.png", "ood")
+    md = source(BENCHMARK / "leaderboard.md", "data/committed_leaderboard.md", "ood").read_text()
+    block = md[md.index("**Out of distribution**") :].strip()
+    lines = [
+        "### Out of distribution: committed policies only (measured)",
+        "",
+        "The same run as the leaderboard above (every committed seed of every learned row); the CIs are in "
+        "`docs/data/committed_leaderboard.json`.",
+        "",
+        block,
+        "",
+        "Degradation per ladder (a *cliff*: a level with >= 10 % of its episodes out of the envelope, or an ISE ratio "
+        ">= 10x the level before it, level 1 against its in-distribution counterpart suite):",
+        "",
+    ]
+    for c in board["controllers"]:
+        d = findings.degradation(board, c["label"])
+        graceful = [k for k, v in d.items() if not v]
+        cliffs = [f"{k}: cliff (" + "; ".join(
+            f"level {x.level}: ratio {x.ratio:.3g} (from {x.previous:.3g}), {100 * x.out_fraction:.0f} % out of the envelope" for x in v
+        ) + ")" for k, v in d.items() if v]  # fmt: skip
+        lines.append(
+            f"- `{c['label']}`: graceful on {', '.join(graceful) or 'no ladder'}"
+            + (f"; {'; '.join(cliffs)}" if cliffs else "")
+            + "."
+        )
+    lines += ["", f"![severity ladders]({fig})"]
+    return "\n".join(lines)
+
+
+def excerpt() -> str | None:
+    """The README's leaderboard excerpt: the ISE-ratio table of the committed benchmark leaderboard (docs/data)."""
+    text = source(BENCHMARK / "leaderboard.md", "data/committed_leaderboard.md", "excerpt").read_text()
+    table = text[text.index("**ISE ratio**") :].split("\n\n")[1]
+    board = load(source(BENCHMARK / "leaderboard.json", "data/committed_leaderboard.json", "excerpt"))
+    return "\n".join([
+        "Paired ISE ratio to the paper's adaptive inverse, IQM [95 % CI] over each in-distribution suite's episodes "
+        "(< 1: better), every row from committed files only (every committed seed of each learned contender; "
+        f"`docs/data/committed_leaderboard.md`, {board.get('wall_s', 0) / 60:.1f} min): `{board.get('command', '')}`",
+        "",
+        table.strip(),
+    ])  # fmt: skip
+
+
+def third_party_excerpt() -> str | None:
+    """The README's third-party line: the examples/ controllers scored on every in-distribution suite (the committed
+    copy of the third-party leaderboard in docs/data), ISE ratio IQM per suite."""
+    board = load(source(THIRD_PARTY / "leaderboard.json", "data/third_party_leaderboard.json", "third_party_excerpt"))
+    rows = [[f"`{c['label']}`", *(f"{board['cells'][c['label']][s]['ise_charged_ratio']['iqm']:.3g}" for s in board["suites"])]
+            for c in board["controllers"]]  # fmt: skip
+    return "\n".join([
+        "Third-party controllers (the CleanRL-style actor, the TorchRL policy and the LQR factory of `examples/`, "
+        f"the two nets untrained: the point is the path, not the score) on every in-distribution suite, paired ISE ratio IQM, "
+        f"{board['wall_s']:.0f} s: `{board['command']}`",
+        "",
+        md_table(["controller", *(s.rsplit("-v", 1)[0] for s in board["suites"])], rows),
+    ])  # fmt: skip
