@@ -141,8 +141,6 @@ def leaderboard_figures(board: dict[str, Any], results: list[SuiteResult], specs
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from agents.benchmark.statistics import performance_profile
-
     out.mkdir(parents=True, exist_ok=True)
     written = []
     labels = [s.label for s in specs]
@@ -158,23 +156,43 @@ def leaderboard_figures(board: dict[str, Any], results: list[SuiteResult], specs
         return written
     pooled = [r for r in results if len(r.suite.episodes) > 1]
     if pooled:
-        ratios = {lab: np.concatenate([paired_ratio(r.records, lab, "ise_charged") for r in pooled], axis=1) for lab in labels}
-        taus = np.logspace(-2, 3, 121)
-        prof, cis = performance_profile(ratios, taus)
-        fig, ax = plt.subplots(figsize=(7, 4.5))
-        for lab in labels:
-            ax.plot(taus, prof[lab], color=colors[lab], label=lab)
-            ax.fill_between(taus, cis[lab][0], cis[lab][1], color=colors[lab], alpha=0.2)
-        ax.axvline(1.0, color="k", lw=0.8, ls=":")
-        ax.set_xscale("log")
-        ax.set_xlabel("tau: ISE ratio to the adaptive inverse on the same episode")
-        ax.set_ylabel("fraction of episodes with ratio < tau")
-        ax.set_title("Performance profiles over " + ", ".join(r.suite.name for r in pooled), fontsize=8)
-        ax.legend(fontsize=7)
-        fig.tight_layout()
-        fig.savefig(out / "performance_profile.png", dpi=110)
-        plt.close(fig)
-        written.append(out / "performance_profile.png")
+        written.append(_profile_figure(pooled, labels, colors, out / "performance_profile.png"))
+    written.append(_pareto_figure(board, results, labels, colors, out / "pareto.png"))
+    damage = [r for r in results if r.suite.name in FAULT_SUITES]
+    if damage:
+        written.append(_fault_figure(damage[0], labels, colors, out / "fault_response.png"))
+    return written
+
+
+def _profile_figure(pooled: list[SuiteResult], labels: list[str], colors: dict, path: Path) -> Path:
+    """Performance profiles of the paired ISE ratio, the multi-episode suites pooled, with their CIs."""
+    import matplotlib.pyplot as plt
+
+    from agents.benchmark.statistics import performance_profile
+
+    ratios = {lab: np.concatenate([paired_ratio(r.records, lab, "ise_charged") for r in pooled], axis=1) for lab in labels}
+    taus = np.logspace(-2, 3, 121)
+    prof, cis = performance_profile(ratios, taus)
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for lab in labels:
+        ax.plot(taus, prof[lab], color=colors[lab], label=lab)
+        ax.fill_between(taus, cis[lab][0], cis[lab][1], color=colors[lab], alpha=0.2)
+    ax.axvline(1.0, color="k", lw=0.8, ls=":")
+    ax.set_xscale("log")
+    ax.set_xlabel("tau: ISE ratio to the adaptive inverse on the same episode")
+    ax.set_ylabel("fraction of episodes with ratio < tau")
+    ax.set_title("Performance profiles over " + ", ".join(r.suite.name for r in pooled), fontsize=8)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _pareto_figure(board: dict[str, Any], results: list[SuiteResult], labels: list[str], colors: dict, path: Path) -> Path:
+    """IQM ISE against median control effort per suite, the Pareto front outlined."""
+    import matplotlib.pyplot as plt
+
     n = len(results)
     cols = min(4, n)
     fig, axes = plt.subplots(int(np.ceil(n / cols)), cols, figsize=(3.6 * cols, 3.2 * int(np.ceil(n / cols))), squeeze=False)
@@ -195,34 +213,36 @@ def leaderboard_figures(board: dict[str, Any], results: list[SuiteResult], specs
     axes.flat[0].legend(fontsize=6)
     fig.suptitle("ISE against control effort (outlined: Pareto front)", fontsize=10)
     fig.tight_layout()
-    fig.savefig(out / "pareto.png", dpi=110)
+    fig.savefig(path, dpi=110)
     plt.close(fig)
-    written.append(out / "pareto.png")
-    damage = [r for r in results if r.suite.name in FAULT_SUITES]
-    if damage:
-        res = damage[0]
-        t_fault = res.suite.episodes[0].fault_time
-        fig, ax = plt.subplots(figsize=(8, 4))
-        for lab in labels:
-            rec = res.examples.get(lab)  # none for shipped reference scores (no trajectory is shipped)
-            if rec is None:
-                continue
-            ax.plot(rec.t, np.linalg.norm(rec.e, axis=1), color=colors[lab], lw=0.8, label=lab)
-        ax.axvline(t_fault, color="k", ls="--", lw=0.8, label="fault")
-        ax.set_yscale("log")
-        ax.set_xlabel("t (s)")
-        ax.set_ylabel("||e|| (deg/s)")
-        faults = res.suite.episodes[0].overrides["faults"]
-        what = ", ".join(
-            f"array {f['array']} {f['kind']}" + (f" to eta = {f['value']}" if f.get("value") is not None else "") for f in faults
-        )
-        ax.set_title(f"{res.suite.id} episode 0: {what} at t = {t_fault} s", fontsize=9)
-        ax.legend(fontsize=7)
-        fig.tight_layout()
-        fig.savefig(out / "fault_response.png", dpi=110)
-        plt.close(fig)
-        written.append(out / "fault_response.png")
-    return written
+    return path
+
+
+def _fault_figure(res: SuiteResult, labels: list[str], colors: dict, path: Path) -> Path:
+    """||e(t)|| of each controller on a fault suite's first episode, the fault time marked."""
+    import matplotlib.pyplot as plt
+
+    t_fault = res.suite.episodes[0].fault_time
+    fig, ax = plt.subplots(figsize=(8, 4))
+    for lab in labels:
+        rec = res.examples.get(lab)  # none for shipped reference scores (no trajectory is shipped)
+        if rec is None:
+            continue
+        ax.plot(rec.t, np.linalg.norm(rec.e, axis=1), color=colors[lab], lw=0.8, label=lab)
+    ax.axvline(t_fault, color="k", ls="--", lw=0.8, label="fault")
+    ax.set_yscale("log")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("||e|| (deg/s)")
+    faults = res.suite.episodes[0].overrides["faults"]
+    what = ", ".join(
+        f"array {f['array']} {f['kind']}" + (f" to eta = {f['value']}" if f.get("value") is not None else "") for f in faults
+    )
+    ax.set_title(f"{res.suite.id} episode 0: {what} at t = {t_fault} s", fontsize=9)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
 
 
 def run_directory(run: str) -> Path | None:

@@ -15,11 +15,19 @@ D = slice(7, 13)
 
 
 class Controller(ABC):
-    """``reset(seed)`` at each episode start, then ``act(obs) -> action`` once per step.
+    """The contract of every controller, built-in or third-party, single env or batched suite.
 
-    ``name`` identifies it in metrics; ``estimates()`` returns its internal estimates
-    (copies) for logging, empty if it has none; ``diagnostics()`` returns counters
-    such as assumption-(7) violations.
+    - ``reset(seed)`` at each episode start (of every row of a batch: a batched suite starts its episodes together).
+    - ``act(obs) -> action``: ``obs`` is the env's float32 observation, ``(16,)``, or ``(N, 16)`` for a batched suite
+      (row i is episode i); the action is ``(6,)`` or ``(N, 6)``, finite, the env's normalized action. Row i's
+      action depends on row i's observations only (never on the batch size or the other rows), so a suite flown as
+      one batch gives every episode the numbers it gets alone.
+    - ``diagnostics()``: counters such as assumption-(7) violations; in a batch each value is an ``(N,)`` array or a
+      list with one entry per row (the benchmark records row i's), else a scalar for every row.
+    - ``estimates()``: internal estimates (copies) for logging, empty if it has none.
+
+    A controller is built from the env's prior only (:func:`agents.controllers.make_controller`); only one
+    registered as an oracle is handed the truth.
     """
 
     name: str = "controller"

@@ -94,29 +94,15 @@ def train(cfg: TrainConfig, on_eval: Any = None, hp_overrides: dict[str, Any] | 
 def _train_locked(
     cfg: TrainConfig, spec: Any, run_dir: Path, env_kwargs: dict[str, Any], progress_bar: bool, on_eval: Any
 ) -> Path:
-    """:func:`train` once the run directory is this process's."""
+    """:func:`train` once the run directory is this process's: claim it, seed, build, learn, save, compare."""
     import torch
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
-    from stable_baselines3.common.logger import configure
     from stable_baselines3.common.utils import set_random_seed
-    from stable_baselines3.common.vec_env import VecNormalize
 
     import sj_gym
-    from agents.learning.algorithms import algorithm
-    from agents.learning.callbacks import ValidationCallback
-    from agents.learning.envs import build_vec_env
+    from sj_gym.numeric_env import numeric_environment
 
     checkpoints = run_dir / "checkpoints"
-    resume_from: Path | None = None
-    if cfg.resume:
-        resume_from = newest_readable_checkpoint(checkpoints)
-    elif (run_dir / "config.json").exists() and (
-        (run_dir / "COMPLETE").exists()
-        or (checkpoints.is_dir() and any(checkpoints.glob("*.zip")))
-        or (run_dir / "model.zip").exists()
-    ):
-        raise CLIError(f"--run-dir: {run_dir} already holds a run; pass --resume to continue it or choose another directory")
-    # (a run directory without any checkpoint is a run that failed at start-up: it is simply run again)
+    resume_from = _resume_point(cfg, run_dir)
 
     # ---- one seeding block
     set_random_seed(cfg.seed)
@@ -131,63 +117,12 @@ def _train_locked(
         "sj_gym": sj_gym.__version__,
     }
     atomic_write_json(run_dir / "config.json", config)
-
-    venv = build_vec_env(cfg.env_id, env_kwargs, spec, spec.n_envs, cfg.seed, full_episode=False, vec_env=cfg.vec_env)
-    if spec.normalize:
-        norm = {"gamma": spec.learner.get("gamma", 0.99), **spec.normalize}
-        stats_path = _checkpoint_stats(resume_from) if resume_from else None
-        if stats_path is not None:
-            venv = VecNormalize.load(str(stats_path), venv)
-            venv.training = True
-        else:
-            venv = VecNormalize(venv, **norm)
-
-    if resume_from is not None:
-        model = algorithm(cfg.algo).learner_class().load(resume_from, env=venv, device="cpu")
-        done_before = model.num_timesteps
-    else:
-        Algo = algorithm(cfg.algo).learner_class()
-        model = Algo(
-            spec.learner.get("policy", "MlpPolicy"), venv, seed=cfg.seed, device="cpu", verbose=0, **spec.learner_kwargs()
-        )
-        done_before = 0
-    model.set_logger(configure(str(run_dir), ["csv", "tensorboard"] if _has_tensorboard() else ["csv"]))
-
-    n_envs = spec.n_envs
-    # appends (a resumed run continues the same file); without a progress bar, one line per evaluation on stderr
-    # model selection on the validation episodes (never a test episode), the learning curve beside it
-    train_prior = sj_gym.with_overrides(sj_gym.ENV_IDS[cfg.env_id], **{**env_kwargs, **spec.train_env_kwargs}).prior
-    eval_cb = ValidationCallback(
-        spec, train_prior, env_kwargs, run_dir, spec.eval_freq // n_envs, log=not progress_bar, on_eval=on_eval
-    )
-    ckpt_cb = CheckpointCallback(
-        save_freq=max(1, spec.eval_freq // n_envs), save_path=str(checkpoints), name_prefix="ppo", save_vecnormalize=True
-    )
+    atomic_write_json(run_dir / "numeric_env.json", numeric_environment())  # what the run's bits depend on
+    model, venv, done_before = _build_model(cfg, spec, env_kwargs, run_dir, resume_from)
     remaining = max(0, spec.n_timesteps - done_before)
-    start = time.perf_counter()
-    try:
-        with checkpoint_on_signals():
-            model.learn(
-                total_timesteps=remaining,
-                callback=CallbackList([ckpt_cb, eval_cb]),
-                reset_num_timesteps=resume_from is None,
-                progress_bar=progress_bar,
-            )
-    except KeyboardInterrupt as exc:
-        path = checkpoints / f"model_{model.num_timesteps}_steps.zip"
-        _save_model(model, path)
-        if isinstance(model.get_env(), VecNormalize):
-            model.get_env().save(str(checkpoints / f"vecnormalize_{model.num_timesteps}_steps.pkl"))
-        signum = getattr(exc, "signum", signal.SIGINT)
-        print(
-            f"interrupted by {signal.Signals(signum).name} at {model.num_timesteps} steps; checkpoint {path}; "
-            f"continue with --resume --run-dir {run_dir}",
-            file=sys.stderr,
-        )
-        raise SystemExit(128 + signum) from None
-    wall = time.perf_counter() - start
+    wall = _learn(model, cfg, spec, env_kwargs, run_dir, checkpoints, remaining, resume_from is None, progress_bar, on_eval)
     _save_model(model, run_dir / "model.zip")
-    if isinstance(model.get_env(), VecNormalize):
+    if isinstance(model.get_env(), _vec_normalize()):
         model.get_env().save(str(run_dir / "vecnormalize.pkl"))
     if not (run_dir / "best_model.zip").exists():
         _save_model(model, run_dir / "best_model.zip")
@@ -197,23 +132,115 @@ def _train_locked(
         f"trained {model.num_timesteps} agent steps in {wall:.1f} s ({summary['agent_steps_per_s']:.0f} steps/s); run dir {run_dir}"
     )
     venv.close()
-
     if cfg.compare:
-        from agents.benchmark.evaluation import evaluate
-        from agents.config import EvalConfig
-
-        evaluate(
-            EvalConfig(
-                env_id=cfg.env_id,
-                controllers=f'"policy:{run_dir}",adaptive-inverse,fixed-inverse',
-                episodes=cfg.eval_episodes,
-                seed=cfg.seed + 20_000 if cfg.env_id.endswith("Randomized-v0") else 0,
-                env_kwargs=cfg.env_kwargs,
-                out=str(run_dir / "eval"),
-            )
-        )
+        _compare(cfg, run_dir)
     atomic_write_text(run_dir / "COMPLETE", time.strftime("%Y-%m-%dT%H:%M:%S\n"))
     return run_dir
+
+
+def _vec_normalize() -> type:
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    return VecNormalize
+
+
+def _resume_point(cfg: TrainConfig, run_dir: Path) -> Path | None:
+    """The checkpoint to continue (``--resume``), or None for a fresh run; a directory that already holds a run is an
+    error (a directory without any checkpoint is a run that failed at start-up: it is simply run again)."""
+    checkpoints = run_dir / "checkpoints"
+    if cfg.resume:
+        return newest_readable_checkpoint(checkpoints)
+    if (run_dir / "config.json").exists() and (
+        (run_dir / "COMPLETE").exists() or checkpoints_in(checkpoints) or (run_dir / "model.zip").exists()
+    ):
+        raise CLIError(f"--run-dir: {run_dir} already holds a run; pass --resume to continue it or choose another directory")
+    return None
+
+
+def _build_model(
+    cfg: TrainConfig, spec: Any, env_kwargs: dict[str, Any], run_dir: Path, resume_from: Path | None
+) -> tuple[Any, Any, int]:
+    """The training envs (normalized as the file says, with a resumed run's statistics) and the learner, fresh or
+    loaded from ``resume_from``; with the agent steps already done."""
+    from stable_baselines3.common.logger import configure
+
+    from agents.learning.algorithms import algorithm
+    from agents.learning.envs import build_vec_env
+
+    VecNormalize = _vec_normalize()
+    venv = build_vec_env(cfg.env_id, env_kwargs, spec, spec.n_envs, cfg.seed, full_episode=False, vec_env=cfg.vec_env)
+    if spec.normalize:
+        stats_path = _checkpoint_stats(resume_from) if resume_from else None
+        if stats_path is not None:
+            venv = VecNormalize.load(str(stats_path), venv)
+            venv.training = True
+        else:
+            venv = VecNormalize(venv, **{"gamma": spec.learner.get("gamma", 0.99), **spec.normalize})
+    learner = algorithm(cfg.algo).learner_class()
+    if resume_from is not None:
+        model = learner.load(resume_from, env=venv, device="cpu")
+    else:
+        model = learner(
+            spec.learner.get("policy", "MlpPolicy"), venv, seed=cfg.seed, device="cpu", verbose=0, **spec.learner_kwargs()
+        )
+    model.set_logger(configure(str(run_dir), ["csv", "tensorboard"] if _has_tensorboard() else ["csv"]))
+    return model, venv, model.num_timesteps if resume_from is not None else 0
+
+
+def _learn(model: Any, cfg: TrainConfig, spec: Any, env_kwargs: dict[str, Any], run_dir: Path, checkpoints: Path,
+           remaining: int, fresh: bool, progress_bar: bool, on_eval: Any) -> float:  # fmt: skip
+    """``model.learn`` with model selection on the validation episodes and checkpoints every ``eval_freq`` agent
+    steps; SIGINT or SIGTERM checkpoints and exits 128 + the signal. Returns the wall seconds."""
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
+
+    import sj_gym
+    from agents.learning.callbacks import ValidationCallback
+
+    every = max(1, spec.eval_freq // spec.n_envs)
+    train_prior = sj_gym.with_overrides(sj_gym.ENV_IDS[cfg.env_id], **{**env_kwargs, **spec.train_env_kwargs}).prior
+    eval_cb = ValidationCallback(spec, train_prior, env_kwargs, run_dir, every, log=not progress_bar, on_eval=on_eval)
+    ckpt_cb = CheckpointCallback(
+        save_freq=every, save_path=str(checkpoints), name_prefix=CHECKPOINT_PREFIX, save_vecnormalize=True
+    )
+    start = time.perf_counter()
+    try:
+        with checkpoint_on_signals():
+            model.learn(
+                total_timesteps=remaining,
+                callback=CallbackList([ckpt_cb, eval_cb]),
+                reset_num_timesteps=fresh,
+                progress_bar=progress_bar,
+            )
+    except KeyboardInterrupt as exc:
+        path = checkpoints / f"{CHECKPOINT_PREFIX}_{model.num_timesteps}_steps.zip"
+        _save_model(model, path)
+        if isinstance(model.get_env(), _vec_normalize()):
+            model.get_env().save(str(checkpoints / f"{CHECKPOINT_PREFIX}_vecnormalize_{model.num_timesteps}_steps.pkl"))
+        signum = getattr(exc, "signum", signal.SIGINT)
+        print(
+            f"interrupted by {signal.Signals(signum).name} at {model.num_timesteps} steps; checkpoint {path}; "
+            f"continue with --resume --run-dir {run_dir}",
+            file=sys.stderr,
+        )
+        raise SystemExit(128 + signum) from None
+    return time.perf_counter() - start
+
+
+def _compare(cfg: TrainConfig, run_dir: Path) -> None:
+    """The trained policy against the paper's controller and the fixed inverse on the same seeded episodes."""
+    from agents.benchmark.evaluation import evaluate
+    from agents.config import EvalConfig
+
+    evaluate(
+        EvalConfig(
+            env_id=cfg.env_id,
+            controllers=f'"policy:{run_dir}",adaptive-inverse,fixed-inverse',
+            episodes=cfg.eval_episodes,
+            seed=cfg.seed + 20_000 if cfg.env_id.endswith("Randomized-v0") else 0,
+            env_kwargs=cfg.env_kwargs,
+            out=str(run_dir / "eval"),
+        )
+    )
 
 
 class Interrupted(KeyboardInterrupt):
@@ -243,6 +270,7 @@ def checkpoint_on_signals() -> Iterator[None]:
             signal.signal(sig, old)
 
 
+CHECKPOINT_PREFIX = "model"  # checkpoints/model_<steps>_steps.zip (and model_vecnormalize_<steps>_steps.pkl), any algorithm
 CHECKPOINTS = ("model_*_steps.zip", "ppo_*_steps.zip")  # (ppo_: the name of every algorithm's before 0.4, still resumed)
 
 
@@ -291,7 +319,7 @@ def _save_model(model: Any, path: Path) -> None:
 
 def _checkpoint_stats(ckpt: Path) -> Path | None:
     steps = ckpt.stem.split("_")[-2]
-    for p in (ckpt.parent / f"vecnormalize_{steps}_steps.pkl", ckpt.parent / f"ppo_vecnormalize_{steps}_steps.pkl"):
+    for p in (ckpt.parent / f"{prefix}_vecnormalize_{steps}_steps.pkl" for prefix in (CHECKPOINT_PREFIX, "ppo")):
         if p.exists():
             return p
     return None

@@ -164,6 +164,43 @@ def sweep_main(cfg: Any) -> Path:
         return _run_sweep(cfg, env_ids, seeds, specs, sweep_dir)
 
 
+def _search(cfg: Any, env_ids: list[str], seeds: list[int], specs: dict[str, Any], param_space: dict[str, Any]) -> dict[str, Any]:
+    """``--tune N``: the search space of the file's entry (into ``param_space``) and Tune's Optuna search with ASHA."""
+    import yaml
+    from ray.tune.schedulers import ASHAScheduler
+    from ray.tune.search.optuna import OptunaSearch
+
+    entry = yaml.safe_load(Path(cfg.hyperparams).read_text())[env_ids[0]]
+    param_space.update(env_id=env_ids[0], seed=seeds[0], hp=_search_space(entry, f"{cfg.hyperparams}[{env_ids[0]}]"))
+    spec = specs[env_ids[0]]
+    total = cfg.total_timesteps or spec.n_timesteps
+    return {
+        "num_samples": cfg.tune,
+        "search_alg": OptunaSearch(metric="ise", mode="min", seed=seeds[0]),
+        "scheduler": ASHAScheduler(
+            time_attr="timesteps",
+            metric="ise",
+            mode="min",
+            max_t=total,
+            grace_period=max(1, min(total, 2 * spec.eval_freq)),
+            reduction_factor=3,
+        ),  # fmt: skip
+    }
+
+
+def _trials(grid: Any, sweep_dir: Path, algo: str) -> list[dict[str, Any]]:
+    """One record per trial of a finished Tune run: its env id, seed, sample, first error line, ISE and run folder."""
+    trials = []
+    for res in grid:
+        c = res.config
+        run_dir = run_dir_of(sweep_dir, c["env_id"], c["seed"], algo) if c.get("grid") else Path(res.path)
+        trials.append({
+            "env_id": c["env_id"], "seed": c["seed"], "hp": c.get("hp"), "error": None if res.error is None else str(res.error).splitlines()[0][:300],
+            "ise": (res.metrics or {}).get("ise"), "run_dir": str(run_dir) if run_dir else None,
+        })  # fmt: skip
+    return trials
+
+
 def _run_sweep(cfg: Any, env_ids: list[str], seeds: list[int], specs: dict[str, Any], sweep_dir: Path) -> Path:
     """:func:`sweep_main` once the sweep directory is this driver's."""
     import ray
@@ -188,29 +225,8 @@ def _run_sweep(cfg: Any, env_ids: list[str], seeds: list[int], specs: dict[str, 
         "train": base,
         "crash_once": os.environ.get("SJ_GYM_SWEEP_CRASH_ONCE"),
     }
-    tune_config: dict[str, Any] = {}
-    if cfg.tune:
-        import yaml
-        from ray.tune.schedulers import ASHAScheduler
-        from ray.tune.search.optuna import OptunaSearch
-
-        entry = yaml.safe_load(Path(cfg.hyperparams).read_text())[env_ids[0]]
-        param_space.update(env_id=env_ids[0], seed=seeds[0], hp=_search_space(entry, f"{cfg.hyperparams}[{env_ids[0]}]"))
-        spec = specs[env_ids[0]]
-        total = cfg.total_timesteps or spec.n_timesteps
-        tune_config = {
-            "num_samples": cfg.tune,
-            "search_alg": OptunaSearch(metric="ise", mode="min", seed=seeds[0]),
-            "scheduler": ASHAScheduler(
-                time_attr="timesteps",
-                metric="ise",
-                mode="min",
-                max_t=total,
-                grace_period=max(1, min(total, 2 * spec.eval_freq)),
-                reduction_factor=3,
-            ),
-        }
-    else:
+    tune_config = _search(cfg, env_ids, seeds, specs, param_space) if cfg.tune else {}
+    if not cfg.tune:
         param_space.update(env_id=tune.grid_search(env_ids), seed=tune.grid_search(seeds))
 
     ray.init(
@@ -241,14 +257,7 @@ def _run_sweep(cfg: Any, env_ids: list[str], seeds: list[int], specs: dict[str, 
         wall = time.perf_counter() - start
     finally:
         ray.shutdown()
-    trials = []
-    for res in grid:
-        c = res.config
-        run_dir = run_dir_of(sweep_dir, c["env_id"], c["seed"], cfg.algo) if c.get("grid") else Path(res.path)
-        trials.append({
-            "env_id": c["env_id"], "seed": c["seed"], "hp": c.get("hp"), "error": None if res.error is None else str(res.error).splitlines()[0][:300],
-            "ise": (res.metrics or {}).get("ise"), "run_dir": str(run_dir) if run_dir else None,
-        })  # fmt: skip
+    trials = _trials(grid, sweep_dir, cfg.algo)
     summary: dict[str, Any] = {
         "env_ids": env_ids,
         "seeds": seeds,
