@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import statistics
+import sys
 import time
 from pathlib import Path
 
@@ -31,6 +32,7 @@ CASES = {
 def load_baseline(checkout: Path):  # noqa: ANN201
     spec = importlib.util.spec_from_file_location("baseline_kernel", checkout / "sj_gym" / "kernel.py")
     mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod  # (numba's cache finds its functions by their module's name)
     spec.loader.exec_module(mod)  # (its dynamics and model: this checkout's, so the step maps are the same)
     return mod
 

@@ -52,6 +52,7 @@ C_DT, C_XMAX, C_VMID, C_HLR, C_SIGMA, C_LOW, C_HIGH = 0, 1, 2, 3, 4, 7, 7 + OBS_
 # dims layout (int64): n_state, out_dim, disturbed, noisy, table per row (1: table row i is row i's, 0: row k),
 # the faults array's gain switches G and drifts E, whether any row's schedule has a stuck array
 D_NSTATE, D_OUT, D_DISTURBED, D_NOISY, D_PER_ROW, D_GAINS, D_DRIFTS, D_STUCK = range(8)
+D_FAULTS = 8  # then the faults array's field offsets for its G and E (fault_offsets: one more than its fields)
 # the step's outputs, quantity-major res (rows of res; the envs' info keys): reward, e, u, v, the lagged surfaces
 RES_REWARD = 0
 RES_E = slice(1, 1 + N_STATES)
@@ -136,16 +137,11 @@ _FIELD_INDEX = np.array([_INDEXED_BY[by] for _, by, _ in FAULT_LAYOUT], np.int64
 _FIELD_WIDTH = np.array([width for _, _, width in FAULT_LAYOUT], np.int64)
 
 
-@numba.njit(cache=True, inline="always", error_model="numpy")
 def fault_offsets(G: int, E: int) -> np.ndarray:
-    """Each field's first row in the faults array for G gain switches and E drifts, and the total (the last)."""
-    out = np.empty(len(_FIELD_INDEX) + 1, np.int64)
-    out[0] = 0
-    for j in range(len(_FIELD_INDEX)):
-        by = _FIELD_INDEX[j]
-        count = G if by == 0 else (G + 1 if by == 1 else (E if by == 2 else 1))
-        out[j + 1] = out[j] + count * _FIELD_WIDTH[j]
-    return out
+    """Each field's first row in the faults array for G gain switches and E drifts, and the total (the last): the
+    table read once (the Simulator keeps them in ``dims[D_FAULTS:]``, so the kernel allocates nothing for them)."""
+    counts = {"G": G, "G+1": G + 1, "E": E, "1": 1}
+    return np.cumsum([0, *(counts[by] * width for _, by, width in FAULT_LAYOUT)]).astype(np.int64)
 
 
 def fault_rows(G: int, E: int) -> int:
@@ -160,12 +156,11 @@ def field_count(name: str, G: int, E: int) -> int:
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def fault_fields(faults, G, E):  # noqa: ANN001, ANN201
-    """Views of the faults array, by the names of :data:`FAULT_LAYOUT` and in its order: gain_time (G, N),
-    gain_set and gain_value (G + 1, 6, N), drift_t0 and drift_t1 (E, N), drift_rate1 and drift_rate2 (E, 6, N),
-    stuck_time and stuck_value (6, N)."""
+def fault_fields(faults, o, G, E):  # noqa: ANN001, ANN201
+    """Views of the faults array, by the names of :data:`FAULT_LAYOUT` and in its order (``o``: its
+    :func:`fault_offsets` for G and E): gain_time (G, N), gain_set and gain_value (G + 1, 6, N), drift_t0 and
+    drift_t1 (E, N), drift_rate1 and drift_rate2 (E, 6, N), stuck_time and stuck_value (6, N)."""
     n = faults.shape[1]
-    o = fault_offsets(G, E)
     gain_time = faults[o[0] : o[1]]
     gain_set = faults[o[1] : o[2]].reshape((G + 1, N_ARRAYS, n))
     gain_value = faults[o[2] : o[3]].reshape((G + 1, N_ARRAYS, n))
@@ -177,12 +172,12 @@ def fault_fields(faults, G, E):  # noqa: ANN001, ANN201
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def _jets(lo, hi, t, jets, faults, G, E, stuck, n_state, w, a, active, v, u, clipped, v_mid, hlr, f):  # noqa: ANN001, ANN202
+def _jets(lo, hi, t, jets, faults, fo, G, E, stuck, n_state, w, a, active, v, u, clipped, v_mid, hlr, f):  # noqa: ANN001, ANN202
     """Rows lo..hi-1: the action map v = sqrt(v_min v_max) exp(a log(v_max / v_min) / 2), and the jets' deflections
     u_i = eta_i (theta2_i - theta1_i / v_i) (Eqs. 2-4) under the fault schedule, into v and u ((6, B) scratch)."""
     theta1, theta2, eta = jets[THETA1], jets[THETA2], jets[ETA]
     gain_time, gain_set, gain_value, drift_t0, drift_t1, drift_rate1, drift_rate2, stuck_time, stuck_value = fault_fields(
-        faults, G, E
+        faults, fo, G, E
     )
     B = hi - lo
     ab = a[lo:hi]
@@ -251,7 +246,8 @@ def _block(lo, hi, w, ik, jets, faults, maps, table, consts, dims, a, active, ob
         k = ikb[b, 0]
         t[b] = k * dt
         tr[b] = lo + b if per_row else k  # the exogenous table's row
-    _jets(lo, hi, t, jets, faults, G, E, stuck, n_state, w, a, active, v, u, clipped, v_mid, hlr, f)
+    fo = dims[D_FAULTS:]  # (a view: the offsets of the faults array's fields)
+    _jets(lo, hi, t, jets, faults, fo, G, E, stuck, n_state, w, a, active, v, u, clipped, v_mid, hlr, f)
     # ---- the exact step: out = exogenous row (reference, then disturbances) + (w, u) @ maps[:n_state + 6]
     same_k = True  # rows in step (a suite's episodes): one table row for the block
     for b in range(1, B):
@@ -293,7 +289,7 @@ def _block(lo, hi, w, ik, jets, faults, maps, table, consts, dims, a, active, ob
             for b in range(B):
                 oc[b] += src[b] * mrc
     if stuck and n_state > N_AUG:  # a stuck lagged surface ends the step exactly where _jets froze it (u = delta:
-        stuck_time = fault_fields(faults, G, E)[_STUCK_TIME]  # delta' = 0, which the rounded step map keeps only to an ulp)
+        stuck_time = fault_fields(faults, fo, G, E)[_STUCK_TIME]  # delta' = 0, which the rounded step map keeps only to an ulp)
         for m in range(N_ARRAYS):
             st, um, om = stuck_time[m, lo:hi], u[m], out[DELTA_COL + m]
             for b in range(B):
@@ -301,9 +297,9 @@ def _block(lo, hi, w, ik, jets, faults, maps, table, consts, dims, a, active, ob
                     om[b] = um[b]
     # ---- state, reward (true e), termination (true x), measured and clipped observation; each a loop over rows
     # rows not active keep their state: w = (x, x_m) and delta from the step-end vector, then u (a stuck array's memory)
-    _copy_rows(w, 0, out, 0, N_AUG, lo, act, True)
-    _copy_rows(w, N_AUG, out, DELTA_COL, n_state - N_AUG, lo, act, True)
-    _copy_rows(w, n_state, u, 0, N_ARRAYS, lo, act, True)
+    _copy_active_rows(w, 0, out, 0, N_AUG, lo, act)
+    _copy_active_rows(w, N_AUG, out, DELTA_COL, n_state - N_AUG, lo, act)
+    _copy_active_rows(w, n_state, u, 0, N_ARRAYS, lo, act)
     reward, terminated, action_clipped = res[RES_REWARD, lo:hi], flags[FLAG_TERMINATED, lo:hi], flags[FLAG_CLIPPED, lo:hi]
     for b in range(B):
         e_roll, e_pitch, e_yaw = out[E_COL, b], out[E_COL + 1, b], out[E_COL + 2, b]  # e = x - x_m (deg/s)
@@ -311,15 +307,17 @@ def _block(lo, hi, w, ik, jets, faults, maps, table, consts, dims, a, active, ob
         reward[b] = -dt * (e_roll * e_roll + e_pitch * e_pitch + e_yaw * e_yaw)
         terminated[b] = not (abs(roll) <= x_max and abs(pitch) <= x_max and abs(yaw) <= x_max)
         action_clipped[b] = clipped[b] != 0.0
-    _copy_rows(res, RES_E.start, out, E_COL, N_STATES, lo, act, False)  # the true e (before the noise)
-    _copy_rows(res, RES_U.start, u, 0, N_ARRAYS, lo, act, False)
-    _copy_rows(res, RES_V.start, v, 0, N_ARRAYS, lo, act, False)
-    _copy_rows(res, RES_DEFLECTION.start, out, DELTA_COL, res.shape[0] - RES_DEFLECTION.start, lo, act, False)
-    ksc = np.empty((2, B), np.int64)  # the observation at k + 1 of each row's noise stream
-    for b in range(B):
-        ksc[0, b] = ikb[b, 1]
-        ksc[1, b] = ikb[b, 0] + 1
-    _measure(out, ksc[0], ksc[1], consts, noisy, out[out_dim:], ob)
+    _copy_rows(res, RES_E.start, out, E_COL, N_STATES, lo, B)  # the true e (before the noise)
+    _copy_rows(res, RES_U.start, u, 0, N_ARRAYS, lo, B)
+    _copy_rows(res, RES_V.start, v, 0, N_ARRAYS, lo, B)
+    _copy_rows(res, RES_DEFLECTION.start, out, DELTA_COL, res.shape[0] - RES_DEFLECTION.start, lo, B)
+    if noisy:  # the measurement (_measure): the gyro noise of the observation at k + 1 of each row's stream ...
+        ksc = np.empty((2, B), np.int64)
+        for b in range(B):
+            ksc[0, b] = ikb[b, 1]
+            ksc[1, b] = ikb[b, 0] + 1
+        _add_gyro_noise(out, ksc[0], ksc[1], consts, out[out_dim:])
+    _clip_cast(out, consts, ob)  # ... then clipped and cast
     for b in range(B):
         if act[b]:
             ikb[b, 0] += 1
@@ -330,31 +328,53 @@ def _block(lo, hi, w, ik, jets, faults, maps, table, consts, dims, a, active, ob
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def _copy_rows(dst, d0, src, s0, n, lo, act, only_active):  # noqa: ANN001, ANN202
-    """dst[d0 + j, lo + b] = src[s0 + j, b] for j < n and the block's rows b (with ``only_active``: the active ones)."""
+def _copy_rows(dst, d0, src, s0, n, lo, B):  # noqa: ANN001, ANN202
+    """dst[d0 + j, lo + b] = src[s0 + j, b] for j < n and the block's B rows."""
+    for j in range(n):
+        dj, sj = dst[d0 + j, lo : lo + B], src[s0 + j]
+        for b in range(B):
+            dj[b] = sj[b]
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _copy_active_rows(dst, d0, src, s0, n, lo, act):  # noqa: ANN001, ANN202
+    """:func:`_copy_rows` for the block's active rows only (the others keep their state)."""
     for j in range(n):
         dj, sj = dst[d0 + j, lo : lo + act.shape[0]], src[s0 + j]
         for b in range(act.shape[0]):
-            if act[b] or not only_active:
+            if act[b]:
                 dj[b] = sj[b]
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _add_gyro_noise(x, keys, ks, consts, noise) -> None:  # noqa: ANN001
+    """The rate gyros' noise of step ``ks[b]`` of stream ``keys[b]``, added to x and to e of the quantity-major true
+    observations ``x`` ((16 or more, B), overwritten; ``noise``: (3, B) scratch)."""
+    n = keys.shape[0]
+    _gyro_noise_rows(keys, ks, consts, C_SIGMA, noise, np.empty((4, n)))
+    for r in range(N_STATES):
+        xr, er, nr = x[r], x[E_COL + r], noise[r]
+        for b in range(n):
+            xr[b] += nr[b]
+            er[b] += nr[b]
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _clip_cast(x, consts, obs32) -> None:  # noqa: ANN001
+    """Quantity-major observations ``x`` clipped to the observation box and cast, into row-major ``obs32`` (B, 16)."""
+    for b in range(obs32.shape[0]):  # written a row at a time
+        for c in range(OBS_DIM):
+            obs32[b, c] = np.float32(min(max(x[c, b], consts[C_LOW + c]), consts[C_HIGH + c]))
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
 def _measure(x, keys, ks, consts, noisy, noise, obs32) -> None:  # noqa: ANN001
     """The measurement, the same for a step, a restart and a reset: true observations ``x`` (quantity-major
     (16 or more, B) float64, overwritten) plus the gyro noise of step ``ks[b]`` of stream ``keys[b]`` on x and e
-    (``noise``: (3, B) scratch), clipped to the observation box and cast, into ``obs32`` (B, 16) float32."""
-    n = obs32.shape[0]
+    (when ``noisy``), clipped to the observation box and cast, into ``obs32`` (B, 16) float32."""
     if noisy:
-        _gyro_noise_rows(keys, ks, consts, C_SIGMA, noise, np.empty((4, n)))
-        for r in range(N_STATES):
-            xr, er, nr = x[r], x[E_COL + r], noise[r]
-            for b in range(n):
-                xr[b] += nr[b]
-                er[b] += nr[b]
-    for b in range(n):  # row-major float32 observations, written a row at a time
-        for c in range(OBS_DIM):
-            obs32[b, c] = np.float32(min(max(x[c, b], consts[C_LOW + c]), consts[C_HIGH + c]))
+        _add_gyro_noise(x, keys, ks, consts, noise)
+    _clip_cast(x, consts, obs32)
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -520,7 +540,9 @@ class Simulator:
         self.consts = pack_constants(sc.dt, sc.x_max, am._mid, am._half_log_ratio, self.sigma, self.low, self.high)
         self._scenario_schedule = dynamics.fault_schedule(sc.truth, sc.duration)
         G, E = schedule_size(self._scenario_schedule)
-        self.dims = np.array([disc.n_state, disc.out_dim, 0, int(noisy), 0, G, E, 0], dtype=np.int64)
+        self.dims = np.concatenate([[disc.n_state, disc.out_dim, 0, int(noisy), 0, G, E, 0], fault_offsets(G, E)]).astype(
+            np.int64
+        )
         self.noisy = noisy
         self._scenario_faults = pack_faults(self._scenario_schedule, G, E)
         self.faults = np.ascontiguousarray(np.repeat(self._scenario_faults[:, None], n, axis=1))
@@ -589,14 +611,15 @@ class Simulator:
     def _repad(self, G: int, E: int) -> None:
         """The faults array re-laid for G gain switches and E drifts, each row's schedule kept (pads never happen)."""
         old_G, old_E = int(self.dims[D_GAINS]), int(self.dims[D_DRIFTS])
-        old = fault_fields(self.faults, old_G, old_E)
+        old = fault_fields(self.faults, fault_offsets(old_G, old_E), old_G, old_E)
         faults = np.zeros((fault_rows(G, E), self.num_rows))
-        new = fault_fields(faults, G, E)
+        new = fault_fields(faults, fault_offsets(G, E), G, E)
         new[FAULT_NAMES.index("gain_time")][:] = np.inf
         for j, (name, by, _) in enumerate(FAULT_LAYOUT):  # (a field held once is its view's whole leading axis)
             new[j][: field_count(name, old_G, old_E) if by != "1" else None] = old[j]
         self.faults = faults
         self.dims[D_GAINS], self.dims[D_DRIFTS] = G, E
+        self.dims[D_FAULTS:] = fault_offsets(G, E)
         self._scenario_faults = pack_faults(self._scenario_schedule, G, E)
 
     def _schedule(self, truth) -> dynamics.FaultSchedule:  # noqa: ANN001

@@ -111,7 +111,7 @@ def test_the_faults_array_holds_each_schedule_by_name_padded_with_events_that_ne
     G, E = len(sched.gain_times) + 2, len(sched.drift_t0) + 1
     col = kernel.pack_faults(sched, G, E)
     assert col.shape == (kernel.fault_rows(G, E),)
-    f = kernel.fault_fields(np.ascontiguousarray(np.stack([col, col], axis=1)), G, E)
+    f = kernel.fault_fields(np.ascontiguousarray(np.stack([col, col], axis=1)), kernel.fault_offsets(G, E), G, E)
     g, e = len(sched.gain_times), len(sched.drift_t0)
     np.testing.assert_array_equal(f[0][:g, 0], sched.gain_times)
     assert np.all(np.isinf(f[0][g:, 0]))
