@@ -468,3 +468,18 @@ def test_model_selection_flies_the_validation_episodes_never_a_test_episode(trai
     )
     curve = [float(line.split(",")[1]) for line in (trained_run / "learning_curve.csv").read_text().splitlines()[1:]]
     assert len(curve) >= 2 and ise == pytest.approx(min(curve), rel=1e-5)
+
+
+def test_a_signal_during_a_save_is_raised_when_the_save_is_done() -> None:
+    """An interrupt never lands inside a checkpoint's write (torch's zip writer then fails with a half-written file):
+    it is held while signals_deferred runs and raised at its end."""
+    from agents.learning.signals import Interrupted, checkpoint_on_signals, signals_deferred
+
+    written = []
+    with pytest.raises(Interrupted) as info, checkpoint_on_signals():
+        with signals_deferred():
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(0.05)  # the handler has run by now: the signal is held
+            written.append("checkpoint")
+        written.append("never: the held signal is raised first")
+    assert written == ["checkpoint"] and info.value.signum == signal.SIGTERM

@@ -9,7 +9,9 @@ import time
 from pathlib import Path
 from typing import Any
 
-from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
+
+from agents.learning.signals import signals_deferred
 
 
 class LearningCurve:
@@ -94,13 +96,26 @@ class ValidationCallback(BaseCallback):
         ise = self.validation_ise()
         if ise < self.best:
             self.best = ise
-            tmp = self.run_dir / ".best_model.tmp.zip"
-            self.model.save(str(tmp))
-            env = self.model.get_env()
-            if hasattr(env, "obs_rms"):  # VecNormalize: the statistics this policy was validated with, saved beside it
-                stats = self.run_dir / ".best_vecnormalize.tmp.pkl"
-                env.save(str(stats))
-                os.replace(stats, self.run_dir / "best_vecnormalize.pkl")
-            os.replace(tmp, self.run_dir / "best_model.zip")
+            with signals_deferred():  # an interrupt waits for the best model's files
+                self._save_best()
         self.curve.record(self.num_timesteps, ise)
         return True
+
+    def _save_best(self) -> None:
+        """best_model.zip (and its VecNormalize statistics), each via a temporary file and a rename."""
+        tmp = self.run_dir / ".best_model.tmp.zip"
+        self.model.save(str(tmp))
+        env = self.model.get_env()
+        if hasattr(env, "obs_rms"):  # VecNormalize: the statistics this policy was validated with, saved beside it
+            stats = self.run_dir / ".best_vecnormalize.tmp.pkl"
+            env.save(str(stats))
+            os.replace(stats, self.run_dir / "best_vecnormalize.pkl")
+        os.replace(tmp, self.run_dir / "best_model.zip")
+
+
+class Checkpoints(CheckpointCallback):
+    """SB3's checkpoints, each written whole: an interrupt waits until the model and its statistics are saved."""
+
+    def _on_step(self) -> bool:
+        with signals_deferred():
+            return super()._on_step()

@@ -11,15 +11,12 @@ Two processes never share a run directory (:mod:`agents.learning.rundir`).
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import os
 import signal
 import sys
-import threading
 import time
 import zipfile
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -191,17 +188,16 @@ def _learn(model: Any, cfg: TrainConfig, spec: Any, env_kwargs: dict[str, Any], 
            remaining: int, fresh: bool, progress_bar: bool, on_eval: Any) -> float:  # fmt: skip
     """``model.learn`` with model selection on the validation episodes and checkpoints every ``eval_freq`` agent
     steps; SIGINT or SIGTERM checkpoints and exits 128 + the signal. Returns the wall seconds."""
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
+    from stable_baselines3.common.callbacks import CallbackList
 
     import sj_gym
-    from agents.learning.callbacks import ValidationCallback
+    from agents.learning.callbacks import Checkpoints, ValidationCallback
+    from agents.learning.signals import checkpoint_on_signals
 
     every = max(1, spec.eval_freq // spec.n_envs)
     train_prior = sj_gym.with_overrides(sj_gym.ENV_IDS[cfg.env_id], **{**env_kwargs, **spec.train_env_kwargs}).prior
     eval_cb = ValidationCallback(spec, train_prior, env_kwargs, run_dir, every, log=not progress_bar, on_eval=on_eval)
-    ckpt_cb = CheckpointCallback(
-        save_freq=every, save_path=str(checkpoints), name_prefix=CHECKPOINT_PREFIX, save_vecnormalize=True
-    )
+    ckpt_cb = Checkpoints(save_freq=every, save_path=str(checkpoints), name_prefix=CHECKPOINT_PREFIX, save_vecnormalize=True)
     start = time.perf_counter()
     try:
         with checkpoint_on_signals():
@@ -241,33 +237,6 @@ def _compare(cfg: TrainConfig, run_dir: Path) -> None:
             out=str(run_dir / "eval"),
         )
     )
-
-
-class Interrupted(KeyboardInterrupt):
-    """SIGINT or SIGTERM during training: checkpoint, then exit with 128 + the signal number."""
-
-    def __init__(self, signum: int) -> None:
-        super().__init__(signal.Signals(signum).name)
-        self.signum = signum
-
-
-@contextlib.contextmanager
-def checkpoint_on_signals() -> Iterator[None]:
-    """Turn SIGINT and SIGTERM (what schedulers and Ray send) into :class:`Interrupted`, whatever disposition the
-    process inherited (started in the background from a non-interactive shell, SIGINT arrives ignored)."""
-    if threading.current_thread() is not threading.main_thread():  # signal handlers live in the main thread only
-        yield
-        return
-
-    def handler(signum: int, frame: Any) -> None:
-        raise Interrupted(signum)
-
-    previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield
-    finally:
-        for sig, old in previous.items():
-            signal.signal(sig, old)
 
 
 CHECKPOINT_PREFIX = "model"  # checkpoints/model_<steps>_steps.zip (and model_vecnormalize_<steps>_steps.pkl), any algorithm
