@@ -1,8 +1,8 @@
 """Frozen, versioned benchmark suites: named lists of episodes (env id, keyword overrides, seed) shipped as data.
 
 A suite file ``sj_gym/suite_data/<name>-v<version>.json`` is part of the benchmark's
-definition: every controller runs on exactly its episodes, and its SHA-256 is pinned in
-:data:`SUITES`, so a changed file fails to load (and the tests) until it is given a new
+definition: every controller runs on exactly its episodes, and its SHA-256 is pinned (``pins.json``, read into
+:data:`SUITES`), so a changed file fails to load (and the tests) until it is given a new
 version. Each episode carries its jets, disturbance amplitudes, initial states and
 faults explicitly, so it stays the same whatever later changes the randomized env's
 sampler; ``seed`` seeds the env's reset (the sensor noise stream).
