@@ -12,15 +12,10 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[3]  # the checkout whose committed files the reports read
 RESULTS, RUNS, BENCH = ROOT / "results", ROOT / "runs", ROOT / "benchmarks" / "results"
 DOCS = ROOT / "docs"
-PPO_RUN = RUNS / "SyntheticJet-v0__ppo__seed0"
-RANDOM_RUN = RUNS / "SyntheticJetRandomized-v0__ppo__seed0"
-
-# What the paper states about each reproduced figure (Sec. VII).
+PPO_RUN = RUNS / "SyntheticJet-v0__ppo__seed0"  # the default run (python train.py)
 BENCHMARK = RESULTS / "committed"  # the one leaderboard: every committed policy, every suite (benchmarks/run_all.sh)
 SEED_SWEEP = RUNS / "sweep__SyntheticJet-v0__seeds0-4"
-SEQUENTIAL = RUNS / "sequential"
 THIRD_PARTY = RESULTS / "third-party"
-COMMITTED = RESULTS / "committed"
 
 
 def load(path: Path) -> Any:
