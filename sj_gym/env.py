@@ -9,10 +9,10 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from sj_gym import dynamics, kernel
+from sj_gym import dynamics
 from sj_gym._validation import MAX_TIME, SJGymTypeError, SJGymValueError, check_array, check_scalar
 from sj_gym.dynamics import observation_bounds
-from sj_gym.kernel import Simulator
+from sj_gym.kernel import FLAG_CLIPPED, FLAG_TERMINATED, RES_DEFLECTION, RES_E, RES_REWARD, RES_U, RES_V, Simulator
 from sj_gym.model import N_ARRAYS, N_STATES, Prior, Truth
 from sj_gym.scenarios import Scenario, with_overrides
 
@@ -244,23 +244,21 @@ class SyntheticJetEnv(gym.Env[np.ndarray, np.ndarray]):
             raise non_finite_action(action)
         self._k += 1
         res = sim.res[:, 0]  # the step's own outputs (fresh arrays): handed out without copies
-        terminated = self._terminated = bool(sim.flags[kernel.FLAG_TERMINATED, 0])
+        terminated = self._terminated = bool(sim.flags[FLAG_TERMINATED, 0])
         # e: the true error (the reward's), not the measured one
         info = {
-            "e": res[kernel.RES_E],
-            "u": res[kernel.RES_U],
-            "v": res[kernel.RES_V],
+            "e": res[RES_E],
+            "u": res[RES_U],
+            "v": res[RES_V],
             "t": self._k * self._dt,
-            "action_clipped": bool(sim.flags[kernel.FLAG_CLIPPED, 0]),
+            "action_clipped": bool(sim.flags[FLAG_CLIPPED, 0]),
         }
         if len(res) > 16:
-            info["deflection"] = res[kernel.RES_DEFLECTION]
+            info["deflection"] = res[RES_DEFLECTION]
         if self.render_mode is not None:
-            self._history[self._n_history % len(self._history)] = np.concatenate(
-                (sim.state[0, : dynamics.N_AUG], res[kernel.RES_V])
-            )
+            self._history[self._n_history % len(self._history)] = np.concatenate((sim.state[0, : dynamics.N_AUG], res[RES_V]))
             self._n_history += 1
-        return sim.obs[0], float(res[kernel.RES_REWARD]), terminated, False, info
+        return sim.obs[0], float(res[RES_REWARD]), terminated, False, info
 
     def render(self) -> np.ndarray | None:
         """An HxWx3 uint8 frame: the last 10 s of x against x_m per axis, and the six input signals."""
