@@ -208,14 +208,7 @@ def _pareto_figure(board: dict[str, Any], results: list[SuiteResult], labels: li
         ax.set_xlabel("median control effort (deg^2 s)", fontsize=7)
         ax.set_ylabel("IQM ISE", fontsize=7)
         ax.tick_params(labelsize=7)
-    for ax in list(axes.flat)[n:]:
-        ax.axis("off")
-    axes.flat[0].legend(fontsize=6)
-    fig.suptitle("ISE against control effort (outlined: Pareto front)", fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save_grid(fig, axes, n, "ISE against control effort (outlined: Pareto front)", path)
 
 
 def _fault_figure(res: SuiteResult, labels: list[str], colors: dict, path: Path) -> Path:
@@ -319,10 +312,17 @@ def severity_figure(board: dict[str, Any], ood: list[SuiteResult], labels: list[
         ax.set_xlabel(f"{unit} (dashed: the training distribution's most severe)", fontsize=7)
         ax.set_ylabel("ISE ratio to the adaptive inverse", fontsize=7)
         ax.tick_params(labelsize=7)
-    for ax in list(axes.flat)[len(ladders) :]:
+    return _save_grid(fig, axes, len(ladders), "Out of distribution: ISE ratio against severity (IQM, 95 % CI)", path)
+
+
+def _save_grid(fig, axes, used: int, title: str, path: Path) -> Path:  # noqa: ANN001 - matplotlib types
+    """A grid of panels finished alike: the unused panels hidden, the legend on the first, the title, saved, closed."""
+    import matplotlib.pyplot as plt
+
+    for ax in list(axes.flat)[used:]:
         ax.axis("off")
     axes.flat[0].legend(fontsize=6)
-    fig.suptitle("Out of distribution: ISE ratio against severity (IQM, 95 % CI)", fontsize=10)
+    fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
