@@ -35,34 +35,21 @@ if [ ! -f $RRUN/COMPLETE ]; then
 fi
 $PY evaluate.py --env-id sj_gym/SyntheticJetRandomized-v0 --controllers ppo:$RRUN,ppo:$RUN,adaptive-inverse,fixed-inverse,perfect-inverse --episodes 20 --seed 20000 --figures false --out results/ppo_randomized_trained
 $PY evaluate.py --env-id sj_gym/SyntheticJet-v0 --controllers ppo:$RRUN,ppo:$RUN,adaptive-inverse --figures false --out results/ppo_randomized_trained_on_paper
-# The learned contenders (issues 18-19), two trainings at a time: each seed trains to runs/contenders/<contender>/seed<s>
-# (model selection on the validation episodes) and is exported to policies/<contender>/<EnvName>_<s+1>, the committed
-# folders the leaderboard reads. contender algo hyperparameters env-id seeds:
-CONTENDERS="
-ppo-paper ppo configs/ppo.yml sj_gym/SyntheticJet-v0 0-2
-generalist-ppo ppo configs/generalist.yml sj_gym/SyntheticJetRandomized-v0 0-2
-residual-ppo residual-ppo configs/residual-ppo.yml sj_gym/SyntheticJetRandomized-v0 0-4
-residual-ppo-action residual-ppo configs/residual-ppo-action.yml sj_gym/SyntheticJetRandomized-v0 0-2
-recurrent-ppo recurrent-ppo configs/recurrent-ppo.yml sj_gym/SyntheticJetRandomized-v0 0-2
-sac sac configs/sac.yml sj_gym/SyntheticJetRandomized-v0 0-2
-tqc tqc configs/tqc.yml sj_gym/SyntheticJetRandomized-v0 0-2
-residual-sac residual-sac configs/residual-sac.yml sj_gym/SyntheticJetRandomized-v0 0-4
-residual-tqc residual-tqc configs/residual-tqc.yml sj_gym/SyntheticJetRandomized-v0 0-2
-"
-folder() { case $1 in ppo-paper|generalist-ppo) echo ppo ;; *) echo "$1" ;; esac; }
-echo "$CONTENDERS" | while read -r name algo hp env seeds; do
-  [ -z "$name" ] && continue
-  for s in $(seq "${seeds%-*}" "${seeds#*-}"); do
+# The learned contenders (agents.learning.contenders: label algo hyperparams env-id folder seeds), two trainings at a
+# time: each seed trains to runs/contenders/<contender>/seed<s> (model selection on the validation episodes) and is
+# exported to policies/<folder>/<EnvName>_<s+1>, the committed folders the leaderboard reads.
+CONTENDERS=$($PY -m agents.learning.contenders)
+echo "$CONTENDERS" | while read -r name algo hp env folder seeds; do
+  for s in $(seq 0 $((seeds - 1))); do
     d=runs/contenders/$name/seed$s
     [ -f $d/COMPLETE ] && continue
     rm -rf $d
     echo "--algo $algo --hyperparams $hp --env-id $env --seed $s --run-dir $d"
   done
-done | xargs -P 2 -L 1 $PY train.py --compare false
-echo "$CONTENDERS" | while read -r name algo hp env seeds; do
-  [ -z "$name" ] && continue
-  for s in $(seq "${seeds%-*}" "${seeds#*-}"); do
-    $PY -m agents.learning.export runs/contenders/$name/seed$s "policies/$(folder $name)/${env#sj_gym/}_$((s + 1))"
+done | xargs -P 2 -L 1 $PY train.py --compare false --torch-threads 1
+echo "$CONTENDERS" | while read -r name algo hp env folder seeds; do
+  for s in $(seq 0 $((seeds - 1))); do
+    $PY -m agents.learning.export runs/contenders/$name/seed$s "policies/$folder/${env#sj_gym/}_$((s + 1))"
   done
 done
 $PY -m agents.learning.export --cards

@@ -84,7 +84,7 @@ def numeric_environment() -> dict[str, Any]:
     except Exception:  # noqa: BLE001  (a numpy without the dict form: no BLAS record, not an error)
         blas = {}
     variables = sorted({k for env in EMULATIONS.values() for k in env})
-    return {
+    record = {
         "libm_fingerprint": libm_fingerprint(),
         "machine": platform.machine(),
         "python": sys.version.split()[0],
@@ -93,4 +93,25 @@ def numeric_environment() -> dict[str, Any]:
         "numpy_blas": blas,
         "packages": versions,
         "emulation": {k: os.environ[k] for k in variables if k in os.environ},
+    }
+    if "torch" in sys.modules:  # a training run: the kernels torch dispatches to (not imported for the env's sake)
+        record["torch_build"] = torch_build(sys.modules["torch"])
+    return record
+
+
+def torch_build(torch: Any) -> dict[str, Any]:
+    """Torch's CPU dispatch level and the BLAS/oneDNN it was built with: what a network update's last bits depend on."""
+    config = torch.__config__.show()
+    keys = ("BLAS_INFO", "LAPACK_INFO", "USE_MKL", "USE_MKLDNN", "USE_OPENMP")
+    build = {}
+    for item in (part for line in config.splitlines() for part in line.split(",")):
+        key, eq, value = item.partition("=")
+        key = key.split()[-1] if key.split() else ""  # "- Build settings: BLAS_INFO" -> BLAS_INFO
+        if eq and key in keys:
+            build[key] = value.strip()
+    return {
+        "cpu_capability": torch.backends.cpu.get_cpu_capability(),
+        "threads": torch.get_num_threads(),
+        "mkldnn": bool(torch.backends.mkldnn.is_available()),
+        **build,
     }

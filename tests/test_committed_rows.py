@@ -64,3 +64,30 @@ def test_the_readme_commands_for_the_leaderboard_use_committed_paths_only() -> N
     line = text[text.index("--suite everything") :].split("\n", 2)[1]
     assert "runs/" not in line and "$P/" in line
     assert "P=policy:policies" in text
+
+
+def test_the_contenders_registry_names_every_learned_row_and_its_committed_seeds() -> None:
+    """agents.learning.contenders is the table run_all.sh trains from: each learned row of the leaderboard is one
+    entry, whose glob is the row's and whose seed count is the committed folders, numbered seed + 1 from a config
+    that trained that algorithm with that file on that env."""
+    from agents.learning.contenders import CONTENDERS
+
+    board = json.loads(BOARD.read_text())
+    learned = {c["label"]: c for c in board["controllers"] if c["learned"]}
+    assert set(CONTENDERS) == set(learned)
+    argv = shlex.split(board["command"])
+    specs = dict(part.split("=", 1) for part in argv[argv.index("--controllers") + 1].split(",") if "=" in part)
+    tracked = _tracked()
+    for label, c in CONTENDERS.items():
+        assert specs[label] == f"policy:{c.glob}", label
+        folders = sorted({Path(p).parent for p in tracked if Path(p).match(f"{c.glob}/config.json")})
+        assert folders == sorted(c.policy_dir(s) for s in range(c.seeds)), label
+        for s in range(c.seeds):
+            cfg = json.loads((ROOT / c.policy_dir(s) / "config.json").read_text())
+            assert (cfg["seed"], cfg["algo"], cfg["env_id"]) == (s, c.algo, c.env_id), c.policy_dir(s)
+            assert Path(cfg["hyperparams"]).name == Path(c.hyperparams).name, c.policy_dir(s)
+
+
+def test_run_all_trains_the_registry() -> None:
+    text = (ROOT / "benchmarks" / "run_all.sh").read_text()
+    assert "python -m agents.learning.contenders" in text.replace("$PY", "python")

@@ -136,7 +136,7 @@ def test_ppo_config_without_a_key_is_named(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("args", "hp", "message"),
     [
-        (["--torch-threads", "0"], None, "--torch-threads: expected an int >= 1, got 0"),
+        (["--torch-threads", "-1"], None, "--torch-threads: expected an int >= 0 (0: one per core), got -1"),
         (["--eval-episodes", "-2"], None, "--eval-episodes: expected an int >= 1, got -2"),
         ([], "  gamma: 1.5\n", "gamma expected a finite number in [0, 1], got 1.5"),
         ([], "  batch_size: 1\n", "expected 2 <= batch_size <= n_steps * n_envs"),
@@ -171,5 +171,5 @@ def test_failed_start_can_simply_be_run_again(tmp_path: Path) -> None:
     run_dir = tmp_path / "r"
     run_dir.mkdir()
     (run_dir / "config.json").write_text("{}")
-    res = run("train.py", "--run-dir", str(run_dir), "--torch-threads", "0", cwd=tmp_path, check=False)
+    res = run("train.py", "--run-dir", str(run_dir), "--torch-threads", "-1", cwd=tmp_path, check=False)
     assert "already holds a run" not in res.stderr and "--torch-threads" in res.stderr

@@ -154,10 +154,14 @@ class TrainingSpec:
             if not (np.isfinite(val) and val >= 0):
                 raise HyperparameterError(f"{source}: {name} expected a finite number >= 0, got {val!r}")
         pk = self.learner.get("policy_kwargs", {})
-        known = {"net_arch", "log_std_init", "ortho_init", "activation_fn", "squash_output", *POLICY_KWARGS}
+        known = {"net_arch", "log_std_init", "ortho_init", "activation_fn", "squash_output", "optimizer_kwargs", *POLICY_KWARGS}
         bad = sorted(set(pk) - known)
         if bad:
             raise HyperparameterError(f"{source}: policy_kwargs has unknown key(s) {bad}")
+        if "net_arch" in pk:
+            _check_net_arch(pk["net_arch"], source)
+        if "optimizer_kwargs" in pk:
+            _check_optimizer_kwargs(pk["optimizer_kwargs"], source)
         if "activation_fn" in pk and pk["activation_fn"] not in ("tanh", "relu"):
             raise HyperparameterError(
                 f"{source}: policy_kwargs.activation_fn expected 'tanh' or 'relu', got {pk['activation_fn']!r}"
@@ -268,6 +272,32 @@ class TrainingSpec:
 
     def to_json(self) -> dict[str, Any]:
         return {**{f.name: getattr(self, f.name) for f in fields(self) if f.name != "learner"}, **self.learner}
+
+
+def _is_layers(val: Any) -> bool:
+    return isinstance(val, list) and all(isinstance(n, int) and not isinstance(n, bool) and n >= 1 for n in val)
+
+
+def _check_net_arch(val: Any, source: str) -> None:
+    """SB3's two forms: one list of layer widths for actor and critic, or ``{pi: [...], vf: [...]}`` (``pi: []``: a
+    linear actor, the action an affine function of the observation)."""
+    if _is_layers(val) or (isinstance(val, dict) and set(val) == {"pi", "vf"} and all(map(_is_layers, val.values()))):
+        return
+    raise HyperparameterError(
+        f"{source}: policy_kwargs.net_arch expected a list of layer widths >= 1 or {{pi: [...], vf: [...]}} of them, "
+        f"got {val!r}"
+    )
+
+
+def _check_optimizer_kwargs(val: Any, source: str) -> None:
+    """The Adam keywords a file may set: ``fused`` (bool: torch's fused CPU kernel) and ``eps`` (float > 0)."""
+    if not isinstance(val, dict) or set(val) - {"fused", "eps"}:
+        raise HyperparameterError(f"{source}: policy_kwargs.optimizer_kwargs expected a mapping of fused, eps; got {val!r}")
+    if "fused" in val and not isinstance(val["fused"], bool):
+        raise HyperparameterError(f"{source}: policy_kwargs.optimizer_kwargs.fused expected a bool, got {val['fused']!r}")
+    eps = val.get("eps", 1.0)
+    if isinstance(eps, bool) or not isinstance(eps, (int, float)) or not (np.isfinite(eps) and eps > 0):
+        raise HyperparameterError(f"{source}: policy_kwargs.optimizer_kwargs.eps expected a number > 0, got {eps!r}")
 
 
 def linear_schedule(text: str) -> Any:

@@ -73,8 +73,8 @@ def train(cfg: TrainConfig, on_eval: Any = None, hp_overrides: dict[str, Any] | 
         raise CLIError(f"--total-timesteps and --n-envs: expected >= 0, got {cfg.total_timesteps}, {cfg.n_envs}")
     if cfg.vec_env not in VEC_ENVS:
         raise CLIError(f"--vec-env: expected one of {list(VEC_ENVS)}, got {cfg.vec_env!r}")
-    if cfg.torch_threads < 1:
-        raise CLIError(f"--torch-threads: expected an int >= 1, got {cfg.torch_threads}")
+    if cfg.torch_threads < 0:
+        raise CLIError(f"--torch-threads: expected an int >= 0 (0: one per core), got {cfg.torch_threads}")
     if cfg.eval_episodes < 1:
         raise CLIError(f"--eval-episodes: expected an int >= 1, got {cfg.eval_episodes}")
     spec = dataclasses.replace(
@@ -103,7 +103,7 @@ def _train_locked(
 
     # ---- one seeding block
     set_random_seed(cfg.seed)
-    torch.set_num_threads(cfg.torch_threads)
+    torch.set_num_threads(cfg.torch_threads or os.cpu_count() or 1)
 
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "COMPLETE").unlink(missing_ok=True)

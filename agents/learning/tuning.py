@@ -91,7 +91,7 @@ def _trial(config: dict[str, Any]) -> None:
         tune.report({"ise": best_ise(run_dir), "timesteps": -1})
         return
     resume = bool(checkpoints_in(run_dir / "checkpoints"))
-    cfg = dataclasses.replace(cfg, resume=resume)
+    cfg = dataclasses.replace(cfg, resume=resume, torch_threads=cfg.torch_threads or 1)  # the trial's one CPU
     train(cfg, on_eval=lambda n, ise: tune.report({"ise": ise, "timesteps": n}), hp_overrides=config.get("hp"))
     tune.report({"ise": best_ise(run_dir), "timesteps": -1})
 

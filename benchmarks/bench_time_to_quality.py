@@ -1,0 +1,241 @@
+"""Time to quality of every learned contender, beside the limit a learner could reach on this machine.
+
+**Quality** of a contender: the median validation ISE of the selected models committed at ``QUALITY_REV`` (the
+0.4.0 release's folders, read from git, so that a new commit of a row does not move its own bar); ``ppo-paper`` also
+has to fly the paper scenario (seed 0) at ISE <= 0.03 and below the adaptive inverse's (issue 28).
+
+**Time to quality**, per committed seed: the wall seconds at which its learning curve (validation ISE every
+``eval_freq`` agent steps, ``learning_curve.csv``) first reaches the bar, and the whole training's wall and agent
+steps/s (``train_summary.json``), read from the committed folders (``--train``: retrain the seeds here instead, each
+as ``python train.py`` trains it, one process at a time, timed whole).
+
+**Limit probe**, per contender: its committed learner, network and batch sizes on its training envs, timed in parts
+(one process, train.py's thread count):
+
+* ``collect``: agent steps/s of rollout collection alone (the policy's forward pass and the batched env);
+* ``update``: agent steps/s if the learner's own update (SB3's ``train()``) were the only cost;
+* ``network``: the same for a bare loop of the network's forward, backward and Adam step at the training's batch
+  size (no SB3 bookkeeping): what no SB3 learner with this network and these batches can beat on this CPU.
+
+Usage: python benchmarks/bench_time_to_quality.py [--contenders ppo-paper,...] [--train --seeds 0-9]
+Results: benchmarks/results/time_to_quality.json (``--train``: runs under runs/time_to_quality/<contender>/seed<s>).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import _common
+import numpy as np
+
+from agents.learning.contenders import CONTENDERS, Contender, contender
+
+ROOT = Path(__file__).resolve().parents[1]
+QUALITY_REV = "5971717"  # sj-gym 0.4.0 as landed: the committed rows whose quality each contender must reach
+PAPER_ISE_MAX = 0.03  # issue 28's bar for the default's paper-scenario ISE
+
+
+def committed_quality(c: Contender, rev: str = QUALITY_REV) -> float:
+    """Median over the seeds committed at ``rev`` of the selected model's validation ISE (its learning curve's min)."""
+    board = json.loads(_git_show(rev, "docs/data/committed_leaderboard.json"))
+    (row,) = [r for r in board["controllers"] if r["label"] == c.label]
+    best = []
+    for run in row["runs"]:
+        rows = _git_show(rev, f"{run.partition(':')[2]}/learning_curve.csv").splitlines()[1:]
+        best.append(min(float(r.split(",")[1]) for r in rows))
+    return float(statistics.median(best))
+
+
+def _git_show(rev: str, path: str) -> str:
+    return subprocess.run(["git", "show", f"{rev}:{path}"], cwd=ROOT, check=True, capture_output=True, text=True).stdout
+
+
+def train_seed(c: Contender, seed: int, out: Path, target: float) -> dict[str, Any]:
+    """One seed as ``python train.py`` trains it (comparison off), timed whole; its curve's crossing of ``target``."""
+    from agents.learning.export import export_policy
+
+    run = out / c.label / f"seed{seed}"
+    if run.exists():
+        import shutil
+
+        shutil.rmtree(run)
+    cmd = [sys.executable, "train.py", "--algo", c.algo, "--hyperparams", c.hyperparams, "--env-id", c.env_id,
+           "--seed", str(seed), "--run-dir", str(run), "--compare", "false", "--progress-bar", "false"]  # fmt: skip
+    start = time.perf_counter()
+    subprocess.run(cmd, cwd=ROOT, check=True)
+    process_wall = time.perf_counter() - start
+    summary = json.loads((run / "train_summary.json").read_text())
+    curve = np.atleast_1d(np.genfromtxt(run / "learning_curve.csv", delimiter=",", names=True))
+    reached = curve[curve["ise"] <= target]
+    paper_ise = json.loads((export_policy(run, run / "policy") / "paper_ise.json").read_text())["ise"]
+    return {
+        "seed": seed,
+        "process_wall_s": process_wall,
+        "train_wall_s": summary["train_wall_s"],
+        "agent_steps": summary["num_timesteps"],
+        "agent_steps_per_s": summary["agent_steps_per_s"],
+        "selected_validation_ise": float(curve["ise"].min()),
+        "wall_to_quality_s": float(reached["wall_s"][0]) if len(reached) else None,
+        "steps_to_quality": int(reached["timesteps"][0]) if len(reached) else None,
+        "paper_ise": paper_ise,
+        "run_dir": str(run.relative_to(ROOT) if run.is_relative_to(ROOT) else run),
+    }
+
+
+def limit_probe(c: Contender, rounds: int = 3) -> dict[str, float]:
+    """Agent steps/s of collection alone, of the learner's update alone, and of a bare update of the same network."""
+    import torch
+
+    from agents.learning.algorithms import algorithm
+    from agents.learning.envs import build_vec_env
+    from agents.learning.hyperparams import load_hyperparams
+
+    torch.set_num_threads(1)  # train.py's default (--torch-threads 1)
+    spec = load_hyperparams(ROOT / c.hyperparams, c.env_id)
+    venv = build_vec_env(c.env_id, {}, spec, spec.n_envs, 0, full_episode=False)
+    model = algorithm(c.algo).learner_class()(
+        spec.learner.get("policy", "MlpPolicy"), venv, seed=0, device="cpu", **spec.learner_kwargs()
+    )
+    batch = spec.learner.get("batch_size", 64)
+    if spec.off_policy:
+        return _off_policy_probe(model, spec, batch, rounds)
+    n_steps, n_epochs = spec.learner.get("n_steps", 2048), spec.learner.get("n_epochs", 10)
+    rollout = n_steps * spec.n_envs
+    model.learn(rollout)  # one rollout and update: compiles the kernel, fills the buffer
+    callback = model._init_callback(None)
+    collect, update = [], []
+    for _ in range(rounds):
+        t = time.perf_counter()
+        model.collect_rollouts(model.env, callback, model.rollout_buffer, n_rollout_steps=n_steps)
+        collect.append(rollout / (time.perf_counter() - t))
+        t = time.perf_counter()
+        model.train()
+        update.append(rollout / (time.perf_counter() - t))
+    return {
+        "collect_steps_per_s": float(np.median(collect)),
+        "update_steps_per_s": float(np.median(update)),
+        "network_steps_per_s": _bare_on_policy(model, batch, rollout, n_epochs, rounds),
+    }
+
+
+def _bare_on_policy(model: Any, batch: int, rollout: int, n_epochs: int, rounds: int) -> float:
+    """The policy's evaluate_actions, the PPO loss's parts, backward and Adam at ``batch`` rows: agent steps/s when a
+    rollout of ``rollout`` samples passes ``n_epochs`` times."""
+    import torch
+
+    policy = model.policy
+    obs = torch.as_tensor(model.rollout_buffer.observations.reshape(-1, *model.observation_space.shape)[:batch])
+    act = torch.as_tensor(model.rollout_buffer.actions.reshape(-1, model.action_space.shape[0])[:batch])
+    if getattr(policy, "lstm_actor", None) is not None:
+        return float("nan")  # RecurrentPPO's update is sequence-shaped: its learner's own update is the probe
+    n = max(1, rollout // batch)
+    rates = []
+    for _ in range(rounds):
+        t = time.perf_counter()
+        for _ in range(n):
+            values, logp, entropy = policy.evaluate_actions(obs, act)
+            loss = -logp.mean() + values.pow(2).mean()
+            policy.optimizer.zero_grad()
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(policy.parameters(), 0.5)
+            policy.optimizer.step()
+        rates.append(n * batch / (time.perf_counter() - t) / n_epochs)
+    return float(np.median(rates))
+
+
+def _off_policy_probe(model: Any, spec: Any, batch: int, rounds: int) -> dict[str, float]:
+    """SAC/TQC: collection alone (no gradient steps), SB3's ``train`` and a bare critic + actor step, as agent steps/s
+    at the configured gradient steps per agent step."""
+    kw = spec.learner
+    steps_per_update = spec.n_envs * kw.get("train_freq", 1) / max(1, kw.get("gradient_steps", 1))
+    model.learn(kw.get("learning_starts", 100) + 2 * spec.n_envs)  # fills the buffer past learning_starts
+    collect, update = [], []
+    for _ in range(rounds):
+        n = 200
+        t = time.perf_counter()
+        model.learning_starts = 10**12  # collect without gradient steps
+        model.learn(n * spec.n_envs, reset_num_timesteps=False)
+        collect.append(n * spec.n_envs / (time.perf_counter() - t))
+        t = time.perf_counter()
+        model.train(gradient_steps=n, batch_size=batch)
+        update.append(n * steps_per_update / (time.perf_counter() - t))
+    return {
+        "collect_steps_per_s": float(np.median(collect)),
+        "update_steps_per_s": float(np.median(update)),
+        "network_steps_per_s": float("nan"),  # SB3's off-policy train() is the bare critic + actor step already
+    }
+
+
+def committed_seed(folder: Path, target: float) -> dict[str, Any]:
+    """A committed seed's time to quality, from its folder (learning curve, training summary, paper ISE)."""
+    summary = json.loads((folder / "train_summary.json").read_text())
+    curve = np.atleast_1d(np.genfromtxt(folder / "learning_curve.csv", delimiter=",", names=True))
+    reached = curve[curve["ise"] <= target]
+    config = json.loads((folder / "config.json").read_text())
+    return {
+        "seed": config["seed"],
+        "folder": folder.relative_to(ROOT).as_posix(),
+        "torch_threads": config.get("torch_threads"),
+        "train_wall_s": summary["train_wall_s"],
+        "agent_steps": summary["num_timesteps"],
+        "agent_steps_per_s": summary["agent_steps_per_s"],
+        "selected_validation_ise": float(curve["ise"].min()),
+        "wall_to_quality_s": float(reached["wall_s"][0]) if len(reached) else None,
+        "steps_to_quality": int(reached["timesteps"][0]) if len(reached) else None,
+        "paper_ise": json.loads((folder / "paper_ise.json").read_text())["ise"],
+    }
+
+
+def _seeds(text: str) -> list[int]:
+    lo, _, hi = text.partition("-")
+    return list(range(int(lo), int(hi or lo) + 1))
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--contenders", default=",".join(CONTENDERS), help="comma-separated labels")
+    p.add_argument("--train", action="store_true", help="retrain the seeds here (else: the committed folders' curves)")
+    p.add_argument("--seeds", default="0", help="with --train: the training seeds, N or LO-HI")
+    p.add_argument("--out", default="runs/time_to_quality", help="with --train: where the runs go")
+    args = p.parse_args()
+    if not args.train and args.seeds != "0":
+        p.error("--seeds applies to --train only (without it every committed seed is read)")
+    results = {}
+    for label in args.contenders.split(","):
+        c = contender(label.strip())
+        target = committed_quality(c)
+        row: dict[str, Any] = {"algo": c.algo, "hyperparams": c.hyperparams, "env_id": c.env_id, "quality_ise": target}
+        row["limit"] = limit_probe(c)
+        if args.train:
+            row["seeds"] = [train_seed(c, s, (ROOT / args.out).resolve(), target) for s in _seeds(args.seeds)]
+        else:
+            row["seeds"] = [committed_seed(ROOT / c.policy_dir(s), target) for s in range(c.seeds)]
+        row["summary"] = _summary(row["seeds"], c.label)
+        results[c.label] = row
+        print(_common.dump({c.label: {k: row[k] for k in ("quality_ise", "limit", "summary")}}), flush=True)
+    name = "time_to_quality" + ("_retrained" if args.train else "")
+    print(_common.save(name, {"quality_rev": QUALITY_REV, "paper_ise_max": PAPER_ISE_MAX, "contenders": results}))
+
+
+def _summary(seeds: list[dict[str, Any]], label: str) -> dict[str, Any]:
+    """Seeds at quality (ppo-paper: and at its paper ISE bar), and the spread of the walls and rates."""
+    ok = [s["wall_to_quality_s"] is not None and (label != "ppo-paper" or s["paper_ise"] <= PAPER_ISE_MAX) for s in seeds]
+    walls = [s["wall_to_quality_s"] for s in seeds if s["wall_to_quality_s"] is not None]
+    return {
+        "seeds_at_quality": int(sum(ok)),
+        "n_seeds": len(seeds),
+        "wall_to_quality_s": [min(walls), float(np.median(walls)), max(walls)] if walls else None,
+        "train_wall_s": [min(s["train_wall_s"] for s in seeds), max(s["train_wall_s"] for s in seeds)],
+        "agent_steps_per_s_median": float(np.median([s["agent_steps_per_s"] for s in seeds])),
+    }
+
+
+if __name__ == "__main__":
+    main()
