@@ -58,7 +58,8 @@ def _flight(env_id: str, seed: int, rho: float, cls: type = AdaptiveInverseContr
     ctrl = cls(env.prior)
     ctrl.reset()
     th1, th2, k3 = _effective_truth(env)
-    P, B, Am = env.prior.design.P, env.prior.plant.B, env.prior.reference_model
+    p = ctrl.prior  # the controller's own design: the paper's, or a tuned one (agents.controllers.tuned)
+    P, B, Am = p.design.P, p.plant.B, p.reference_model
     Q = -(P @ Am + Am.T @ P)
 
     def lyapunov() -> float:
@@ -69,7 +70,6 @@ def _flight(env_id: str, seed: int, rho: float, cls: type = AdaptiveInverseContr
         return v + (float(np.sum((ctrl.k3 - k3) ** 2) / ctrl.gamma3) if ctrl.disturbance else 0.0)
 
     V, pred, ise, enorm, ud_in, uc_in, boxed = [lyapunov()], [], [0.0], [], [], [], True
-    p = env.prior
     for _ in range(round(seconds / env.prior.dt)):
         e = env._w[:3] - env._w[3:6]
         delta = rho * np.sign(B.T @ P @ e)
@@ -223,3 +223,73 @@ def test_a_zero_residual_is_the_paper_controller_through_policy_controller_and_n
         held = native.hold(np.zeros((3, 6), np.float32))
         np.testing.assert_array_equal(native.action(rows, held, None), batch.act(rows))
         obs, *_ = env.step(a)
+
+
+# ---- the tuned adaptive inverse (agents.controllers.tuned): other gamma_i and Q, the same proof
+
+
+def _tuned(prior):  # noqa: ANN001, ANN202
+    from agents.controllers.tuned import TunedAdaptiveInverseController
+
+    return TunedAdaptiveInverseController(prior)
+
+
+class TunedWrongP(AdaptiveInverseController):
+    """MUTANT: the committed tuned gains, but the laws' P b_i from another P than the one Eq. 15 gives for its Q."""
+
+    def __init__(self, prior):  # noqa: ANN001
+        from agents.controllers.tuned import load_gains, tuned_prior
+
+        super().__init__(tuned_prior(prior, **load_gains()))
+        wrong = self.prior.design.P @ np.diag([1.0, 3.0, 0.3])
+        self._PBT = (self.prior.plant.B.T @ (0.5 * (wrong + wrong.T))).T.copy()
+
+
+def test_the_tuned_gains_are_positive_and_q_gives_a_positive_definite_p() -> None:
+    """The premises of Eq. 18 for the committed values (the search's output file), checked as the code enforces them."""
+    from agents.controllers.tuned import load_gains, tuned_prior
+
+    g = load_gains()
+    paper = sj_gym.make("sj_gym/SyntheticJet-v0").unwrapped.prior
+    prior = tuned_prior(paper, **g)
+    assert min(prior.gamma1, prior.gamma2, prior.gamma3) > 0
+    Am, P = prior.reference_model, prior.design.P
+    np.testing.assert_allclose(-(P @ Am + Am.T @ P), np.diag(g["q"]), rtol=1e-9, atol=1e-9 * max(g["q"]))  # Eq. 15
+    assert np.all(np.linalg.eigvalsh(P) > 0)
+    assert prior.design.K1 is paper.design.K1 and np.array_equal(prior.reference_model, paper.reference_model)
+
+
+@pytest.mark.parametrize(
+    ("gains", "message"),
+    [
+        ({"gamma1": 0.0}, "gamma1: expected a finite number > 0"),
+        ({"gamma3": -1.0}, "gamma3: expected a finite number > 0"),
+        ({"q": [1.0, 0.0, 1.0]}, r"q: expected 3 finite numbers > 0"),
+        ({"q": [1.0, 1.0]}, r"q: expected 3 finite numbers > 0"),
+    ],
+)
+def test_a_tuned_prior_outside_the_proofs_premises_is_refused(gains: dict, message: str) -> None:
+    from agents.controllers.tuned import load_gains, tuned_prior
+    from sj_gym._validation import SJGymValueError
+
+    with pytest.raises(SJGymValueError, match=message):
+        tuned_prior(sj_gym.make("sj_gym/SyntheticJet-v0").unwrapped.prior, **{**load_gains(), **gains})
+
+
+def test_the_tuned_controller_keeps_the_lyapunov_identity_and_its_wrong_p_mutant_does_not() -> None:
+    """V' = -e^T Q e for the tuned controller (rho = 0): V stays below V(0) and falls, and the sampled mismatch halves
+    with dt, as for the paper's gains; with the laws fed another P the mismatch does not shrink."""
+
+    def mismatch(cls) -> list[float]:  # noqa: ANN001
+        flights = [_flight("sj_gym/SyntheticJet-v0", 0, 0.0, cls, dt=dt, seconds=6.0) for dt in (0.01, 0.005, 0.0025)]
+        for f in flights:
+            assert f["exit"] == len(f["ud_in"])  # the premise holds the whole time: the identity applies throughout
+        return [float(np.abs(np.diff(f["V"]) - f["pred"]).sum()) for f in flights], flights
+
+    good, flights = mismatch(_tuned)
+    assert good[1] <= 0.6 * good[0] and good[2] <= 0.6 * good[1], good
+    for f in flights:  # V' <= -e^T Q e <= 0: V never above V(0), and it falls (e is not zero at the start)
+        assert np.all(f["V"] <= f["V"][0] * (1 + 1e-9)) and f["V"][-1] < 0.9 * f["V"][0]
+    bad, _ = mismatch(TunedWrongP)
+    assert not (bad[1] <= 0.6 * bad[0] and bad[2] <= 0.6 * bad[1]), bad
+    assert bad[-1] > 5 * good[-1]

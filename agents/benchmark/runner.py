@@ -251,8 +251,7 @@ def run_suite_batched(suite: Suite, specs: list[ControllerSpec], verbose: bool =
                 batch = run_batch(venv, seeds, options, ctrl)
             except ControllerError as exc:
                 raise SuiteRunError.at(spec.label, suite.id, exc.row, exc) from None
-            for idx, (ep, rec) in enumerate(zip(suite.episodes, batch, strict=True)):
-                m = episode_metrics(rec, _Fixed(ctrl.name, rec.diagnostics), ep.env_id, ep.seed, idx, fault_time=ep.fault_time)
+            for idx, (rec, m) in enumerate(zip(batch, batch_metrics(suite, batch, ctrl.name), strict=True)):
                 m.update(suite=suite.id, controller=spec.label, run=run_idx, run_name=name)
                 result.records.append(m)
                 if idx == 0 and run_idx == 0:
@@ -261,6 +260,14 @@ def run_suite_batched(suite: Suite, specs: list[ControllerSpec], verbose: bool =
             print(f"  {suite.id}: {spec.label} done, {time.perf_counter() - start:.1f} s", flush=True)
     result.wall_s = time.perf_counter() - start
     return result
+
+
+def batch_metrics(suite: Suite, records: list[EpisodeRecord], name: str) -> list[dict[str, Any]]:
+    """The metrics of :func:`run_batch`'s records, episode by episode (each with its own diagnostics)."""
+    return [
+        episode_metrics(rec, _Fixed(name, rec.diagnostics), ep.env_id, ep.seed, idx, fault_time=ep.fault_time)
+        for idx, (ep, rec) in enumerate(zip(suite.episodes, records, strict=True))
+    ]
 
 
 class _Fixed:

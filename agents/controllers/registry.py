@@ -71,6 +71,10 @@ _INVERSE = "agents.controllers.adaptive_inverse"
 register("adaptive-inverse", f"{_INVERSE}:AdaptiveInverseController", "prior", "the paper's adaptive inverse (Eqs. 6, 13-16)")
 register("fixed-inverse", f"{_INVERSE}:FixedInverseController", "prior", "the inverse at the prior's nominal parameters")
 register("baseline-inverse", f"{_INVERSE}:BaselineInverseController", "prior", "the inverse at the baseline jet (Table 2)")
+register(
+    "tuned-adaptive-inverse", "agents.controllers.tuned:TunedAdaptiveInverseController", "prior",
+    "the adaptive inverse at gains and Lyapunov weights tuned on validation episodes (the paper's proof intact)",
+)  # fmt: skip
 register("perfect-inverse", f"{_INVERSE}:PerfectInverseController", "oracle", "the inverse with the true parameters (oracle)")
 register("policy:", "agents.learning.policy:PolicyController.load", "policy", "a learned policy: a train.py run folder")
 register("ppo:", "agents.learning.policy:PolicyController.load", "policy", "older alias of policy:, same results")

@@ -284,8 +284,7 @@ def _check_net_arch(val: Any, source: str) -> None:
     if _is_layers(val) or (isinstance(val, dict) and set(val) == {"pi", "vf"} and all(map(_is_layers, val.values()))):
         return
     raise HyperparameterError(
-        f"{source}: policy_kwargs.net_arch expected a list of layer widths >= 1 or {{pi: [...], vf: [...]}} of them, "
-        f"got {val!r}"
+        f"{source}: policy_kwargs.net_arch expected a list of layer widths >= 1 or {{pi: [...], vf: [...]}} of them, got {val!r}"
     )
 
 

@@ -19,6 +19,7 @@ from agents.benchmark.reports.sources import MissingSource
 SECTIONS: dict[str, Callable[[], str | None]] = {
     "statistics_speed": measured.statistics_speed,
     "learners": measured.learners,
+    "time_to_quality": measured.time_to_quality,
     "ood": sections.ood,
     "third_party": sections.third_party,
     "reproduction": measured.reproduction,

@@ -91,7 +91,7 @@ def _worst(cells: dict, key: str, suites: list[str], field: str = "iqm") -> floa
 
 
 def target_checks(board: dict, label: str) -> list[Check]:
-    """The targets for a learned controller, each the worst over the in-distribution suites (a single-episode suite
+    """The targets for a challenger (learned or not), each the worst over the in-distribution suites (a single-episode suite
     has no CI: the CI's over the multi-episode ones), episodes out of the envelope the most on one suite; out of
     distribution, the worst ISE ratio (<= 1) and the episodes out summed over the suites (0)."""
     cells = board["cells"][label]

@@ -6,6 +6,8 @@ from __future__ import annotations
 import json
 from typing import Any
 
+import numpy as np
+
 from agents.benchmark.reports import sources
 from agents.benchmark.reports.sources import DOCS, PPO_RUN, RESULTS, bench, data, figure, ise_table, md_table, source
 
@@ -367,3 +369,56 @@ def statistics_speed() -> str | None:
         f"{d['process_batched_s']:.1f} s (target <= 6 s), {d['process_sequential_s'] / d['process_batched_s']:.1f}x the "
         "one-episode-at-a-time process (target >= 10x).",
     ])  # fmt: skip
+
+
+def time_to_quality() -> str | None:
+    """Each contender's wall time to its quality beside the limit probe (benchmarks/bench_time_to_quality.py)."""
+    d = bench("time_to_quality", "time_to_quality")
+
+    def rate(v: float) -> str:
+        return "—" if v != v else f"{v:,.0f}"  # NaN: the probe does not apply (see the script)
+
+    rows = []
+    for label, c in d["contenders"].items():
+        s, lim = c["summary"], c["limit"]
+        walls = s["wall_to_quality_s"]
+        rows.append([
+            f"`{label}`", f"{c['quality_ise']:.3g}", f"{s['seeds_at_quality']} / {s['n_seeds']}",
+            "never" if walls is None else f"{walls[1]:.0f} [{walls[0]:.0f}, {walls[2]:.0f}]",
+            f"{s['train_wall_s'][0]:.0f}–{s['train_wall_s'][1]:.0f}", rate(s["agent_steps_per_s_median"]),
+            rate(lim["collect_steps_per_s"]), rate(lim["update_steps_per_s"]), rate(lim["network_steps_per_s"]),
+        ])  # fmt: skip
+    paper = d["contenders"].get("ppo-paper")
+    lines = [
+        "### Time to quality and the learners' limit (measured)",
+        "",
+        "`python benchmarks/bench_time_to_quality.py`: each committed seed's wall seconds until its validation ISE first "
+        f"reaches the contender's quality (the median of the selected models committed at `{d['quality_rev']}`, "
+        "read from git), from its committed learning curve and training summary; beside it the limit probe, run here "
+        "in one process: agent steps/s of rollout collection alone, of the learner's own update alone, and of a bare "
+        "forward, backward and Adam step of the same network at the same batch size (the most any SB3 learner with "
+        "this network and these batches could reach on this CPU; — where it does not apply).",
+        "",
+        md_table(
+            [
+                "contender",
+                "quality (validation ISE)",
+                "seeds at quality",
+                "s to quality, median [range]",
+                "training s",
+                "agent steps/s",
+                "limit: collect",
+                "limit: update",
+                "limit: network",
+            ],
+            rows,
+        ),  # fmt: skip
+    ]
+    if paper is not None:
+        ises = [x["paper_ise"] for x in paper["seeds"]]
+        lines += [
+            "",
+            f"`ppo-paper` on the paper scenario: ISE {min(ises):.3g}–{max(ises):.3g} over its {len(ises)} seeds "
+            f"(median {float(np.median(ises)):.3g}; the bar is {d['paper_ise_max']:g}, and the adaptive inverse's).",
+        ]
+    return "\n".join(lines)

@@ -25,7 +25,6 @@ def leaderboard() -> str | None:
         for n in ("performance_profile", "pareto", "fault_response", "learning_curves")
     }
     cells, base = board["cells"], board["baseline"]
-    learned = [c for c in board["controllers"] if c["learned"]]
     lines = [
         "## Benchmark: the frozen suites",
         "",
@@ -45,7 +44,7 @@ def leaderboard() -> str | None:
             f"{', '.join(st.wins) or 'no suite'}, above it on {', '.join(st.loses) or 'no suite'}; lower on the single episodes of {', '.join(st.single_wins) or 'none'}; "
             f"more control effort (IQM ratio > 1) on {', '.join(st.more_effort) or 'no suite'}; episodes that left the envelope: {', '.join(left) or 'none'}."
         )
-    lines += targets_table(board, learned)
+    lines += targets_table(board, [c for c in board["controllers"] if c["label"] != board["reference"]])
     lines += winners(board)
     lines += [
         "",
@@ -115,24 +114,27 @@ def winners(board: dict) -> list[str]:
     ]
 
 
-def targets_table(board: dict, learned: list[dict]) -> list[str]:
-    """Issue 19's targets for each learned row (:func:`findings.target_checks`), one row each."""
-    if not findings.in_distribution(board) or not learned:
+def targets_table(board: dict, rows_of: list[dict]) -> list[str]:
+    """The targets (issues 19 and 28, :func:`findings.target_checks`) for each row but the reference: which
+    controller holds which target."""
+    if not findings.in_distribution(board) or not rows_of:
         return []
     rows = []
-    for c in learned:
+    for c in rows_of:
         checks = findings.target_checks(board, c["label"])
         cols = [
             f"{ch.value:.3g} {'✓' if ch.met else '✗'}" if isinstance(ch.value, float) else f"{ch.value} {'✓' if ch.met else '✗'}"
             for ch in checks
         ]
-        rows.append([f"`{c['label']}` ({c['n_runs']} seed{'s' if c['n_runs'] > 1 else ''})", *cols])
-    header = ["controller", *(ch.target for ch in findings.target_checks(board, learned[0]["label"]))]
+        seeds = f" ({c['n_runs']} seed{'s' if c['n_runs'] > 1 else ''})" if c["learned"] else ""
+        rows.append([f"`{c['label']}`{seeds}", *cols])
+    header = ["controller", *(ch.target for ch in findings.target_checks(board, rows_of[0]["label"]))]
     return [
         "",
-        "Targets for a learned controller (issue 19), each the worst over the in-distribution suites (paper and "
-        "paper-disturbed included) of the paired IQM ratio to the adaptive inverse; episodes out: the most on one "
-        "suite, over all seeds; OOD: the worst ratio over the 18 out-of-distribution suites and their episodes out, summed:",
+        "Targets for a controller that dominates the paper's (issues 19 and 28), for every row against the adaptive "
+        "inverse, each the worst over the in-distribution suites (paper and paper-disturbed included) of the paired IQM "
+        "ratio; episodes out: the most on one suite, over all seeds; OOD: the worst ratio over the 18 "
+        "out-of-distribution suites and their episodes out, summed:",
         "",
         md_table(header, rows),
     ]
