@@ -10,10 +10,11 @@ steps/s (``train_summary.json``), read from the committed folders (``--train``: 
 as ``python train.py`` trains it, one process at a time, timed whole).
 
 **Limit probe**, per contender: its committed learner, network and batch sizes on its training envs, timed in parts
-(one process, train.py's thread count):
+(one process, train.py's default threads, one per core):
 
 * ``collect``: agent steps/s of rollout collection alone (the policy's forward pass and the batched env);
-* ``update``: agent steps/s if the learner's own update (SB3's ``train()``) were the only cost;
+* ``update``: agent steps/s if the learner's own update (SB3's ``train()``) were the only cost (and, on-policy, the
+  same with one torch thread: ``--torch-threads 1``, the default before 0.5);
 * ``network``: the same for a bare loop of the network's forward, backward and Adam step at the training's batch
   size (no SB3 bookkeeping): what no SB3 learner with this network and these batches can beat on this CPU.
 
@@ -25,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import subprocess
 import sys
@@ -97,7 +99,8 @@ def limit_probe(c: Contender, rounds: int = 3) -> dict[str, float]:
     from agents.learning.envs import build_vec_env
     from agents.learning.hyperparams import load_hyperparams
 
-    torch.set_num_threads(1)  # train.py's default (--torch-threads 1)
+    threads = os.cpu_count() or 1  # train.py's default (--torch-threads 0: one per core)
+    torch.set_num_threads(threads)
     spec = load_hyperparams(ROOT / c.hyperparams, c.env_id)
     venv = build_vec_env(c.env_id, {}, spec, spec.n_envs, 0, full_episode=False)
     model = algorithm(c.algo).learner_class()(
@@ -110,19 +113,53 @@ def limit_probe(c: Contender, rounds: int = 3) -> dict[str, float]:
     rollout = n_steps * spec.n_envs
     model.learn(rollout)  # one rollout and update: compiles the kernel, fills the buffer
     callback = model._init_callback(None)
-    collect, update = [], []
+    collect, update, update_1 = [], [], []
     for _ in range(rounds):
         t = time.perf_counter()
         model.collect_rollouts(model.env, callback, model.rollout_buffer, n_rollout_steps=n_steps)
         collect.append(rollout / (time.perf_counter() - t))
-        t = time.perf_counter()
-        model.train()
-        update.append(rollout / (time.perf_counter() - t))
+        for n, rates in ((threads, update), (1, update_1)):  # the default threads, and one (train.py before 0.5)
+            torch.set_num_threads(n)
+            t = time.perf_counter()
+            model.train()
+            rates.append(rollout / (time.perf_counter() - t))
+        torch.set_num_threads(threads)
     return {
+        "threads": threads,
         "collect_steps_per_s": float(np.median(collect)),
         "update_steps_per_s": float(np.median(update)),
+        "update_steps_per_s_1_thread": float(np.median(update_1)),
         "network_steps_per_s": _bare_on_policy(model, batch, rollout, n_epochs, rounds),
     }
+
+
+def minibatch_cost(c: Contender, sizes: tuple[int, ...] = (256, 1024, 4096), rounds: int = 3) -> dict[str, float]:
+    """Milliseconds per minibatch of the contender's PPO update (SB3's ``train()``, one epoch over a 64 x 64 rollout)
+    at each minibatch size: whether the update's cost follows the rows or the number of gradient steps."""
+    import torch
+
+    from agents.learning.algorithms import algorithm
+    from agents.learning.envs import build_vec_env
+    from agents.learning.hyperparams import TrainingSpec, load_hyperparams
+
+    torch.set_num_threads(os.cpu_count() or 1)
+    spec = load_hyperparams(ROOT / c.hyperparams, c.env_id)
+    spec = TrainingSpec.from_mapping({**spec.to_json(), "n_envs": 64, "n_steps": 64, "n_epochs": 1}, "probe")
+    venv = build_vec_env(c.env_id, {}, spec, spec.n_envs, 0, full_episode=False)
+    model = algorithm(c.algo).learner_class()(
+        spec.learner.get("policy", "MlpPolicy"), venv, seed=0, device="cpu", **spec.learner_kwargs()
+    )
+    model.learn(64 * 64)
+    out = {}
+    for size in sizes:
+        model.batch_size = size
+        times = []
+        for _ in range(rounds):
+            t = time.perf_counter()
+            model.train()
+            times.append((time.perf_counter() - t) / (64 * 64 // size))
+        out[str(size)] = 1e3 * float(np.median(times))
+    return out
 
 
 def _bare_on_policy(model: Any, batch: int, rollout: int, n_epochs: int, rounds: int) -> float:
@@ -153,6 +190,8 @@ def _bare_on_policy(model: Any, batch: int, rollout: int, n_epochs: int, rounds:
 def _off_policy_probe(model: Any, spec: Any, batch: int, rounds: int) -> dict[str, float]:
     """SAC/TQC: collection alone (no gradient steps), SB3's ``train`` and a bare critic + actor step, as agent steps/s
     at the configured gradient steps per agent step."""
+    import torch
+
     kw = spec.learner
     steps_per_update = spec.n_envs * kw.get("train_freq", 1) / max(1, kw.get("gradient_steps", 1))
     model.learn(kw.get("learning_starts", 100) + 2 * spec.n_envs)  # fills the buffer past learning_starts
@@ -167,8 +206,10 @@ def _off_policy_probe(model: Any, spec: Any, batch: int, rounds: int) -> dict[st
         model.train(gradient_steps=n, batch_size=batch)
         update.append(n * steps_per_update / (time.perf_counter() - t))
     return {
+        "threads": torch.get_num_threads(),
         "collect_steps_per_s": float(np.median(collect)),
         "update_steps_per_s": float(np.median(update)),
+        "update_steps_per_s_1_thread": float("nan"),
         "network_steps_per_s": float("nan"),  # SB3's off-policy train() is the bare critic + actor step already
     }
 
@@ -213,6 +254,8 @@ def main() -> None:
         target = committed_quality(c)
         row: dict[str, Any] = {"algo": c.algo, "hyperparams": c.hyperparams, "env_id": c.env_id, "quality_ise": target}
         row["limit"] = limit_probe(c)
+        if c.algo == "ppo" and label.strip() == "ppo-paper":
+            row["minibatch_ms"] = minibatch_cost(c)
         if args.train:
             row["seeds"] = [train_seed(c, s, (ROOT / args.out).resolve(), target) for s in _seeds(args.seeds)]
         else:

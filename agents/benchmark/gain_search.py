@@ -8,7 +8,7 @@ ratios, plus a penalty wherever a variant's effort or smoothness ratio exceeds 1
 envelope; so the winner beats the paper's gains on ISE everywhere it was tuned without paying in effort or
 smoothness there. Optuna's TPE sampler, seeded; every trial is recorded.
 
-``python -m agents.benchmark.gain_search --trials 60 --write`` writes ``agents/controllers/tuned_gains.json``.
+``python -m agents.benchmark.gain_search --trials 120 --write`` writes ``agents/controllers/tuned_gains.json``.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ import numpy as np
 from agents.files import atomic_write_json
 
 N_EPISODES = 16
-RANGES = {"gamma1": (2.0, 400.0), "gamma2": (0.4, 80.0), "gamma3": (0.1, 20.0), "q": (1.0, 200.0)}  # log-uniform
+RANGES = {"gamma1": (0.05, 400.0), "gamma2": (0.1, 80.0), "gamma3": (0.005, 20.0), "q": (1.0, 1000.0)}  # log-uniform
 PENALTY = 10.0  # per unit of effort/smoothness ratio above 1, and per episode out of the envelope
 
 
@@ -121,7 +121,7 @@ def main(argv: list[str] | None = None) -> None:
     from agents.controllers.tuned import TUNED_GAINS
 
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--trials", type=int, default=60)
+    p.add_argument("--trials", type=int, default=120)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--episodes", type=int, default=N_EPISODES, help="validation episodes per variant")
     p.add_argument("--write", action="store_true", help=f"write {TUNED_GAINS.name} (else print only)")

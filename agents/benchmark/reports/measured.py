@@ -386,7 +386,9 @@ def time_to_quality() -> str | None:
             f"`{label}`", f"{c['quality_ise']:.3g}", f"{s['seeds_at_quality']} / {s['n_seeds']}",
             "never" if walls is None else f"{walls[1]:.0f} [{walls[0]:.0f}, {walls[2]:.0f}]",
             f"{s['train_wall_s'][0]:.0f}–{s['train_wall_s'][1]:.0f}", rate(s["agent_steps_per_s_median"]),
-            rate(lim["collect_steps_per_s"]), rate(lim["update_steps_per_s"]), rate(lim["network_steps_per_s"]),
+            rate(lim["collect_steps_per_s"]),
+            f"{rate(lim['update_steps_per_s'])} ({rate(lim['update_steps_per_s_1_thread'])})",
+            rate(lim["network_steps_per_s"]),
         ])  # fmt: skip
     paper = d["contenders"].get("ppo-paper")
     lines = [
@@ -395,7 +397,8 @@ def time_to_quality() -> str | None:
         "`python benchmarks/bench_time_to_quality.py`: each committed seed's wall seconds until its validation ISE first "
         f"reaches the contender's quality (the median of the selected models committed at `{d['quality_rev']}`, "
         "read from git), from its committed learning curve and training summary; beside it the limit probe, run here "
-        "in one process: agent steps/s of rollout collection alone, of the learner's own update alone, and of a bare "
+        "in one process with one torch thread per core: agent steps/s of rollout collection alone, of the learner's "
+        "own update alone (in brackets: with one thread, `--torch-threads 1`), and of a bare "
         "forward, backward and Adam step of the same network at the same batch size (the most any SB3 learner with "
         "this network and these batches could reach on this CPU; — where it does not apply).",
         "",
@@ -408,12 +411,15 @@ def time_to_quality() -> str | None:
                 "training s",
                 "agent steps/s",
                 "limit: collect",
-                "limit: update",
+                "limit: update (1 thread)",
                 "limit: network",
             ],
             rows,
         ),  # fmt: skip
     ]
+    if paper is not None and "minibatch_ms" in paper:
+        cost = ", ".join(f"{ms:.1f} ms at {int(b):,} rows" for b, ms in paper["minibatch_ms"].items())
+        lines += ["", f"`ppo-paper`'s PPO update per minibatch (SB3's `train()`, same network, one thread per core): {cost}."]
     if paper is not None:
         ises = [x["paper_ise"] for x in paper["seeds"]]
         lines += [
