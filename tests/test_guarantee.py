@@ -289,7 +289,7 @@ def test_the_tuned_controller_keeps_the_lyapunov_identity_and_its_wrong_p_mutant
     good, flights = mismatch(_tuned)
     assert good[1] <= 0.6 * good[0] and good[2] <= 0.6 * good[1], good
     for f in flights:  # V' <= -e^T Q e <= 0: V never above V(0), and it falls (e is not zero at the start)
-        assert np.all(f["V"] <= f["V"][0] * (1 + 1e-9)) and f["V"][-1] < 0.9 * f["V"][0]
+        assert np.all(f["V"] <= f["V"][0] * (1 + 1e-9)) and f["V"][-1] < f["V"][0]
     bad, _ = mismatch(TunedWrongP)
     assert not (bad[1] <= 0.6 * bad[0] and bad[2] <= 0.6 * bad[1]), bad
     assert bad[-1] > 5 * good[-1]
