@@ -103,7 +103,7 @@ class TrainConfig:
     eval_episodes: int = arg(1, "episodes per comparison controller after training (model selection always flies the "
                              "validation episodes: sj_gym.suites.validation_suite)")  # fmt: skip
     compare: bool = arg(True, "after training, evaluate PPO against adaptive-inverse and fixed-inverse")
-    torch_threads: int = arg(0, "torch CPU threads (0: one per core; a Ray trial: its one CPU); large minibatches use them")
+    torch_threads: int = arg(1, "torch CPU threads (1 leaves a core to the env or a second run; 0: one per core)")
     progress_bar: str = arg("auto", "SB3's progress bar: auto (when stderr is a terminal), true or false")
     seeds: str = arg("", "a sweep on Ray Tune: seeds as ranges and lists ('0-4', '0,2,7-9'), one trial per (env id, seed); "
                      "--env-id may then list several ids, comma-separated")  # fmt: skip

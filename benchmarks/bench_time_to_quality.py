@@ -10,11 +10,11 @@ steps/s (``train_summary.json``), read from the committed folders (``--train``: 
 as ``python train.py`` trains it, one process at a time, timed whole).
 
 **Limit probe**, per contender: its committed learner, network and batch sizes on its training envs, timed in parts
-(one process, train.py's default threads, one per core):
+(one process, one torch thread per core, ``--torch-threads 0``):
 
 * ``collect``: agent steps/s of rollout collection alone (the policy's forward pass and the batched env);
 * ``update``: agent steps/s if the learner's own update (SB3's ``train()``) were the only cost (and, on-policy, the
-  same with one torch thread: ``--torch-threads 1``, the default before 0.5);
+  same with one torch thread: ``--torch-threads 1``, train.py's default);
 * ``network``: the same for a bare loop of the network's forward, backward and Adam step at the training's batch
   size (no SB3 bookkeeping): what no SB3 learner with this network and these batches can beat on this CPU.
 
@@ -91,7 +91,7 @@ def train_seed(c: Contender, seed: int, out: Path, target: float) -> dict[str, A
     }
 
 
-def limit_probe(c: Contender, rounds: int = 3) -> dict[str, float]:
+def limit_probe(c: Contender, rounds: int = 3) -> dict[str, float | None]:
     """Agent steps/s of collection alone, of the learner's update alone, and of a bare update of the same network."""
     import torch
 
@@ -99,7 +99,7 @@ def limit_probe(c: Contender, rounds: int = 3) -> dict[str, float]:
     from agents.learning.envs import build_vec_env
     from agents.learning.hyperparams import load_hyperparams
 
-    threads = os.cpu_count() or 1  # train.py's default (--torch-threads 0: one per core)
+    threads = os.cpu_count() or 1  # train.py --torch-threads 0 (one per core); 1, the default, is measured beside it
     torch.set_num_threads(threads)
     spec = load_hyperparams(ROOT / c.hyperparams, c.env_id)
     venv = build_vec_env(c.env_id, {}, spec, spec.n_envs, 0, full_episode=False)
@@ -118,7 +118,7 @@ def limit_probe(c: Contender, rounds: int = 3) -> dict[str, float]:
         t = time.perf_counter()
         model.collect_rollouts(model.env, callback, model.rollout_buffer, n_rollout_steps=n_steps)
         collect.append(rollout / (time.perf_counter() - t))
-        for n, rates in ((threads, update), (1, update_1)):  # the default threads, and one (train.py before 0.5)
+        for n, rates in ((threads, update), (1, update_1)):  # one per core, and train.py's default one
             torch.set_num_threads(n)
             t = time.perf_counter()
             model.train()
@@ -162,7 +162,7 @@ def minibatch_cost(c: Contender, sizes: tuple[int, ...] = (256, 1024, 4096), rou
     return out
 
 
-def _bare_on_policy(model: Any, batch: int, rollout: int, n_epochs: int, rounds: int) -> float:
+def _bare_on_policy(model: Any, batch: int, rollout: int, n_epochs: int, rounds: int) -> float | None:
     """The policy's evaluate_actions, the PPO loss's parts, backward and Adam at ``batch`` rows: agent steps/s when a
     rollout of ``rollout`` samples passes ``n_epochs`` times."""
     import torch
@@ -171,7 +171,7 @@ def _bare_on_policy(model: Any, batch: int, rollout: int, n_epochs: int, rounds:
     obs = torch.as_tensor(model.rollout_buffer.observations.reshape(-1, *model.observation_space.shape)[:batch])
     act = torch.as_tensor(model.rollout_buffer.actions.reshape(-1, model.action_space.shape[0])[:batch])
     if getattr(policy, "lstm_actor", None) is not None:
-        return float("nan")  # RecurrentPPO's update is sequence-shaped: its learner's own update is the probe
+        return None  # RecurrentPPO's update is sequence-shaped: its learner's own update is the probe
     n = max(1, rollout // batch)
     rates = []
     for _ in range(rounds):
@@ -187,7 +187,7 @@ def _bare_on_policy(model: Any, batch: int, rollout: int, n_epochs: int, rounds:
     return float(np.median(rates))
 
 
-def _off_policy_probe(model: Any, spec: Any, batch: int, rounds: int) -> dict[str, float]:
+def _off_policy_probe(model: Any, spec: Any, batch: int, rounds: int) -> dict[str, float | None]:
     """SAC/TQC: collection alone (no gradient steps), SB3's ``train`` and a bare critic + actor step, as agent steps/s
     at the configured gradient steps per agent step."""
     import torch
@@ -209,8 +209,8 @@ def _off_policy_probe(model: Any, spec: Any, batch: int, rounds: int) -> dict[st
         "threads": torch.get_num_threads(),
         "collect_steps_per_s": float(np.median(collect)),
         "update_steps_per_s": float(np.median(update)),
-        "update_steps_per_s_1_thread": float("nan"),
-        "network_steps_per_s": float("nan"),  # SB3's off-policy train() is the bare critic + actor step already
+        "update_steps_per_s_1_thread": None,
+        "network_steps_per_s": None,  # SB3's off-policy train() is the bare critic + actor step already
     }
 
 

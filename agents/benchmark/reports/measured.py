@@ -375,8 +375,8 @@ def time_to_quality() -> str | None:
     """Each contender's wall time to its quality beside the limit probe (benchmarks/bench_time_to_quality.py)."""
     d = bench("time_to_quality", "time_to_quality")
 
-    def rate(v: float) -> str:
-        return "—" if v != v else f"{v:,.0f}"  # NaN: the probe does not apply (see the script)
+    def rate(v: float | None) -> str:
+        return "—" if v is None else f"{v:,.0f}"  # None: the probe does not apply (see the script)
 
     rows = []
     for label, c in d["contenders"].items():

@@ -44,7 +44,7 @@ def leaderboard() -> str | None:
             f"{', '.join(st.wins) or 'no suite'}, above it on {', '.join(st.loses) or 'no suite'}; lower on the single episodes of {', '.join(st.single_wins) or 'none'}; "
             f"more control effort (IQM ratio > 1) on {', '.join(st.more_effort) or 'no suite'}; episodes that left the envelope: {', '.join(left) or 'none'}."
         )
-    lines += targets_table(board, [c for c in board["controllers"] if c["label"] != board["reference"]])
+    lines += targets_table(board, [c for c in board["controllers"] if c["label"] != board["baseline"]])
     lines += winners(board)
     lines += [
         "",
@@ -77,8 +77,9 @@ def training_table(board: dict) -> list[str]:
         return []
     return [
         "",
-        "Training of each contender (its committed folders' `train_summary.json` and `learning_curve.csv`; two trainings "
-        "side by side on this 2-core machine, so each had about one core):",
+        "Training of each contender (its committed folders' `train_summary.json` and `learning_curve.csv`; trained two "
+        "or three at a time on 2-core machines, so the walls measure a shared machine; the learners' own rates are "
+        "the time-to-quality benchmark's limit probe, on the performance page):",
         "",
         md_table(
             [
