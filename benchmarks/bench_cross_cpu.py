@@ -6,6 +6,8 @@ from the shipped numbers per suite and per policy, and whether that family's lib
 docs/data/cross_cpu_spread.json (read by agents.benchmark.cross_cpu.tolerance). About 5 minutes on 2 cores.
 
     python benchmarks/bench_cross_cpu.py
+    python benchmarks/bench_cross_cpu.py --policies ppo/SyntheticJet-v0_4,...   # newly committed folders only: their
+                                                                               # spread is added, the rest is kept
 """
 
 from __future__ import annotations
@@ -21,6 +23,13 @@ from sj_gym.suites import SUITES
 
 
 def main() -> None:
+    import argparse
+
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--policies", default="", help="comma-separated policy folders (under policies/) to add")
+    args = p.parse_args()
+    if args.policies:
+        return add_policies(args.policies.split(","))
     suites, policies = list(SUITES), cross_cpu.committed_policies()
     shipped = cross_cpu.recorded(suites, policies)
     pinned = references.pinned_environment()["libm_fingerprint"]
@@ -38,6 +47,26 @@ def main() -> None:
             "wall_s": time.perf_counter() - t0,
         }
         print(name, out["emulations"][name]["max_relative_overall"], out["emulations"][name]["bit_for_bit"], flush=True)
+    atomic_write_json(cross_cpu.SPREAD, out)
+    print(cross_cpu.SPREAD)
+
+
+def add_policies(policies: list[str]) -> None:
+    """Measure the spread of newly committed policy folders under every emulation and add it to the file (each entry
+    records where it was measured: the folders' own recording machine, ``measured_on_added``)."""
+    import json
+
+    unknown = sorted(set(policies) - set(cross_cpu.committed_policies()))
+    if unknown:
+        raise SystemExit(f"--policies: expected committed folders with a paper_ise.json, got {unknown}")
+    shipped = cross_cpu.recorded([], policies)
+    out = json.loads(cross_cpu.SPREAD.read_text())
+    for name, variables in EMULATIONS.items():
+        got = cross_cpu.fresh_under(variables, [], policies)
+        entry = out["emulations"][name]
+        entry["max_relative"]["policies"].update(cross_cpu.spread_of(got["policies"], shipped["policies"]))
+        print(name, {g: entry["max_relative"]["policies"][g] for g in policies}, flush=True)
+    out.setdefault("measured_on_added", {}).update({g: numeric_environment() for g in policies})
     atomic_write_json(cross_cpu.SPREAD, out)
     print(cross_cpu.SPREAD)
 
