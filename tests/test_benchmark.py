@@ -279,7 +279,7 @@ def test_the_targets_envelope_check_is_the_worst_suite_like_its_caption() -> Non
     checks = {c.target: c for c in findings.target_checks(board, "x")}
     assert checks["episodes out (0)"].value == 3 and not checks["episodes out (0)"].met  # the worst suite's 3, not the sum 6
     assert checks["ISE ratio IQM (≤ 0.5)"].met and checks["its CI high (< 1)"].met and checks["effort (≤ 1)"].met
-    lines = sections.targets_table(board, [{"label": "x", "n_runs": 5}])
+    lines = sections.targets_table(board, [{"label": "x", "n_runs": 5, "learned": True}])
     assert "| 3 ✗ |" in lines[-1].splitlines()[-1] and "episodes out: the most on one suite" in " ".join(lines)
 
 
