@@ -79,9 +79,11 @@ def test_the_contenders_registry_names_every_learned_row_and_its_committed_seeds
     specs = dict(part.split("=", 1) for part in argv[argv.index("--controllers") + 1].split(",") if "=" in part)
     tracked = _tracked()
     for label, c in CONTENDERS.items():
-        assert specs[label] == f"policy:{c.glob}", label
+        board_glob = specs[label].partition(":")[2]
         folders = sorted({Path(p).parent for p in tracked if Path(p).match(f"{c.glob}/config.json")})
         assert folders == sorted(c.policy_dir(s) for s in range(c.seeds)), label
+        row = sorted({Path(p).parent for p in tracked if Path(p).match(f"{board_glob}/config.json")})
+        assert row == folders, f"{label}: the leaderboard's {board_glob} is not the registry's {c.glob}"
         for s in range(c.seeds):
             cfg = json.loads((ROOT / c.policy_dir(s) / "config.json").read_text())
             assert (cfg["seed"], cfg["algo"], cfg["env_id"]) == (s, c.algo, c.env_id), c.policy_dir(s)
