@@ -19,13 +19,19 @@ POLICIES = ["ppo/SyntheticJet-v0_2", "ppo/SyntheticJet-v0_3", "sac/SyntheticJetR
 
 
 def test_pinned_numbers_reproduce_bit_for_bit_on_an_emulated_avx2_cpu() -> None:
+    """Bit for bit where the emulated process gets the pinning machine's libm (an AVX-512 machine told to compute as
+    AVX2); on a machine whose own glibc picks another libm (a real AVX2 EPYC), within the measured spread, as every
+    pinned test there (agents.benchmark.cross_cpu.tolerance)."""
     pytest.importorskip("stable_baselines3")
     got = cross_cpu.fresh_under(EMULATIONS["x86-64-v3"], SUITES, POLICIES)
     shipped = cross_cpu.recorded(SUITES, POLICIES)
-    assert got["libm_fingerprint"] == references.pinned_environment()["libm_fingerprint"]
+    pinned = references.pinned_environment()["libm_fingerprint"]
+    same_libm = got["libm_fingerprint"] == pinned
     for kind in cross_cpu.KINDS:
-        diff = {k: (got[kind][k], v) for k, v in shipped[kind].items() if got[kind][k] != v}
-        assert not diff, f"{kind}: {len(diff)} numbers moved, e.g. {list(diff.items())[:3]}"
+        for group, keys in cross_cpu.by_group(shipped[kind]).items():
+            tol = 0.0 if same_libm else cross_cpu.tolerance(kind, pinned, group)
+            diff = {k: (got[kind][k], shipped[kind][k]) for k in keys if not cross_cpu.close(got[kind][k], shipped[kind][k], tol)}
+            assert not diff, f"{kind} {group} (tolerance {tol:g}): {len(diff)} numbers moved, e.g. {list(diff.items())[:3]}"
 
 
 def test_the_tolerance_is_zero_on_the_pinned_libm_and_the_measured_spread_elsewhere() -> None:
