@@ -73,19 +73,11 @@ def train_seed(c: Contender, seed: int, out: Path, target: float) -> dict[str, A
     start = time.perf_counter()
     subprocess.run(cmd, cwd=ROOT, check=True)
     process_wall = time.perf_counter() - start
-    summary = json.loads((run / "train_summary.json").read_text())
-    curve = np.atleast_1d(np.genfromtxt(run / "learning_curve.csv", delimiter=",", names=True))
-    reached = curve[curve["ise"] <= target]
     paper_ise = json.loads((export_policy(run, run / "policy") / "paper_ise.json").read_text())["ise"]
     return {
         "seed": seed,
         "process_wall_s": process_wall,
-        "train_wall_s": summary["train_wall_s"],
-        "agent_steps": summary["num_timesteps"],
-        "agent_steps_per_s": summary["agent_steps_per_s"],
-        "selected_validation_ise": float(curve["ise"].min()),
-        "wall_to_quality_s": float(reached["wall_s"][0]) if len(reached) else None,
-        "steps_to_quality": int(reached["timesteps"][0]) if len(reached) else None,
+        **_training_record(run, target),
         "paper_ise": paper_ise,
         "run_dir": str(run.relative_to(ROOT) if run.is_relative_to(ROOT) else run),
     }
@@ -214,22 +206,29 @@ def _off_policy_probe(model: Any, spec: Any, batch: int, rounds: int) -> dict[st
     }
 
 
-def committed_seed(folder: Path, target: float) -> dict[str, Any]:
-    """A committed seed's time to quality, from its folder (learning curve, training summary, paper ISE)."""
+def _training_record(folder: Path, target: float) -> dict[str, Any]:
+    """A run's training summary and its learning curve's first crossing of ``target`` (a run dir or a policy folder)."""
     summary = json.loads((folder / "train_summary.json").read_text())
     curve = np.atleast_1d(np.genfromtxt(folder / "learning_curve.csv", delimiter=",", names=True))
     reached = curve[curve["ise"] <= target]
-    config = json.loads((folder / "config.json").read_text())
     return {
-        "seed": config["seed"],
-        "folder": folder.relative_to(ROOT).as_posix(),
-        "torch_threads": config.get("torch_threads"),
         "train_wall_s": summary["train_wall_s"],
         "agent_steps": summary["num_timesteps"],
         "agent_steps_per_s": summary["agent_steps_per_s"],
         "selected_validation_ise": float(curve["ise"].min()),
         "wall_to_quality_s": float(reached["wall_s"][0]) if len(reached) else None,
         "steps_to_quality": int(reached["timesteps"][0]) if len(reached) else None,
+    }
+
+
+def committed_seed(folder: Path, target: float) -> dict[str, Any]:
+    """A committed seed's time to quality, from its folder (learning curve, training summary, paper ISE)."""
+    config = json.loads((folder / "config.json").read_text())
+    return {
+        "seed": config["seed"],
+        "folder": folder.relative_to(ROOT).as_posix(),
+        "torch_threads": config.get("torch_threads"),
+        **_training_record(folder, target),
         "paper_ise": json.loads((folder / "paper_ise.json").read_text())["ise"],
     }
 
