@@ -2,7 +2,7 @@
 
 ``train.py --vec-env native`` uses it instead of ``DummyVecEnv([Monitor(wrappers(env))] * n)``.
 It reproduces, in batch, what that stack does per env: the time limit of
-``train_episode_seconds``, :class:`~sj_gym.wrappers.TerminationPenalty`, :class:`~sj_gym.wrappers.ControlCost`,
+``train_episode_seconds``, :class:`~sj_gym.wrappers.RobustErrorReward`, :class:`~sj_gym.wrappers.TerminationPenalty`, :class:`~sj_gym.wrappers.ControlCost`,
 :class:`~sj_gym.wrappers.RewardScale`, :class:`~sj_gym.wrappers.RandomStartTime`,
 :class:`~sj_gym.wrappers.AffineAction` (the same ``affine_action`` function),
 :class:`~sj_gym.wrappers.ActionRepeat` (sub-envs that end inside a repeat stop there),
@@ -27,7 +27,7 @@ except ImportError:  # pragma: no cover - exercised by tests/test_packaging.py's
     raise ImportError('sj_gym.sb3 needs stable-baselines3: pip install "sj-gym[train]"') from None
 
 from sj_gym.vector import SyntheticJetVectorEnv
-from sj_gym.wrappers import affine_action, control_cost, scale_observation
+from sj_gym.wrappers import affine_action, control_cost, robust_error_cost, scale_observation
 
 
 class NativeVecEnv(VecEnv):
@@ -39,6 +39,7 @@ class NativeVecEnv(VecEnv):
         *,
         action_repeat: int = 1,
         termination_penalty: float = 0.0,
+        error_scale: float = 0.0,
         reward_scale: float = 1.0,
         action_center: np.ndarray | float = 0.0,
         action_scale: float = 1.0,
@@ -61,6 +62,7 @@ class NativeVecEnv(VecEnv):
         super().__init__(venv.num_envs, obs_space, venv.single_action_space)
         self.action_repeat = int(action_repeat)
         self.termination_penalty = float(termination_penalty)
+        self.error_scale = float(error_scale)
         self.reward_scale = float(reward_scale)
         self.action_center = np.broadcast_to(np.asarray(action_center, dtype=np.float64), (N := venv.num_envs, 6)).copy()
         self.action_scale = float(action_scale)
@@ -125,6 +127,8 @@ class NativeVecEnv(VecEnv):
             self._raw = obs.astype(np.float32, copy=False)  # (a fresh array each step: not written after)
             if self.residual is not None:
                 self.residual.after_step(self._raw, active)
+            if self.error_scale:  # as the wrapper stack: the robust error reward first (idle rows: e = 0, cost 0)
+                rew = -robust_error_cost(info["e"], self.venv.scenario.dt, self.error_scale)
             rew = rew - self.termination_penalty * term
             if self.effort_penalty or self.smoothness_penalty:  # as the wrapper stack: penalty, then cost, then scale
                 rew = rew - self._control_cost(info["u"], active)

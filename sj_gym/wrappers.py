@@ -58,6 +58,36 @@ class TerminationPenalty(gym.Wrapper):
         return obs, float(reward) - (self.penalty if terminated else 0.0), terminated, truncated, info
 
 
+def robust_error_cost(e: np.ndarray, dt: float, scale: float) -> np.ndarray:
+    """``dt * scale**2 * log1p(||e||^2 / scale**2)`` per row: the ISE's integrand ``dt ||e||^2`` where ``||e|| << scale``
+    (the two differ by under ``||e||^4 / (2 scale**2)`` times dt), logarithmic where ``||e|| >> scale``; shared by
+    :class:`RobustErrorReward` and the native training batch."""
+    e = np.asarray(e, dtype=np.float64)
+    return dt * scale**2 * np.log1p((e**2).sum(axis=-1) / scale**2)
+
+
+class RobustErrorReward(gym.Wrapper):
+    """Train on ``-robust_error_cost(info["e"])`` instead of the env's ``-dt ||e||^2`` (a Cauchy loss on the error).
+
+    Why: the squared error spans ten decades between a diverging episode (|e| ~ x_max) and a good tracker
+    (|e| ~ 0.02 deg/s), so the return's scale, and the critic's targets, are set by the divergent phase, and the
+    late improvements the benchmark measures are noise to the critic. The log compresses the divergent end only:
+    below ``scale`` the reward is the ISE's own, so a policy near the target regime is trained on the ISE.
+    Apply it first, on the env (the penalty and scale wrappers then act on it); the reward of record stays the env's.
+    """
+
+    def __init__(self, env: gym.Env, scale: float) -> None:
+        if not np.isfinite(scale) or scale <= 0:
+            raise SJGymValueError(f"scale: expected a finite number > 0 (deg/s), got {scale!r}")
+        super().__init__(env)
+        self.scale = float(scale)
+
+    def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        obs, _, terminated, truncated, info = self.env.step(action)
+        reward = -float(robust_error_cost(info["e"], self.env.unwrapped.scenario.dt, self.scale))
+        return obs, reward, terminated, truncated, info
+
+
 def control_cost(u: np.ndarray, u_prev: np.ndarray | None, dt: float, effort: float, smoothness: float) -> np.ndarray:
     """``effort * dt * ||u||^2 + smoothness * ||u - u_prev||_1`` per row (0 rate term where ``u_prev`` is None): the
     integrands of the benchmark's control-effort and smoothness metrics (``agents.benchmark.episodes``), shared by

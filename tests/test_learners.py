@@ -161,6 +161,32 @@ def test_control_cost_is_the_effort_and_smoothness_integrands() -> None:
         ControlCost(plain, 0.0, -1)
 
 
+def test_robust_error_reward_is_the_cauchy_loss_of_the_true_error_and_the_ise_below_its_scale() -> None:
+    """Per step -dt s^2 log1p(||e||^2 / s^2) of info["e"] (the true error: noisy sensors do not enter it); for ||e|| << s
+    the env's own -dt ||e||^2 to within dt ||e||^4 / (2 s^2) (the log's Taylor bound), and far above s compressed."""
+    from sj_gym.wrappers import RobustErrorReward
+
+    kw = {"sensor_noise": 0.05}
+    plain = gym.make("sj_gym/SyntheticJetRandomized-v0", **kw)
+    ctrl = AdaptiveInverseController(plain.unwrapped.prior)
+    dt = plain.unwrapped.scenario.dt
+    for s in (0.05, 30.0):
+        wrapped = RobustErrorReward(gym.make("sj_gym/SyntheticJetRandomized-v0", **kw), s)
+        o1, _ = plain.reset(seed=3)
+        wrapped.reset(seed=3)
+        ctrl.reset()
+        for _ in range(300):
+            a = ctrl.act(o1)
+            o1, r1, *_, info = plain.step(a)
+            _, r2, *_ = wrapped.step(a)
+            e2 = float((np.asarray(info["e"], dtype=np.float64) ** 2).sum())
+            assert r2 == pytest.approx(-dt * s**2 * np.log(1.0 + e2 / s**2), rel=1e-9)
+            assert r1 == pytest.approx(-dt * e2, rel=1e-5)  # the env's reward is the ISE's integrand of the same e
+            assert r1 <= r2 <= r1 + dt * e2**2 / (2 * s**2) + 1e-15  # log1p(z) in [z - z^2/2, z]
+    with pytest.raises(ValueError, match=r"scale: expected a finite number > 0 \(deg/s\), got 0"):
+        RobustErrorReward(plain, 0.0)
+
+
 @pytest.mark.parametrize(
     ("algo", "extra"),
     [

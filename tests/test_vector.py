@@ -135,6 +135,9 @@ RESIDUAL_UD = {
         ("sj_gym/SyntheticJetDisturbed-v0", {**RESIDUAL_ACTION, "train_lagged_envs": 2}),
         # the control cost (effort and rate terms, large enough to dominate the reward), the rate reset per episode
         ("sj_gym/SyntheticJetRandomized-v0", {"effort_penalty": 0.01, "smoothness_penalty": 0.1, "train_lagged_envs": 1}),
+        # the robust error reward (before the penalty, the cost and the scale), on the plain and the residual batch
+        ("sj_gym/SyntheticJetRandomized-v0", {"error_scale": 0.1, "effort_penalty": 0.01, "train_lagged_envs": 1}),
+        ("sj_gym/SyntheticJetDisturbed-v0", {**RESIDUAL_ACTION, "error_scale": 0.3}),
         (
             "sj_gym/SyntheticJetRandomized-v0",
             {

@@ -1,5 +1,5 @@
 """The training envs of the learned contenders: one env as the policy sees it in training (shorter episodes,
-termination penalty, reward scale, action repeat, residual wrapper, affine action, scaled observation), and the
+robust error reward, termination penalty, reward scale, action repeat, residual wrapper, affine action, scaled observation), and the
 VecEnv that batches them: sj_gym's native batched env where the spec allows, else DummyVecEnv / SubprocVecEnv.
 
 Evaluation always runs the unwrapped-reward env for the full scenario; the policy controller
@@ -19,7 +19,8 @@ VEC_ENVS = ("native", "dummy", "subproc")
 
 
 def make_training_env(env_id: str, env_kwargs: dict[str, Any], spec: TrainingSpec, full_episode: bool = False) -> Any:
-    """One env as the learner sees it: shorter episodes (unless ``full_episode``), penalty, control cost, scale, action repeat."""
+    """One env as the learner sees it: shorter episodes (unless ``full_episode``), robust error reward, penalty, control
+    cost, scale, action repeat."""
     import gymnasium as gym
 
     import sj_gym
@@ -28,6 +29,7 @@ def make_training_env(env_id: str, env_kwargs: dict[str, Any], spec: TrainingSpe
         AffineAction,
         ControlCost,
         RandomStartTime,
+        RobustErrorReward,
         RewardScale,
         ScaleObservation,
         TerminationPenalty,
@@ -39,6 +41,8 @@ def make_training_env(env_id: str, env_kwargs: dict[str, Any], spec: TrainingSpe
         kw = {**env_kwargs, **spec.train_env_kwargs}
         scenario = sj_gym.with_overrides(gym.spec(env_id).kwargs["scenario"], **kw)
         env = gym.make(env_id, max_episode_steps=max(1, round(spec.train_episode_seconds / scenario.dt)), **kw)
+        if spec.error_scale:
+            env = RobustErrorReward(env, spec.error_scale)
         if spec.termination_penalty:
             env = TerminationPenalty(env, spec.termination_penalty)
         if spec.effort_penalty or spec.smoothness_penalty:
@@ -134,6 +138,7 @@ def make_native_vec_env(env_id: str, env_kwargs: dict[str, Any], spec: TrainingS
         venv,
         action_repeat=spec.action_repeat,
         termination_penalty=spec.termination_penalty,
+        error_scale=spec.error_scale,
         reward_scale=spec.reward_scale,
         action_center=action_center(venv, spec),
         action_scale=spec.action_scale,

@@ -30,6 +30,8 @@ settings. Keys (all optional except as noted), with their types:
 * sj_gym training wrappers: ``action_repeat`` (int; :class:`sj_gym.wrappers.ActionRepeat`),
   ``train_episode_seconds`` (float; shorter training episodes), ``termination_penalty``
   (float; :class:`sj_gym.wrappers.TerminationPenalty`), ``reward_scale`` (float),
+  ``error_scale`` (deg/s; > 0: train on :class:`sj_gym.wrappers.RobustErrorReward`'s log-compressed ISE, 0: the
+  env's reward),
   ``train_start_time_max`` (float; :class:`sj_gym.wrappers.RandomStartTime`),
   ``train_env_kwargs`` (mapping of env overrides for training only, e.g. a tighter ``x_max``),
   ``obs_scale`` (null or 16 positive divisors; :class:`sj_gym.wrappers.ScaleObservation`),
@@ -92,6 +94,7 @@ class TrainingSpec:
     train_episode_seconds: float = 20.0
     termination_penalty: float = 10.0
     reward_scale: float = 1.0
+    error_scale: float = 0.0  # > 0: the training reward is the Cauchy loss of e at this scale (deg/s; RobustErrorReward)
     normalize: dict[str, Any] | None = field(default_factory=lambda: {"norm_obs": True, "norm_reward": True})
     eval_freq: int = 100_000
     action_center: Any = None  # None (0), "trim" (the prior's zero-deflection input) or a number
@@ -149,7 +152,7 @@ class TrainingSpec:
             if isinstance(val, str) and not _is_auto(val):
                 raise HyperparameterError(f"{source}: {key} expected a number, 'auto' or 'auto_<number>', got {val!r}")
         self._validate_learner(source)
-        for name in ("effort_penalty", "smoothness_penalty"):
+        for name in ("effort_penalty", "smoothness_penalty", "error_scale"):
             val = getattr(self, name)
             if not (np.isfinite(val) and val >= 0):
                 raise HyperparameterError(f"{source}: {name} expected a finite number >= 0, got {val!r}")
