@@ -29,8 +29,8 @@ def make_training_env(env_id: str, env_kwargs: dict[str, Any], spec: TrainingSpe
         AffineAction,
         ControlCost,
         RandomStartTime,
-        RobustErrorReward,
         RewardScale,
+        RobustErrorReward,
         ScaleObservation,
         TerminationPenalty,
     )
