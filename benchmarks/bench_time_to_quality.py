@@ -73,7 +73,8 @@ def train_seed(c: Contender, seed: int, out: Path, target: float) -> dict[str, A
     start = time.perf_counter()
     subprocess.run(cmd, cwd=ROOT, check=True)
     process_wall = time.perf_counter() - start
-    paper_ise = json.loads((export_policy(run, run / "policy") / "paper_ise.json").read_text())["ise"]
+    folder = run / f"{c.env_id.split('/')[-1]}_{seed + 1}"  # a policy folder's name: the loader finds <EnvName>.zip by it
+    paper_ise = json.loads((export_policy(run, folder) / "paper_ise.json").read_text())["ise"]
     return {
         "seed": seed,
         "process_wall_s": process_wall,
