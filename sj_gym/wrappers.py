@@ -69,7 +69,7 @@ def robust_error_cost(e: np.ndarray, dt: float, scale: float) -> np.ndarray:
 class RobustErrorReward(gym.Wrapper):
     """Train on ``-robust_error_cost(info["e"])`` instead of the env's ``-dt ||e||^2`` (a Cauchy loss on the error).
 
-    Why: the squared error spans ten decades between a diverging episode (|e| ~ x_max) and a good tracker
+    Why: the squared error spans about five decades between a diverging episode (|e| ~ x_max) and a good tracker
     (|e| ~ 0.02 deg/s), so the return's scale, and the critic's targets, are set by the divergent phase, and the
     late improvements the benchmark measures are noise to the critic. The log compresses the divergent end only:
     below ``scale`` the reward is the ISE's own, so a policy near the target regime is trained on the ISE.

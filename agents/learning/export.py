@@ -97,6 +97,8 @@ def training_distribution(cfg: dict) -> str:
         f"training envelope x_max = {kw['x_max']} deg/s" if "x_max" in kw else "the env's envelope",
         f"{hp['train_episode_seconds']:g} s episodes starting at a uniform time in [0, {hp['train_start_time_max']:g}] s",
     ]
+    if hp.get("error_scale"):
+        parts.append(f"training reward the robust error at scale {hp['error_scale']:g} deg/s (sj_gym.wrappers.RobustErrorReward)")
     if cost:
         parts.append("training reward minus the control cost (" + ", ".join(cost) + "; sj_gym.wrappers.ControlCost)")
     return "; ".join(parts)

@@ -421,10 +421,50 @@ def time_to_quality() -> str | None:
         cost = ", ".join(f"{ms:.1f} ms at {int(b):,} rows" for b, ms in paper["minibatch_ms"].items())
         lines += ["", f"`ppo-paper`'s PPO update per minibatch (SB3's `train()`, same network, one thread per core): {cost}."]
     if paper is not None:
-        ises = [x["paper_ise"] for x in paper["seeds"]]
-        lines += [
-            "",
-            f"`ppo-paper` on the paper scenario: ISE {min(ises):.3g}–{max(ises):.3g} over its {len(ises)} seeds "
-            f"(median {float(np.median(ises)):.3g}; the bar is {d['paper_ise_max']:g}, and the adaptive inverse's).",
-        ]
+        lines += ["", *_default_per_seed(paper, d["paper_ise_max"])]
     return "\n".join(lines)
+
+
+def _default_per_seed(paper: dict[str, Any], paper_ise_max: float) -> list[str]:
+    """The default (``ppo-paper``) seed by seed: time and steps to its quality, the selected model, the paper ISE; and
+    the whole ``python train.py`` processes of the retrained run (``--train``)."""
+    records = data(RESULTS / "paper" / "metrics.json", "data/paper_metrics.json", "time_to_quality")
+    (ai,) = [r["ise"] for r in records if r["controller"] == "adaptive-inverse"]
+    again = bench("time_to_quality_retrained", "time_to_quality")["contenders"].get("ppo-paper", {})
+    retrained = {x["seed"]: x for x in again.get("seeds", [])}
+
+    def num(v: float | None, fmt: str) -> str:
+        return "never" if v is None else format(v, fmt)
+
+    rows = [
+        [
+            str(x["seed"]), num(x["wall_to_quality_s"], ".0f"), num(x["steps_to_quality"], ","),
+            f"{x['selected_validation_ise']:.3g}", f"{x['paper_ise']:.3g}", f"{x['train_wall_s']:.0f}",
+            num(retrained.get(x["seed"], {}).get("process_wall_s"), ".0f"), f"{x['agent_steps_per_s']:,.0f}",
+        ]
+        for x in paper["seeds"]
+    ]  # fmt: skip
+    ises = [x["paper_ise"] for x in paper["seeds"]]
+    return [
+        f"`ppo-paper`, the default (`python train.py --seed S`), seed by seed: the seconds and agent steps until the "
+        f"validation ISE first reached {paper['quality_ise']:.3g}, the selected model's validation ISE, its paper-scenario "
+        f"ISE (the bar: {paper_ise_max:g}; the adaptive inverse's: {ai:.3g}), the training's seconds, the whole process's "
+        "(imports, training, saving; `--train`), and the training rate:",
+        "",
+        md_table(
+            [
+                "seed",
+                "s to quality",
+                "agent steps to quality",
+                "selected validation ISE",
+                "paper ISE",
+                "training s",
+                "process s",
+                "agent steps/s",
+            ],
+            rows,
+        ),  # fmt: skip
+        "",
+        f"Paper-scenario ISE {min(ises):.3g}–{max(ises):.3g} over the {len(ises)} seeds (median {float(np.median(ises)):.3g}); "
+        f"{sum(v < ai for v in ises)} of {len(ises)} below the adaptive inverse's.",
+    ]

@@ -173,11 +173,10 @@ def seeds() -> str | None:
         "",
         md_table(["", *short], rows),
         "",
-        f"Wall time of the training: **{summary['wall_s'] / 60:.1f} min** for the 5-seed sweep.",
-        "",
-        "This sweep ran before the compiled step kernel and the portable numerics, which changed the last bits of every "
-        "step; training is chaotic in them, so the same command now trains other policies of the same distribution: "
-        "this table is a record of that code, not a reproduction of today's.",
+        f"Wall time of the training (Ray Tune's fit): **{summary['wall_s'] / 60:.1f} min** for the 5 seeds, "
+        f"{summary['max_concurrent']} at a time. Training is chaotic in the last bits of every step, "
+        "so on another CPU family the same command trains other policies of the same distribution: compare the spread, "
+        "not the seeds.",
     ])  # fmt: skip
 
 
