@@ -73,7 +73,7 @@ def train_seed(c: Contender, seed: int, out: Path, target: float) -> dict[str, A
     start = time.perf_counter()
     subprocess.run(cmd, cwd=ROOT, check=True)
     process_wall = time.perf_counter() - start
-    folder = run / f"{c.env_id.split('/')[-1]}_{seed + 1}"  # a policy folder's name: the loader finds <EnvName>.zip by it
+    folder = run / c.policy_dir(seed).name  # a committed folder's name: the loader finds <EnvName>.zip by it
     paper_ise = json.loads((export_policy(run, folder) / "paper_ise.json").read_text())["ise"]
     return {
         "seed": seed,
