@@ -264,7 +264,23 @@ def main() -> None:
         results[c.label] = row
         print(_common.dump({c.label: {k: row[k] for k in ("quality_ise", "limit", "summary")}}), flush=True)
     name = "time_to_quality" + ("_retrained" if args.train else "")
+    if args.train:  # one contender retrained at a time: the others' retrained records stay
+        results = with_earlier(name, results)
     print(_common.save(name, {"quality_rev": QUALITY_REV, "paper_ise_max": PAPER_ISE_MAX, "contenders": results}))
+
+
+def with_earlier(name: str, results: dict[str, Any]) -> dict[str, Any]:
+    """``results`` over the earlier result's contenders: this run's contenders replace theirs, the rest stay."""
+    return {**_earlier(name), **results}
+
+
+def _earlier(name: str) -> dict[str, Any]:
+    """The contenders of an earlier result of ``name`` (its run's, else its committed copy), against the same quality."""
+    for path in (_common.RESULTS / f"{name}.json", ROOT / "docs" / "data" / f"bench_{name}.json"):
+        if path.exists():
+            earlier = json.loads(path.read_text())
+            return earlier["contenders"] if earlier.get("quality_rev") == QUALITY_REV else {}
+    return {}
 
 
 def _summary(seeds: list[dict[str, Any]], label: str) -> dict[str, Any]:

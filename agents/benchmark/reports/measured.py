@@ -396,7 +396,8 @@ def time_to_quality() -> str | None:
         "",
         "`python benchmarks/bench_time_to_quality.py`: each committed seed's wall seconds until its validation ISE first "
         f"reaches the contender's quality (the median of the selected models committed at `{d['quality_rev']}`, "
-        "read from git), from its committed learning curve and training summary; beside it the limit probe, run here "
+        "read from git), from its committed learning curve and training summary (timed where and as each seed was "
+        "trained, one at a time or two at once: `docs/contenders.md`); beside it the limit probe, run here "
         "in one process with one torch thread per core: agent steps/s of rollout collection alone, of the learner's "
         "own update alone (in brackets: with one thread, `--torch-threads 1`), and of a bare "
         "forward, backward and Adam step of the same network at the same batch size (the most any SB3 learner with "

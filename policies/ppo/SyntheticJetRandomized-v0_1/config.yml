@@ -1,11 +1,12 @@
 # train.py --hyperparams accepts this file (rl-baselines3-zoo layout)
 sj_gym/SyntheticJetRandomized-v0:
-  n_timesteps: 2000000
-  n_envs: 8
+  n_timesteps: 500000
+  n_envs: 32
   action_repeat: 5
   train_episode_seconds: 20.0
-  termination_penalty: 10.0
+  termination_penalty: 0.4
   reward_scale: 1.0
+  error_scale: 0.03
   normalize:
     norm_obs: false
     norm_reward: true
@@ -13,7 +14,7 @@ sj_gym/SyntheticJetRandomized-v0:
   action_center: trim
   train_start_time_max: 80.0
   train_env_kwargs:
-    x_max: 2.0
+    x_max: 3.0
     sensor_noise: 0.03
     randomization:
       fault_probability: 0.5
@@ -41,16 +42,16 @@ sj_gym/SyntheticJetRandomized-v0:
   action_scale: 0.5
   residual_bound: 0.0
   residual_target: action
-  train_lagged_envs: 2
+  train_lagged_envs: 8
   effort_penalty: 0.0
   smoothness_penalty: 0.0
   policy: MlpPolicy
-  n_steps: 256
-  batch_size: 256
-  n_epochs: 10
+  n_steps: 64
+  batch_size: 512
+  n_epochs: 5
   gamma: 0.99
   gae_lambda: 0.95
-  learning_rate: lin_5.0e-4
+  learning_rate: lin_4.0e-3
   clip_range: 0.2
   ent_coef: 0.0
   max_grad_norm: 0.5
