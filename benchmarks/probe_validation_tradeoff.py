@@ -16,6 +16,7 @@ import _common  # noqa: F401  (the repository on sys.path)
 import numpy as np
 
 from agents.benchmark.runner import parse_controllers, run_suite_batched
+from agents.benchmark.statistics import paired_ratio
 from sj_gym.suites import validation_suite
 
 METRICS = ("ise", "control_effort", "smoothness_u")
@@ -30,10 +31,9 @@ def main() -> None:
     specs = parse_controllers(["adaptive-inverse", *args.runs])
     for condition, overrides in CONDITIONS.items():
         records = run_suite_batched(validation_suite(args.episodes, overrides), specs).records
-        ref = {r["episode"]: r for r in records if r["controller"] == "adaptive-inverse"}
         for spec in specs[1:]:
             rows = [r for r in records if r["controller"] == spec.label]
-            ratios = {k: float(np.median([r[k] / ref[r["episode"]][k] for r in rows])) for k in METRICS}
+            ratios = {k: float(np.median(paired_ratio(records, spec.label, k))) for k in METRICS}
             out = sum(r["terminated"] for r in rows)
             cells = "  ".join(f"{k} {v:.3g}" for k, v in ratios.items())
             print(f"{condition:6s} {spec.label:12s} {cells}  out {out}/{len(rows)}", flush=True)
