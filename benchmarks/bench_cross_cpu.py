@@ -53,7 +53,8 @@ def main() -> None:
 
 def add_policies(policies: list[str]) -> None:
     """Measure the spread of newly committed policy folders under every emulation and add it to the file (each entry
-    records where it was measured: the folders' own recording machine, ``measured_on_added``)."""
+    records where it was measured: the folders' own recording machine, ``measured_on_added``); the entries of folders
+    no longer committed are dropped."""
     import json
 
     unknown = sorted(set(policies) - set(cross_cpu.committed_policies()))
@@ -61,6 +62,10 @@ def add_policies(policies: list[str]) -> None:
         raise SystemExit(f"--policies: expected committed folders with a paper_ise.json, got {unknown}")
     shipped = cross_cpu.recorded([], policies)
     out = json.loads(cross_cpu.SPREAD.read_text())
+    committed = set(cross_cpu.committed_policies())
+    for entry in out["emulations"].values():
+        entry["max_relative"]["policies"] = {g: v for g, v in entry["max_relative"]["policies"].items() if g in committed}
+    out["measured_on_added"] = {g: v for g, v in out.get("measured_on_added", {}).items() if g in committed}
     for name, variables in EMULATIONS.items():
         got = cross_cpu.fresh_under(variables, [], policies)
         entry = out["emulations"][name]

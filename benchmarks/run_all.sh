@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Every measurement the README quotes, then the README's generated sections from them.
-# Takes about 2 hours on a 2-core machine (the contenders' 30 seeds are most of it).
+# Takes about 4 hours on a 2-core machine (the contenders' 60 seeds are most of it).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PYTHON:-python}
@@ -57,5 +57,5 @@ $PY -m agents.learning.export --cards
 # every contender (committed paths only).
 P=policy:policies
 $PY evaluate.py --suite everything --jobs 2 --out results/committed --controllers \
-  "adaptive-inverse,tuned-adaptive-inverse,fixed-inverse,baseline-inverse,perfect-inverse (oracle)=perfect-inverse,ppo-paper=$P/ppo/SyntheticJet-v0_*,generalist-ppo=$P/ppo/SyntheticJetRandomized-v0_*,residual-ppo=$P/residual-ppo/*,residual-ppo-action=$P/residual-ppo-action/*,recurrent-ppo=$P/recurrent-ppo/*,sac=$P/sac/*,tqc=$P/tqc/*,residual-sac=$P/residual-sac/*,residual-tqc=$P/residual-tqc/*"
+  "adaptive-inverse,tuned-adaptive-inverse,fixed-inverse,baseline-inverse,perfect-inverse (oracle)=perfect-inverse,ppo-paper=$P/ppo/SyntheticJet-v0_*,generalist-ppo=$P/ppo/SyntheticJetRandomized-v0_*,residual-ppo=$P/residual-ppo/*,residual-ppo-action=$P/residual-ppo-action/*,recurrent-ppo=$P/recurrent-ppo/*,residual-sac=$P/residual-sac/*"
 $PY benchmarks/update_readme.py

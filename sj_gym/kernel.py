@@ -227,7 +227,9 @@ def _jets(lo, hi, t, jets, faults, fo, G, E, stuck, n_state, w, a, active, v, u,
                 um[b] = (u_prev[b] if math.isnan(sv[b]) else sv[b]) if t[b] >= st[b] else um[b]
 
 
-@numba.njit(cache=True, inline="always", error_model="numpy")
+# not inline="always" (as the helpers are): the serial and parallel steps call this one function, so numba's parfor
+# pass does not run over a copy of it (that pass was most of the parallel kernel's cold compile); same for _restart_block
+@numba.njit(cache=True, error_model="numpy")
 def _block(lo, hi, w, ik, jets, faults, maps, table, consts, dims, a, active, obs32, res, flags):  # noqa: ANN001, ANN202
     """Rows lo..hi-1 of one step, each operation a loop over the rows (scratch for one block, hot in cache); rows not
     active get zeros (their outputs are not read) and keep their state."""
@@ -455,7 +457,7 @@ def start_rows(rows, w, ik, jets, faults, jet_col, fault_col, w0, k0):  # noqa: 
         ik[i, 0] = k0
 
 
-@numba.njit(cache=True, inline="always", error_model="numpy")
+@numba.njit(cache=True, error_model="numpy")
 def _restart_block(lo, hi, w, ik, jets, faults, consts, dims, active, obs32, jet_col, fault_col, w0, obs0, k0):  # noqa: ANN001, ANN202
     """Rows lo..hi-1 not active start the same episode: one truth's jets and fault schedule (columns), w = (w0, zeros),
     k = k0 (the noise key ik[i, 1] set by the caller), and their reset observation: the true one ``obs0`` (16,),

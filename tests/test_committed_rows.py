@@ -55,7 +55,7 @@ def test_every_learned_row_is_every_committed_seed_of_its_glob(monkeypatch: pyte
         assert f"{c['label']} ({n} seed{'s' if n > 1 else ''})" in md
         seeds = {json.loads((f / "config.json").read_text())["seed"] for f in folders}
         assert len(seeds) == n, f"{c['label']}: the folders repeat a training seed"
-        assert n >= 3, f"{c['label']}: every contender runs >= 3 seeds"
+        assert n >= 10, f"{c['label']}: every learned row is 10 seeds or more (issue 28)"
 
 
 def test_the_readme_commands_for_the_leaderboard_use_committed_paths_only() -> None:

@@ -14,7 +14,7 @@ from agents.benchmark import cross_cpu, references
 from sj_gym.numeric_env import EMULATIONS, libm_fingerprint
 
 SUITES = ["paper", "unknown-jets", "noisy-sensors", "lagged-actuators"]
-POLICIES = ["ppo/SyntheticJet-v0_2", "ppo/SyntheticJet-v0_3", "sac/SyntheticJetRandomized-v0_1", "recurrent-ppo/SyntheticJetRandomized-v0_1",
+POLICIES = ["ppo/SyntheticJet-v0_2", "ppo/SyntheticJet-v0_3", "residual-sac/SyntheticJetRandomized-v0_1", "recurrent-ppo/SyntheticJetRandomized-v0_1",
             "residual-ppo/SyntheticJetRandomized-v0_1"]  # fmt: skip
 
 

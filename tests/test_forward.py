@@ -16,8 +16,7 @@ from agents.learning.forward import network_of  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 FOLDERS = [
     "ppo/SyntheticJet-v0_1",
-    "sac/SyntheticJetRandomized-v0_1",
-    "tqc/SyntheticJetRandomized-v0_1",
+    "residual-sac/SyntheticJetRandomized-v0_1",  # SB3 SAC's squashed Gaussian actor
     "recurrent-ppo/SyntheticJetRandomized-v0_1",
 ]
 

@@ -63,12 +63,9 @@ _R = "sj_gym/SyntheticJetRandomized-v0"
 register(Contender("ppo-paper", "ppo", "configs/ppo.yml", "sj_gym/SyntheticJet-v0", "ppo", 10))
 register(Contender("generalist-ppo", "ppo", "configs/generalist.yml", _R, "ppo", 10))
 register(Contender("residual-ppo", "residual-ppo", "configs/residual-ppo.yml", _R, "residual-ppo", 10))
-register(Contender("residual-ppo-action", "residual-ppo", "configs/residual-ppo-action.yml", _R, "residual-ppo-action", 3))
-register(Contender("recurrent-ppo", "recurrent-ppo", "configs/recurrent-ppo.yml", _R, "recurrent-ppo", 3))
-register(Contender("sac", "sac", "configs/sac.yml", _R, "sac", 3))
-register(Contender("tqc", "tqc", "configs/tqc.yml", _R, "tqc", 3))
+register(Contender("residual-ppo-action", "residual-ppo", "configs/residual-ppo-action.yml", _R, "residual-ppo-action", 10))
+register(Contender("recurrent-ppo", "recurrent-ppo", "configs/recurrent-ppo.yml", _R, "recurrent-ppo", 10))
 register(Contender("residual-sac", "residual-sac", "configs/residual-sac.yml", _R, "residual-sac", 10))
-register(Contender("residual-tqc", "residual-tqc", "configs/residual-tqc.yml", _R, "residual-tqc", 3))
 
 
 def main(argv: list[str] | None = None) -> None:
