@@ -57,12 +57,12 @@ def add_policies(policies: list[str]) -> None:
     no longer committed are dropped."""
     import json
 
-    unknown = sorted(set(policies) - set(cross_cpu.committed_policies()))
+    committed = set(cross_cpu.committed_policies())
+    unknown = sorted(set(policies) - committed)
     if unknown:
         raise SystemExit(f"--policies: expected committed folders with a paper_ise.json, got {unknown}")
     shipped = cross_cpu.recorded([], policies)
     out = json.loads(cross_cpu.SPREAD.read_text())
-    committed = set(cross_cpu.committed_policies())
     for entry in out["emulations"].values():
         entry["max_relative"]["policies"] = {g: v for g, v in entry["max_relative"]["policies"].items() if g in committed}
     out["measured_on_added"] = {g: v for g, v in out.get("measured_on_added", {}).items() if g in committed}
