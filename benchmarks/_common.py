@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import platform
@@ -34,12 +35,27 @@ def machine() -> dict[str, Any]:
     }
 
 
+_NARROWED: list[str] = []  # the options of this run that differ from their defaults (parse_args)
+
+
+def parse_args(parser: argparse.ArgumentParser, argv: list[str] | None = None) -> argparse.Namespace:
+    """``parser.parse_args``, remembering the options given other than their defaults: :func:`save` then writes the
+    result under ``results/partial/``, which ``update_readme.py`` never reads, so a narrowed run (``--sizes 1024``)
+    cannot replace the committed table of the full one."""
+    args = parser.parse_args(argv)
+    _NARROWED[:] = [f"--{k.replace('_', '-')}" for k, v in vars(args).items() if v != parser.get_default(k)]
+    return args
+
+
 def save(name: str, payload: dict[str, Any]) -> Path:
     from agents.files import atomic_write_json
 
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    path = RESULTS / f"{name}.json"
+    folder = RESULTS / "partial" if _NARROWED else RESULTS
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{name}.json"
     atomic_write_json(path, {"machine": machine(), **payload})
+    if _NARROWED:
+        print(f"{', '.join(_NARROWED)} not the defaults: the result is {path}, which update_readme.py does not read")
     return path
 
 

@@ -18,7 +18,7 @@ from sj_gym.testing import EVERY_FAULT, SWITCHING_REFERENCE, compare_with_solve_
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("--steps", type=int, default=300)
-    args = p.parse_args()
+    args = _common.parse_args(p)
     rows, res = [], {}
     for dt in (0.01, 0.001):
         env = SyntheticJetEnv(

@@ -43,7 +43,7 @@ def rate(algo: str, vec_env: str, timesteps: int, lagged: bool = True, own: bool
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("--timesteps", type=int, default=20480)
-    args = p.parse_args()
+    args = _common.parse_args(p)
     torch.set_num_threads(1)
     res = {
         "ppo (native, 6 + 2 lagged stacked)": rate("ppo", "native", args.timesteps),

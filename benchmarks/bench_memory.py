@@ -21,7 +21,7 @@ def rss_mb() -> float:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("--steps", type=int, default=1_000_000)
-    args = p.parse_args()
+    args = _common.parse_args(p)
     env = gym.make("sj_gym:sj_gym/SyntheticJetRandomized-v0")
     env.reset(seed=0)
     rng = np.random.default_rng(0)

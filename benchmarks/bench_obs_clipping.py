@@ -57,7 +57,7 @@ def clipped_fraction(scale: np.ndarray, noise: float, episodes: int) -> np.ndarr
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("--episodes", type=int, default=5)
-    args = p.parse_args()
+    args = _common.parse_args(p)
     res: dict = {}
     rows = []
     for cfg, env_id in CONFIGS.items():

@@ -41,7 +41,7 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("--n-envs", type=int, default=16)
     p.add_argument("--timesteps", type=int, default=40960)
-    args = p.parse_args()
+    args = _common.parse_args(p)
     torch.set_num_threads(1)
     repeat = load_hyperparams(DEFAULT_HYPERPARAMS, ENV).action_repeat
     res = {k: throughput(k, args.n_envs, args.timesteps) for k in ("dummy", "native")}

@@ -20,7 +20,7 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("--frames", type=int, default=300)
     p.add_argument("--rounds", type=int, default=5)
-    args = p.parse_args()
+    args = _common.parse_args(p)
     from agents.controllers import make_controller
 
     env = gym.make("sj_gym/SyntheticJet-v0", render_mode="rgb_array")

@@ -45,7 +45,7 @@ def probe(cache: Path) -> dict[str, float]:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("--runs", type=int, default=5)
-    args = p.parse_args()
+    args = _common.parse_args(p)
     with tempfile.TemporaryDirectory() as tmp:
         cold = probe(Path(tmp))  # compiles the serial kernel (single env) and the parallel one (8192 rows)
         warm = [probe(Path(tmp)) for _ in range(args.runs)]

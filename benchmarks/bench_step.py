@@ -43,7 +43,7 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("--steps", type=int, default=20000)
     p.add_argument("--rounds", type=int, default=7)
-    args = p.parse_args()
+    args = _common.parse_args(p)
     envs = {name: gym.make("sj_gym:sj_gym/SyntheticJet-v0", **kw) for name, kw in REALISM.items()}
     pend = gym.make("Pendulum-v1")
     # a stabilizing-ish constant action keeps episodes long; resets are timed too, as in Pendulum

@@ -39,7 +39,7 @@ def same(a: list[dict], b: list[dict]) -> bool:
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("--sequential-all", default="true", choices=["true", "false"])
-    args = p.parse_args()
+    args = _common.parse_args(p)
     out: dict = {}
     suites, specs = [load_suite("unknown-jets")], parse_controllers(CLASSICAL)
     tb, rb = timed(run_suite_batched, suites, specs)

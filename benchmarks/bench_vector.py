@@ -46,7 +46,7 @@ def main() -> None:
     p.add_argument("--sizes", default="1,64,1024,16384")
     p.add_argument("--seconds", type=float, default=1.5)
     p.add_argument("--realism-n", type=int, default=1024)
-    args = p.parse_args()
+    args = _common.parse_args(p)
     ours_id = "sj_gym:sj_gym/SyntheticJet-v0"
     rows, res = [], {}
     for n in (int(s) for s in args.sizes.split(",")):

@@ -27,14 +27,12 @@ RUN=runs/SyntheticJet-v0__ppo__seed0
 $PY evaluate.py --env-id sj_gym/SyntheticJetDisturbed-v0 --controllers ppo:$RUN,$C --figures false --out results/ppo_disturbed
 $PY evaluate.py --env-id sj_gym/SyntheticJetRandomized-v0 --controllers ppo:$RUN,$C --episodes 20 --seed 20000 --figures false --out results/ppo_randomized
 $PY evaluate.py --sweep all --controllers ppo:$RUN,$C --episodes 30 --seed 30000 --out results/sweep
-# A policy trained on the randomized env (about 9 minutes), compared on the same episodes as above.
-RRUN=runs/SyntheticJetRandomized-v0__ppo__seed0
-if [ ! -f $RRUN/COMPLETE ]; then
-  rm -rf $RRUN
-  $PY train.py --env-id sj_gym/SyntheticJetRandomized-v0 --eval-episodes 3
-fi
-$PY evaluate.py --env-id sj_gym/SyntheticJetRandomized-v0 --controllers ppo:$RRUN,ppo:$RUN,adaptive-inverse,fixed-inverse,perfect-inverse --episodes 20 --seed 20000 --figures false --out results/ppo_randomized_trained
-$PY evaluate.py --env-id sj_gym/SyntheticJet-v0 --controllers ppo:$RRUN,ppo:$RUN,adaptive-inverse --figures false --out results/ppo_randomized_trained_on_paper
+# The default over 5 seeds on Ray Tune, every trial's best policy then on the suites (the seeds section).
+[ -f runs/sweep__SyntheticJet-v0__seeds0-4/sweep_summary.json ] || $PY train.py --seeds 0-4
+$PY benchmarks/bench_learners.py
+$PY benchmarks/bench_statistics.py
+$PY evaluate.py --suite all --out results/third-party --controllers \
+  lqr-fixed=examples/lqr_factory.py:LQRFixedInverse,cleanrl=examples/cleanrl_actor.py:actor,torchrl=examples/torchrl_policy.py:policy
 # The learned contenders (agents.learning.contenders: label algo hyperparams env-id folder seeds), two trainings at a
 # time: each seed trains to runs/contenders/<contender>/seed<s> (model selection on the validation episodes) and is
 # exported to policies/<folder>/<EnvName>_<s+1>, the committed folders the leaderboard reads.
@@ -52,10 +50,15 @@ echo "$CONTENDERS" | while read -r name algo hp env folder seeds; do
     $PY -m agents.learning.export runs/contenders/$name/seed$s "policies/$folder/${env#sj_gym/}_$((s + 1))"
   done
 done
-$PY -m agents.learning.export --cards
 # The benchmark over every suite, in and out of distribution: the classical controllers and every committed seed of
 # every contender (committed paths only).
 P=policy:policies
 $PY evaluate.py --suite everything --jobs 2 --out results/committed --controllers \
   "adaptive-inverse,tuned-adaptive-inverse,fixed-inverse,baseline-inverse,perfect-inverse (oracle)=perfect-inverse,ppo-paper=$P/ppo/SyntheticJet-v0_*,generalist-ppo=$P/ppo/SyntheticJetRandomized-v0_*,residual-ppo=$P/residual-ppo/*,residual-ppo-action=$P/residual-ppo-action/*,recurrent-ppo=$P/recurrent-ppo/*,residual-sac=$P/residual-sac/*"
+# Each contender's time to quality from its committed curves, beside the limit probe (the retrained ppo-paper and
+# generalist-ppo rows: bench_time_to_quality.py --train --contenders ppo-paper --seeds 0-9, one run at a time).
+$PY benchmarks/bench_time_to_quality.py
+$PY benchmarks/update_readme.py
+# The model cards quote the committed leaderboard (docs/data/committed_leaderboard.json, just refreshed).
+$PY -m agents.learning.export --cards
 $PY benchmarks/update_readme.py

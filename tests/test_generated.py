@@ -56,3 +56,13 @@ def test_a_changed_source_changes_its_section(tmp_path: Path, monkeypatch: pytes
     monkeypatch.setattr(sources, "ROOT", tmp_path)
     committed, rebuilt = reports.render(("learners",))["learners"]
     assert committed != rebuilt
+
+
+def test_every_committed_measured_file_is_read_by_a_section() -> None:
+    """No orphan under docs/data/ or docs/figures/: a file no section reads is a stale number nobody regenerates.
+    ``cross_cpu_spread.json`` is read by the tests' tolerances (:mod:`agents.benchmark.cross_cpu`), not a section."""
+    sources.READ.clear()
+    reports.render()
+    read = set(sources.READ)
+    committed = {p.relative_to(ROOT / "docs").as_posix() for d in ("data", "figures") for p in (ROOT / "docs" / d).iterdir()}
+    assert committed - read == {"data/cross_cpu_spread.json"}

@@ -246,6 +246,7 @@ def test_train_refuses_an_algo_that_does_not_match_its_hyperparameters(tmp_path:
         assert not (tmp_path / "r").exists()
 
 
+@pytest.mark.xdist_group("ray")
 def test_a_residual_sweep_on_ray_names_its_runs_by_algo(tmp_path: Path) -> None:
     """train.py --algo residual-ppo --seeds: one trial per seed on Ray Tune, run dirs <env>__residual-ppo__seed<s>."""
     pytest.importorskip("ray")

@@ -15,6 +15,7 @@ import pytest
 from tests.test_scripts import ROOT, TINY, run
 
 pytest.importorskip("ray", reason="the sweep tests run where ray[tune] is installed (the test extra)")
+pytestmark = pytest.mark.xdist_group("ray")  # one Ray instance at a time (pyproject.toml: --dist loadgroup)
 
 SHORT = '{"duration": 5.0}'
 SEARCH = "  search_space: {learning_rate: {loguniform: [1.0e-4, 1.0e-3]}, n_epochs: {choice: [1, 2]}}\n"

@@ -29,10 +29,14 @@ class MissingSource(FileNotFoundError):
     """A generated section's source file is not committed."""
 
 
+READ: set[str] = set()  # every docs/ file a section has read since import (tests: no committed copy is an orphan)
+
+
 def keep(src: Path, name: str) -> str:
     """Copy a source file into docs/ (when it exists, and not in STRICT mode: else the committed copy stays) and
     return its README-relative path."""
     dst = DOCS / name
+    READ.add(name)
     dst.parent.mkdir(parents=True, exist_ok=True)
     if src.is_file() and not STRICT and src.resolve() != dst.resolve():
         shutil.copyfile(src, dst)

@@ -49,7 +49,7 @@ sj_gym/SyntheticJet-v0:
   ent_coef: 0.0
   max_grad_norm: 0.5
   policy_kwargs:
-    log_std_init: -2.0
+    log_std_init: -1.0
     net_arch:
     - 64
     - 64
