@@ -30,7 +30,7 @@ sj_gym/SyntheticJet-v0: &default
   ent_coef: 0.0
   max_grad_norm: 0.5
   policy_kwargs: {log_std_init: -1.0, net_arch: [64, 64]}  # first exploration std e^-1 = 0.37 (policy units, [-1, 1]);
-                                # at e^-2 seed 8 stayed divergent for 450 k steps (docs/contenders.md)
+                                # at e^-2 seed 8 stayed divergent for 400 k steps (docs/contenders.md)
   eval_freq: 50000              # agent steps between evaluations (and checkpoints)
 sj_gym/SyntheticJetDisturbed-v0: *default
 sj_gym/SyntheticJetRandomized-v0: *default
