@@ -61,8 +61,8 @@ def parse_config(cls: type[T], argv: list[str] | None = None, description: str |
     return cls(**vars(ns))
 
 
-def parse_env_kwargs(text: str, flag: str = "--env-kwargs") -> dict[str, Any]:
-    """A JSON object of env keyword overrides (``--env-kwargs``)."""
+def parse_json_object(text: str, flag: str = "--env-kwargs") -> dict[str, Any]:
+    """A JSON object of keyword overrides (``--env-kwargs``, ``--hp-overrides``)."""
     try:
         kw = json.loads(text)
     except json.JSONDecodeError as exc:
@@ -97,6 +97,9 @@ class TrainConfig:
                     "recurrent-ppo (sb3-contrib RecurrentPPO, an LSTM policy); sac (SB3 SAC); tqc (sb3-contrib TQC); "
                     "residual-sac, residual-tqc (SAC, TQC correcting the adaptive inverse)")  # fmt: skip
     hyperparams: str = arg("", "YAML file in rl-baselines3-zoo's layout (env id -> settings; default: configs/<algo>.yml)")
+    hp_overrides: str = arg("{}", "JSON object of hyperparameters replacing the file entry's (rl-zoo3's --hyperparams "
+                            "key:value), e.g. '{\"n_envs\": 64, \"learning_rate\": \"lin_1.0e-3\"}'; the resolved "
+                            "set is saved in the run's config.json")  # fmt: skip
     run_dir: str = arg("", "run directory (default: runs/<env>__<algo>__seed<seed>; not with --seeds or --tune: see --sweep-dir)")
     resume: bool = arg(False, "continue the run in --run-dir from its newest checkpoint")
     vec_env: str = arg("native", "training VecEnv: native (sj_gym's batched env), dummy (DummyVecEnv) or subproc (SubprocVecEnv)")

@@ -484,3 +484,44 @@ def test_a_signal_during_a_save_is_raised_when_the_save_is_done() -> None:
             written.append("checkpoint")
         written.append("never: the held signal is raised first")
     assert written == ["checkpoint"] and info.value.signum == signal.SIGTERM
+
+
+def test_hp_overrides_reach_the_learner_and_the_saved_config(tiny_yaml: Path, tmp_path: Path) -> None:
+    import zipfile
+
+    d = tmp_path / "r"
+    run("train.py", "--hyperparams", str(tiny_yaml), "--run-dir", str(d), "--env-kwargs", SHORT, "--compare", "false",
+        "--hp-overrides", '{"n_timesteps": 512, "n_steps": 64}', cwd=tmp_path)  # fmt: skip
+    resolved = json.loads((d / "config.json").read_text())["hyperparams_resolved"]
+    assert (resolved["n_timesteps"], resolved["n_steps"], resolved["batch_size"]) == (512, 64, 64)
+    assert json.loads((d / "train_summary.json").read_text())["num_timesteps"] == 512  # the file says 1024
+    with zipfile.ZipFile(d / "model.zip") as z:
+        assert json.loads(z.read("data"))["n_steps"] == 64  # the file says 128
+
+
+@pytest.mark.parametrize(
+    ("overrides", "message"),
+    [
+        ('{"n_stepz": 1}', "+ --hp-overrides: unknown key(s) ['n_stepz']"),
+        ('{"gamma": true}', "+ --hp-overrides: gamma expected int or float, got True"),
+        ("[1]", "--hp-overrides: expected a JSON object, got list"),
+        ("{n_steps: 1}", "--hp-overrides: expected a JSON object, got '{n_steps: 1}'"),
+    ],
+)
+def test_train_bad_hp_overrides(tiny_yaml: Path, tmp_path: Path, overrides: str, message: str) -> None:
+    res = run("train.py", "--hyperparams", str(tiny_yaml), "--run-dir", str(tmp_path / "r"), "--hp-overrides", overrides,
+              cwd=tmp_path, check=False)  # fmt: skip
+    assert res.returncode == 2 and message in res.stderr and "Traceback" not in res.stderr, res.stderr
+    assert not (tmp_path / "r").exists()
+
+
+def test_resume_refuses_other_hyperparameters(trained_run: Path, tiny_yaml: Path, tmp_path: Path) -> None:
+    import shutil
+
+    d = tmp_path / "r"
+    shutil.copytree(trained_run, d)
+    before = (d / "config.json").read_text()
+    res = run("train.py", "--hyperparams", str(tiny_yaml), "--run-dir", str(d), "--resume", "--total-timesteps", "2048",
+              "--env-kwargs", SHORT, "--hp-overrides", '{"n_epochs": 2}', cwd=tmp_path, check=False)  # fmt: skip
+    assert res.returncode == 2 and "--resume:" in res.stderr and "n_epochs 1 (now 2)" in res.stderr, res.stderr
+    assert (d / "config.json").read_text() == before  # the run is left as it was

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.config import CLIError, EvalConfig, parse_env_kwargs
+from agents.config import CLIError, EvalConfig, parse_json_object
 from agents.files import atomic_write_json, ensure_writable
 
 
@@ -34,7 +34,7 @@ def evaluate(cfg: EvalConfig, verbose: bool = True) -> list[dict[str, Any]]:
 
     if cfg.episodes < 1:
         raise CLIError(f"--episodes: expected >= 1, got {cfg.episodes}")
-    env_kwargs = parse_env_kwargs(cfg.env_kwargs)
+    env_kwargs = parse_json_object(cfg.env_kwargs)
     names = controller_names(cfg.controllers)
     env = make_eval_env(cfg.env_id, env_kwargs)
     controllers = {n: make_controller(n, env) for n in names}  # fail before running anything

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from agents.benchmark.evaluation import controller_names, make_eval_env
-from agents.config import CLIError, EvalConfig, parse_env_kwargs
+from agents.config import CLIError, EvalConfig, parse_json_object
 from agents.files import atomic_write_json, ensure_writable
 
 
@@ -19,7 +19,7 @@ def sweep_disturbance(cfg: EvalConfig, names: list[str]) -> dict[str, dict[str, 
     from agents.controllers import make_controller
     from sj_gym.model import TABLE3_K3
 
-    env_kwargs = parse_env_kwargs(cfg.env_kwargs)
+    env_kwargs = parse_json_object(cfg.env_kwargs)
     table: dict[str, dict[str, float]] = {n: {} for n in names}
     for scale in (float(x) for x in cfg.sweep_scales.split(",")):  # checked by run_sweeps
         env = make_eval_env("sj_gym/SyntheticJetDisturbed-v0", {**env_kwargs, "k3": [scale * k for k in TABLE3_K3]})
@@ -35,7 +35,7 @@ def sweep_mismatch(cfg: EvalConfig, names: list[str]) -> list[dict[str, Any]]:
     from agents.benchmark.episodes import run_episode
     from agents.controllers import make_controller
 
-    env = make_eval_env("sj_gym/SyntheticJetRandomized-v0", parse_env_kwargs(cfg.env_kwargs))
+    env = make_eval_env("sj_gym/SyntheticJetRandomized-v0", parse_json_object(cfg.env_kwargs))
     prior = env.unwrapped.prior
     theta0 = np.concatenate([prior.theta1_init, prior.theta2_init])
     rows: list[dict[str, Any]] = []
@@ -74,7 +74,7 @@ def run_sweeps(cfg: EvalConfig) -> None:
         raise CLIError(f"--sweep-scales: expected comma-separated numbers, got {cfg.sweep_scales!r}") from None
     if not scales or not all(np.isfinite(x) and x >= 0 for x in scales):
         raise CLIError(f"--sweep-scales: expected finite numbers >= 0, got {cfg.sweep_scales!r}")
-    probe = make_eval_env("sj_gym/SyntheticJetDisturbed-v0", parse_env_kwargs(cfg.env_kwargs))
+    probe = make_eval_env("sj_gym/SyntheticJetDisturbed-v0", parse_json_object(cfg.env_kwargs))
     for n in names:  # fail before running anything
         make_controller(n, probe)
     ensure_writable(out)

@@ -388,6 +388,12 @@ def load_hyperparams(path: str | Path, env_id: str) -> TrainingSpec:
     return TrainingSpec.from_mapping(dict(raw), f"{p}[{env_id}]")
 
 
+def override_hyperparams(spec: TrainingSpec, overrides: dict[str, Any], source: str) -> TrainingSpec:
+    """``spec`` with some hyperparameters replaced (``--hp-overrides``, a search trial's sample), checked as a whole
+    entry is: an unknown key or a bad value is an error naming ``source``."""
+    return TrainingSpec.from_mapping({**spec.to_json(), **overrides}, source) if overrides else spec
+
+
 def configs_dir() -> Path:
     """The repository's ``configs/`` in a checkout, else the wheel's copy of it (``agents/zoo_configs``)."""
     if CONFIGS.is_dir():

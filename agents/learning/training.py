@@ -12,6 +12,7 @@ Two processes never share a run directory (:mod:`agents.learning.rundir`).
 from __future__ import annotations
 
 import dataclasses
+import json
 import os
 import signal
 import sys
@@ -20,7 +21,7 @@ import zipfile
 from pathlib import Path
 from typing import Any
 
-from agents.config import CLIError, TrainConfig, parse_env_kwargs, reject_inapplicable
+from agents.config import CLIError, TrainConfig, parse_json_object, reject_inapplicable
 from agents.files import atomic_write_json, atomic_write_text, ensure_writable
 from agents.learning.hyperparams import default_hyperparams
 from agents.learning.rundir import locked
@@ -41,7 +42,7 @@ def train(cfg: TrainConfig, on_eval: Any = None, hp_overrides: dict[str, Any] | 
     import sj_gym
     from agents.learning.algorithms import algorithm
     from agents.learning.envs import VEC_ENVS
-    from agents.learning.hyperparams import TrainingSpec, load_hyperparams
+    from agents.learning.hyperparams import load_hyperparams, override_hyperparams
     from sj_gym.suites import MAX_TRAIN_SEED
 
     reject_inapplicable(cfg, SWEEP_ONLY, "to a single run (a sweep is --seeds or --tune)")
@@ -53,13 +54,14 @@ def train(cfg: TrainConfig, on_eval: Any = None, hp_overrides: dict[str, Any] | 
         raise CLIError(f"--seed: expected an int in [0, {MAX_TRAIN_SEED}) (seeds above are the test suites'), got {cfg.seed}")
     if cfg.env_id not in sj_gym.ENV_IDS:
         raise CLIError(f"--env-id: expected one of {sorted(sj_gym.ENV_IDS)}, got {cfg.env_id!r}")
-    env_kwargs = parse_env_kwargs(cfg.env_kwargs)
+    env_kwargs = parse_json_object(cfg.env_kwargs)
     sj_gym.with_overrides(sj_gym.ENV_IDS[cfg.env_id], **env_kwargs)  # fail fast on bad kwargs
     progress_bar = _progress_bar(cfg.progress_bar)
     run_dir = Path(cfg.run_dir) if cfg.run_dir else default_run_dir(cfg)
     spec = load_hyperparams(cfg.hyperparams, cfg.env_id)
-    if hp_overrides:
-        spec = TrainingSpec.from_mapping({**spec.to_json(), **hp_overrides}, f"{cfg.hyperparams}[{cfg.env_id}] + search sample")
+    source = f"{cfg.hyperparams}[{cfg.env_id}] + --hp-overrides"  # the file's entry, then --hp-overrides, then a sample
+    spec = override_hyperparams(spec, parse_json_object(cfg.hp_overrides, "--hp-overrides"), source)
+    spec = override_hyperparams(spec, hp_overrides or {}, f"{source} + search sample")
     residual = entry.residual
     if (spec.residual_bound > 0) != residual:
         raise CLIError(
@@ -100,6 +102,8 @@ def _train_locked(
 
     checkpoints = run_dir / "checkpoints"
     resume_from = _resume_point(cfg, run_dir)
+    if resume_from is not None:
+        _check_same_hyperparams(run_dir, spec)
 
     # ---- one seeding block
     set_random_seed(cfg.seed)
@@ -152,6 +156,18 @@ def _resume_point(cfg: TrainConfig, run_dir: Path) -> Path | None:
     ):
         raise CLIError(f"--run-dir: {run_dir} already holds a run; pass --resume to continue it or choose another directory")
     return None
+
+
+def _check_same_hyperparams(run_dir: Path, spec: Any) -> None:
+    """A resumed run continues with the hyperparameters it started with (only ``n_timesteps`` may grow): the same
+    ``--hyperparams``, ``--hp-overrides`` and ``--n-envs``, else the run would mix two trainings."""
+    started = json.loads((run_dir / "config.json").read_text()).get("hyperparams_resolved", {})
+    now = json.loads(json.dumps(spec.to_json()))
+    changed = sorted(k for k in set(started) | set(now) if k != "n_timesteps" and started.get(k) != now.get(k))
+    if changed:
+        diff = ", ".join(f"{k} {started.get(k)!r} (now {now.get(k)!r})" for k in changed)
+        raise CLIError(f"--resume: {run_dir} started with other hyperparameters: {diff}; expected the run's own "
+                       "--hyperparams, --hp-overrides and --n-envs")  # fmt: skip
 
 
 def _build_model(

@@ -24,7 +24,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from agents.config import CLIError, parse_env_kwargs, reject_inapplicable
+from agents.config import CLIError, parse_json_object, reject_inapplicable
 from agents.files import atomic_write_json, atomic_write_text, ensure_writable
 from agents.learning.rundir import locked
 
@@ -134,7 +134,7 @@ def sweep_main(cfg: Any) -> Path:
     """``train.py --seeds ...`` or ``--tune N``: validate everything, run the trials on Ray Tune, evaluate, summarize."""
     import sj_gym  # noqa: F401
     from agents.learning.algorithms import algorithm
-    from agents.learning.hyperparams import default_hyperparams, load_hyperparams
+    from agents.learning.hyperparams import default_hyperparams, load_hyperparams, override_hyperparams
 
     try:
         import ray  # noqa: F401 - the install hint, before any work
@@ -153,11 +153,15 @@ def sweep_main(cfg: Any) -> Path:
         raise CLIError(f"--max-concurrent: expected an int >= 0 (0: the cores), got {cfg.max_concurrent}")
     if cfg.evaluate_suites != "none":
         suite_names(cfg.evaluate_suites)
-    parse_env_kwargs(cfg.env_kwargs)
+    parse_json_object(cfg.env_kwargs)
     reject_inapplicable(cfg, ("run_dir",), "to a sweep (its runs live under --sweep-dir, one per env id and seed)")
     algorithm(cfg.algo)
     cfg = dataclasses.replace(cfg, hyperparams=cfg.hyperparams or default_hyperparams(cfg.algo))
-    specs = {e: load_hyperparams(cfg.hyperparams, e) for e in env_ids}  # every entry checked before any trial
+    overrides = parse_json_object(cfg.hp_overrides, "--hp-overrides")
+    specs = {  # every entry checked, with the overrides each trial applies, before any trial
+        e: override_hyperparams(load_hyperparams(cfg.hyperparams, e), overrides, f"{cfg.hyperparams}[{e}] + --hp-overrides")
+        for e in env_ids
+    }
     sweep_dir = Path(cfg.sweep_dir or default_sweep_dir(cfg, env_ids)).resolve()
     ensure_writable(sweep_dir, "--sweep-dir")
     with locked(sweep_dir, "--sweep-dir"):  # one driver per sweep directory
