@@ -4,6 +4,7 @@ the performance benchmarks (each from its committed copy, :mod:`agents.benchmark
 from __future__ import annotations
 
 import json
+import statistics
 from typing import Any
 
 import numpy as np
@@ -382,6 +383,7 @@ def time_to_quality() -> str | None:
     for label, c in d["contenders"].items():
         s, lim = c["summary"], c["limit"]
         walls = s["wall_to_quality_s"]
+        steps = [x["steps_to_quality"] for x in c["seeds"] if x["steps_to_quality"] is not None]
         rows.append([
             f"`{label}`", f"{c['quality_ise']:.3g}", f"{s['seeds_at_quality']} / {s['n_seeds']}",
             "never" if walls is None else f"{walls[1]:.0f} [{walls[0]:.0f}, {walls[2]:.0f}]",
@@ -389,6 +391,7 @@ def time_to_quality() -> str | None:
             rate(lim["collect_steps_per_s"]),
             f"{rate(lim['update_steps_per_s'])} ({rate(lim['update_steps_per_s_1_thread'])})",
             rate(lim["network_steps_per_s"]),
+            "—" if not steps else f"{statistics.median(steps):,.0f}",
         ])  # fmt: skip
     paper = d["contenders"].get("ppo-paper")
     lines = [
@@ -401,7 +404,9 @@ def time_to_quality() -> str | None:
         "in one process with one torch thread per core: agent steps/s of rollout collection alone, of the learner's "
         "own update alone (in brackets: with one thread, `--torch-threads 1`), and of a bare "
         "forward, backward and Adam step of the same network at the same batch size (the most any SB3 learner with "
-        "this network and these batches could reach on this CPU; — where it does not apply).",
+        "this network and these batches could reach on this CPU; — where it does not apply). Agent steps to "
+        "quality: the median over the seeds that reached it (a count of samples, the same on any machine; over a "
+        "limit's rate, the seconds that part alone would take here).",
         "",
         md_table(
             [
@@ -414,6 +419,7 @@ def time_to_quality() -> str | None:
                 "limit: collect",
                 "limit: update (1 thread)",
                 "limit: network",
+                "agent steps to quality, median",
             ],
             rows,
         ),  # fmt: skip
