@@ -133,11 +133,11 @@ def minibatch_cost(c: Contender, sizes: tuple[int, ...] = (256, 1024, 4096), rou
 
     from agents.learning.algorithms import algorithm
     from agents.learning.envs import build_vec_env
-    from agents.learning.hyperparams import TrainingSpec, load_hyperparams
+    from agents.learning.hyperparams import load_hyperparams, override_hyperparams
 
     torch.set_num_threads(os.cpu_count() or 1)
     spec = load_hyperparams(ROOT / c.hyperparams, c.env_id)
-    spec = TrainingSpec.from_mapping({**spec.to_json(), "n_envs": 64, "n_steps": 64, "n_epochs": 1}, "probe")
+    spec = override_hyperparams(spec, {"n_envs": 64, "n_steps": 64, "n_epochs": 1}, "probe")
     venv = build_vec_env(c.env_id, {}, spec, spec.n_envs, 0, full_episode=False)
     model = algorithm(c.algo).learner_class()(
         spec.learner.get("policy", "MlpPolicy"), venv, seed=0, device="cpu", **spec.learner_kwargs()
