@@ -95,9 +95,12 @@ def test_sweep_on_a_two_node_cluster(yml: Path, tmp_path: Path) -> None:
 def test_a_crashing_trial_is_retried(yml: Path, tmp_path: Path) -> None:
     marker = tmp_path / "crashed"
     d = tmp_path / "sweep"
-    sweep(yml, d, "--seeds", "0", "--evaluate-suites", "none", env={"SJ_GYM_SWEEP_CRASH_ONCE": str(marker)})
+    sweep(yml, d, "--seeds", "0", "--evaluate-suites", "none", "--hp-overrides", '{"n_epochs": 2}',
+          env={"SJ_GYM_SWEEP_CRASH_ONCE": str(marker)})  # fmt: skip
     assert marker.exists()  # the first attempt crashed
-    assert (d / "SyntheticJet-v0__ppo__seed0" / "COMPLETE").exists()
+    trial = d / "SyntheticJet-v0__ppo__seed0"
+    assert (trial / "COMPLETE").exists()
+    assert json.loads((trial / "config.json").read_text())["hyperparams_resolved"]["n_epochs"] == 2  # the file says 1
 
 
 def test_an_interrupted_sweep_resumes(yml: Path, tmp_path: Path) -> None:
@@ -155,6 +158,9 @@ def test_options_that_do_not_apply_to_a_sweep_or_a_run_are_refused(yml: Path, tm
     res = run("train.py", "--run-dir", str(tmp_path / "r"), "--sweep-dir", str(tmp_path / "s"), cwd=tmp_path, check=False)
     assert res.returncode == 2 and "--sweep-dir: does not apply to a single run" in res.stderr, res.stderr
     assert not (tmp_path / "r").exists()
+    res = sweep(yml, tmp_path / "s", "--seeds", "0-1", "--hp-overrides", '{"n_stepz": 1}', check=False)
+    assert res.returncode == 2 and "+ --hp-overrides: unknown key(s) ['n_stepz']" in res.stderr, res.stderr
+    assert not (tmp_path / "s").exists()  # refused before Ray starts or any trial runs
 
 
 def test_a_sweep_directory_in_use_is_refused(yml: Path, tmp_path: Path) -> None:

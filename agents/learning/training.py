@@ -59,8 +59,11 @@ def train(cfg: TrainConfig, on_eval: Any = None, hp_overrides: dict[str, Any] | 
     progress_bar = _progress_bar(cfg.progress_bar)
     run_dir = Path(cfg.run_dir) if cfg.run_dir else default_run_dir(cfg)
     spec = load_hyperparams(cfg.hyperparams, cfg.env_id)
-    source = f"{cfg.hyperparams}[{cfg.env_id}] + --hp-overrides"  # the file's entry, then --hp-overrides, then a sample
-    spec = override_hyperparams(spec, parse_json_object(cfg.hp_overrides, "--hp-overrides"), source)
+    source = f"{cfg.hyperparams}[{cfg.env_id}]"  # the file's entry, then --hp-overrides, then a search trial's sample
+    overrides = parse_json_object(cfg.hp_overrides, "--hp-overrides")
+    if overrides:
+        source += " + --hp-overrides"
+        spec = override_hyperparams(spec, overrides, source)
     spec = override_hyperparams(spec, hp_overrides or {}, f"{source} + search sample")
     residual = entry.residual
     if (spec.residual_bound > 0) != residual:
