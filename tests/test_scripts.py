@@ -192,9 +192,11 @@ def test_evaluate_ppo_beside_paper_controller(trained_run: Path, tmp_path: Path)
     assert all(np.isfinite(r["ise"]) for r in records)
 
 
-def resume(run_dir: Path, hyperparams: Path, total: int, cwd: Path, *extra: str) -> subprocess.CompletedProcess:
+def resume(
+    run_dir: Path, hyperparams: Path, total: int, cwd: Path, *extra: str, check: bool = True
+) -> subprocess.CompletedProcess:
     return run("train.py", "--hyperparams", str(hyperparams), "--run-dir", str(run_dir), "--resume", "--total-timesteps",
-               str(total), "--compare", "false", *extra, cwd=cwd)  # fmt: skip
+               str(total), "--compare", "false", *extra, cwd=cwd, check=check)  # fmt: skip
 
 
 def test_resume_continues_the_timestep_count(trained_run: Path, tiny_yaml: Path, tmp_path: Path) -> None:
@@ -521,7 +523,6 @@ def test_resume_refuses_other_hyperparameters(trained_run: Path, tiny_yaml: Path
     d = tmp_path / "r"
     shutil.copytree(trained_run, d)
     before = (d / "config.json").read_text()
-    res = run("train.py", "--hyperparams", str(tiny_yaml), "--run-dir", str(d), "--resume", "--total-timesteps", "2048",
-              "--env-kwargs", SHORT, "--hp-overrides", '{"n_epochs": 2}', cwd=tmp_path, check=False)  # fmt: skip
+    res = resume(d, tiny_yaml, 2048, tmp_path, "--env-kwargs", SHORT, "--hp-overrides", '{"n_epochs": 2}', check=False)
     assert res.returncode == 2 and "--resume:" in res.stderr and "n_epochs 1 (now 2)" in res.stderr, res.stderr
     assert (d / "config.json").read_text() == before  # the run is left as it was
