@@ -1,10 +1,11 @@
 """Training rates of the learned contenders, agent steps/s in one process: plain PPO on the native batched env (the
 baseline) against the residual on the native batch (the adaptive inverse batched, agents.controllers.residual.NativeResidual)
-and on the DummyVecEnv stack it replaces, with the committed residual configuration (configs/residual-ppo.yml:
-8 envs, 2 of them lagged, stacked as two native batches), every row with that file's PPO hyperparameters; and
+and on the DummyVecEnv stack it replaces, with the committed residual configuration (configs/residual-ppo.yml's
+n_envs, train_lagged_envs of them lagged, stacked as two native batches; the row labels give the counts), every row
+with that file's PPO hyperparameters (one row with 0.10's 8 envs x 256 steps instead: the same update); and
 RecurrentPPO with its own (configs/recurrent-ppo.yml) on the native batch and on DummyVecEnv.
 
-Usage: python benchmarks/bench_learners.py [--timesteps 20480]
+Usage: python benchmarks/bench_learners.py [--timesteps 20480] [--rounds 3]
 """
 
 from __future__ import annotations
@@ -12,20 +13,26 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import time
+from typing import Any
 
 import _common
 import torch
 
 from agents.learning.algorithms import algorithm
 from agents.learning.envs import build_vec_env
-from agents.learning.hyperparams import default_hyperparams, load_hyperparams
+from agents.learning.hyperparams import default_hyperparams, load_hyperparams, override_hyperparams
 
 ENV = "sj_gym/SyntheticJetRandomized-v0"
+# residual-ppo's rows and segments before 0.11: the same 2,048-sample rollout, minibatches and epochs as 16 x 128
+OLD_RECIPE = {"n_envs": 8, "train_lagged_envs": 2, "n_steps": 256}
+OLD_RECIPE_LABEL = "6 + 2 lagged stacked, 8 x 256"
 
 
-def rate(algo: str, vec_env: str, timesteps: int, lagged: bool = True, own: bool = False) -> float:
-    """Agent steps/s; ``own``: the algorithm's own committed hyperparameters (else the residual config's PPO ones)."""
+def learner(algo: str, vec_env: str, lagged: bool = True, own: bool = False, overrides: dict[str, Any] | None = None) -> Any:
+    """A warmed-up learner (one rollout and update done: the kernel compiled); ``own``: the algorithm's own committed
+    hyperparameters (else the residual config's PPO ones), with ``overrides`` (train.py's --hp-overrides) on top."""
     spec = load_hyperparams(default_hyperparams(algo if own else "residual-ppo"), ENV)
+    spec = override_hyperparams(spec, overrides or {}, "bench_learners")
     if algo == "ppo" and not own:  # the plain baseline: the same PPO without the residual's base controller
         spec = dataclasses.replace(spec, residual_bound=0.0)
     if not lagged:
@@ -34,32 +41,50 @@ def rate(algo: str, vec_env: str, timesteps: int, lagged: bool = True, own: bool
     model = algorithm(algo).learner_class()(
         spec.learner.get("policy", "MlpPolicy"), venv, seed=0, device="cpu", **spec.learner_kwargs()
     )
-    model.learn(spec.n_envs * spec.learner.get("n_steps", 256))  # warm-up: one rollout and update (and the kernel's compile)
-    start = time.perf_counter()
-    model.learn(timesteps, reset_num_timesteps=False)
-    return timesteps / (time.perf_counter() - start)
+    model.learn(spec.n_envs * spec.learner.get("n_steps", 256))
+    return model
+
+
+def best_rates(models: dict[str, tuple[Any, int]], rounds: int) -> dict[str, float]:
+    """Agent steps/s of each learner, the best of ``rounds`` rounds, the rows interleaved within each round (so that
+    a machine whose speed drifts during the run slows every row alike, and a row's best round is its own speed)."""
+    best = dict.fromkeys(models, 0.0)
+    for _ in range(rounds):
+        for label, (model, timesteps) in models.items():
+            start = time.perf_counter()
+            model.learn(timesteps, reset_num_timesteps=False)
+            best[label] = max(best[label], timesteps / (time.perf_counter() - start))
+    return best
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__)
-    p.add_argument("--timesteps", type=int, default=20480)
+    p.add_argument("--timesteps", type=int, default=20480, help="agent steps per row and round")
+    p.add_argument("--rounds", type=int, default=3, help="timed rounds per row, interleaved; each row's best is kept")
     args = _common.parse_args(p)
     torch.set_num_threads(1)
-    res = {
-        "ppo (native, 6 + 2 lagged stacked)": rate("ppo", "native", args.timesteps),
-        "residual-ppo (native, 6 + 2 lagged stacked)": rate("residual-ppo", "native", args.timesteps),
-        "residual-ppo (DummyVecEnv, 6 + 2 lagged)": rate("residual-ppo", "dummy", args.timesteps),
-        "ppo (native, 8 unlagged)": rate("ppo", "native", args.timesteps, lagged=False),
-        "residual-ppo (native, 8 unlagged)": rate("residual-ppo", "native", args.timesteps, lagged=False),
-        "recurrent-ppo (native, stacked; configs/recurrent-ppo.yml)": rate(
-            "recurrent-ppo", "native", args.timesteps // 4, own=True
+    spec = load_hyperparams(default_hyperparams("residual-ppo"), ENV)
+    n, lagged = spec.n_envs, spec.train_lagged_envs
+    stacked, mixed, plain = f"{n - lagged} + {lagged} lagged stacked", f"{n - lagged} + {lagged} lagged", f"{n} unlagged"
+    t = args.timesteps
+    models = {
+        f"ppo (native, {stacked})": (learner("ppo", "native"), t),
+        f"residual-ppo (native, {stacked})": (learner("residual-ppo", "native"), t),
+        f"residual-ppo (DummyVecEnv, {mixed})": (learner("residual-ppo", "dummy"), t),
+        f"residual-ppo (native, {OLD_RECIPE_LABEL}: the 0.10 recipe)": (
+            learner("residual-ppo", "native", overrides=OLD_RECIPE),
+            t,
         ),
-        "recurrent-ppo (DummyVecEnv; configs/recurrent-ppo.yml)": rate("recurrent-ppo", "dummy", args.timesteps // 4, own=True),
+        f"ppo (native, {plain})": (learner("ppo", "native", lagged=False), t),
+        f"residual-ppo (native, {plain})": (learner("residual-ppo", "native", lagged=False), t),
+        "recurrent-ppo (native, stacked; configs/recurrent-ppo.yml)": (learner("recurrent-ppo", "native", own=True), t // 4),
+        "recurrent-ppo (DummyVecEnv; configs/recurrent-ppo.yml)": (learner("recurrent-ppo", "dummy", own=True), t // 4),
     }
-    base = res["ppo (native, 6 + 2 lagged stacked)"]
+    res = best_rates(models, args.rounds)
+    base = res[f"ppo (native, {stacked})"]
     print(_common.table([[k, v, v / base] for k, v in res.items()], ["learner (VecEnv)", "agent steps/s", "x plain PPO"]))
     _common.save("learners", {"agent_steps_per_s": res, "ratio_to_plain_ppo": {k: v / base for k, v in res.items()},
-                              "timesteps": args.timesteps, "env_id": ENV})  # fmt: skip
+                              "timesteps": args.timesteps, "rounds": args.rounds, "env_id": ENV})  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -39,8 +39,12 @@ sj_gym/SyntheticJetDisturbed-v0: *default
 sj_gym/SyntheticJetRandomized-v0:
   <<: *default
   # unknown jets (a quarter of the episodes with the paper's Table 2-3 jets), half the episodes with a fault of the
-  # suites' kinds, gyro noise, 2 of the 8 envs lagged
+  # suites' kinds, gyro noise, 4 of the 16 envs lagged
   train_env_kwargs: {x_max: 2.0, sensor_noise: 0.03, randomization: {fault_probability: 0.5, fault_window: [0.0, 100.0], paper_jets_probability: 0.25}}
-  train_lagged_envs: 2
+  # 16 native envs x 128 steps: the same 2,048-sample rollout, minibatches and epochs (so the same update per
+  # sample), half the wall of 8 x 256 on this CPU, as its collection is per-call overhead (docs/performance.md)
+  n_envs: 16
+  n_steps: 128
+  train_lagged_envs: 4
   # observation scales the gyro noise does not saturate (configs/generalist.yml; benchmarks/bench_obs_clipping.py)
   obs_scale: [0.1, 0.05, 0.5, 0.1, 0.002, 0.5, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.03, 0.03, 0.05]

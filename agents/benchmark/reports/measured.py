@@ -342,8 +342,9 @@ def learners() -> str | None:
     return "\n".join([
         "### Learners on the native batch (measured)",
         "",
-        f"`python benchmarks/bench_learners.py` ({data['timesteps']} agent steps per row after a warm-up rollout, one "
-        "process, `configs/residual-ppo.yml`'s PPO hyperparameters for every row, on `" + data["env_id"] + "`):",
+        f"`python benchmarks/bench_learners.py` ({data['timesteps']} agent steps per row after a warm-up rollout, the "
+        f"best of {data['rounds']} rounds with the rows interleaved, one process, `configs/residual-ppo.yml`'s PPO "
+        "hyperparameters for every row but the 0.10 recipe's, on `" + data["env_id"] + "`):",
         "",
         md_table(["learner (VecEnv)", "agent steps/s", "x plain PPO"], rows),
     ])  # fmt: skip

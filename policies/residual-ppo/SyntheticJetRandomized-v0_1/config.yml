@@ -1,11 +1,12 @@
 # train.py --hyperparams accepts this file (rl-baselines3-zoo layout)
 sj_gym/SyntheticJetRandomized-v0:
   n_timesteps: 1000000
-  n_envs: 8
+  n_envs: 16
   action_repeat: 5
   train_episode_seconds: 20.0
   termination_penalty: 10.0
   reward_scale: 1.0
+  error_scale: 0.0
   normalize:
     norm_obs: false
     norm_reward: true
@@ -41,11 +42,11 @@ sj_gym/SyntheticJetRandomized-v0:
   action_scale: 1.0
   residual_bound: 1.0
   residual_target: desired_control
-  train_lagged_envs: 2
+  train_lagged_envs: 4
   effort_penalty: 5.0e-05
   smoothness_penalty: 0.0002
   policy: MlpPolicy
-  n_steps: 256
+  n_steps: 128
   batch_size: 256
   n_epochs: 10
   gamma: 0.99
