@@ -25,7 +25,6 @@ from agents.learning.hyperparams import default_hyperparams, load_hyperparams, o
 ENV = "sj_gym/SyntheticJetRandomized-v0"
 # residual-ppo's rows and segments before 0.11: the same 2,048-sample rollout, minibatches and epochs as 16 x 128
 OLD_RECIPE = {"n_envs": 8, "train_lagged_envs": 2, "n_steps": 256}
-OLD_RECIPE_LABEL = "6 + 2 lagged stacked, 8 x 256"
 
 
 def learner(algo: str, vec_env: str, lagged: bool = True, own: bool = False, overrides: dict[str, Any] | None = None) -> Any:
@@ -66,12 +65,14 @@ def main() -> None:
     spec = load_hyperparams(default_hyperparams("residual-ppo"), ENV)
     n, lagged = spec.n_envs, spec.train_lagged_envs
     stacked, mixed, plain = f"{n - lagged} + {lagged} lagged stacked", f"{n - lagged} + {lagged} lagged", f"{n} unlagged"
+    o = OLD_RECIPE
+    old = f"{o['n_envs'] - o['train_lagged_envs']} + {o['train_lagged_envs']} lagged stacked, {o['n_envs']} x {o['n_steps']}"
     t = args.timesteps
     models = {
         f"ppo (native, {stacked})": (learner("ppo", "native"), t),
         f"residual-ppo (native, {stacked})": (learner("residual-ppo", "native"), t),
         f"residual-ppo (DummyVecEnv, {mixed})": (learner("residual-ppo", "dummy"), t),
-        f"residual-ppo (native, {OLD_RECIPE_LABEL}: the 0.10 recipe)": (
+        f"residual-ppo (native, {old}: the 0.10 recipe)": (
             learner("residual-ppo", "native", overrides=OLD_RECIPE),
             t,
         ),

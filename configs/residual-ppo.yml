@@ -42,7 +42,8 @@ sj_gym/SyntheticJetRandomized-v0:
   # suites' kinds, gyro noise, 4 of the 16 envs lagged
   train_env_kwargs: {x_max: 2.0, sensor_noise: 0.03, randomization: {fault_probability: 0.5, fault_window: [0.0, 100.0], paper_jets_probability: 0.25}}
   # 16 native envs x 128 steps: the same 2,048-sample rollout, minibatches and epochs (so the same update per
-  # sample), half the wall of 8 x 256 on this CPU, as its collection is per-call overhead (docs/performance.md)
+  # sample) as 0.10's 8 x 256, at a higher rate, as collection costs per call, not per row (docs/performance.md;
+  # benchmarks/bench_learners.py flies both)
   n_envs: 16
   n_steps: 128
   train_lagged_envs: 4
