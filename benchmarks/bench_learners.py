@@ -56,6 +56,11 @@ def best_rates(models: dict[str, tuple[Any, int]], rounds: int) -> dict[str, flo
     return best
 
 
+def _mixed(n_envs: int, lagged: int) -> str:
+    """A row label's env counts: unlagged + lagged."""
+    return f"{n_envs - lagged} + {lagged} lagged"
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__)
     p.add_argument("--timesteps", type=int, default=20480, help="agent steps per row and round")
@@ -64,9 +69,10 @@ def main() -> None:
     torch.set_num_threads(1)
     spec = load_hyperparams(default_hyperparams("residual-ppo"), ENV)
     n, lagged = spec.n_envs, spec.train_lagged_envs
-    stacked, mixed, plain = f"{n - lagged} + {lagged} lagged stacked", f"{n - lagged} + {lagged} lagged", f"{n} unlagged"
+    mixed, plain = _mixed(n, lagged), f"{n} unlagged"
+    stacked = f"{mixed} stacked"
     o = OLD_RECIPE
-    old = f"{o['n_envs'] - o['train_lagged_envs']} + {o['train_lagged_envs']} lagged stacked, {o['n_envs']} x {o['n_steps']}"
+    old = f"{_mixed(o['n_envs'], o['train_lagged_envs'])} stacked, {o['n_envs']} x {o['n_steps']}"
     t = args.timesteps
     models = {
         f"ppo (native, {stacked})": (learner("ppo", "native"), t),
