@@ -2,7 +2,8 @@
 baseline) against the residual on the native batch (the adaptive inverse batched, agents.controllers.residual.NativeResidual)
 and on the DummyVecEnv stack it replaces, with the committed residual configuration (configs/residual-ppo.yml's
 n_envs, train_lagged_envs of them lagged, stacked as two native batches; the row labels give the counts), every row
-with that file's PPO hyperparameters (one row with 0.10's 8 envs x 256 steps instead: the same update); and
+with that file's PPO hyperparameters (one row with 0.11's recipe instead: a decision per 5 base steps, 16 envs x 128
+steps; the env steps/s column puts rows of different holds on one scale); and
 RecurrentPPO with its own (configs/recurrent-ppo.yml) on the native batch and on DummyVecEnv.
 
 Usage: python benchmarks/bench_learners.py [--timesteps 20480] [--rounds 3]
@@ -23,13 +24,16 @@ from agents.learning.envs import build_vec_env
 from agents.learning.hyperparams import default_hyperparams, load_hyperparams, override_hyperparams
 
 ENV = "sj_gym/SyntheticJetRandomized-v0"
-# residual-ppo's rows and segments before 0.11: the same 2,048-sample rollout, minibatches and epochs as 16 x 128
-OLD_RECIPE = {"n_envs": 8, "train_lagged_envs": 2, "n_steps": 256}
+# residual-ppo's recipe in 0.11: a decision per 5 base steps (gamma 0.99 for the same 5 s horizon), 16 envs x 128
+PREVIOUS_RECIPE = {"action_repeat": 5, "gamma": 0.99, "n_envs": 16, "train_lagged_envs": 4, "n_steps": 128}
 
 
-def learner(algo: str, vec_env: str, lagged: bool = True, own: bool = False, overrides: dict[str, Any] | None = None) -> Any:
-    """A warmed-up learner (one rollout and update done: the kernel compiled); ``own``: the algorithm's own committed
-    hyperparameters (else the residual config's PPO ones), with ``overrides`` (train.py's --hp-overrides) on top."""
+def learner(
+    algo: str, vec_env: str, lagged: bool = True, own: bool = False, overrides: dict[str, Any] | None = None
+) -> tuple[Any, int]:
+    """A warmed-up learner (one rollout and update done: the kernel compiled) and its hold (base steps per agent step);
+    ``own``: the algorithm's own committed hyperparameters (else the residual config's PPO ones), with ``overrides``
+    (train.py's --hp-overrides) on top."""
     spec = load_hyperparams(default_hyperparams(algo if own else "residual-ppo"), ENV)
     spec = override_hyperparams(spec, overrides or {}, "bench_learners")
     if algo == "ppo" and not own:  # the plain baseline: the same PPO without the residual's base controller
@@ -41,10 +45,10 @@ def learner(algo: str, vec_env: str, lagged: bool = True, own: bool = False, ove
         spec.learner.get("policy", "MlpPolicy"), venv, seed=0, device="cpu", **spec.learner_kwargs()
     )
     model.learn(spec.n_envs * spec.learner.get("n_steps", 256))
-    return model
+    return model, spec.action_repeat
 
 
-def best_rates(models: dict[str, tuple[Any, int]], rounds: int) -> dict[str, float]:
+def best_rates(models: dict[str, tuple[Any, int]], rounds: int) -> dict[str, float]:  # label: (model, timesteps)
     """Agent steps/s of each learner, the best of ``rounds`` rounds, the rows interleaved within each round (so that
     a machine whose speed drifts during the run slows every row alike, and a row's best round is its own speed)."""
     best = dict.fromkeys(models, 0.0)
@@ -71,26 +75,28 @@ def main() -> None:
     n, lagged = spec.n_envs, spec.train_lagged_envs
     mixed, plain = _mixed(n, lagged), f"{n} unlagged"
     stacked = f"{mixed} stacked"
-    o = OLD_RECIPE
-    old = f"{_mixed(o['n_envs'], o['train_lagged_envs'])} stacked, {o['n_envs']} x {o['n_steps']}"
+    o = PREVIOUS_RECIPE
+    old = f"{_mixed(o['n_envs'], o['train_lagged_envs'])} stacked, {o['n_envs']} x {o['n_steps']}, hold {o['action_repeat']}"
     t = args.timesteps
-    models = {
+    rows = {
         f"ppo (native, {stacked})": (learner("ppo", "native"), t),
         f"residual-ppo (native, {stacked})": (learner("residual-ppo", "native"), t),
         f"residual-ppo (DummyVecEnv, {mixed})": (learner("residual-ppo", "dummy"), t),
-        f"residual-ppo (native, {old}: the 0.10 recipe)": (
-            learner("residual-ppo", "native", overrides=OLD_RECIPE),
-            t,
-        ),
+        f"residual-ppo (native, {old}: the 0.11 recipe)": (learner("residual-ppo", "native", overrides=PREVIOUS_RECIPE), t),
         f"ppo (native, {plain})": (learner("ppo", "native", lagged=False), t),
         f"residual-ppo (native, {plain})": (learner("residual-ppo", "native", lagged=False), t),
         "recurrent-ppo (native, stacked; configs/recurrent-ppo.yml)": (learner("recurrent-ppo", "native", own=True), t // 4),
         "recurrent-ppo (DummyVecEnv; configs/recurrent-ppo.yml)": (learner("recurrent-ppo", "dummy", own=True), t // 4),
-    }
-    res = best_rates(models, args.rounds)
-    base = res[f"ppo (native, {stacked})"]
-    print(_common.table([[k, v, v / base] for k, v in res.items()], ["learner (VecEnv)", "agent steps/s", "x plain PPO"]))
-    _common.save("learners", {"agent_steps_per_s": res, "ratio_to_plain_ppo": {k: v / base for k, v in res.items()},
+    }  # fmt: skip
+    res = best_rates({k: (model, steps) for k, ((model, _), steps) in rows.items()}, args.rounds)
+    hold = {k: h for k, ((_, h), _) in rows.items()}
+    env_rate = {k: v * hold[k] for k, v in res.items()}  # simulated time per second: one scale across holds
+    base = env_rate[f"ppo (native, {stacked})"]
+    ratio = {k: v / base for k, v in env_rate.items()}
+    table = [[k, v, env_rate[k], ratio[k]] for k, v in res.items()]
+    print(_common.table(table, ["learner (VecEnv)", "agent steps/s", "env steps/s", "x plain PPO"]))
+    _common.save("learners", {"agent_steps_per_s": res, "action_repeat": hold,
+                              "env_steps_per_s": env_rate, "ratio_to_plain_ppo": ratio,
                               "timesteps": args.timesteps, "rounds": args.rounds, "env_id": ENV})  # fmt: skip
 
 

@@ -39,13 +39,18 @@ sj_gym/SyntheticJetDisturbed-v0: *default
 sj_gym/SyntheticJetRandomized-v0:
   <<: *default
   # unknown jets (a quarter of the episodes with the paper's Table 2-3 jets), half the episodes with a fault of the
-  # suites' kinds, gyro noise, 4 of the 16 envs lagged
+  # suites' kinds, gyro noise, 16 of the 64 envs lagged
   train_env_kwargs: {x_max: 2.0, sensor_noise: 0.03, randomization: {fault_probability: 0.5, fault_window: [0.0, 100.0], paper_jets_probability: 0.25}}
-  # 16 native envs x 128 steps: the same 2,048-sample rollout, minibatches and epochs (so the same update per
-  # sample) as 0.10's 8 x 256, at a higher rate, as collection costs per call, not per row (docs/performance.md;
-  # benchmarks/bench_learners.py flies both)
-  n_envs: 16
-  n_steps: 128
-  train_lagged_envs: 4
+  # one decision per 20 base steps (0.2 s) instead of 5: a quarter of the decisions, so a quarter of the residual's
+  # noise-driven jumps, and the same 5 s horizon (gamma 0.96 per decision); 64 native envs x 16 steps (16 of them
+  # lagged), a 1,024-sample rollout of 12.8 s per row, as collection costs per call, not per row; it reaches the
+  # row's quality in far fewer agent steps (docs/performance.md; benchmarks/bench_time_to_quality.py)
+  action_repeat: 20
+  gamma: 0.96
+  n_timesteps: 250000
+  eval_freq: 12500
+  n_envs: 64
+  n_steps: 16
+  train_lagged_envs: 16
   # observation scales the gyro noise does not saturate (configs/generalist.yml; benchmarks/bench_obs_clipping.py)
   obs_scale: [0.1, 0.05, 0.5, 0.1, 0.002, 0.5, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.03, 0.03, 0.05]

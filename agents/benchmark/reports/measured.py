@@ -338,15 +338,19 @@ def _mem_lines(lines: list[str], mem: Any) -> None:
 def learners() -> str | None:
     """Training rates of the contenders against plain PPO (benchmarks/bench_learners.py)."""
     data = bench("learners", "learners")
-    rows = [[k, f"{v:.0f}", f"{data['ratio_to_plain_ppo'][k]:.2f}"] for k, v in data["agent_steps_per_s"].items()]
+    rows = [
+        [k, f"{v:.0f}", f"{data['env_steps_per_s'][k]:.0f}", f"{data['ratio_to_plain_ppo'][k]:.2f}"]
+        for k, v in data["agent_steps_per_s"].items()
+    ]
     return "\n".join([
         "### Learners on the native batch (measured)",
         "",
         f"`python benchmarks/bench_learners.py` ({data['timesteps']} agent steps per row after a warm-up rollout, the "
         f"best of {data['rounds']} rounds with the rows interleaved, one process, `configs/residual-ppo.yml`'s PPO "
-        "hyperparameters for every row but the 0.10 recipe's, on `" + data["env_id"] + "`):",
+        "hyperparameters for every row but the 0.11 recipe's, on `" + data["env_id"] + "`; the ratio is of env steps/s, "
+        "agent steps/s times the row's hold, so that rows of different holds compare):",
         "",
-        md_table(["learner (VecEnv)", "agent steps/s", "x plain PPO"], rows),
+        md_table(["learner (VecEnv)", "agent steps/s", "env steps/s", "x plain PPO"], rows),
     ])  # fmt: skip
 
 
