@@ -48,12 +48,13 @@ def learner(
     return model, spec.action_repeat
 
 
-def best_rates(models: dict[str, tuple[Any, int]], rounds: int) -> dict[str, float]:  # label: (model, timesteps)
-    """Agent steps/s of each learner, the best of ``rounds`` rounds, the rows interleaved within each round (so that
-    a machine whose speed drifts during the run slows every row alike, and a row's best round is its own speed)."""
-    best = dict.fromkeys(models, 0.0)
+def best_rates(rows: dict[str, tuple[Any, int, int]], rounds: int) -> dict[str, float]:
+    """Agent steps/s of each row (label: learner, hold, timesteps), the best of ``rounds`` rounds, the rows interleaved
+    within each round (so that a machine whose speed drifts during the run slows every row alike, and a row's best
+    round is its own speed)."""
+    best = dict.fromkeys(rows, 0.0)
     for _ in range(rounds):
-        for label, (model, timesteps) in models.items():
+        for label, (model, _, timesteps) in rows.items():
             start = time.perf_counter()
             model.learn(timesteps, reset_num_timesteps=False)
             best[label] = max(best[label], timesteps / (time.perf_counter() - start))
@@ -79,17 +80,17 @@ def main() -> None:
     old = f"{_mixed(o['n_envs'], o['train_lagged_envs'])} stacked, {o['n_envs']} x {o['n_steps']}, hold {o['action_repeat']}"
     t = args.timesteps
     rows = {
-        f"ppo (native, {stacked})": (learner("ppo", "native"), t),
-        f"residual-ppo (native, {stacked})": (learner("residual-ppo", "native"), t),
-        f"residual-ppo (DummyVecEnv, {mixed})": (learner("residual-ppo", "dummy"), t),
-        f"residual-ppo (native, {old}: the 0.11 recipe)": (learner("residual-ppo", "native", overrides=PREVIOUS_RECIPE), t),
-        f"ppo (native, {plain})": (learner("ppo", "native", lagged=False), t),
-        f"residual-ppo (native, {plain})": (learner("residual-ppo", "native", lagged=False), t),
-        "recurrent-ppo (native, stacked; configs/recurrent-ppo.yml)": (learner("recurrent-ppo", "native", own=True), t // 4),
-        "recurrent-ppo (DummyVecEnv; configs/recurrent-ppo.yml)": (learner("recurrent-ppo", "dummy", own=True), t // 4),
+        f"ppo (native, {stacked})": (*learner("ppo", "native"), t),
+        f"residual-ppo (native, {stacked})": (*learner("residual-ppo", "native"), t),
+        f"residual-ppo (DummyVecEnv, {mixed})": (*learner("residual-ppo", "dummy"), t),
+        f"residual-ppo (native, {old}: the 0.11 recipe)": (*learner("residual-ppo", "native", overrides=PREVIOUS_RECIPE), t),
+        f"ppo (native, {plain})": (*learner("ppo", "native", lagged=False), t),
+        f"residual-ppo (native, {plain})": (*learner("residual-ppo", "native", lagged=False), t),
+        "recurrent-ppo (native, stacked; configs/recurrent-ppo.yml)": (*learner("recurrent-ppo", "native", own=True), t // 4),
+        "recurrent-ppo (DummyVecEnv; configs/recurrent-ppo.yml)": (*learner("recurrent-ppo", "dummy", own=True), t // 4),
     }  # fmt: skip
-    res = best_rates({k: (model, steps) for k, ((model, _), steps) in rows.items()}, args.rounds)
-    hold = {k: h for k, ((_, h), _) in rows.items()}
+    res = best_rates(rows, args.rounds)
+    hold = {k: h for k, (_, h, _) in rows.items()}
     env_rate = {k: v * hold[k] for k, v in res.items()}  # simulated time per second: one scale across holds
     base = env_rate[f"ppo (native, {stacked})"]
     ratio = {k: v / base for k, v in env_rate.items()}
