@@ -2,8 +2,9 @@
 baseline) against the residual on the native batch (the adaptive inverse batched, agents.controllers.residual.NativeResidual)
 and on the DummyVecEnv stack it replaces, with the committed residual configuration (configs/residual-ppo.yml's
 n_envs, train_lagged_envs of them lagged, stacked as two native batches; the row labels give the counts), every row
-with that file's PPO hyperparameters (one row with 0.11's recipe instead: a decision per 5 base steps, 16 envs x 128
-steps; the env steps/s column puts rows of different holds on one scale); and
+with that file's PPO hyperparameters (two rows with earlier recipes instead: 0.11's, a decision per 5 base steps on
+16 envs x 128 steps, and 0.12's, the committed batch and hold with a correction that jumps and a policy that reads the
+last observation; the env steps/s column puts rows of different holds on one scale); and
 RecurrentPPO with its own (configs/recurrent-ppo.yml) on the native batch and on DummyVecEnv.
 
 Usage: python benchmarks/bench_learners.py [--timesteps 20480] [--rounds 3]
@@ -24,8 +25,11 @@ from agents.learning.envs import build_vec_env
 from agents.learning.hyperparams import default_hyperparams, load_hyperparams, override_hyperparams
 
 ENV = "sj_gym/SyntheticJetRandomized-v0"
-# residual-ppo's recipe in 0.11: a decision per 5 base steps (gamma 0.99 for the same 5 s horizon), 16 envs x 128
-PREVIOUS_RECIPE = {"action_repeat": 5, "gamma": 0.99, "n_envs": 16, "train_lagged_envs": 4, "n_steps": 128}
+# residual-ppo's earlier recipes: 0.12's held and batched as now, with no ramp and no hold mean (each base step's
+# preview of the base command is what the hold mean adds to the collection); 0.11's, a decision per 5 base steps
+# (gamma 0.99 for the same 5 s horizon), 16 envs x 128
+RECIPE_0_12 = {"residual_ramp": False, "residual_obs_mean": False}
+RECIPE_0_11 = {**RECIPE_0_12, "action_repeat": 5, "gamma": 0.99, "n_envs": 16, "train_lagged_envs": 4, "n_steps": 128}
 
 
 def learner(
@@ -76,14 +80,16 @@ def main() -> None:
     n, lagged = spec.n_envs, spec.train_lagged_envs
     mixed, plain = _mixed(n, lagged), f"{n} unlagged"
     stacked = f"{mixed} stacked"
-    o = PREVIOUS_RECIPE
+    o = RECIPE_0_11
     old = f"{_mixed(o['n_envs'], o['train_lagged_envs'])} stacked, {o['n_envs']} x {o['n_steps']}, hold {o['action_repeat']}"
     t = args.timesteps
     rows = {
         f"ppo (native, {stacked})": (*learner("ppo", "native"), t),
         f"residual-ppo (native, {stacked})": (*learner("residual-ppo", "native"), t),
         f"residual-ppo (DummyVecEnv, {mixed})": (*learner("residual-ppo", "dummy"), t),
-        f"residual-ppo (native, {old}: the 0.11 recipe)": (*learner("residual-ppo", "native", overrides=PREVIOUS_RECIPE), t),
+        f"residual-ppo (native, {stacked}, no ramp, no hold mean: the 0.12 recipe)":
+            (*learner("residual-ppo", "native", overrides=RECIPE_0_12), t),
+        f"residual-ppo (native, {old}: the 0.11 recipe)": (*learner("residual-ppo", "native", overrides=RECIPE_0_11), t),
         f"ppo (native, {plain})": (*learner("ppo", "native", lagged=False), t),
         f"residual-ppo (native, {plain})": (*learner("residual-ppo", "native", lagged=False), t),
         "recurrent-ppo (native, stacked; configs/recurrent-ppo.yml)": (*learner("recurrent-ppo", "native", own=True), t // 4),

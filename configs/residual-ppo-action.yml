@@ -31,6 +31,14 @@ sj_gym/SyntheticJet-v0: &default
 sj_gym/SyntheticJetDisturbed-v0: *default
 sj_gym/SyntheticJetRandomized-v0:
   <<: *default
-  # unknown jets, half the episodes with a fault of the suites' kinds, gyro noise, 2 of the 8 envs lagged
+  # unknown jets, half the episodes with a fault of the suites' kinds, gyro noise, 16 of the 64 envs lagged (below)
   train_env_kwargs: {x_max: 2.0, sensor_noise: 0.03, randomization: {fault_probability: 0.5, fault_window: [0.0, 100.0]}}
-  train_lagged_envs: 2
+  # one decision per 20 base steps on 64 native envs x 16 steps (16 lagged), as configs/residual-ppo.yml's entry and
+  # for its reasons: collection costs per call, not per row, and a decision held 0.2 s learns in fewer agent steps
+  action_repeat: 20
+  gamma: 0.96
+  n_timesteps: 250000
+  eval_freq: 12500
+  n_envs: 64
+  n_steps: 16
+  train_lagged_envs: 16

@@ -52,5 +52,10 @@ sj_gym/SyntheticJetRandomized-v0:
   n_envs: 64
   n_steps: 16
   train_lagged_envs: 16
+  # each decision's correction ramps over its 0.2 s hold from the one in force (a jump every 0.2 s was most of the
+  # residual's added jet motion), and the policy decides on the mean of its hold's 20 observations, not the last
+  # noisy one; the correction stays in the same box, so the guarantee is unchanged (docs/contenders.md)
+  residual_ramp: true
+  residual_obs_mean: true
   # observation scales the gyro noise does not saturate (configs/generalist.yml; benchmarks/bench_obs_clipping.py)
   obs_scale: [0.1, 0.05, 0.5, 0.1, 0.002, 0.5, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.03, 0.03, 0.05]

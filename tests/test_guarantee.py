@@ -293,3 +293,52 @@ def test_the_tuned_controller_keeps_the_lyapunov_identity_and_its_wrong_p_mutant
     bad, _ = mismatch(TunedWrongP)
     assert not (bad[1] <= 0.6 * bad[0] and bad[2] <= 0.6 * bad[1]), bad
     assert bad[-1] > 5 * good[-1]
+
+
+# ---- residual_ramp: the correction ramps over each hold; it stays in the box the proof assumes
+
+
+def _ramp_stays_in_the_box(ramp) -> bool:  # noqa: ANN001 - every step of every hold inside [-rho, rho]^6, ends on target
+    rng = np.random.default_rng(3)
+    for hold in (2, 5, 20):
+        r = ramp(hold, (4, 6))
+        for _ in range(30):
+            target = rng.uniform(-RHO, RHO, (4, 6))
+            r.decide(target)
+            steps = np.stack([r.next() for _ in range(hold)])
+            if np.abs(steps).max() > RHO * (1 + 1e-12) or not np.allclose(steps[-1], target, rtol=0, atol=1e-12):
+                return False
+    return True
+
+
+class OvershootRamp:
+    """MUTANT: a ramp that overshoots its target halfway through the hold (leaves the box near its faces)."""
+
+    def __init__(self, hold: int, shape: tuple[int, ...]) -> None:
+        from agents.controllers.residual import CorrectionRamp
+
+        self.inner = CorrectionRamp(hold, shape)
+
+    def decide(self, target):  # noqa: ANN001, ANN201
+        self.inner.decide(target)
+
+    def next(self):  # noqa: ANN201
+        d = self.inner.next()
+        k, hold = self.inner._k, self.inner.hold
+        return d + 0.5 * np.sin(np.pi * k / hold) * (self.inner._to - self.inner._from)
+
+
+def test_a_ramped_correction_stays_in_the_box_ends_on_its_decision_and_an_overshoot_is_caught() -> None:
+    from agents.controllers.residual import CorrectionRamp, ramped_correction
+
+    assert _ramp_stays_in_the_box(CorrectionRamp)
+    assert not _ramp_stays_in_the_box(OvershootRamp)  # the check can fail
+    # closed form: linear in k from the correction in force (0 at an episode's start) to the decision
+    r = CorrectionRamp(4, (6,))
+    r.decide(np.full(6, 0.8))
+    np.testing.assert_allclose([r.next()[0] for _ in range(4)], [0.2, 0.4, 0.6, 0.8], rtol=0, atol=1e-15)
+    r.decide(np.full(6, -0.8))
+    np.testing.assert_allclose([r.next()[0] for _ in range(4)], [0.4, 0.0, -0.4, -0.8], rtol=0, atol=1e-15)
+    r.reset_rows()
+    np.testing.assert_array_equal(r.applied, 0.0)
+    np.testing.assert_array_equal(ramped_correction(np.ones(6), -np.ones(6), 1, 2), 0.0)

@@ -379,3 +379,64 @@ def test_a_desired_control_residual_of_zero_is_the_paper_controller_and_r_moves_
         np.testing.assert_array_equal(spy.received[-1], expected)
         assert rew == s_rew
     assert np.abs(desired_control_correction(np.full(6, 5.0), 0.5)).max() == 0.5
+
+
+@pytest.mark.parametrize(
+    ("raw", "match"),
+    [
+        ({"residual_ramp": True, "residual_bound": 0.2, "action_repeat": 5}, r"got 0.2, 'action', 5"),  # on the action
+        ({"residual_ramp": True, "residual_bound": 1.0, "residual_target": "desired_control", "action_repeat": 1},
+         r"got 1.0, 'desired_control', 1"),  # no hold to ramp over
+        ({"residual_ramp": True, "action_repeat": 5}, r"expected residual_bound > 0"),  # no residual
+        ({"residual_ramp": "yes"}, r"toy: residual_ramp expected true or false, got 'yes'"),
+        ({"residual_obs_mean": True, "residual_bound": 0.2, "action_repeat": 5},
+         r"toy: residual_obs_mean applies to a residual on the desired deflection .* got 0.2, 'action', 5"),
+        ({"residual_obs_mean": 1}, r"residual_obs_mean expected true or false, got 1"),
+    ],
+)  # fmt: skip
+def test_a_residual_ramp_or_hold_mean_that_does_not_apply_is_an_error(raw: dict, match: str) -> None:
+    from agents.learning.hyperparams import HyperparameterError, TrainingSpec
+
+    with pytest.raises(HyperparameterError, match=match):
+        TrainingSpec.from_mapping(raw, "toy")
+    ok = {"residual_bound": 1.0, "residual_target": "desired_control", "action_repeat": 20}
+    spec = TrainingSpec.from_mapping({**ok, "residual_ramp": True, "residual_obs_mean": True}, "toy")
+    assert spec.residual_ramp and spec.residual_obs_mean
+
+
+def test_a_ramped_hold_mean_policy_flies_as_the_training_wrapper() -> None:
+    """PolicyController with residual_ramp and/or residual_obs_mean sends the env the same commands, step for step, as
+    the training wrapper (ResidualOnDesiredControl with ramp_steps / mean_steps under the same hold) fed the same
+    policy's decisions on the wrapper's observations, across a reset; and each option changes the commands (the ramp
+    from the first hold on, the hold's mean from the second)."""
+    pytest.importorskip("stable_baselines3")
+    from agents.controllers import make_controller
+    from agents.controllers.residual import ResidualOnDesiredControl
+
+    env_id = "sj_gym/SyntheticJetRandomized-v0"
+    env = sj_gym.make(env_id, sensor_noise=0.03)
+    ctrl = make_controller(f"policy:{ROOT / 'policies' / 'residual-ppo' / 'SyntheticJetRandomized-v0_1'}", env)
+    hold = ctrl.action_repeat
+    assert ctrl.residual_target == "desired_control" and hold > 1
+    sent = {}
+    for ramp, mean in ((False, False), (True, False), (False, True), (True, True)):
+        ctrl.residual_ramp, ctrl.residual_obs_mean = ramp, mean
+        inner = _Spy(sj_gym.make(env_id, sensor_noise=0.03))
+        wrapper = ResidualOnDesiredControl(inner, ctrl.residual_bound, hold if ramp else 0, hold if mean else 0)
+        wrapper.base = AdaptiveInverseController(ctrl._base.prior)  # the policy's base: its training prior
+        for seed in (4, 5):  # a reset between: the ramp and the mean restart
+            obs, _ = env.reset(seed=seed)
+            w_obs, _ = wrapper.reset(seed=seed)
+            ctrl.reset()
+            for k in range(3 * hold + 1):
+                if k % hold == 0:
+                    r = ctrl._decide(w_obs)  # the policy's decision on what the wrapper shows it
+                a = ctrl.act(obs)
+                w_obs, *_ = wrapper.step(r)
+                np.testing.assert_array_equal(a, inner.received[-1])
+                obs, *_ = env.step(a)
+        sent[ramp, mean] = np.array(inner.received)
+    jump = sent[False, False]
+    assert np.abs(sent[True, False][:hold] - jump[:hold]).max() > 1e-6  # the ramp is not the jump
+    np.testing.assert_array_equal(sent[False, True][:hold], jump[:hold])  # the first decision reads the reset obs
+    assert np.abs(sent[False, True][hold : 2 * hold] - jump[hold : 2 * hold]).max() > 1e-6  # then the hold's mean

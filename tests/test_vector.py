@@ -131,6 +131,9 @@ RESIDUAL_UD = {
         ("sj_gym/SyntheticJetRandomized-v0", {}),
         ("sj_gym/SyntheticJetRandomized-v0", RESIDUAL_ACTION),  # the adaptive inverse in batch, laws row by row
         ("sj_gym/SyntheticJetRandomized-v0", RESIDUAL_UD),
+        ("sj_gym/SyntheticJetRandomized-v0", {**RESIDUAL_UD, "residual_ramp": True}),  # the ramp restarts per episode
+        ("sj_gym/SyntheticJetRandomized-v0", {**RESIDUAL_UD, "residual_obs_mean": True, "train_lagged_envs": 1}),
+        ("sj_gym/SyntheticJetRandomized-v0", {**RESIDUAL_UD, "residual_ramp": True, "residual_obs_mean": True}),
         ("sj_gym/SyntheticJetRandomized-v0", {"train_lagged_envs": 1}),  # a mixed batch: two step maps, stacked
         ("sj_gym/SyntheticJetDisturbed-v0", {**RESIDUAL_ACTION, "train_lagged_envs": 2}),
         # the control cost (effort and rate terms, large enough to dominate the reward), the rate reset per episode

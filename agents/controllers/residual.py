@@ -87,7 +87,7 @@ class ResidualOnDesiredControl(gym.Wrapper):
     corrects the adaptive inverse's desired deflection by ``bound_deg * r`` deg before the inverse. It observes
     (obs (16), the uncorrected base command (6), normalized actions); rewards are the env's."""
 
-    def __init__(self, env: gym.Env, bound_deg: float) -> None:
+    def __init__(self, env: gym.Env, bound_deg: float, ramp_steps: int = 0, mean_steps: int = 0) -> None:
         super().__init__(env)
         if not (np.isfinite(bound_deg) and 0 < bound_deg <= 10):
             raise ValueError(f"residual_bound (deg, on the desired deflection): expected a number in (0, 10], got {bound_deg!r}")
@@ -95,18 +95,41 @@ class ResidualOnDesiredControl(gym.Wrapper):
         self.base = AdaptiveInverseController(env.unwrapped.prior)
         self.observation_space, self.action_space = residual_spaces(env)
         self._obs: np.ndarray | None = None
+        # residual_ramp under ActionRepeat(ramp_steps): a new decision every ramp_steps base steps since the reset
+        self.ramp = CorrectionRamp(ramp_steps, (N_ARRAYS,)) if ramp_steps > 1 else None
+        # residual_obs_mean under ActionRepeat(mean_steps): the policy reads the mean of the hold's observations
+        self.mean_steps = int(mean_steps)
+        self.hold_mean = HoldMean() if mean_steps > 1 else None
+        self._k = 0
 
-    def _observe(self, obs: np.ndarray) -> np.ndarray:
+    def _observe(self, obs: np.ndarray, reset: bool = False) -> np.ndarray:
         self._obs = obs
-        return residual_observation(obs, self.base.preview(obs))
+        seen = residual_observation(obs, self.base.preview(obs))
+        if self.hold_mean is None:
+            return seen
+        if reset:
+            self.hold_mean.reset_rows(seen)
+        else:
+            self.hold_mean.add(seen)
+        return self.hold_mean.mean()
 
     def reset(self, **kwargs: Any) -> tuple[np.ndarray, dict[str, Any]]:
         obs, info = self.env.reset(**kwargs)
         self.base.reset()
-        return self._observe(obs), info
+        self._k = 0
+        if self.ramp is not None:
+            self.ramp.reset_rows()
+        return self._observe(obs, reset=True), info
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         delta = desired_control_correction(np.asarray(action), self.bound)
+        if self.ramp is not None:
+            if self._k % self.ramp.hold == 0:
+                self.ramp.decide(delta)
+            delta = self.ramp.next()
+        if self.hold_mean is not None and self._k % self.mean_steps == 0:
+            self.hold_mean.clear()
+        self._k += 1
         obs, reward, terminated, truncated, info = self.env.step(self.base.act(self._obs, ud_correction=delta))
         return self._observe(obs), reward, terminated, truncated, info
 
@@ -132,6 +155,76 @@ def guarantee_constants(prior: Any, rho: float, disturbance: bool | None = None)
 def desired_control_correction(r: np.ndarray, bound_deg: float) -> np.ndarray:
     """The correction of u_d (deg): ``bound_deg * clip(r, -1, 1)``. Batch-safe."""
     return bound_deg * np.clip(np.asarray(r, dtype=np.float64), -1.0, 1.0)
+
+
+def ramped_correction(previous: np.ndarray, target: np.ndarray, k: int, hold: int) -> np.ndarray:
+    """The correction in force at base step ``k`` (1..``hold``) of a hold that ramps from ``previous`` to ``target``:
+    ``previous + (k / hold) (target - previous)``, a convex combination of two corrections, so inside their box
+    (``residual_ramp``). Batch-safe."""
+    w = k / hold
+    return (1.0 - w) * np.asarray(previous, dtype=np.float64) + w * np.asarray(target, dtype=np.float64)
+
+
+class HoldMean:
+    """Per-row mean of the policy's observations since the last decision (``residual_obs_mean``): what a residual
+    policy reads at its next decision is the mean of its hold's observations (obs and the base command's preview, one
+    per base step; a reset's alone), not the last one, so one gyro sample no longer sets each decision. Only the
+    policy reads it: the adaptive inverse reads every raw measurement."""
+
+    def __init__(self) -> None:
+        self._sum, self._count = np.zeros(0), np.zeros(0)  # sized by the first reset (all rows)
+
+    def clear(self) -> None:
+        """A new decision: the next hold's mean starts."""
+        self._sum[...] = 0.0
+        self._count[...] = 0.0
+
+    def add(self, obs: np.ndarray, rows: np.ndarray | None = None) -> None:
+        """The observation after one base step, on ``rows`` (None: all)."""
+        rows = ... if rows is None else rows
+        self._sum[rows] += np.asarray(obs, dtype=np.float64)[rows]
+        self._count[rows] += 1.0
+
+    def reset_rows(self, obs: np.ndarray, mask: np.ndarray | None = None) -> None:
+        """Rows whose episode (re)starts: their reset observation alone (``None``: all rows)."""
+        obs = np.asarray(obs, dtype=np.float64)
+        if self._sum.shape != obs.shape:
+            self._sum, self._count = np.zeros(obs.shape), np.zeros(obs.shape[:-1])
+        rows = ... if mask is None else mask
+        self._sum[rows] = obs[rows]
+        self._count[rows] = 1.0
+
+    def mean(self, dtype: Any = np.float32) -> np.ndarray:
+        return (self._sum / self._count[..., None]).astype(dtype)
+
+
+class CorrectionRamp:
+    """Per-row state of ``residual_ramp`` for a correction held ``hold`` base steps: the correction in force (0 at an
+    episode's start: the paper's controller) and each decision's ramp from it (``hold`` <= 1: no ramp, a jump)."""
+
+    def __init__(self, hold: int, shape: tuple[int, ...]) -> None:
+        self.hold = int(hold)
+        self.applied = np.zeros(shape)  # the correction in force (deg)
+        self._from, self._to, self._k = self.applied, self.applied, 0
+
+    def decide(self, target: np.ndarray) -> None:
+        """A new decision: ramp from the correction in force to ``target``."""
+        self._from, self._to, self._k = self.applied.copy(), np.asarray(target, dtype=np.float64), 0
+
+    def next(self) -> np.ndarray:
+        """The correction of the next base step of the hold."""
+        self._k = min(self._k + 1, self.hold)
+        self.applied = self._to if self.hold <= 1 else ramped_correction(self._from, self._to, self._k, self.hold)
+        return self.applied
+
+    def reset_rows(self, mask: np.ndarray | None = None) -> None:
+        """Rows whose episode (re)starts: no correction in force (``None``: all rows)."""
+        applied = np.array(self.applied)
+        if mask is None:
+            applied[...] = 0.0
+        else:
+            applied[mask] = 0.0
+        self.applied = applied
 
 
 class BatchedBase:
@@ -173,36 +266,57 @@ class NativeResidual:
     ``observe`` (the policy's observation), ``hold`` and ``action`` (each base step's env action from the held ``r``),
     ``after_step`` and ``reset_rows``."""
 
-    def __init__(self, prior: Any, n: int, bound: float, target: str = "action") -> None:
+    def __init__(
+        self, prior: Any, n: int, bound: float, target: str = "action", ramp_steps: int = 0, mean_steps: int = 0
+    ) -> None:
         if target not in ("action", "desired_control"):
             raise ValueError(f"residual_target: expected 'action' or 'desired_control', got {target!r}")
+        if (ramp_steps > 1 or mean_steps > 1) and target != "desired_control":
+            raise ValueError(f"residual_ramp, residual_obs_mean: apply to residual_target 'desired_control', got {target!r}")
         self.base, self.bound, self.target = BatchedBase(prior, n), float(bound), target
         self._a_base = np.zeros((n, N_ARRAYS), np.float32)
+        self.ramp = CorrectionRamp(ramp_steps, (n, N_ARRAYS)) if ramp_steps > 1 else None  # residual_ramp
+        self.hold_mean = HoldMean() if mean_steps > 1 else None  # residual_obs_mean
 
     def observation_space(self, env_space: gym.spaces.Box) -> gym.spaces.Box:
         return residual_observation_space(env_space)
 
     def reset_rows(self, mask: np.ndarray, obs: np.ndarray) -> None:
         self.base.reset_rows(mask)
+        if self.ramp is not None:
+            self.ramp.reset_rows(mask)
+        if self.hold_mean is not None:
+            self.hold_mean.reset_rows(residual_observation(obs, self.base.preview(obs)), mask)
         if self.target == "action":  # the wrapper's reset: the base acts on the reset observation (its laws advance)
             self._a_base[mask] = self.base.act(obs, mask)[mask]
 
     def observe(self, obs: np.ndarray) -> np.ndarray:
+        if self.hold_mean is not None:  # the hold's mean (after_step added each base step's)
+            return self.hold_mean.mean()
         base = self._a_base if self.target == "action" else self.base.preview(obs)
         return residual_observation(obs, base)
 
     def hold(self, r: np.ndarray) -> np.ndarray:
         """What the policy's output ``r`` holds over the action repeat (once per agent step): r itself on the action,
-        the correction of u_d (deg) on the desired deflection."""
-        return r if self.target == "action" else desired_control_correction(r, self.bound)
+        the correction of u_d (deg) on the desired deflection (``residual_ramp``: the ramp's target)."""
+        if self.target == "action":
+            return r
+        delta = desired_control_correction(r, self.bound)
+        if self.ramp is not None:
+            self.ramp.decide(delta)
+        if self.hold_mean is not None:
+            self.hold_mean.clear()
+        return delta
 
     def action(self, obs: np.ndarray, held: np.ndarray, active: np.ndarray | None) -> np.ndarray:
         """Each base step's env action from the held output (:meth:`hold`)."""
         if self.target == "action":
             return residual_action(self._a_base, held, self.bound)
-        return self.base.act(obs, active, ud_correction=held)
+        return self.base.act(obs, active, ud_correction=held if self.ramp is None else self.ramp.next())
 
     def after_step(self, obs: np.ndarray, active: np.ndarray | None) -> None:
+        if self.hold_mean is not None:  # what the policy would see now, on the rows that took this step
+            self.hold_mean.add(residual_observation(obs, self.base.preview(obs)), active)
         if self.target == "action":  # the base acts on every new observation, as in the wrapper's step
             fresh = self.base.act(obs, active)
             rows = slice(None) if active is None else active

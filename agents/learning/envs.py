@@ -55,7 +55,12 @@ def make_training_env(env_id: str, env_kwargs: dict[str, Any], spec: TrainingSpe
         from agents.controllers.residual import ResidualOnAdaptiveInverse, ResidualOnDesiredControl
 
         env = (
-            ResidualOnDesiredControl(env, spec.residual_bound)
+            ResidualOnDesiredControl(
+                env,
+                spec.residual_bound,
+                spec.action_repeat if spec.residual_ramp else 0,
+                spec.action_repeat if spec.residual_obs_mean else 0,
+            )
             if spec.residual_target == "desired_control"
             else ResidualOnAdaptiveInverse(env, spec.residual_bound)
         )
@@ -144,7 +149,14 @@ def make_native_vec_env(env_id: str, env_kwargs: dict[str, Any], spec: TrainingS
         action_scale=spec.action_scale,
         start_time_max=spec.train_start_time_max,
         obs_scale=policy_obs_scale(spec),
-        residual=NativeResidual(scenario.prior, n_envs, spec.residual_bound, spec.residual_target)
+        residual=NativeResidual(
+            scenario.prior,
+            n_envs,
+            spec.residual_bound,
+            spec.residual_target,
+            spec.action_repeat if spec.residual_ramp else 0,
+            spec.action_repeat if spec.residual_obs_mean else 0,
+        )
         if spec.residual_bound > 0
         else None,
         effort_penalty=spec.effort_penalty,

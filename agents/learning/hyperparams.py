@@ -21,6 +21,11 @@ settings. Keys (all optional except as noted), with their types:
 * ``residual_target`` (``action``, the default, or ``desired_control``): where a residual policy's correction acts:
   on the normalized command (``residual_bound`` in [0, 2]), or on the desired deflection u_d before the inverse
   (``residual_bound`` in deg, (0, 10]; the variant the paper's analysis covers, :mod:`agents.controllers.residual`).
+* ``residual_ramp`` (bool; only with ``residual_target: desired_control`` and ``action_repeat`` > 1): each decision's
+  correction of u_d ramps linearly over its hold from the one in force to the new one, instead of jumping at the
+  hold's first step (a convex combination of two corrections in the box, so the bound, hence the guarantee, holds).
+* ``residual_obs_mean`` (bool; the same conditions): the policy reads the mean of its hold's observations instead of
+  the last one (the adaptive inverse still reads every raw one, so the guarantee is untouched).
 * ``residual_bound`` (float; > 0 for ``--algo residual-ppo``): the policy's output corrects the
   adaptive inverse's action by at most this (:mod:`agents.controllers.residual`).
 * ``train_lagged_envs`` (int): this many of the ``n_envs`` training envs fly with actuator lag
@@ -104,6 +109,8 @@ class TrainingSpec:
     action_scale: float = 1.0
     residual_bound: float = 0.0  # > 0: the policy corrects the adaptive inverse by at most this (agents.controllers.residual)
     residual_target: str = "action"  # "action" (normalized command) or "desired_control" (u_d in deg: the theory's)
+    residual_ramp: bool = False  # a desired_control correction ramps over each hold instead of jumping
+    residual_obs_mean: bool = False  # a desired_control residual reads the mean of its hold's observations
     train_lagged_envs: int = 0  # this many of the n_envs training envs have actuator lag JET_LAG_TAU (a mixed batch)
     effort_penalty: float = 0.0  # training reward - this * dt * ||u||^2 (sj_gym.wrappers.ControlCost)
     smoothness_penalty: float = 0.0  # training reward - this * ||u_k - u_(k-1)||_1 per base step (ControlCost)
@@ -230,6 +237,15 @@ class TrainingSpec:
                 f"{source}: residual_bound expected a number in [0, {top:g}] for residual_target {self.residual_target!r}, "
                 f"got {self.residual_bound!r}"
             )
+        for name in ("residual_ramp", "residual_obs_mean"):
+            if getattr(self, name) and not (
+                self.residual_bound > 0 and self.residual_target == "desired_control" and self.action_repeat > 1
+            ):
+                raise HyperparameterError(
+                    f"{source}: {name} applies to a residual on the desired deflection held over several base steps; "
+                    f"expected residual_bound > 0, residual_target 'desired_control' and action_repeat > 1, got "
+                    f"{self.residual_bound!r}, {self.residual_target!r}, {self.action_repeat!r}"
+                )
         if self.residual_bound > 0 and (self.action_center is not None or self.action_scale != 1.0):
             raise HyperparameterError(
                 f"{source}: a residual policy's action is a correction (residual_bound); expected action_center null and "
@@ -332,6 +348,10 @@ def _coerce(name: str, val: Any, typ: Any, source: str) -> Any:
     if name == "residual_target":
         if not isinstance(val, str):
             raise HyperparameterError(f"{source}: residual_target expected a string, got {val!r}")
+        return val
+    if name in ("residual_ramp", "residual_obs_mean"):
+        if not isinstance(val, bool):
+            raise HyperparameterError(f"{source}: {name} expected true or false, got {val!r}")
         return val
     if name == "train_env_kwargs":
         if not isinstance(val, dict):

@@ -15,11 +15,18 @@ import numpy as np
 from agents.config import CLIError
 from agents.controllers.adaptive_inverse import AdaptiveInverseController
 from agents.controllers.base import Controller
-from agents.controllers.residual import desired_control_correction, residual_action, residual_observation
+from agents.controllers.residual import (
+    CorrectionRamp,
+    HoldMean,
+    desired_control_correction,
+    residual_action,
+    residual_observation,
+)
 from agents.learning.algorithms import ALGORITHMS, algorithm
 from agents.learning.envs import action_center, policy_obs_scale
 from agents.learning.forward import network_of
 from agents.learning.hyperparams import TrainingSpec
+from sj_gym.model import N_ARRAYS
 from sj_gym.wrappers import affine_action, scale_observation
 
 
@@ -49,6 +56,8 @@ class PolicyController(Controller):
         residual_bound: float = 0.0,
         prior: Any = None,
         residual_target: str = "action",
+        residual_ramp: bool = False,
+        residual_obs_mean: bool = False,
     ) -> None:
         self.model = model
         self.network = network_of(model)  # the deterministic forward pass (agents.learning.forward), checked at load
@@ -62,6 +71,8 @@ class PolicyController(Controller):
         self.name = label
         self.residual_bound = residual_bound
         self.residual_target = residual_target
+        self.residual_ramp = residual_ramp  # the correction ramps over each hold (agents.controllers.residual.CorrectionRamp)
+        self.residual_obs_mean = residual_obs_mean  # it reads its hold's mean observation (residual.HoldMean)
         self._base = None
         if residual_bound > 0:
             self._base = AdaptiveInverseController(prior)
@@ -71,6 +82,8 @@ class PolicyController(Controller):
         self._k = 0
         self._action: np.ndarray | None = None
         self._lstm: tuple[Any, Any] | None = None
+        self._ramp = CorrectionRamp(self.action_repeat if self.residual_ramp else 0, (N_ARRAYS,))
+        self._hold_mean = HoldMean() if self.residual_obs_mean else None
         if self._base is not None:
             self._base.reset(seed)
 
@@ -106,11 +119,23 @@ class PolicyController(Controller):
     def _act_on_desired_control(self, obs: np.ndarray) -> np.ndarray:
         """The theory-covered residual (agents.controllers.residual.ResidualOnDesiredControl): the policy sees (obs, the base's
         uncorrected command), its decision is held for ``action_repeat`` steps, the base acts every step on
-        u_d + bound * r."""
-        if self._k % self.action_repeat == 0 or self._action is None:
-            self._action = self._decide(residual_observation(obs, self._base.preview(obs)))
+        u_d + bound * r (``residual_ramp``: ramped over the hold from the correction in force; ``residual_obs_mean``:
+        decided on the mean of the hold's observations), as the training wrapper does."""
+        decide = self._k % self.action_repeat == 0 or self._action is None
+        if self._hold_mean is not None:  # the policy's observations since the last decision, this one included
+            seen = residual_observation(obs, self._base.preview(obs))
+            if self._action is None:
+                self._hold_mean.reset_rows(seen)
+            else:
+                self._hold_mean.add(seen)
+        if decide:
+            seen = residual_observation(obs, self._base.preview(obs)) if self._hold_mean is None else self._hold_mean.mean()
+            self._action = self._decide(seen)
+            self._ramp.decide(desired_control_correction(self._action, self.residual_bound))
+            if self._hold_mean is not None:
+                self._hold_mean.clear()
         self._k += 1
-        return self._base.act(obs, ud_correction=desired_control_correction(self._action, self.residual_bound))
+        return self._base.act(obs, ud_correction=self._ramp.next())
 
     def diagnostics(self) -> dict[str, Any]:
         return self._base.diagnostics() if self._base is not None else {}
@@ -191,7 +216,8 @@ class PolicyController(Controller):
         label = f"{algo}:{run_dir.name}"
         prior = training_prior(cfg, tspec, env.unwrapped.prior, f"{prefix}:{path}") if tspec.residual_bound > 0 else None
         return cls(model, obs_rms, clip_obs, eps, tspec.action_repeat, label, action_center(env, tspec), tspec.action_scale,
-                   policy_obs_scale(tspec), tspec.residual_bound, prior, tspec.residual_target)  # fmt: skip
+                   policy_obs_scale(tspec), tspec.residual_bound, prior, tspec.residual_target,
+                   tspec.residual_ramp, tspec.residual_obs_mean)  # fmt: skip
 
     @classmethod
     def from_model(
@@ -204,7 +230,7 @@ class PolicyController(Controller):
             obs_rms, clip_obs, eps = vecnormalize.obs_rms, vecnormalize.clip_obs, vecnormalize.epsilon
         return cls(model, obs_rms, clip_obs, eps, spec.action_repeat, label, action_center(env, spec), spec.action_scale,
                    policy_obs_scale(spec), spec.residual_bound, prior if spec.residual_bound > 0 else None,
-                   spec.residual_target)  # fmt: skip
+                   spec.residual_target, spec.residual_ramp, spec.residual_obs_mean)  # fmt: skip
 
 
 def training_prior(cfg: dict[str, Any], spec: TrainingSpec, env_prior: Any, source: str) -> Any:

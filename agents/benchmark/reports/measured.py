@@ -347,7 +347,7 @@ def learners() -> str | None:
         "",
         f"`python benchmarks/bench_learners.py` ({data['timesteps']} agent steps per row after a warm-up rollout, the "
         f"best of {data['rounds']} rounds with the rows interleaved, one process, `configs/residual-ppo.yml`'s PPO "
-        "hyperparameters for every row but the 0.11 recipe's, on `" + data["env_id"] + "`; the ratio is of env steps/s, "
+        "hyperparameters for every row but the 0.11 and 0.12 recipes', on `" + data["env_id"] + "`; the ratio is of env steps/s, "
         "agent steps/s times the row's hold, so that rows of different holds compare):",
         "",
         md_table(["learner (VecEnv)", "agent steps/s", "env steps/s", "x plain PPO"], rows),

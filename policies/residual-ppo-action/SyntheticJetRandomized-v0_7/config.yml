@@ -1,8 +1,8 @@
 # train.py --hyperparams accepts this file (rl-baselines3-zoo layout)
 sj_gym/SyntheticJetRandomized-v0:
-  n_timesteps: 1000000
-  n_envs: 8
-  action_repeat: 5
+  n_timesteps: 250000
+  n_envs: 64
+  action_repeat: 20
   train_episode_seconds: 20.0
   termination_penalty: 10.0
   reward_scale: 1.0
@@ -10,7 +10,7 @@ sj_gym/SyntheticJetRandomized-v0:
   normalize:
     norm_obs: false
     norm_reward: true
-  eval_freq: 50000
+  eval_freq: 12500
   action_center: null
   train_start_time_max: 80.0
   train_env_kwargs:
@@ -41,14 +41,15 @@ sj_gym/SyntheticJetRandomized-v0:
   action_scale: 1.0
   residual_bound: 0.2
   residual_target: action
-  train_lagged_envs: 2
+  residual_ramp: false
+  train_lagged_envs: 16
   effort_penalty: 0.0
   smoothness_penalty: 0.0
   policy: MlpPolicy
-  n_steps: 256
+  n_steps: 16
   batch_size: 256
   n_epochs: 10
-  gamma: 0.99
+  gamma: 0.96
   gae_lambda: 0.95
   learning_rate: lin_3.0e-4
   clip_range: 0.2

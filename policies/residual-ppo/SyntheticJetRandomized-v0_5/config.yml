@@ -42,6 +42,8 @@ sj_gym/SyntheticJetRandomized-v0:
   action_scale: 1.0
   residual_bound: 1.0
   residual_target: desired_control
+  residual_ramp: true
+  residual_obs_mean: true
   train_lagged_envs: 16
   effort_penalty: 5.0e-05
   smoothness_penalty: 0.0002
