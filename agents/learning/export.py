@@ -113,8 +113,21 @@ def algorithm(cfg: dict) -> str:
     if entry is not None and entry.residual:
         where = ("desired deflection u_d (the variant the paper's analysis covers)" if hp.get("residual_target") == "desired_control"
                  else "normalized command (the ablation)")  # fmt: skip
-        text += f": at most {hp['residual_bound']:g} on the {where}"
+        unit = " deg" if hp.get("residual_target") == "desired_control" else ""
+        text += f": at most {hp['residual_bound']:g}{unit} on the {where}"
     return text
+
+
+def decisions(cfg: dict) -> str:
+    """How often the policy decides and how a residual's correction moves between decisions, in words."""
+    hp = cfg["hyperparams_resolved"]
+    n = hp.get("action_repeat", 1)
+    parts = [f"one per {n} base steps" if n > 1 else "one per base step"]
+    if hp.get("residual_ramp"):
+        parts.append("the correction ramps over each hold from the one in force to the new one (residual_ramp)")
+    if hp.get("residual_obs_mean"):
+        parts.append("decided on the mean of the hold's observations (residual_obs_mean)")
+    return "; ".join(parts)
 
 
 def model_card(folder: Path, board: dict | None = None) -> str:
@@ -135,6 +148,7 @@ def model_card(folder: Path, board: dict | None = None) -> str:
         "|---|---|",
         f"| algorithm | `{algo}` ({algorithm(cfg)}) |",
         f"| env | `{env_id}` |",
+        f"| decisions | {decisions(cfg)} |",
         f"| seed | {cfg['seed']} |",
         f"| training | {summary['num_timesteps']} agent steps in {summary['train_wall_s'] / 60:.1f} min ({summary['agent_steps_per_s']:.0f} steps/s) |",
         f"| training distribution | {training_distribution(cfg)} |",
