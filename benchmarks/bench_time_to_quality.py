@@ -1,8 +1,10 @@
 """Time to quality of every learned contender, beside the limit a learner could reach on this machine.
 
 **Quality** of a contender: the median validation ISE of the selected models committed at ``QUALITY_REV`` (the
-0.4.0 release's folders, read from git, so that a new commit of a row does not move its own bar); ``ppo-paper`` also
-has to fly the paper scenario (seed 0) at ISE <= 0.03 and below the adaptive inverse's (issue 28).
+0.4.0 release's folders, read from git, so that a new commit of a row does not move its own bar), or the adaptive
+inverse's on the same validation episodes where that is lower (a learned row that did not beat the paper's controller
+at 0.4.0, as ``sac``, must beat it now: issue 28's bar for a learner from scratch); ``ppo-paper`` also has to fly the
+paper scenario (seed 0) at ISE <= 0.03 and below the adaptive inverse's (issue 28).
 
 **Time to quality**, per committed seed: the wall seconds at which its learning curve (validation ISE every
 ``eval_freq`` agent steps, ``learning_curve.csv``) first reaches the bar, and the whole training's wall and agent
@@ -53,6 +55,14 @@ def committed_quality(c: Contender, rev: str = QUALITY_REV) -> float:
         rows = _git_show(rev, f"{run.partition(':')[2]}/learning_curve.csv").splitlines()[1:]
         best.append(min(float(r.split(",")[1]) for r in rows))
     return float(statistics.median(best))
+
+
+def paper_controller_validation_ise() -> float:
+    """The adaptive inverse's mean ISE on the validation episodes model selection flies (``ValidationCallback``'s)."""
+    from agents.benchmark.gain_search import fly
+    from sj_gym.suites import N_VALIDATION
+
+    return float(fly(None, N_VALIDATION, {"clean": {}})["clean"]["ise"].mean())
 
 
 def _git_show(rev: str, path: str) -> str:
@@ -249,10 +259,13 @@ def main() -> None:
     if not args.train and args.seeds != "0":
         p.error("--seeds applies to --train only (without it every committed seed is read)")
     results = {}
+    paper_ise = paper_controller_validation_ise()
     for label in args.contenders.split(","):
         c = contender(label.strip())
-        target = committed_quality(c)
-        row: dict[str, Any] = {"algo": c.algo, "hyperparams": c.hyperparams, "env_id": c.env_id, "quality_ise": target}
+        at_rev = committed_quality(c)
+        target = min(at_rev, paper_ise)
+        row: dict[str, Any] = {"algo": c.algo, "hyperparams": c.hyperparams, "env_id": c.env_id, "quality_ise": target,
+                               "quality_rev_ise": at_rev, "adaptive_inverse_validation_ise": paper_ise}  # fmt: skip
         row["limit"] = limit_probe(c)
         if c.algo == "ppo" and label.strip() == "ppo-paper":
             row["minibatch_ms"] = minibatch_cost(c)

@@ -404,9 +404,43 @@ def test_a_residual_ramp_or_hold_mean_that_does_not_apply_is_an_error(raw: dict,
     assert spec.residual_ramp and spec.residual_obs_mean
 
 
+def test_the_residual_hold_refuses_an_option_without_a_hold_and_a_bound_outside_its_range() -> None:
+    """The one copy of the hold's bookkeeping (ResidualHold, flown by the wrapper, the native batch and
+    PolicyController) checks its inputs where a caller builds it outside the hyperparameter file."""
+    from agents.controllers.residual import ResidualHold, ResidualOnDesiredControl
+
+    with pytest.raises(ValueError, match=r"apply to a hold \(action_repeat\) > 1, got 1"):
+        ResidualHold(1.0, 1, (6,), ramp=True)
+    with pytest.raises(ValueError, match=r"apply to a hold \(action_repeat\) > 1, got 0"):
+        ResidualHold(1.0, 0, (6,), mean=True)
+    with pytest.raises(ValueError, match=r"residual_bound .* expected a number in \(0, 10\], got 0.0"):
+        ResidualOnDesiredControl(gym.make("sj_gym/SyntheticJet-v0"), 0.0)
+    held = ResidualHold(0.5, 3, (6,))
+    assert held.due  # a decision at the start
+    np.testing.assert_array_equal(held.decide(np.full(6, 4.0)), 0.5)  # clipped to the bound
+    dues = []
+    for _ in range(7):
+        dues.append(held.due)
+        np.testing.assert_array_equal(held.correction(), 0.5)  # without the ramp: held, a jump at each decision
+    assert dues == [True, False, False, True, False, False, True]
+    # the hold's mean, closed form: the start's observation alone, then the mean of the hold's observations (each base
+    # step's after it), restarted at each decision; rows of a batch restart on their own
+    mean = ResidualHold(0.5, 3, (2, 6), mean=True)
+    seen = np.arange(2 * 22, dtype=np.float64).reshape(2, 22)
+    mean.start(seen)
+    np.testing.assert_array_equal(mean.policy_input(None), seen)
+    mean.decide(np.zeros((2, 6)))
+    for k in (1, 2, 3):
+        mean.correction()
+        mean.see(seen * k)
+    np.testing.assert_allclose(mean.policy_input(None), 2.0 * seen)  # (1 + 2 + 3) / 3
+    mean.start(-seen, np.array([True, False]))
+    np.testing.assert_allclose(mean.policy_input(None), [-seen[0], 2.0 * seen[1]])
+
+
 def test_a_ramped_hold_mean_policy_flies_as_the_training_wrapper() -> None:
     """PolicyController with residual_ramp and/or residual_obs_mean sends the env the same commands, step for step, as
-    the training wrapper (ResidualOnDesiredControl with ramp_steps / mean_steps under the same hold) fed the same
+    the training wrapper (ResidualOnDesiredControl with the same hold and options) fed the same
     policy's decisions on the wrapper's observations, across a reset; and each option changes the commands (the ramp
     from the first hold on, the hold's mean from the second)."""
     pytest.importorskip("stable_baselines3")
@@ -422,7 +456,7 @@ def test_a_ramped_hold_mean_policy_flies_as_the_training_wrapper() -> None:
     for ramp, mean in ((False, False), (True, False), (False, True), (True, True)):
         ctrl.residual_ramp, ctrl.residual_obs_mean = ramp, mean
         inner = _Spy(sj_gym.make(env_id, sensor_noise=0.03))
-        wrapper = ResidualOnDesiredControl(inner, ctrl.residual_bound, hold if ramp else 0, hold if mean else 0)
+        wrapper = ResidualOnDesiredControl(inner, ctrl.residual_bound, hold, ramp, mean)
         wrapper.base = AdaptiveInverseController(ctrl._base.prior)  # the policy's base: its training prior
         for seed in (4, 5):  # a reset between: the ramp and the mean restart
             obs, _ = env.reset(seed=seed)

@@ -85,53 +85,36 @@ class ResidualOnAdaptiveInverse(gym.Wrapper):
 class ResidualOnDesiredControl(gym.Wrapper):
     """Training wrapper of the theory-covered variant (module docstring): the policy's output ``r`` in [-1, 1]^6
     corrects the adaptive inverse's desired deflection by ``bound_deg * r`` deg before the inverse. It observes
-    (obs (16), the uncorrected base command (6), normalized actions); rewards are the env's."""
+    (obs (16), the uncorrected base command (6), normalized actions); rewards are the env's. Under
+    ActionRepeat(``hold``) it takes a decision every ``hold`` base steps since the reset, and flies it as
+    :class:`ResidualHold` does (``ramp``: ``residual_ramp``; ``mean``: ``residual_obs_mean``)."""
 
-    def __init__(self, env: gym.Env, bound_deg: float, ramp_steps: int = 0, mean_steps: int = 0) -> None:
+    def __init__(self, env: gym.Env, bound_deg: float, hold: int = 1, ramp: bool = False, mean: bool = False) -> None:
         super().__init__(env)
-        if not (np.isfinite(bound_deg) and 0 < bound_deg <= 10):
-            raise ValueError(f"residual_bound (deg, on the desired deflection): expected a number in (0, 10], got {bound_deg!r}")
-        self.bound = float(bound_deg)
         self.base = AdaptiveInverseController(env.unwrapped.prior)
+        self.hold = ResidualHold(bound_deg, hold, (N_ARRAYS,), ramp, mean)
+        self.bound = self.hold.bound
         self.observation_space, self.action_space = residual_spaces(env)
         self._obs: np.ndarray | None = None
-        # residual_ramp under ActionRepeat(ramp_steps): a new decision every ramp_steps base steps since the reset
-        self.ramp = CorrectionRamp(ramp_steps, (N_ARRAYS,)) if ramp_steps > 1 else None
-        # residual_obs_mean under ActionRepeat(mean_steps): the policy reads the mean of the hold's observations
-        self.mean_steps = int(mean_steps)
-        self.hold_mean = HoldMean() if mean_steps > 1 else None
-        self._k = 0
 
-    def _observe(self, obs: np.ndarray, reset: bool = False) -> np.ndarray:
+    def _seen(self, obs: np.ndarray) -> np.ndarray:
         self._obs = obs
-        seen = residual_observation(obs, self.base.preview(obs))
-        if self.hold_mean is None:
-            return seen
-        if reset:
-            self.hold_mean.reset_rows(seen)
-        else:
-            self.hold_mean.add(seen)
-        return self.hold_mean.mean()
+        return residual_observation(obs, self.base.preview(obs))
 
     def reset(self, **kwargs: Any) -> tuple[np.ndarray, dict[str, Any]]:
         obs, info = self.env.reset(**kwargs)
         self.base.reset()
-        self._k = 0
-        if self.ramp is not None:
-            self.ramp.reset_rows()
-        return self._observe(obs, reset=True), info
+        seen = self._seen(obs)
+        self.hold.start(seen)
+        return self.hold.policy_input(seen), info
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        delta = desired_control_correction(np.asarray(action), self.bound)
-        if self.ramp is not None:
-            if self._k % self.ramp.hold == 0:
-                self.ramp.decide(delta)
-            delta = self.ramp.next()
-        if self.hold_mean is not None and self._k % self.mean_steps == 0:
-            self.hold_mean.clear()
-        self._k += 1
-        obs, reward, terminated, truncated, info = self.env.step(self.base.act(self._obs, ud_correction=delta))
-        return self._observe(obs), reward, terminated, truncated, info
+        if self.hold.due:
+            self.hold.decide(np.asarray(action))
+        obs, reward, terminated, truncated, info = self.env.step(self.base.act(self._obs, ud_correction=self.hold.correction()))
+        seen = self._seen(obs)
+        self.hold.see(seen)
+        return self.hold.policy_input(seen), reward, terminated, truncated, info
 
 
 def guarantee_constants(prior: Any, rho: float, disturbance: bool | None = None) -> dict[str, float]:
@@ -227,6 +210,66 @@ class CorrectionRamp:
         self.applied = applied
 
 
+class ResidualHold:
+    """What a residual on the desired deflection does between its decisions, the one copy that the training wrapper,
+    the native batch and :class:`agents.learning.policy.PolicyController` fly: the correction of u_d at each base step
+    of a hold of ``hold`` base steps (the decision's ``bound_deg * clip(r)`` deg, held; ``ramp``: ramped from the one in
+    force, :class:`CorrectionRamp`), and what the policy reads at its next decision (the last observation; ``mean``:
+    the hold's mean, :class:`HoldMean`). Rows of a batch decide together; ``due`` counts base steps since the last
+    start of all rows (the wrapper's and the controller's episode), where a decision falls due every ``hold``."""
+
+    def __init__(self, bound_deg: float, hold: int, shape: tuple[int, ...], ramp: bool = False, mean: bool = False) -> None:
+        if not (np.isfinite(bound_deg) and 0 < bound_deg <= 10):
+            raise ValueError(f"residual_bound (deg, on the desired deflection): expected a number in (0, 10], got {bound_deg!r}")
+        if (ramp or mean) and hold < 2:
+            raise ValueError(f"residual_ramp, residual_obs_mean: apply to a hold (action_repeat) > 1, got {hold!r}")
+        self.bound, self.hold = float(bound_deg), int(hold)
+        self.ramp = CorrectionRamp(self.hold if ramp else 0, shape)  # hold 0: each decision a jump
+        self.mean = HoldMean() if mean else None
+        self._k = 0
+
+    @property
+    def averages(self) -> bool:
+        """Whether the policy reads the hold's mean (then every base step's observation is needed)."""
+        return self.mean is not None
+
+    @property
+    def due(self) -> bool:
+        """A decision falls due at this base step (every ``hold`` since the last start of all rows)."""
+        return self._k % self.hold == 0
+
+    def start(self, seen: np.ndarray | None, mask: np.ndarray | None = None) -> None:
+        """Rows whose episode (re)starts (``None``: all, and the count restarts): no correction in force, the hold's
+        mean their policy observation ``seen`` alone."""
+        self.ramp.reset_rows(mask)
+        if self.mean is not None:
+            self.mean.reset_rows(seen, mask)
+        if mask is None:
+            self._k = 0
+
+    def see(self, seen: np.ndarray | None, rows: np.ndarray | None = None) -> None:
+        """The policy observation after one base step, on ``rows`` (None: all); kept only for the hold's mean."""
+        if self.mean is not None:
+            self.mean.add(seen, rows)
+
+    def policy_input(self, seen: np.ndarray | None) -> np.ndarray:
+        """What the policy decides on: ``seen`` (the last observation), or the hold's mean."""
+        return seen if self.mean is None else self.mean.mean()
+
+    def decide(self, r: np.ndarray) -> np.ndarray:
+        """The policy's output ``r`` in [-1, 1]^6: the hold's correction (deg; with the ramp, its target)."""
+        delta = desired_control_correction(r, self.bound)
+        self.ramp.decide(delta)
+        if self.mean is not None:
+            self.mean.clear()
+        return delta
+
+    def correction(self) -> np.ndarray:
+        """The correction of u_d (deg) at the next base step of the hold."""
+        self._k += 1
+        return self.ramp.next()
+
+
 class BatchedBase:
     """The adaptive inverse for a batch of training envs: per-row estimates that reset and advance row by row (rows
     whose episode has ended, or that are resetting, keep or restart theirs; the arithmetic is the controller's own)."""
@@ -267,57 +310,58 @@ class NativeResidual:
     ``after_step`` and ``reset_rows``."""
 
     def __init__(
-        self, prior: Any, n: int, bound: float, target: str = "action", ramp_steps: int = 0, mean_steps: int = 0
+        self,
+        prior: Any,
+        n: int,
+        bound: float,
+        target: str = "action",
+        hold: int = 1,
+        ramp: bool = False,
+        mean: bool = False,
     ) -> None:
         if target not in ("action", "desired_control"):
             raise ValueError(f"residual_target: expected 'action' or 'desired_control', got {target!r}")
-        if (ramp_steps > 1 or mean_steps > 1) and target != "desired_control":
+        if (ramp or mean) and target != "desired_control":
             raise ValueError(f"residual_ramp, residual_obs_mean: apply to residual_target 'desired_control', got {target!r}")
         self.base, self.bound, self.target = BatchedBase(prior, n), float(bound), target
         self._a_base = np.zeros((n, N_ARRAYS), np.float32)
-        self.ramp = CorrectionRamp(ramp_steps, (n, N_ARRAYS)) if ramp_steps > 1 else None  # residual_ramp
-        self.hold_mean = HoldMean() if mean_steps > 1 else None  # residual_obs_mean
+        # on u_d: the hold's correction and the policy's input (residual_ramp, residual_obs_mean)
+        self.held = ResidualHold(bound, hold, (n, N_ARRAYS), ramp, mean) if target == "desired_control" else None
 
     def observation_space(self, env_space: gym.spaces.Box) -> gym.spaces.Box:
         return residual_observation_space(env_space)
 
+    def _seen(self, obs: np.ndarray) -> np.ndarray | None:
+        """The policy observation on u_d, computed only where the hold's mean needs every base step's."""
+        return residual_observation(obs, self.base.preview(obs)) if self.held.averages else None
+
     def reset_rows(self, mask: np.ndarray, obs: np.ndarray) -> None:
         self.base.reset_rows(mask)
-        if self.ramp is not None:
-            self.ramp.reset_rows(mask)
-        if self.hold_mean is not None:
-            self.hold_mean.reset_rows(residual_observation(obs, self.base.preview(obs)), mask)
-        if self.target == "action":  # the wrapper's reset: the base acts on the reset observation (its laws advance)
+        if self.held is not None:
+            self.held.start(self._seen(obs), mask)
+        else:  # the wrapper's reset: the base acts on the reset observation (its laws advance)
             self._a_base[mask] = self.base.act(obs, mask)[mask]
 
     def observe(self, obs: np.ndarray) -> np.ndarray:
-        if self.hold_mean is not None:  # the hold's mean (after_step added each base step's)
-            return self.hold_mean.mean()
-        base = self._a_base if self.target == "action" else self.base.preview(obs)
-        return residual_observation(obs, base)
+        if self.held is None:
+            return residual_observation(obs, self._a_base)
+        return self.held.policy_input(None if self.held.averages else residual_observation(obs, self.base.preview(obs)))
 
     def hold(self, r: np.ndarray) -> np.ndarray:
         """What the policy's output ``r`` holds over the action repeat (once per agent step): r itself on the action,
         the correction of u_d (deg) on the desired deflection (``residual_ramp``: the ramp's target)."""
-        if self.target == "action":
-            return r
-        delta = desired_control_correction(r, self.bound)
-        if self.ramp is not None:
-            self.ramp.decide(delta)
-        if self.hold_mean is not None:
-            self.hold_mean.clear()
-        return delta
+        return r if self.held is None else self.held.decide(r)
 
     def action(self, obs: np.ndarray, held: np.ndarray, active: np.ndarray | None) -> np.ndarray:
         """Each base step's env action from the held output (:meth:`hold`)."""
-        if self.target == "action":
+        if self.held is None:
             return residual_action(self._a_base, held, self.bound)
-        return self.base.act(obs, active, ud_correction=held if self.ramp is None else self.ramp.next())
+        return self.base.act(obs, active, ud_correction=self.held.correction())
 
     def after_step(self, obs: np.ndarray, active: np.ndarray | None) -> None:
-        if self.hold_mean is not None:  # what the policy would see now, on the rows that took this step
-            self.hold_mean.add(residual_observation(obs, self.base.preview(obs)), active)
-        if self.target == "action":  # the base acts on every new observation, as in the wrapper's step
+        if self.held is not None:  # what the policy would see now, on the rows that took this step
+            self.held.see(self._seen(obs), active)
+        else:  # the base acts on every new observation, as in the wrapper's step
             fresh = self.base.act(obs, active)
             rows = slice(None) if active is None else active
             self._a_base[rows] = fresh[rows]

@@ -66,6 +66,7 @@ register(Contender("residual-ppo", "residual-ppo", "configs/residual-ppo.yml", _
 register(Contender("residual-ppo-action", "residual-ppo", "configs/residual-ppo-action.yml", _R, "residual-ppo-action", 10))
 register(Contender("recurrent-ppo", "recurrent-ppo", "configs/recurrent-ppo.yml", _R, "recurrent-ppo", 10))
 register(Contender("residual-sac", "residual-sac", "configs/residual-sac.yml", _R, "residual-sac", 10))
+register(Contender("sac", "sac", "configs/sac.yml", _R, "sac", 10))
 
 
 def main(argv: list[str] | None = None) -> None:

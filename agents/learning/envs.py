@@ -55,12 +55,7 @@ def make_training_env(env_id: str, env_kwargs: dict[str, Any], spec: TrainingSpe
         from agents.controllers.residual import ResidualOnAdaptiveInverse, ResidualOnDesiredControl
 
         env = (
-            ResidualOnDesiredControl(
-                env,
-                spec.residual_bound,
-                spec.action_repeat if spec.residual_ramp else 0,
-                spec.action_repeat if spec.residual_obs_mean else 0,
-            )
+            ResidualOnDesiredControl(env, spec.residual_bound, spec.action_repeat, spec.residual_ramp, spec.residual_obs_mean)
             if spec.residual_target == "desired_control"
             else ResidualOnAdaptiveInverse(env, spec.residual_bound)
         )
@@ -154,8 +149,9 @@ def make_native_vec_env(env_id: str, env_kwargs: dict[str, Any], spec: TrainingS
             n_envs,
             spec.residual_bound,
             spec.residual_target,
-            spec.action_repeat if spec.residual_ramp else 0,
-            spec.action_repeat if spec.residual_obs_mean else 0,
+            spec.action_repeat,
+            spec.residual_ramp,
+            spec.residual_obs_mean,
         )
         if spec.residual_bound > 0
         else None,

@@ -16,9 +16,7 @@ from agents.config import CLIError
 from agents.controllers.adaptive_inverse import AdaptiveInverseController
 from agents.controllers.base import Controller
 from agents.controllers.residual import (
-    CorrectionRamp,
-    HoldMean,
-    desired_control_correction,
+    ResidualHold,
     residual_action,
     residual_observation,
 )
@@ -82,8 +80,11 @@ class PolicyController(Controller):
         self._k = 0
         self._action: np.ndarray | None = None
         self._lstm: tuple[Any, Any] | None = None
-        self._ramp = CorrectionRamp(self.action_repeat if self.residual_ramp else 0, (N_ARRAYS,))
-        self._hold_mean = HoldMean() if self.residual_obs_mean else None
+        self._hold = None
+        if self.residual_target == "desired_control":  # the hold's correction and input, as the training wrapper's
+            self._hold = ResidualHold(
+                self.residual_bound, self.action_repeat, (N_ARRAYS,), self.residual_ramp, self.residual_obs_mean
+            )
         if self._base is not None:
             self._base.reset(seed)
 
@@ -121,21 +122,16 @@ class PolicyController(Controller):
         uncorrected command), its decision is held for ``action_repeat`` steps, the base acts every step on
         u_d + bound * r (``residual_ramp``: ramped over the hold from the correction in force; ``residual_obs_mean``:
         decided on the mean of the hold's observations), as the training wrapper does."""
-        decide = self._k % self.action_repeat == 0 or self._action is None
-        if self._hold_mean is not None:  # the policy's observations since the last decision, this one included
-            seen = residual_observation(obs, self._base.preview(obs))
-            if self._action is None:
-                self._hold_mean.reset_rows(seen)
-            else:
-                self._hold_mean.add(seen)
-        if decide:
-            seen = residual_observation(obs, self._base.preview(obs)) if self._hold_mean is None else self._hold_mean.mean()
-            self._action = self._decide(seen)
-            self._ramp.decide(desired_control_correction(self._action, self.residual_bound))
-            if self._hold_mean is not None:
-                self._hold_mean.clear()
-        self._k += 1
-        return self._base.act(obs, ud_correction=self._ramp.next())
+        hold, first = self._hold, self._action is None
+        seen = residual_observation(obs, self._base.preview(obs)) if hold.due or hold.averages else None
+        if first:
+            hold.start(seen)
+        else:
+            hold.see(seen)
+        if hold.due:
+            self._action = self._decide(hold.policy_input(seen))
+            hold.decide(self._action)
+        return self._base.act(obs, ud_correction=hold.correction())
 
     def diagnostics(self) -> dict[str, Any]:
         return self._base.diagnostics() if self._base is not None else {}

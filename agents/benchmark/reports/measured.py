@@ -399,12 +399,19 @@ def time_to_quality() -> str | None:
             "—" if not steps else f"{statistics.median(steps):,.0f}",
         ])  # fmt: skip
     paper = d["contenders"].get("ppo-paper")
+    ai_val = {c.get("adaptive_inverse_validation_ise") for c in d["contenders"].values()} - {None}
+    floor = (
+        f", or the adaptive inverse's mean ISE on the same validation episodes, {min(ai_val):.3g}, where that is lower: "
+        "a learned row must beat the paper's controller"
+        if ai_val
+        else ""
+    )
     lines = [
         "### Time to quality and the learners' limit (measured)",
         "",
         "`python benchmarks/bench_time_to_quality.py`: each committed seed's wall seconds until its validation ISE first "
         f"reaches the contender's quality (the median of the selected models committed at `{d['quality_rev']}`, "
-        "read from git), from its committed learning curve and training summary (timed where and as each seed was "
+        f"read from git{floor}), from its committed learning curve and training summary (timed where and as each seed was "
         "trained, one at a time or two at once: `docs/contenders.md`); beside it the limit probe, run here "
         "in one process with one torch thread per core: agent steps/s of rollout collection alone, of the learner's "
         "own update alone (in brackets: with one thread, `--torch-threads 1`), and of a bare "
