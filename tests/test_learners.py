@@ -404,7 +404,7 @@ def test_a_residual_ramp_or_hold_mean_that_does_not_apply_is_an_error(raw: dict,
     assert spec.residual_ramp and spec.residual_obs_mean
 
 
-def test_the_residual_hold_refuses_an_option_without_a_hold_and_a_bound_outside_its_range() -> None:
+def test_the_residual_hold_in_closed_form_and_its_errors() -> None:
     """The one copy of the hold's bookkeeping (ResidualHold, flown by the wrapper, the native batch and
     PolicyController) checks its inputs where a caller builds it outside the hyperparameter file."""
     from agents.controllers.residual import ResidualHold, ResidualOnDesiredControl
