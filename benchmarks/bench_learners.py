@@ -46,7 +46,7 @@ def learner(
         spec = dataclasses.replace(spec, train_lagged_envs=0)
     venv = build_vec_env(ENV, {}, spec, spec.n_envs, 0, full_episode=False, vec_env=vec_env)
     model = algorithm(algo).learner_class()(
-        spec.learner.get("policy", "MlpPolicy"), venv, seed=0, device="cpu", **spec.learner_kwargs()
+        spec.learner.get("policy", "MlpPolicy"), venv, seed=0, device="cpu", **spec.learner_kwargs(algo)
     )
     model.learn(spec.n_envs * spec.learner.get("n_steps", 256))
     return model, spec.action_repeat

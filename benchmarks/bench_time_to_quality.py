@@ -107,7 +107,7 @@ def limit_probe(c: Contender, rounds: int = 3) -> dict[str, float | None]:
     spec = load_hyperparams(ROOT / c.hyperparams, c.env_id)
     venv = build_vec_env(c.env_id, {}, spec, spec.n_envs, 0, full_episode=False)
     model = algorithm(c.algo).learner_class()(
-        spec.learner.get("policy", "MlpPolicy"), venv, seed=0, device="cpu", **spec.learner_kwargs()
+        spec.learner.get("policy", "MlpPolicy"), venv, seed=0, device="cpu", **spec.learner_kwargs(c.algo)
     )
     batch = spec.learner.get("batch_size", 64)
     if spec.off_policy:
@@ -150,7 +150,7 @@ def minibatch_cost(c: Contender, sizes: tuple[int, ...] = (256, 1024, 4096), rou
     spec = override_hyperparams(spec, {"n_envs": 64, "n_steps": 64, "n_epochs": 1}, "probe")
     venv = build_vec_env(c.env_id, {}, spec, spec.n_envs, 0, full_episode=False)
     model = algorithm(c.algo).learner_class()(
-        spec.learner.get("policy", "MlpPolicy"), venv, seed=0, device="cpu", **spec.learner_kwargs()
+        spec.learner.get("policy", "MlpPolicy"), venv, seed=0, device="cpu", **spec.learner_kwargs(c.algo)
     )
     model.learn(64 * 64)
     out = {}

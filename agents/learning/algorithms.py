@@ -32,7 +32,8 @@ class Algorithm:
     """One ``--algo``: ``learner`` is ``"module:Class"`` (``extra``: the pip extra that installs it); ``keys`` the
     hyperparameters it takes, ``policy_kwargs`` those of :data:`POLICY_KWARGS` it takes; ``policy`` the SB3 policy
     name its file must use; ``residual``: it corrects the adaptive inverse (``residual_bound > 0``); ``card``: the
-    learner in the model card's words; ``numeric_ent_coef``: ``ent_coef`` must be a number (no ``auto``)."""
+    learner in the model card's words; ``numeric_ent_coef``: ``ent_coef`` must be a number (no ``auto``); ``hyperparams``: the ``configs/<file>.yml``
+    it reads by default when not its own name (SBX's SAC reads SB3 SAC's, as rl-zoo3's ``train_sbx``)."""
 
     name: str
     learner: str
@@ -43,11 +44,28 @@ class Algorithm:
     residual: bool = False
     numeric_ent_coef: bool = False
     extra: str = "train"
+    hyperparams: str = ""
+
+    @property
+    def hyperparams_name(self) -> str:
+        """The stem of its committed hyperparameter file, ``configs/<stem>.yml``."""
+        return self.hyperparams or self.name
 
     @property
     def family(self) -> str:
         """The learner class's name, lower case (``ppo``, ``recurrentppo``, ``sac``, ``tqc``)."""
         return self.learner.rpartition(":")[2].lower()
+
+    def activation(self, name: str) -> Any:
+        """The activation ``name`` (``tanh`` or ``relu``) as this learner's framework takes it: a torch module class,
+        or a Flax function for SBX's."""
+        if self.learner.startswith("sbx:"):
+            import flax.linen as nn
+
+            return {"tanh": nn.tanh, "relu": nn.relu}[name]
+        import torch
+
+        return {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}[name]
 
     def learner_class(self) -> Any:
         """The SB3 class that trains and loads this algorithm's models."""
@@ -105,3 +123,5 @@ register(Algorithm("sac", card="SB3 SAC", **_SAC))
 register(Algorithm("tqc", card="sb3-contrib TQC", **_TQC))
 register(Algorithm("residual-sac", card="SB3 SAC" + _ON_INVERSE, residual=True, **_SAC))
 register(Algorithm("residual-tqc", card="sb3-contrib TQC" + _ON_INVERSE, residual=True, **_TQC))
+# SB3's SAC in JAX (sbx-rl, the `jax` extra): the same algorithm and hyperparameters, its update compiled by XLA
+register(Algorithm("sbx-sac", card="SBX SAC (JAX)", extra="jax", hyperparams="sac", **{**_SAC, "learner": "sbx:SAC"}))

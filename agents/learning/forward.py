@@ -10,7 +10,8 @@ trained float32 ones, exactly; the arithmetic is float64, so the actions agree w
 
 What it covers, or refuses with an error naming the part (never a silent fallback to ``predict``, whose actions
 would depend on the batch): SB3's MLP actors (PPO, A2C, SAC, TQC: Linear layers with Tanh, ReLU or no activation
-behind a FlattenExtractor) and sb3-contrib's one-layer LSTM actor.
+behind a FlattenExtractor), sb3-contrib's one-layer LSTM actor and SBX's (JAX) SAC actor, whose Flax ``Dense``
+kernels are read as the same layers: a committed SBX policy flies without JAX's arithmetic.
 """
 
 from __future__ import annotations
@@ -161,14 +162,44 @@ def _layers(modules: list[Any], where: str) -> list[Layer]:
     return out
 
 
+def _jax_name(fn: Any) -> str:
+    return f"{getattr(fn, '__module__', '?')}.{getattr(fn, '__name__', type(fn).__name__)}"
+
+
+def _flax_actor_layers(policy: Any, where: str) -> list[Layer]:
+    """SBX's ``SquashedGaussianActor``: ``Dense_0 .. Dense_{n-1}`` with the policy's activation, then ``Dense_n``, the
+    mean (its mode is ``tanh(mean)``, as SB3's SAC); ``Dense_{n+1}``, the log std, is not part of the mode."""
+    import flax.linen as nn
+    from sbx.common.policies import SquashedGaussianActor
+
+    if type(policy.actor) is not SquashedGaussianActor or getattr(policy, "use_sde", False):
+        raise CLIError(f"{where}: expected SBX's SquashedGaussianActor without gSDE, got {type(policy.actor).__name__}")
+    codes = {_jax_name(nn.relu): RELU, _jax_name(nn.tanh): TANH}  # by name: a loaded model holds unpickled copies
+    act = _jax_name(policy.activation_fn)
+    if act not in codes:
+        raise CLIError(f"{where}: expected relu or tanh activations for a deterministic forward pass, got {act}")
+    params = policy.actor_state.params["params"]
+    n_hidden = len(policy.net_arch_pi)
+    if sorted(params) != sorted(f"Dense_{i}" for i in range(n_hidden + 2)):
+        raise CLIError(f"{where}: expected Dense_0 .. Dense_{n_hidden + 1} in the actor, got {sorted(params)}")
+    out = []
+    for i in range(n_hidden + 1):  # Flax's kernel is (in, out): the transpose of torch's Linear weight
+        dense_i = params[f"Dense_{i}"]
+        w = np.ascontiguousarray(np.asarray(dense_i["kernel"], dtype=np.float64).T)
+        out.append(Layer(w, np.asarray(dense_i["bias"], dtype=np.float64), codes[act] if i < n_hidden else IDENTITY))
+    return out
+
+
 def network_of(model: Any) -> Network:
-    """The deterministic actor of an SB3 / sb3-contrib model (see the module notes for what is covered)."""
+    """The deterministic actor of an SB3 / sb3-contrib / SBX model (see the module notes for what is covered)."""
     from stable_baselines3.common.torch_layers import FlattenExtractor
 
     policy = model.policy
     name = type(model).__name__
     low = np.asarray(model.action_space.low, dtype=np.float64)
     high = np.asarray(model.action_space.high, dtype=np.float64)
+    if hasattr(policy, "actor_state"):  # SBX (JAX): the actor's parameters are a Flax tree
+        return Network(tuple(_flax_actor_layers(policy, name)), low, high, squash=True)
     actor = getattr(policy, "actor", None)
     if actor is not None and hasattr(actor, "latent_pi") and hasattr(actor, "mu"):  # SAC's and TQC's squashed Gaussian
         if not isinstance(actor.features_extractor, FlattenExtractor) or getattr(actor, "use_sde", False):

@@ -274,17 +274,16 @@ class TrainingSpec:
         if foreign:
             raise HyperparameterError(f"{source}: policy_kwargs {foreign} do not apply to --algo {algo}")
 
-    def learner_kwargs(self) -> dict[str, Any]:
-        """Keyword arguments for the SB3 learner (``PPO``, ``SAC``, ``TQC``; schedules and activation names resolved)."""
-        import torch
-
+    def learner_kwargs(self, algo: str = "ppo") -> dict[str, Any]:
+        """Keyword arguments for ``algo``'s learner (``PPO``, ``SAC``, ``TQC``, SBX's ``SAC``; schedules and activation
+        names resolved, the latter in the learner's framework)."""
         kw = {k: v for k, v in self.learner.items() if k != "policy"}
         for key in ("learning_rate", "clip_range"):
             if isinstance(kw.get(key), str):
                 kw[key] = linear_schedule(kw[key])
         pk = dict(kw.get("policy_kwargs", {}))
         if "activation_fn" in pk:
-            pk["activation_fn"] = {"tanh": torch.nn.Tanh, "relu": torch.nn.ReLU}[pk["activation_fn"]]
+            pk["activation_fn"] = algorithm(algo).activation(pk["activation_fn"])
         if pk:
             kw["policy_kwargs"] = pk
         return kw
@@ -427,5 +426,5 @@ def configs_dir() -> Path:
 
 
 def default_hyperparams(algo: str) -> str:
-    """The committed hyperparameter file of ``algo``: configs/<algo>.yml."""
-    return str(configs_dir() / f"{algo}.yml")
+    """The committed hyperparameter file of ``algo``: configs/<algo>.yml (or the file its registry entry names)."""
+    return str(configs_dir() / f"{algorithm(algo).hyperparams_name}.yml")

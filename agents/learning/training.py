@@ -197,7 +197,7 @@ def _build_model(
         model = learner.load(resume_from, env=venv, device="cpu")
     else:
         model = learner(
-            spec.learner.get("policy", "MlpPolicy"), venv, seed=cfg.seed, device="cpu", verbose=0, **spec.learner_kwargs()
+            spec.learner.get("policy", "MlpPolicy"), venv, seed=cfg.seed, device="cpu", verbose=0, **spec.learner_kwargs(cfg.algo)
         )
     model.set_logger(configure(str(run_dir), ["csv", "tensorboard"] if _has_tensorboard() else ["csv"]))
     return model, venv, model.num_timesteps if resume_from is not None else 0
