@@ -44,7 +44,10 @@ EMULATIONS: dict[str, dict[str, str]] = {
         "GLIBC_TUNABLES": "glibc.cpu.hwcaps=-FMA,-AVX2",
     },
 }
-_PACKAGES = ("numpy", "scipy", "numba", "llvmlite", "gymnasium", "torch", "stable-baselines3", "sb3-contrib")
+_PACKAGES = (
+    "numpy", "scipy", "numba", "llvmlite", "gymnasium", "torch", "stable-baselines3", "sb3-contrib",
+    "sbx-rl", "jax", "jaxlib", "flax", "optax",  # an SBX learner's (the jax extra), where installed
+)  # fmt: skip
 
 
 def libm_fingerprint() -> str:

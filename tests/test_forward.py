@@ -18,6 +18,7 @@ FOLDERS = [
     "ppo/SyntheticJet-v0_1",
     "residual-sac/SyntheticJetRandomized-v0_1",  # SB3 SAC's squashed Gaussian actor
     "recurrent-ppo/SyntheticJetRandomized-v0_1",
+    "sbx-sac/SyntheticJetRandomized-v0_1",  # SBX's (JAX) squashed Gaussian actor: Flax kernels, (in, out)
 ]
 
 
@@ -92,7 +93,7 @@ def test_forward_equals_a_python_second_implementation_and_torch_within_round_of
     np.testing.assert_array_equal(a2, _python_forward(net, z, state)[0])  # the recurrent state carried
     for r in (0, 4):  # a row alone gives the bits it gets in the batch
         np.testing.assert_array_equal(net.act(z[r : r + 1])[0][0], a[r])
-    if net.lstm is None:  # torch in float32: the same policy to its round-off
+    if net.lstm is None:  # the learner's own predict (torch, or JAX for SBX) in float32: the same policy to its round-off
         np.testing.assert_allclose(a, model.predict(z, deterministic=True)[0], rtol=0, atol=2e-5)
 
 
@@ -102,4 +103,10 @@ def test_a_policy_it_cannot_cover_is_an_error_naming_the_part() -> None:
     model = _load("ppo/SyntheticJet-v0_1")
     model.policy.mlp_extractor.policy_net[1] = torch.nn.SiLU()
     with pytest.raises(ValueError, match="expected Tanh, ReLU or Identity activations .* got SiLU"):
+        network_of(model)
+    import jax
+
+    model = _load("sbx-sac/SyntheticJetRandomized-v0_1")
+    model.policy.activation_fn = jax.nn.silu
+    with pytest.raises(ValueError, match=r"expected relu or tanh activations .* got jax\S*silu"):
         network_of(model)
