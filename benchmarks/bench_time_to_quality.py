@@ -3,7 +3,8 @@
 **Quality** of a contender: the median validation ISE of the selected models committed at ``QUALITY_REV`` (the
 0.4.0 release's folders, read from git, so that a new commit of a row does not move its own bar), or the adaptive
 inverse's on the same validation episodes where that is lower (a learned row that did not beat the paper's controller
-at 0.4.0, as ``sac``, must beat it now: issue 28's bar for a learner from scratch); ``ppo-paper`` also has to fly the
+at 0.4.0, as ``sac``, must beat it now: issue 28's bar for a learner from scratch), or that alone for a row 0.4.0
+did not have (``sbx-sac``); ``ppo-paper`` also has to fly the
 paper scenario (seed 0) at ISE <= 0.03 and below the adaptive inverse's (issue 28).
 
 **Time to quality**, per committed seed: the wall seconds at which its learning curve (validation ISE every
@@ -46,10 +47,14 @@ QUALITY_REV = "5971717"  # sj-gym 0.4.0 as landed: the committed rows whose qual
 PAPER_ISE_MAX = 0.03  # issue 28's bar for the default's paper-scenario ISE
 
 
-def committed_quality(c: Contender, rev: str = QUALITY_REV) -> float:
-    """Median over the seeds committed at ``rev`` of the selected model's validation ISE (its learning curve's min)."""
+def committed_quality(c: Contender, rev: str = QUALITY_REV) -> float | None:
+    """Median over the seeds committed at ``rev`` of the selected model's validation ISE (its learning curve's min);
+    None for a row that ``rev`` did not have (its bar is the adaptive inverse's alone)."""
     board = json.loads(_git_show(rev, "docs/data/committed_leaderboard.json"))
-    (row,) = [r for r in board["controllers"] if r["label"] == c.label]
+    rows = [r for r in board["controllers"] if r["label"] == c.label]
+    if not rows:
+        return None
+    (row,) = rows
     best = []
     for run in row["runs"]:
         rows = _git_show(rev, f"{run.partition(':')[2]}/learning_curve.csv").splitlines()[1:]
@@ -263,7 +268,7 @@ def main() -> None:
     for label in args.contenders.split(","):
         c = contender(label.strip())
         at_rev = committed_quality(c)
-        target = min(at_rev, paper_ise)
+        target = paper_ise if at_rev is None else min(at_rev, paper_ise)
         row: dict[str, Any] = {"algo": c.algo, "hyperparams": c.hyperparams, "env_id": c.env_id, "quality_ise": target,
                                "quality_rev_ise": at_rev, "adaptive_inverse_validation_ise": paper_ise}  # fmt: skip
         row["limit"] = limit_probe(c)

@@ -34,8 +34,10 @@ $PY benchmarks/bench_statistics.py
 $PY evaluate.py --suite all --out results/third-party --controllers \
   lqr-fixed=examples/lqr_factory.py:LQRFixedInverse,cleanrl=examples/cleanrl_actor.py:actor,torchrl=examples/torchrl_policy.py:policy
 # The learned contenders (agents.learning.contenders: label algo hyperparams env-id folder seeds), two trainings at a
-# time: each seed trains to runs/contenders/<contender>/seed<s> (model selection on the validation episodes) and is
-# exported to policies/<folder>/<EnvName>_<s+1>, the committed folders the leaderboard reads.
+# time, each pinned to its own core (xargs' slot 0 or 1: JAX's XLA would otherwise spread one run over both cores;
+# --torch-threads 1 keeps torch's to one): each seed trains to runs/contenders/<contender>/seed<s> (model selection on
+# the validation episodes) and is exported to policies/<folder>/<EnvName>_<s+1>, the committed folders the
+# leaderboard reads.
 CONTENDERS=$($PY -m agents.learning.contenders)
 echo "$CONTENDERS" | while read -r name algo hp env folder seeds; do
   for s in $(seq 0 $((seeds - 1))); do
@@ -44,7 +46,7 @@ echo "$CONTENDERS" | while read -r name algo hp env folder seeds; do
     rm -rf $d
     echo "--algo $algo --hyperparams $hp --env-id $env --seed $s --run-dir $d"
   done
-done | xargs -P 2 -L 1 $PY train.py --compare false --torch-threads 1
+done | xargs -P 2 -L 1 --process-slot-var=SLOT sh -c 'exec taskset -c "$SLOT" "$0" train.py --compare false --torch-threads 1 "$@"' "$PY"
 echo "$CONTENDERS" | while read -r name algo hp env folder seeds; do
   for s in $(seq 0 $((seeds - 1))); do
     $PY -m agents.learning.export runs/contenders/$name/seed$s "policies/$folder/${env#sj_gym/}_$((s + 1))"
@@ -54,7 +56,7 @@ done
 # every contender (committed paths only).
 P=policy:policies
 $PY evaluate.py --suite everything --jobs 2 --out results/committed --controllers \
-  "adaptive-inverse,tuned-adaptive-inverse,fixed-inverse,baseline-inverse,perfect-inverse (oracle)=perfect-inverse,ppo-paper=$P/ppo/SyntheticJet-v0_*,generalist-ppo=$P/ppo/SyntheticJetRandomized-v0_*,residual-ppo=$P/residual-ppo/*,residual-ppo-action=$P/residual-ppo-action/*,recurrent-ppo=$P/recurrent-ppo/*,residual-sac=$P/residual-sac/*,sac=$P/sac/*"
+  "adaptive-inverse,tuned-adaptive-inverse,fixed-inverse,baseline-inverse,perfect-inverse (oracle)=perfect-inverse,ppo-paper=$P/ppo/SyntheticJet-v0_*,generalist-ppo=$P/ppo/SyntheticJetRandomized-v0_*,residual-ppo=$P/residual-ppo/*,residual-ppo-action=$P/residual-ppo-action/*,recurrent-ppo=$P/recurrent-ppo/*,residual-sac=$P/residual-sac/*,sac=$P/sac/*,sbx-sac=$P/sbx-sac/*"
 # Each contender's time to quality from its committed curves, beside the limit probe (the retrained ppo-paper and
 # generalist-ppo rows: bench_time_to_quality.py --train --contenders ppo-paper --seeds 0-9, one run at a time).
 $PY benchmarks/bench_time_to_quality.py

@@ -67,6 +67,7 @@ register(Contender("residual-ppo-action", "residual-ppo", "configs/residual-ppo-
 register(Contender("recurrent-ppo", "recurrent-ppo", "configs/recurrent-ppo.yml", _R, "recurrent-ppo", 10))
 register(Contender("residual-sac", "residual-sac", "configs/residual-sac.yml", _R, "residual-sac", 10))
 register(Contender("sac", "sac", "configs/sac.yml", _R, "sac", 10))
+register(Contender("sbx-sac", "sbx-sac", "configs/sac.yml", _R, "sbx-sac", 10))  # the same recipe, in JAX (sbx-rl)
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -403,6 +403,11 @@ def time_to_quality() -> str | None:
     floor = (
         f", or the adaptive inverse's mean ISE on the same validation episodes, {min(ai_val):.3g}, where that is lower: "
         "a learned row must beat the paper's controller"
+        + (
+            " (it alone for a row that revision did not have)"
+            if any(c.get("quality_rev_ise") is None for c in d["contenders"].values())
+            else ""
+        )
         if ai_val
         else ""
     )
