@@ -106,7 +106,8 @@ class TrainConfig:
     eval_episodes: int = arg(1, "episodes per comparison controller after training (model selection always flies the "
                              "validation episodes: sj_gym.suites.validation_suite)")  # fmt: skip
     compare: bool = arg(True, "after training, evaluate PPO against adaptive-inverse and fixed-inverse")
-    torch_threads: int = arg(1, "torch CPU threads (1 leaves a core to the env or a second run; 0: one per core)")
+    torch_threads: int = arg(1, "torch CPU threads (1 leaves a core to the env or a second run; 0: one per core; "
+                             "an SBX learner's XLA takes every core it may: pin the run, as benchmarks/run_all.sh does)")  # fmt: skip
     progress_bar: str = arg("auto", "SB3's progress bar: auto (when stderr is a terminal), true or false")
     seeds: str = arg("", "a sweep on Ray Tune: seeds as ranges and lists ('0-4', '0,2,7-9'), one trial per (env id, seed); "
                      "--env-id may then list several ids, comma-separated")  # fmt: skip

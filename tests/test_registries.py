@@ -84,6 +84,20 @@ def test_a_registered_algorithm_is_checked_and_carded_from_its_entry_alone() -> 
         algorithms.algorithm("toy-ppo")
 
 
+def test_an_algorithm_reads_its_own_file_or_the_one_its_entry_names() -> None:
+    """rl-zoo3's train_sbx pattern: SBX's SAC trains with SB3 SAC's committed file, and its activations are Flax's."""
+    import flax.linen as nn
+    import torch
+
+    from agents.learning.hyperparams import TrainingSpec, default_hyperparams
+
+    assert Path(default_hyperparams("sac")).name == Path(default_hyperparams("sbx-sac")).name == "sac.yml"
+    assert Path(default_hyperparams("residual-ppo")).name == "residual-ppo.yml"
+    spec = TrainingSpec.from_mapping({"n_envs": 4, "policy_kwargs": {"activation_fn": "tanh"}}, "toy")
+    assert spec.learner_kwargs("sbx-sac")["policy_kwargs"]["activation_fn"] is nn.tanh
+    assert spec.learner_kwargs("sac")["policy_kwargs"]["activation_fn"] is torch.nn.Tanh
+
+
 def test_a_registered_algorithm_trains_end_to_end(tmp_path: Path) -> None:
     """The toy entry reuses SB3's PPO under a new name: train.py takes it with its own hyperparameter file."""
     from agents.config import TrainConfig

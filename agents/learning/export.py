@@ -155,7 +155,13 @@ def model_card(folder: Path, board: dict | None = None) -> str:
         f"| paper-scenario ISE (recorded, checked by the tests) | {paper['ise']:.6g} |",
         f"| hyperparameters | `config.yml` (rl-baselines3-zoo format: `train.py --hyperparams {rel}/config.yml`) |",
         "",
-        "Use:",
+        "Use"
+        + (
+            f' (the model unpickles with the `{ALGORITHMS[algo].extra}` extra: `pip install -e ".[{ALGORITHMS[algo].extra}]"`)'
+            if algo in ALGORITHMS and ALGORITHMS[algo].extra != "train"
+            else ""
+        )
+        + ":",
         "",
         "```bash",
         f'python evaluate.py --suite all --controllers "mine=policy:{rel}" --out results/mine',
