@@ -95,8 +95,10 @@ class TrainConfig:
     env_kwargs: str = arg("{}", "JSON object of env keyword overrides (training and evaluation)")
     algo: str = arg("ppo", "ppo; residual-ppo (PPO correcting the adaptive inverse, agents/controllers/residual.py); "
                     "recurrent-ppo (sb3-contrib RecurrentPPO, an LSTM policy); sac (SB3 SAC); tqc (sb3-contrib TQC); "
-                    "residual-sac, residual-tqc (SAC, TQC correcting the adaptive inverse)")  # fmt: skip
-    hyperparams: str = arg("", "YAML file in rl-baselines3-zoo's layout (env id -> settings; default: configs/<algo>.yml)")
+                    "residual-sac, residual-tqc (SAC, TQC correcting the adaptive inverse); sbx-sac, sbx-residual-sac "
+                    "(the SACs in JAX: sbx-rl, the jax extra)")  # fmt: skip
+    hyperparams: str = arg("", "YAML file in rl-baselines3-zoo's layout (env id -> settings; default: configs/<algo>.yml, "
+                           "an sbx- algo the file of its SB3 twin)")  # fmt: skip
     hp_overrides: str = arg("{}", "JSON object of hyperparameters replacing the file entry's (rl-zoo3's --hyperparams "
                             "key:value), e.g. '{\"n_envs\": 64, \"learning_rate\": \"lin_1.0e-3\"}'; the resolved "
                             "set is saved in the run's config.json")  # fmt: skip

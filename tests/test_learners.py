@@ -198,6 +198,7 @@ def test_robust_error_reward_is_the_cauchy_loss_of_the_true_error_and_the_ise_be
         ("residual-sac", OFF_POLICY + UD),
         ("residual-tqc", OFF_POLICY + RESIDUAL),
         ("sbx-sac", OFF_POLICY + COST),  # SB3's SAC in JAX (the jax extra): its Flax actor through the same forward pass
+        ("sbx-residual-sac", OFF_POLICY + UD),
     ],
 )
 def test_each_contender_trains_loads_and_evaluates_batched_as_one_at_a_time(tmp_path: Path, algo: str, extra: str) -> None:
@@ -228,7 +229,7 @@ def test_train_refuses_an_algo_that_does_not_match_its_hyperparameters(tmp_path:
     cases = [
         (
             ["--algo", "a2c"],
-            "--algo: expected one of ['ppo', 'residual-ppo', 'recurrent-ppo', 'sac', 'tqc', 'residual-sac', 'residual-tqc', 'sbx-sac'], got 'a2c'",
+            "--algo: expected one of ['ppo', 'residual-ppo', 'recurrent-ppo', 'sac', 'tqc', 'residual-sac', 'residual-tqc', 'sbx-sac', 'sbx-residual-sac'], got 'a2c'",
         ),
         (
             ["--algo", "sac", "--hyperparams", str(ROOT / "configs" / "ppo.yml")],

@@ -92,6 +92,7 @@ def test_an_algorithm_reads_its_own_file_or_the_one_its_entry_names() -> None:
     from agents.learning.hyperparams import TrainingSpec, default_hyperparams
 
     assert Path(default_hyperparams("sac")).name == Path(default_hyperparams("sbx-sac")).name == "sac.yml"
+    assert Path(default_hyperparams("sbx-residual-sac")).name == "residual-sac.yml"
     assert Path(default_hyperparams("residual-ppo")).name == "residual-ppo.yml"
     spec = TrainingSpec.from_mapping({"n_envs": 4, "policy_kwargs": {"activation_fn": "tanh"}}, "toy")
     assert spec.learner_kwargs("sbx-sac")["policy_kwargs"]["activation_fn"] is nn.tanh

@@ -124,4 +124,6 @@ register(Algorithm("tqc", card="sb3-contrib TQC", **_TQC))
 register(Algorithm("residual-sac", card="SB3 SAC" + _ON_INVERSE, residual=True, **_SAC))
 register(Algorithm("residual-tqc", card="sb3-contrib TQC" + _ON_INVERSE, residual=True, **_TQC))
 # SB3's SAC in JAX (sbx-rl, the `jax` extra): the same algorithm and hyperparameters, its update compiled by XLA
-register(Algorithm("sbx-sac", card="SBX SAC (JAX)", extra="jax", hyperparams="sac", **{**_SAC, "learner": "sbx:SAC"}))
+_SBX_SAC = {**_SAC, "learner": "sbx:SAC", "extra": "jax"}
+register(Algorithm("sbx-sac", card="SBX SAC (JAX)", hyperparams="sac", **_SBX_SAC))
+register(Algorithm("sbx-residual-sac", card="SBX SAC (JAX)" + _ON_INVERSE, residual=True, hyperparams="residual-sac", **_SBX_SAC))
