@@ -130,6 +130,12 @@ def decisions(cfg: dict) -> str:
     return "; ".join(parts)
 
 
+def retrain_command(cfg: dict, rel: str) -> str:
+    """The command that trains this folder's recipe again: its algorithm, env id, seed and file."""
+    return (f"python train.py --algo {cfg.get('algo', 'ppo')} --env-id {cfg['env_id']} --seed {cfg['seed']} "
+            f"--hyperparams {rel}/config.yml")  # fmt: skip
+
+
 def model_card(folder: Path, board: dict | None = None) -> str:
     """The README of a committed policy folder (rl-zoo hub-card style), generated from its files and the committed
     leaderboard (``docs/data/committed_leaderboard.json``)."""
@@ -153,7 +159,7 @@ def model_card(folder: Path, board: dict | None = None) -> str:
         f"| training | {summary['num_timesteps']} agent steps in {summary['train_wall_s'] / 60:.1f} min ({summary['agent_steps_per_s']:.0f} steps/s) |",
         f"| training distribution | {training_distribution(cfg)} |",
         f"| paper-scenario ISE (recorded, checked by the tests) | {paper['ise']:.6g} |",
-        f"| hyperparameters | `config.yml` (rl-baselines3-zoo format: `train.py --hyperparams {rel}/config.yml`) |",
+        f"| hyperparameters | `config.yml` (rl-baselines3-zoo format: `{retrain_command(cfg, rel)}`) |",
         "",
         "Use"
         + (
