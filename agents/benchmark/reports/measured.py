@@ -400,14 +400,11 @@ def time_to_quality() -> str | None:
         ])  # fmt: skip
     paper = d["contenders"].get("ppo-paper")
     ai_val = {c.get("adaptive_inverse_validation_ise") for c in d["contenders"].values()} - {None}
+    new_rows = any(c.get("quality_rev_ise") is None for c in d["contenders"].values())
     floor = (
-        f", or the adaptive inverse's mean ISE on the same validation episodes, {min(ai_val):.3g}, where that is lower: "
-        "a learned row must beat the paper's controller"
-        + (
-            " (it alone for a row that revision did not have)"
-            if any(c.get("quality_rev_ise") is None for c in d["contenders"].values())
-            else ""
-        )
+        f", or the adaptive inverse's mean ISE on the same validation episodes, {min(ai_val):.3g}, where that is lower"
+        + (" and alone for a row that revision did not have" if new_rows else "")
+        + ": a learned row must beat the paper's controller"
         if ai_val
         else ""
     )
