@@ -1,42 +1,70 @@
 """ISE, effort and smoothness of trained runs against the adaptive inverse, on validation episodes only.
 
-A probe for choosing training weights (issue 28, ask 4: ``effort_penalty``, ``smoothness_penalty``) without touching
-a test episode: each run flies ``validation_suite(N)`` (the episodes that select a run's best model), clean and
-with gyro noise, and the script prints the paired median ratio of each metric to the adaptive inverse on the same
-episodes, and the episodes that left the envelope. The leaderboard, not this, is the result of record.
+A probe for choosing training weights or a selection rule (issue 28, ask 4: ``effort_penalty``,
+``smoothness_penalty``) without touching a test episode: each run flies the validation episodes under every
+multi-episode in-distribution suite's condition (:func:`sj_gym.suites.validation_conditions`: clean, the two fault
+suites' faults, gyro noise, actuator lag), and the script prints, per condition, the paired IQM ratio of each metric
+to the adaptive inverse on the same episodes (the leaderboard's statistic) and the episodes that left the envelope,
+and the worst ratio over the conditions. ``--checkpoints`` gives one row per checkpoint of each run directory
+instead (the trade-off along a training). The leaderboard, not this, is the result of record.
 
-    python benchmarks/probe_validation_tradeoff.py LABEL=ppo:RUN_DIR [LABEL=policy:FOLDER ...] [--episodes 40]
+    python benchmarks/probe_validation_tradeoff.py LABEL=policy:RUN_DIR [LABEL=policy:FOLDER ...] [--episodes 20]
+    python benchmarks/probe_validation_tradeoff.py --checkpoints RUN_DIR [RUN_DIR ...]
 """
 
 from __future__ import annotations
 
 import argparse
+import re
+from pathlib import Path
 
 import _common  # noqa: F401  (the repository on sys.path)
-import numpy as np
 
 from agents.benchmark.runner import parse_controllers, run_suite_batched
-from agents.benchmark.statistics import paired_ratio
-from sj_gym.suites import validation_suite
+from agents.benchmark.statistics import iqm, paired_ratio
+from agents.learning.training import CHECKPOINT_PREFIX
+from sj_gym.suites import validation_conditions
 
 METRICS = ("ise", "control_effort", "smoothness_u")
-CONDITIONS = {"clean": None, "noisy": {"sensor_noise": 0.03}}  # the noisy-sensors suite's sigma
+
+
+def checkpoint_specs(run_dirs: list[str]) -> list[str]:
+    """``LABEL=policy:FILE`` for every checkpoint of each run, in training order (LABEL: run name @ agent steps)."""
+    specs = []
+    for run in map(Path, run_dirs):
+        found = sorted(
+            ((int(m.group(1)), p) for p in (run / "checkpoints").glob(f"{CHECKPOINT_PREFIX}_*_steps.zip")
+             if (m := re.fullmatch(rf"{CHECKPOINT_PREFIX}_(\d+)_steps\.zip", p.name))),
+        )  # fmt: skip
+        if not found:
+            raise SystemExit(f"--checkpoints: {run}/checkpoints holds no {CHECKPOINT_PREFIX}_<steps>_steps.zip")
+        specs += [f"{run.name}@{steps}=policy:{path}" for steps, path in found]
+    return specs
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("runs", nargs="+", help="LABEL=ppo:RUN_DIR or LABEL=policy:FOLDER (evaluate.py's controller names)")
-    p.add_argument("--episodes", type=int, default=40, help="validation episodes per condition")
+    p.add_argument("runs", nargs="+", help="LABEL=policy:RUN_DIR (evaluate.py's controller names), or with "
+                   "--checkpoints run directories")  # fmt: skip
+    p.add_argument("--checkpoints", action="store_true", help="one row per checkpoint of each run directory")
+    p.add_argument("--episodes", type=int, default=20, help="validation episodes per condition")
     args = p.parse_args()
-    specs = parse_controllers(["adaptive-inverse", *args.runs])
-    for condition, overrides in CONDITIONS.items():
-        records = run_suite_batched(validation_suite(args.episodes, overrides), specs).records
+    if args.episodes < 1:
+        raise SystemExit(f"--episodes: expected a positive count, got {args.episodes}")
+    specs = parse_controllers(["adaptive-inverse", *(checkpoint_specs(args.runs) if args.checkpoints else args.runs)])
+    table: dict[str, dict[str, tuple[float, float, float, int]]] = {s.label: {} for s in specs[1:]}
+    for condition, suite in validation_conditions(args.episodes).items():
+        records = run_suite_batched(suite, specs).records
         for spec in specs[1:]:
-            rows = [r for r in records if r["controller"] == spec.label]
-            ratios = {k: float(np.median(paired_ratio(records, spec.label, k))) for k in METRICS}
-            out = sum(r["terminated"] for r in rows)
-            cells = "  ".join(f"{k} {v:.3g}" for k, v in ratios.items())
-            print(f"{condition:6s} {spec.label:12s} {cells}  out {out}/{len(rows)}", flush=True)
+            ratios = tuple(float(iqm(paired_ratio(records, spec.label, k))) for k in METRICS)
+            out = sum(r["terminated"] for r in records if r["controller"] == spec.label)
+            table[spec.label][condition] = (*ratios, out)
+    print(f"paired IQM ratio to the adaptive inverse, ISE / effort / smoothness, {args.episodes} validation episodes "
+          "per condition (! episodes out of the envelope)")  # fmt: skip
+    for label, row in table.items():
+        worst = "/".join(f"{max(v[j] for v in row.values()):.3g}" for j in range(3))
+        cells = "  ".join(f"{c} {v[0]:.3g}/{v[1]:.3g}/{v[2]:.3g}" + (f" !{v[3]}" if v[3] else "") for c, v in row.items())
+        print(f"{label}  worst {worst}  |  {cells}", flush=True)
 
 
 if __name__ == "__main__":

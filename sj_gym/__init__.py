@@ -26,7 +26,7 @@ from sj_gym.model import (
 )
 from sj_gym.scenarios import SCENARIOS, Scenario, get_scenario, with_overrides
 
-__version__ = "0.15.0"  # pyproject.toml and CHANGELOG.md say the same (tests/test_packaging.py)
+__version__ = "0.16.0"  # pyproject.toml and CHANGELOG.md say the same (tests/test_packaging.py)
 
 # id -> (scenario name, duration in s)
 ENV_IDS = {

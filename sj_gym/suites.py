@@ -45,6 +45,8 @@ N_UNKNOWN_JETS = 50
 
 PINS = DATA / "pins.json"  # name -> version, the file's SHA-256 and its reference scores' (agents.benchmark.references)
 FAULT_SUITES = ("jet-damage", "array-failure")
+# the multi-episode in-distribution suites whose conditions validation_conditions() puts on validation episodes
+VALIDATION_CONDITIONS = ("unknown-jets", "jet-damage", "array-failure", "noisy-sensors", "lagged-actuators")
 
 # Out-of-distribution severity ladders: each level a suite of the shared jets, beyond every contender's training
 # distribution (README, "Training distributions"); never in any training mix (their seeds are test seeds).
@@ -154,6 +156,21 @@ def validation_suite(n: int = N_VALIDATION, overrides: dict[str, Any] | None = N
     return Suite("validation", 1, f"{n} randomized episodes at seeds {VALIDATION_SEED_BASE} + i", eps)
 
 
+def validation_conditions(n: int = N_VALIDATION) -> dict[str, Suite]:
+    """The validation episodes under each multi-episode in-distribution suite's condition, keyed by that suite's
+    name: clean (``unknown-jets``), the two fault suites' faults (drawn by the suites' own builders from a stream of
+    ``VALIDATION_SEED_BASE``, not the test suites'), gyro noise and actuator lag. For choosing what to train or
+    select on validation episodes without touching a test episode (``benchmarks/probe_validation_tradeoff.py``)."""
+    draws, out = Draws(VALIDATION_SEED_BASE, n), {}  # validation_suite(n)'s jets, and fault streams of its base
+    for name in VALIDATION_CONDITIONS:
+        _, episodes = SUITE_SPECS[name].build(draws)
+        eps = tuple(Episode(e["env_id"], e["seed"], e["overrides"]) for e in episodes)
+        out[name] = Suite(
+            f"validation:{name}", 1, f"{n} validation episodes (seeds {VALIDATION_SEED_BASE} + i), {name}'s condition", eps
+        )
+    return out
+
+
 def _unknown_jets(n: int, base: int = TEST_SEED_BASE) -> list[dict[str, Any]]:
     """Episodes of SyntheticJetRandomized-v0 reset with seeds base + i (TEST_SEED_BASE: the suites'), written out."""
     import sj_gym
@@ -179,10 +196,10 @@ class Draws:
     """What the suites share, drawn once per generation in a fixed order: the unknown jets, and two fault streams
     (spawn key 1: the in-distribution fault suites', 2: the ladders'), consumed by the builders in registry order."""
 
-    def __init__(self) -> None:
-        self.jets = _unknown_jets(N_UNKNOWN_JETS)
-        self.faults = np.random.default_rng(np.random.SeedSequence(TEST_SEED_BASE, spawn_key=(1,)))
-        self.ood_faults = np.random.default_rng(np.random.SeedSequence(TEST_SEED_BASE, spawn_key=(2,)))
+    def __init__(self, base: int = TEST_SEED_BASE, n: int = N_UNKNOWN_JETS) -> None:
+        self.jets = _unknown_jets(n, base)
+        self.faults = np.random.default_rng(np.random.SeedSequence(base, spawn_key=(1,)))
+        self.ood_faults = np.random.default_rng(np.random.SeedSequence(base, spawn_key=(2,)))
 
 
 Build = Callable[[Draws], tuple[str, list[dict[str, Any]]]]  # draws -> (description, episodes)

@@ -66,25 +66,45 @@ def test_unknown_jet_episodes_are_the_randomized_env_at_their_seeds() -> None:
             assert s1[1] == s2[1]
 
 
-def test_fault_suites_follow_their_definitions() -> None:
-    jets = load_suite("unknown-jets").episodes
+def _check_conditions(episodes: dict[str, tuple], jets: tuple) -> None:
+    """The four conditions on the clean episodes ``jets``: the fault suites' kinds, times and sizes, noise and lag."""
     for suite_name, check in (
         ("jet-damage", lambda f: f["kind"] == "loss" and 0.3 <= f["value"] <= 0.8),
         ("array-failure", lambda f: f["kind"] in ("dead", "stuck") and f.get("value") is None),
     ):
-        suite = load_suite(suite_name)
         kinds = set()
-        for ep, base in zip(suite.episodes, jets, strict=True):
+        for ep, base in zip(episodes[suite_name], jets, strict=True):
             faults = ep.overrides["faults"]
-            assert {k: v for k, v in ep.overrides.items() if k != "faults"} == base.overrides  # same jets
+            assert ep.seed == base.seed and {k: v for k, v in ep.overrides.items() if k != "faults"} == base.overrides
             assert 1 <= len(faults) <= (2 if suite_name == "jet-damage" else 1)
             assert len({f["time"] for f in faults}) == 1 and 20 <= faults[0]["time"] <= 60
             assert all(check(f) for f in faults)
             kinds |= {f["kind"] for f in faults}
         assert suite_name == "jet-damage" or kinds == {"dead", "stuck"}
-    noisy, lagged = load_suite("noisy-sensors").episodes, load_suite("lagged-actuators").episodes
-    assert all(e.overrides["sensor_noise"] == sj_gym.model.GYRO_NOISE_SIGMA for e in noisy)
-    assert all(e.overrides["actuator_lag"] == sj_gym.model.JET_LAG_TAU for e in lagged)
+    for name, key, value in (("noisy-sensors", "sensor_noise", sj_gym.model.GYRO_NOISE_SIGMA),
+                             ("lagged-actuators", "actuator_lag", sj_gym.model.JET_LAG_TAU)):  # fmt: skip
+        assert [e.overrides for e in episodes[name]] == [{**b.overrides, key: value} for b in jets]
+
+
+def test_fault_suites_follow_their_definitions() -> None:
+    names = ("jet-damage", "array-failure", "noisy-sensors", "lagged-actuators")
+    _check_conditions({n: load_suite(n).episodes for n in names}, load_suite("unknown-jets").episodes)
+
+
+def test_validation_conditions_are_the_suites_conditions_on_validation_episodes() -> None:
+    """validation_conditions() puts each in-distribution suite's condition on the validation episodes (the ones that
+    select a model), with faults from a validation stream: never a test episode's jets or faults."""
+    n = 40
+    conditions = suites.validation_conditions(n)
+    assert tuple(conditions) == suites.VALIDATION_CONDITIONS
+    clean = conditions["unknown-jets"].episodes
+    assert clean == suites.validation_suite(n).episodes
+    assert all(suites.VALIDATION_SEED_BASE <= e.seed < TEST_SEED_BASE for c in conditions.values() for e in c.episodes)
+    _check_conditions({k: v.episodes for k, v in conditions.items()}, clean)
+    for name in suites.FAULT_SUITES:  # the fault draws are not the test suites' (another stream)
+        test_faults = [e.overrides["faults"] for e in load_suite(name).episodes[:n]]
+        assert [e.overrides["faults"] for e in conditions[name].episodes] != test_faults
+    assert suites.validation_conditions(n) == conditions  # deterministic
 
 
 def _record(e: np.ndarray, u: np.ndarray, dt: float = 0.5) -> EpisodeRecord:

@@ -34,25 +34,34 @@ def test_paired_ratios_are_geometric_means_and_the_objective_charges_what_exceed
     assert gain_search.objective({"a": {"ise": 0.4, "effort": 1.0, "smoothness": 1.0, "terminated": 0}}) == pytest.approx(0.4)
 
 
-def test_the_search_flies_validation_episodes_only() -> None:
-    from sj_gym.suites import MAX_TRAIN_SEED, TEST_SEED_BASE, VALIDATION_SEED_BASE, validation_suite
+def test_the_search_flies_validation_episodes_only_under_every_in_distribution_condition() -> None:
+    from sj_gym.suites import MAX_TRAIN_SEED, TEST_SEED_BASE, VALIDATION_CONDITIONS, VALIDATION_SEED_BASE
 
-    for overrides in gain_search._variants().values():
-        seeds = [e.seed for e in validation_suite(gain_search.N_EPISODES, overrides=overrides).episodes]
+    suites = gain_search._conditions(gain_search.N_EPISODES)
+    assert tuple(suites) == VALIDATION_CONDITIONS
+    for suite in suites.values():
+        seeds = [e.seed for e in suite.episodes]
         assert all(VALIDATION_SEED_BASE <= s < TEST_SEED_BASE and s >= MAX_TRAIN_SEED for s in seeds)
 
 
 def test_the_committed_gains_are_the_searchs_best_trial_and_fly_as_recorded() -> None:
     """The file is the search's output: its gains are its best trial's, and flying them (and the paper's) again on
-    the noise-free validation variants gives the recorded ratios."""
+    the noise-free validation conditions gives the recorded ratios."""
     record = json.loads(TUNED_GAINS.read_text())
     best = min(record["trials"], key=lambda t: t["objective"])
     assert record["gains"] == best["gains"] and record["objective"] == best["objective"]
     assert record["trials"][0]["gains"] == {"gamma1": 20.0, "gamma2": 4.0, "gamma3": 1.0, "q": [10.0, 10.0, 10.0]}  # the paper's
     assert record["objective"] <= record["trials"][0]["objective"]
-    n = record["search"]["episodes_per_variant"]
-    variants = {k: v for k, v in gain_search._variants().items() if "sensor_noise" not in v}
-    again = gain_search.paired_ratios(gain_search.fly(record["gains"], n, variants), gain_search.fly(None, n, variants))
-    for v in variants:
+    n = record["search"]["episodes_per_condition"]
+    conditions = tuple(c for c in record["search"]["conditions"] if c != "noisy-sensors")
+    again = gain_search.paired_ratios(gain_search.fly(record["gains"], n, conditions), gain_search.fly(None, n, conditions))
+    for v in conditions:
         for k in ("ise", "effort", "smoothness"):
             assert again[v][k] == pytest.approx(record["validation_ratios"][v][k], rel=1e-6), (v, k)
+
+
+@pytest.mark.parametrize("conditions", ["clean", "unknown-jets,unknown-jets", ""])
+def test_conditions_outside_the_validation_conditions_are_refused(conditions: str, capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit):
+        gain_search.main(["--trials", "1", "--conditions", conditions])
+    assert "--conditions: expected distinct names of ['unknown-jets', 'jet-damage'" in capsys.readouterr().err

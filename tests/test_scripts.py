@@ -526,3 +526,23 @@ def test_resume_refuses_other_hyperparameters(trained_run: Path, tiny_yaml: Path
     res = resume(d, tiny_yaml, 2048, tmp_path, "--env-kwargs", SHORT, "--hp-overrides", '{"n_epochs": 2}', check=False)
     assert res.returncode == 2 and "--resume:" in res.stderr and "n_epochs 1 (now 2)" in res.stderr, res.stderr
     assert (d / "config.json").read_text() == before  # the run is left as it was
+
+
+def test_the_validation_probe_rows_every_checkpoint_and_the_paper_against_itself_is_one(
+    trained_run: Path, tmp_path: Path
+) -> None:
+    """benchmarks/probe_validation_tradeoff.py: the paper's controller against itself is 1 / 1 / 1 under every
+    condition (the ratio is paired); --checkpoints gives one row per checkpoint, in training order; a run without
+    checkpoints is one clear line."""
+    from sj_gym.suites import VALIDATION_CONDITIONS
+
+    steps = sorted(int(p.name.split("_")[1]) for p in (trained_run / "checkpoints").glob("model_*_steps.zip"))
+    assert steps
+    out = run("benchmarks/probe_validation_tradeoff.py", "--episodes", "1", "paper=adaptive-inverse", cwd=tmp_path).stdout
+    row = next(line for line in out.splitlines() if line.startswith("paper "))
+    assert row.count(" 1/1/1") == len(VALIDATION_CONDITIONS) + 1 and all(c in row for c in VALIDATION_CONDITIONS)
+    out = run("benchmarks/probe_validation_tradeoff.py", "--episodes", "1", "--checkpoints", str(trained_run), cwd=tmp_path)
+    labels = [line.split()[0] for line in out.stdout.splitlines()[1:]]
+    assert labels == [f"{trained_run.name}@{s}" for s in steps]
+    res = run("benchmarks/probe_validation_tradeoff.py", "--checkpoints", str(tmp_path), cwd=tmp_path, check=False)
+    assert res.returncode != 0 and "holds no model_<steps>_steps.zip" in res.stderr

@@ -20,6 +20,7 @@ SECTIONS: dict[str, Callable[[], str | None]] = {
     "statistics_speed": measured.statistics_speed,
     "learners": measured.learners,
     "time_to_quality": measured.time_to_quality,
+    "gain_search": measured.gain_search,
     "ood": sections.ood,
     "third_party": sections.third_party,
     "reproduction": measured.reproduction,

@@ -489,3 +489,60 @@ def _default_per_seed(paper: dict[str, Any], paper_ise_max: float) -> list[str]:
         f"Paper-scenario ISE {min(ises):.3g}–{max(ises):.3g} over the {len(ises)} seeds (median {float(np.median(ises)):.3g}); "
         f"{sum(v < ai for v in ises)} of {len(ises)} below the adaptive inverse's.",
     ]
+
+
+def gain_search() -> str | None:
+    """The tuned gains' search (the committed one, on agents.benchmark.gain_search.CONDITIONS) beside the same search
+    under every in-distribution condition, the fault suites' included (its committed record)."""
+    from agents.benchmark.gain_search import CONDITIONS
+    from agents.controllers.tuned import TUNED_GAINS
+
+    tuned = sources.load(TUNED_GAINS)
+    full = data(sources.BENCH / "gain_search_all_conditions.json", "data/gain_search_all_conditions.json", "gain_search")
+    conditions = full["search"]["conditions"]
+    others = [t for t in full["trials"] if t["trial"] != 0]  # trial 0: the paper's gains (enqueued), all ratios 1
+    best = min(full["trials"], key=lambda t: t["objective"])
+    lower = [t for t in others if all(t["ratios"][c]["ise"] < 1 for c in conditions)]
+    rows = [
+        [f"`{c}`", str(sum(t["ratios"][c]["ise"] < 1 for t in others)), str(sum(t["ratios"][c]["effort"] > 1 for t in others)),
+         str(sum(t["ratios"][c]["smoothness"] > 1 for t in others)), str(sum(t["ratios"][c]["terminated"] > 0 for t in others))]
+        for c in conditions
+    ]  # fmt: skip
+    cmd = f"python -m agents.benchmark.gain_search --trials {full['search']['trials']} --conditions {','.join(conditions)}"
+    paper = best["trial"] == 0
+    return "\n".join([
+        "### The gain search, with and without the fault conditions (measured)",
+        "",
+        f"The committed gains (`tuned_gains.json`) were searched on {', '.join(f'`{c}`' for c in tuned['search']['conditions'])}"
+        f"{' (the default conditions)' if tuple(tuned['search']['conditions']) == CONDITIONS else ''}, "
+        f"{tuned['search']['episodes_per_condition']} validation episodes each; "
+        f"their best trial's geometric-mean ratios to the paper's gains: "
+        + "; ".join(f"{c} ISE {r['ise']:.3g}, effort {r['effort']:.3g}, smoothness {r['smoothness']:.3g}"
+                    for c, r in tuned["validation_ratios"].items()) + ".",
+        "",
+        f"The same search under all {len(conditions)} in-distribution conditions (`{cmd}`, "
+        f"{full['search']['episodes_per_condition']} validation episodes each, faults from a validation stream, "
+        f"{full['search']['wall_s']:.0f} s): its best trial is "
+        + ("the paper's own gains (trial 0, objective 1): no other of its trials beats them on ISE everywhere without "
+           "paying in effort, smoothness or the envelope somewhere" if paper
+           else f"trial {best['trial']} (objective {best['objective']:.3g})")
+        + f". Of its {len(others)} other trials, {len(lower)} have a lower ISE than the paper's gains under every "
+        "condition; per condition, how many have a lower ISE, more effort, more jet motion, an episode out:",
+        "",
+        md_table(["condition", "ISE < 1", "effort > 1", "smoothness > 1", "episodes out"], rows),
+        *_always_more(others, conditions),
+    ])  # fmt: skip
+
+
+def _always_more(trials: list[dict[str, Any]], conditions: list[str]) -> list[str]:
+    """A condition under which every trial spends more effort, or moves the jets more, than the paper's gains."""
+    lines = [
+        f"Under `{c}` every one of the {len(trials)} moves the jets more than the paper's gains (smoothness ratio "
+        f"{min(t['ratios'][c]['smoothness'] for t in trials):.4g} at the least)"
+        for c in conditions if all(t["ratios"][c]["smoothness"] > 1 for t in trials)
+    ] + [
+        f"Under `{c}` every one of the {len(trials)} spends more effort than the paper's gains (effort ratio "
+        f"{min(t['ratios'][c]['effort'] for t in trials):.4g} at the least)"
+        for c in conditions if all(t["ratios"][c]["effort"] > 1 for t in trials)
+    ]  # fmt: skip
+    return ["", "; ".join(lines) + "."] if lines else []
