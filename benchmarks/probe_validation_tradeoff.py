@@ -15,14 +15,13 @@ instead (the trade-off along a training). The leaderboard, not this, is the resu
 from __future__ import annotations
 
 import argparse
-import re
 from pathlib import Path
 
 import _common  # noqa: F401  (the repository on sys.path)
 
 from agents.benchmark.runner import parse_controllers, run_suite_batched
 from agents.benchmark.statistics import iqm, paired_ratio
-from agents.learning.training import CHECKPOINT_PREFIX
+from agents.learning.training import CHECKPOINT_PREFIX, checkpoint_steps, checkpoints_in
 from sj_gym.suites import validation_conditions
 
 METRICS = ("ise", "control_effort", "smoothness_u")
@@ -32,13 +31,10 @@ def checkpoint_specs(run_dirs: list[str]) -> list[str]:
     """``LABEL=policy:FILE`` for every checkpoint of each run, in training order (LABEL: run name @ agent steps)."""
     specs = []
     for run in map(Path, run_dirs):
-        found = sorted(
-            ((int(m.group(1)), p) for p in (run / "checkpoints").glob(f"{CHECKPOINT_PREFIX}_*_steps.zip")
-             if (m := re.fullmatch(rf"{CHECKPOINT_PREFIX}_(\d+)_steps\.zip", p.name))),
-        )  # fmt: skip
+        found = sorted(checkpoints_in(run / "checkpoints"), key=checkpoint_steps)
         if not found:
             raise SystemExit(f"--checkpoints: {run}/checkpoints holds no {CHECKPOINT_PREFIX}_<steps>_steps.zip")
-        specs += [f"{run.name}@{steps}=policy:{path}" for steps, path in found]
+        specs += [f"{run.name}@{checkpoint_steps(path)}=policy:{path}" for path in found]
     return specs
 
 

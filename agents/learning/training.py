@@ -271,7 +271,7 @@ def newest_readable_checkpoint(checkpoints: Path) -> Path:
     zips = checkpoints_in(checkpoints)
     if not zips:
         raise CLIError(f"--resume: no checkpoint in {checkpoints}")
-    for path in sorted(zips, key=_steps_of, reverse=True):
+    for path in sorted(zips, key=checkpoint_steps, reverse=True):
         try:
             with zipfile.ZipFile(path) as zf:
                 bad = zf.testzip()
@@ -284,7 +284,8 @@ def newest_readable_checkpoint(checkpoints: Path) -> Path:
     raise CLIError(f"--resume: no readable checkpoint in {checkpoints}")
 
 
-def _steps_of(path: Path) -> int:
+def checkpoint_steps(path: Path) -> int:
+    """The agent steps in a checkpoint's name (``model_<steps>_steps.zip``); -1 for another name."""
     try:
         return int(path.stem.split("_")[-2])
     except (IndexError, ValueError):
