@@ -211,7 +211,8 @@ def test_resume_continues_the_timestep_count(trained_run: Path, tiny_yaml: Path,
 
 
 def _interrupt(tiny_yaml: Path, run_dir: Path, cwd: Path, sig: int, inherited: object) -> subprocess.CompletedProcess:
-    """Start a long train.py run with SIGINT's disposition set to ``inherited``, send ``sig`` once it trains.
+    """Start a long train.py run with SIGINT's disposition set to ``inherited``, send ``sig`` once it trains (its
+    first validation is on record: under load, a fixed wait after start-up could land before it).
 
     The child is always killed in the end (a run from a background shell would otherwise inherit SIGINT
     ignored and never stop)."""
@@ -224,7 +225,7 @@ def _interrupt(tiny_yaml: Path, run_dir: Path, cwd: Path, sig: int, inherited: o
     )  # fmt: skip
     try:
         deadline = time.time() + 120
-        while time.time() < deadline and not (run_dir / "progress.csv").exists():
+        while time.time() < deadline and not (run_dir / "learning_curve.csv").exists():
             time.sleep(0.5)
         time.sleep(2.0)
         proc.send_signal(sig)
