@@ -35,6 +35,19 @@ def machine() -> dict[str, Any]:
     }
 
 
+def commit() -> str:
+    """The checkout's commit (``+dirty`` when tracked files differ from it): what a measurement measured."""
+    import subprocess
+
+    root = Path(__file__).resolve().parents[1]
+    try:
+        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root, capture_output=True, text=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+    return head + ("+dirty" if dirty else "")
+
+
 _NARROWED: list[str] = []  # the options of this run that differ from their defaults (parse_args)
 
 

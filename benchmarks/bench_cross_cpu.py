@@ -27,9 +27,12 @@ def main() -> None:
 
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--policies", default="", help="comma-separated policy folders (under policies/) to add")
+    p.add_argument("--here", action="store_true", help="this real machine, no emulation: recorded under 'machines'")
     args = p.parse_args()
     if args.policies:
         return add_policies(args.policies.split(","))
+    if args.here:
+        return add_machine()
     suites, policies = list(SUITES), cross_cpu.committed_policies()
     shipped = cross_cpu.recorded(suites, policies)
     pinned = references.pinned_environment()["libm_fingerprint"]
@@ -74,6 +77,35 @@ def add_policies(policies: list[str]) -> None:
     out.setdefault("measured_on_added", {}).update({g: numeric_environment() for g in policies})
     atomic_write_json(cross_cpu.SPREAD, out)
     print(cross_cpu.SPREAD)
+
+
+def add_machine() -> None:
+    """Every pinned number recomputed on this real machine (its own libm, no emulation variable), recorded under
+    ``machines`` by its libm fingerprint beside the emulations: whether a fingerprint other than the pinned one parts
+    the numbers is measured, not inferred from the fingerprint."""
+    import json
+
+    from sj_gym.numeric_env import libm_fingerprint
+
+    suites, policies = list(SUITES), cross_cpu.committed_policies()
+    shipped = cross_cpu.recorded(suites, policies)
+    t0 = time.perf_counter()
+    got = cross_cpu.fresh(suites, policies)
+    out = json.loads(cross_cpu.SPREAD.read_text())
+    env = numeric_environment()
+    out.setdefault("machines", {})[libm_fingerprint()] = {
+        "cpu": _common.machine()["cpu"],
+        "date": time.strftime("%Y-%m-%d"),
+        "commit": _common.commit(),
+        "numeric_environment": env,
+        "bit_for_bit": all(got[k] == shipped[k] for k in cross_cpu.KINDS),
+        "max_relative": {k: cross_cpu.spread_of(got[k], shipped[k]) for k in cross_cpu.KINDS},
+        "max_relative_overall": {k: cross_cpu.max_relative(got[k], shipped[k]) for k in cross_cpu.KINDS},
+        "numbers": {k: len(shipped[k]) for k in cross_cpu.KINDS},
+        "wall_s": time.perf_counter() - t0,
+    }
+    print(libm_fingerprint(), out["machines"][libm_fingerprint()]["max_relative_overall"], flush=True)
+    atomic_write_json(cross_cpu.SPREAD, out)
 
 
 if __name__ == "__main__":

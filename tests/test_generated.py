@@ -39,7 +39,7 @@ def test_a_missing_source_is_an_error_naming_the_section_and_the_file(tmp_path: 
     monkeypatch.setattr(sources, "DOCS", tmp_path / "docs")
     monkeypatch.setattr(sources, "ROOT", tmp_path)
     with pytest.raises(
-        reports.MissingSource, match=r"generated section 'excerpt': source docs/data/committed_leaderboard.md is missing"
+        reports.MissingSource, match=r"generated section 'excerpt': source docs/data/committed_leaderboard.json is missing"
     ):
         reports.render(("excerpt",))
 
@@ -66,3 +66,64 @@ def test_every_committed_measured_file_is_read_by_a_section() -> None:
     read = set(sources.READ)
     committed = {p.relative_to(ROOT / "docs").as_posix() for d in ("data", "figures") for p in (ROOT / "docs" / d).iterdir()}
     assert committed - read == {"data/cross_cpu_spread.json"}
+
+
+BOARDS = ("committed_leaderboard", "third_party_leaderboard", "seeds_leaderboard")
+
+
+def _copies_that_differ(data: Path) -> list[str]:
+    """The boards under ``data`` whose markdown copy is not the markdown of their JSON."""
+    import json
+
+    from agents.benchmark.leaderboard import markdown
+
+    return [b for b in BOARDS if (data / f"{b}.md").is_file() and (data / f"{b}.md").read_text() != markdown(json.loads((data / f"{b}.json").read_text()))]
+
+
+def test_every_committed_markdown_board_is_the_markdown_of_its_json(tmp_path: Path) -> None:
+    """The tables render from the JSON; the .md copies beside it are that rendering, and a hand-edited cell is caught."""
+    import shutil
+
+    assert _copies_that_differ(ROOT / "docs" / "data") == []
+    shutil.copytree(ROOT / "docs" / "data", tmp_path / "data")
+    md = tmp_path / "data" / "committed_leaderboard.md"
+    md.write_text(md.read_text().replace("| adaptive-inverse | 1 [1, 1]", "| adaptive-inverse | 0.9 [1, 1]", 1))
+    assert _copies_that_differ(tmp_path / "data") == ["committed_leaderboard"]
+
+
+def _board_and_records() -> tuple[dict, list[dict]]:
+    import json
+
+    from agents.benchmark.leaderboard import read_episodes
+
+    board = json.loads((ROOT / "docs" / "data" / "committed_leaderboard.json").read_text())
+    assert board["episodes"] == "docs/data/committed_episodes.jsonl.gz"  # named relative to the repository root
+    return board, read_episodes(ROOT / board["episodes"])
+
+
+def test_every_cell_of_the_committed_board_recomputes_from_its_per_episode_records() -> None:
+    """IQMs, CIs (the board's bootstrap seed), P(improvement), fronts: all from the committed records alone."""
+    from agents.benchmark.leaderboard import recompute
+
+    board, records = _board_and_records()
+    n = sum(c["n_runs"] for c in board["controllers"]) * sum(board["cells"][board["baseline"]][s]["n_episodes"] for s in board["suites"])
+    assert len(records) == n == len({(r["controller"], r["run"], r["suite"], r["episode"]) for r in records})
+    again = recompute(board, records)
+    for key in ("cells", "pareto_front", "bootstrap_seed", "controllers", "suites"):
+        assert again[key] == board[key], key
+    for key in ("commit", "date", "machine", "numeric_environment", "sj_gym_version"):
+        assert board["provenance"][key], key
+
+
+def test_a_changed_per_episode_record_changes_the_recomputed_board() -> None:
+    """The recomputation can fail: one episode's ISE moved changes that row's cell."""
+    from agents.benchmark.leaderboard import recompute
+
+    board, records = _board_and_records()
+    suites = ["unknown-jets-v1"]
+    small = {**board, "suites": suites, "suite_wall_s": {s: board["suite_wall_s"][s] for s in suites}}
+    recs = [r for r in records if r["suite"] in suites]
+    assert recompute(small, recs)["cells"]["ppo-paper"]["unknown-jets-v1"] == board["cells"]["ppo-paper"]["unknown-jets-v1"]
+    target = next(r for r in recs if r["controller"] == "ppo-paper" and r["run"] == 3 and r["episode"] == 7)
+    target["ise_charged"] *= 1.5
+    assert recompute(small, recs)["cells"]["ppo-paper"]["unknown-jets-v1"] != board["cells"]["ppo-paper"]["unknown-jets-v1"]

@@ -159,7 +159,11 @@ def episode_metrics(
         out["recovered"] = out["recovery_time_s"] is not None
         out["ise_after_fault"] = float(sq[rec.t > fault_time].sum() * dt)
         out["ise_after_fault_charged"] = out["ise_after_fault"] + rate * max(rec.horizon_s - max(t_end, fault_time), 0.0)
-    out.update({k: int(v) for k, v in controller.diagnostics().items()})
+    diag = {k: int(v) for k, v in controller.diagnostics().items()}
+    exit_step = diag.pop("reach_exit_step", None)
+    out.update(diag)
+    if exit_step is not None:  # a controller with a reach: premise (P), the first time its own u_d left it (None: never)
+        out["reach_exit_s"] = None if exit_step < 0 else float(exit_step * dt)
     out["final_estimates"] = {k: v[-1].tolist() for k, v in rec.estimates.items()}
     check_finite(out)
     return out

@@ -7,6 +7,10 @@ Every number comes from the per-episode records of :mod:`agents.benchmark.runner
 
 from __future__ import annotations
 
+import gzip
+import json
+from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -21,6 +25,51 @@ RATIO_METRICS = {
     "control_effort": "control effort",
     "smoothness_u": "smoothness (mean |du/dt|)",
 }
+
+
+BOOTSTRAP_SEED = 0  # every CI of a board: iqm_ci's seed (recorded in the board)
+EPISODES_FILE = "episodes.jsonl.gz"  # beside leaderboard.json: the per-episode records its cells come from
+# what a board reads of each metrics.json record (the episodes file keeps these alone, keyed by label, run, suite, episode)
+EPISODE_FIELDS = (
+    *RATIO_METRICS, "terminated", "fault_time_s", "recovery_time_s", "ise_after_fault_charged", "reach_exit_s",
+)  # fmt: skip
+
+
+def episode_lines(records: list[dict[str, Any]]) -> bytes:
+    """The per-episode records a board is computed from, as gzipped JSON lines (one per label, run, suite and episode;
+    only :data:`EPISODE_FIELDS`), byte for byte the same for the same records (no time stamp in the gzip header)."""
+    lines = []
+    for r in records:
+        row = {"label": r["controller"], "run": r["run"], "suite": r["suite"], "episode": r["episode"]}
+        row.update({k: r[k] for k in EPISODE_FIELDS if k in r})
+        lines.append(json.dumps(row, separators=(",", ":")))
+    return gzip.compress(("\n".join(lines) + "\n").encode(), compresslevel=9, mtime=0)
+
+
+def read_episodes(path: str | Path) -> list[dict[str, Any]]:
+    """:func:`episode_lines`' file back as records (``controller`` = the row's label), in the file's order."""
+    with gzip.open(path, "rt") as fh:
+        rows = [json.loads(line) for line in fh if line.strip()]
+    return [{"controller": r.pop("label"), **r} for r in rows]
+
+
+def recompute(board: dict[str, Any], records: list[dict[str, Any]]) -> dict[str, Any]:
+    """The cells of ``board`` recomputed from per-episode records alone (its rows, suites and bootstrap seed): what
+    ``tests/test_generated.py`` compares with the committed board."""
+    if board.get("bootstrap_seed", BOOTSTRAP_SEED) != BOOTSTRAP_SEED:
+        raise ValueError(f"bootstrap_seed: expected {BOOTSTRAP_SEED}, got {board['bootstrap_seed']!r}")
+    by_suite: dict[str, list[dict[str, Any]]] = {s: [] for s in board["suites"]}
+    for r in records:
+        by_suite[r["suite"]].append(r)
+    results = [
+        SimpleNamespace(suite=SimpleNamespace(id=s), records=recs, wall_s=board["suite_wall_s"][s])
+        for s, recs in by_suite.items()
+    ]
+    specs = [
+        SimpleNamespace(label=c["label"], runs=tuple(c["runs"]), n_runs=c["n_runs"], learned=c["learned"])
+        for c in board["controllers"]
+    ]
+    return finite_board(leaderboard(results, specs))  # type: ignore[arg-type]
 
 
 def _fmt(x: float | None, digits: int = 3) -> str:
@@ -67,6 +116,12 @@ def leaderboard(results: list[SuiteResult], specs: list[ControllerSpec]) -> dict
             }
             for metric in RATIO_METRICS:
                 cell[f"{metric}_ratio"] = iqm_ci(paired_ratio(recs, lab, metric))
+            reach = [r["reach_exit_s"] for r in recs if r["controller"] == lab and "reach_exit_s" in r]
+            if reach:  # premise (P): u_d in the inverse's reach (controllers with a reach: the inverse family, residuals)
+                exits = [t for t in reach if t is not None]
+                cell["reach_exits"] = len(exits)
+                cell["reach_episodes"] = len(reach)
+                cell["median_reach_exit_s"] = float(np.median(exits)) if exits else None
             faulty = [r for r in recs if r["controller"] == lab and "fault_time_s" in r]
             if faulty:
                 times = [r["recovery_time_s"] for r in faulty if r["recovery_time_s"] is not None]
@@ -83,6 +138,7 @@ def leaderboard(results: list[SuiteResult], specs: list[ControllerSpec]) -> dict
         "controllers": [{"label": s.label, "runs": list(s.runs), "n_runs": s.n_runs, "learned": s.learned} for s in specs],
         "cells": cells,
         "pareto_front": fronts,
+        "bootstrap_seed": BOOTSTRAP_SEED,
         "statistics": "IQM over runs x episodes; 95 % CIs: stratified bootstrap with rliable's task_bootstrap=True (2000 resamples, percentile); "
         "ratios paired per episode against the adaptive inverse",
     }
@@ -177,6 +233,19 @@ def _markdown(board: dict[str, Any]) -> str:
                 )
                 + " |"
             )
+        lines += [*out, ""]
+    reach_rows = [c for c in rows if all("reach_exits" in board["cells"][c["label"]][s] for s in suites)]
+    if reach_rows:
+        out = [
+            "**Premise (P) of the residual's guarantee: episodes whose own u_d left the inverse's reach / median first exit (s)**",
+            "",
+        ]
+        out += ["| controller | " + " | ".join(short) + " |", "|---" * (len(suites) + 1) + "|"]
+        for c in reach_rows:
+            cl = board["cells"][c["label"]]
+            out.append(f"| {label(c)} | " + " | ".join(
+                f"{cl[s]['reach_exits']} of {cl[s]['reach_episodes']} / {_fmt(cl[s]['median_reach_exit_s'])}" for s in suites
+            ) + " |")  # fmt: skip
         lines += [*out, ""]
     lines.append(
         "Pareto front in (IQM ISE, median effort) per suite: "

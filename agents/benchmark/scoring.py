@@ -136,15 +136,16 @@ def flat_rows(board: dict[str, Any]) -> list[dict[str, Any]]:
 def write(scores: Scores, out: str | Path, figures: bool = True, config: dict[str, Any] | None = None) -> None:
     """metrics.json, leaderboard.json / .md, config.json and (optionally) figures/ under ``out``, each written whole."""
     from agents.benchmark.figures import leaderboard_figures as write_figures
-    from agents.benchmark.leaderboard import finite_board, markdown
-    from agents.files import atomic_write_json, atomic_write_text, ensure_writable
+    from agents.benchmark.leaderboard import EPISODES_FILE, episode_lines, finite_board, markdown
+    from agents.files import atomic_write_bytes, atomic_write_json, atomic_write_text, ensure_writable
 
     out = Path(out)
     ensure_writable(out)
     specs = [_spec_json(s) for s in scores.specs]
     atomic_write_json(out / "config.json", {**(config or {}), "controllers": specs, "reference": scores.reference})
     atomic_write_json(out / "metrics.json", scores.records)
-    atomic_write_json(out / "leaderboard.json", finite_board(scores.board))
+    atomic_write_bytes(out / EPISODES_FILE, episode_lines(scores.records))
+    atomic_write_json(out / "leaderboard.json", finite_board({**scores.board, "episodes": EPISODES_FILE}))
     atomic_write_text(out / "leaderboard.md", markdown(scores.board))
     if figures:
         write_figures(scores.board, scores.results, scores.specs, out / "figures")
@@ -164,6 +165,7 @@ def run_benchmark(
     board. ``command`` is recorded in it (the evaluate.py line that reproduces it; default: built from the rows)."""
     import shlex
 
+    from agents import provenance
     from agents.benchmark.leaderboard import markdown
     from agents.files import ensure_writable
     from sj_gym.suites import suite_names
@@ -182,6 +184,7 @@ def run_benchmark(
             else "agents.benchmark.scoring.run_benchmark (runs in config.json)"
         )
     result.board["command"] = command
+    result.board["provenance"] = provenance.record()  # the commit, date, machine and numeric environment of this run
     write(result, out, figures, config={"suite": suites, "out": str(out), "batch": batch, "command": command})
     if verbose:
         print(markdown(result.board))

@@ -133,6 +133,8 @@ class AdaptiveInverseController(InverseController):
         self.theta2 = self.theta2_init.copy()
         self.k3 = self.k3_init.copy()
         self.ud = np.zeros(N_ARRAYS)
+        self._step = 0
+        self.reach_exit_step: Any = -1  # premise (P): the first step whose own u_d left the reach (-1: never; per row)
 
     def act(self, obs: np.ndarray, ud_correction: np.ndarray | None = None) -> np.ndarray:
         """One action from an observation (16,), or a batch of actions (N, 6) from (N, 16): the estimates
@@ -145,6 +147,7 @@ class AdaptiveInverseController(InverseController):
         x, d = obs[..., X], obs[..., D]
         e = x - obs[..., XM]
         ud = self.desired_control(x, obs[..., R], d, self.k3 if self.disturbance else None)
+        self._observe_premise(ud)
         if ud_correction is not None:
             ud = ud + self.limit_correction(ud, ud_correction)
         v = self.inverse(ud, self.theta1, self.theta2)
@@ -161,6 +164,22 @@ class AdaptiveInverseController(InverseController):
                 self.k3 = np.minimum(np.maximum(self.k3 + dt * self.gamma3 * ePb * d, -p.k3_bound), p.k3_bound)
         return self.to_action(v)
 
+    def reach(self) -> tuple[np.ndarray, np.ndarray]:
+        """The inverse's reach [lo, hi] per array under the current estimates: v = theta1 / (theta2 - u) lies in
+        [v_min, v_max] exactly for u in [theta2 - theta1 / v_min, theta2 - theta1 / v_max]."""
+        return self.theta2 - self.theta1 / self.prior.v_min, self.theta2 - self.theta1 / self.prior.v_max
+
+    def _observe_premise(self, ud: np.ndarray) -> None:
+        """Record the first step at which the controller's own command u_d (before any correction) left the reach:
+        premise (P) of the residual's guarantee, reported per episode (``reach_exit_s`` in metrics.json)."""
+        lo, hi = self.reach()
+        out = ~np.all((ud >= lo) & (ud <= hi), axis=-1)
+        self.reach_exit_step = np.where((np.asarray(self.reach_exit_step) < 0) & out, self._step, self.reach_exit_step)
+        self._step += 1
+
+    def diagnostics(self) -> dict[str, Any]:
+        return {**super().diagnostics(), "reach_exit_step": self.reach_exit_step}
+
     def limit_correction(self, ud: np.ndarray, delta: np.ndarray) -> np.ndarray:
         """A residual's correction of u_d, limited so that it never takes the command out of the inverse's reach.
 
@@ -169,8 +188,7 @@ class AdaptiveInverseController(InverseController):
         [min(0, lo - u_d), max(0, hi - u_d)]: where u_d is in reach, u_d + delta stays in reach; where it is not, the
         correction can only move it back. So the residual never causes a saturation or a violation of (7), and
         |delta| only shrinks (the bound rho stands). Zero gives zero: r = 0 is the paper's controller bit for bit."""
-        lo = self.theta2 - self.theta1 / self.prior.v_min
-        hi = self.theta2 - self.theta1 / self.prior.v_max
+        lo, hi = self.reach()
         return np.minimum(np.maximum(delta, np.minimum(0.0, lo - ud)), np.maximum(0.0, hi - ud))
 
     def preview(self, obs: np.ndarray) -> np.ndarray:

@@ -5,8 +5,20 @@ sweep. Every number comes from a committed file (:mod:`agents.benchmark.reports.
 
 from __future__ import annotations
 
+from agents.benchmark.leaderboard import EPISODES_FILE, markdown
 from agents.benchmark.reports import findings, sources
 from agents.benchmark.reports.sources import BENCHMARK, SEED_SWEEP, THIRD_PARTY, data, figure, load, md_table, source
+
+
+def committed_board(section: str) -> dict:
+    """The committed leaderboard (``docs/data/committed_leaderboard.json``) with its per-episode records
+    (``docs/data/committed_episodes.jsonl.gz``, named by the board's ``episodes``) and its markdown copy beside it: a
+    section renders from the JSON alone; the copies are refreshed from a run's ``results/committed``."""
+    board = load(source(BENCHMARK / "leaderboard.json", "data/committed_leaderboard.json", section))
+    source(BENCHMARK / "leaderboard.md", "data/committed_leaderboard.md", section)
+    if "episodes" in board:
+        source(BENCHMARK / EPISODES_FILE, "data/committed_episodes.jsonl.gz", section)
+    return board
 
 
 def in_distribution(md: str) -> str:
@@ -18,8 +30,7 @@ def in_distribution(md: str) -> str:
 def leaderboard() -> str | None:
     """The benchmark section: the committed leaderboard's in-distribution block, verbatim, its figures, the targets
     and who wins where."""
-    board = load(source(BENCHMARK / "leaderboard.json", "data/committed_leaderboard.json", "leaderboard"))
-    board_md = source(BENCHMARK / "leaderboard.md", "data/committed_leaderboard.md", "leaderboard").read_text()
+    board = committed_board("leaderboard")
     figs = {
         n: figure(BENCHMARK / "figures" / f"{n}.png", f"figures/benchmark_{n}.png", "leaderboard")
         for n in ("performance_profile", "pareto", "fault_response", "learning_curves")
@@ -34,7 +45,7 @@ def leaderboard() -> str | None:
         "(`policies/<contender>/<EnvName>_<n>`, a test checks each row's glob against the committed runs); "
         "`benchmarks/run_all.sh` holds the command.",
         "",
-        in_distribution(board_md),
+        in_distribution(markdown(board)),
         "",
     ]
     for st in findings.standings(board):
@@ -214,9 +225,9 @@ def third_party() -> str | None:
 
 def ood() -> str | None:
     """Every committed policy and the classical controllers on every suite, in and out of distribution."""
-    board = load(source(BENCHMARK / "leaderboard.json", "data/committed_leaderboard.json", "ood"))
+    board = committed_board("ood")
     fig = figure(BENCHMARK / "figures" / "severity.png", "figures/benchmark_severity.png", "ood")
-    md = source(BENCHMARK / "leaderboard.md", "data/committed_leaderboard.md", "ood").read_text()
+    md = markdown(board)
     block = md[md.index("**Out of distribution**") :].strip()
     lines = [
         "### Out of distribution: committed policies only (measured)",
@@ -246,29 +257,49 @@ def ood() -> str | None:
 
 
 def excerpt() -> str | None:
-    """The README's leaderboard excerpt: the ISE-ratio table of the committed benchmark leaderboard (docs/data)."""
-    text = source(BENCHMARK / "leaderboard.md", "data/committed_leaderboard.md", "excerpt").read_text()
-    table = text[text.index("**ISE ratio**") :].split("\n\n")[1]
-    board = load(source(BENCHMARK / "leaderboard.json", "data/committed_leaderboard.json", "excerpt"))
+    """The README's leaderboard excerpt, from the committed board's JSON: per in-distribution suite, the ISE ratio
+    beside the effort and jet-rate ratios, so no row reads as ISE alone."""
+    board = committed_board("excerpt")
     return "\n".join([
-        "Paired ISE ratio to the paper's adaptive inverse, IQM [95 % CI] over each in-distribution suite's episodes "
-        "(< 1: better), every row from committed files only (every committed seed of each learned contender; "
-        f"`docs/data/committed_leaderboard.md`, {board.get('wall_s', 0) / 60:.1f} min): `{board.get('command', '')}`",
+        "Paired ratios to the paper's adaptive inverse on each in-distribution suite's episodes (< 1: lower than the "
+        "paper's controller), each cell **ISE IQM [95 % CI] / control effort IQM / jet rate IQM** (jet rate: mean "
+        "|du/dt|, how fast the jets move); a row below 1 in ISE but above 1 in effort or jet rate buys its tracking "
+        "with more actuator. Every row from committed files only (every committed seed of each learned contender; "
+        f"`docs/data/committed_leaderboard.json`, {board.get('wall_s', 0) / 60:.1f} min): `{board.get('command', '')}`",
         "",
-        table.strip(),
+        three_number_table(board),
     ])  # fmt: skip
+
+
+def three_number_table(board: dict) -> str:
+    """ISE [CI] / effort / jet rate per row and in-distribution suite (paired IQM ratios), from a board's cells."""
+    from agents.benchmark.leaderboard import _ci, _fmt
+
+    suites = [s for s in board["suites"] if not s.startswith("ood-")]
+    rows = []
+    for c in board["controllers"]:
+        cl = board["cells"][c["label"]]
+        name = f"{c['label']} ({c['n_runs']} seeds)" if c["learned"] and c["n_runs"] > 1 else c["label"]
+        rows.append([name, *(
+            f"{_ci(cl[s]['ise_charged_ratio'])} / {_fmt(cl[s]['control_effort_ratio']['iqm'])} / {_fmt(cl[s]['smoothness_u_ratio']['iqm'])}"
+            for s in suites
+        )])  # fmt: skip
+    return md_table(["controller", *(s.rsplit("-v", 1)[0] for s in suites)], rows)
 
 
 def third_party_excerpt() -> str | None:
     """The README's third-party line: the examples/ controllers scored on every in-distribution suite (the committed
-    copy of the third-party leaderboard in docs/data), ISE ratio IQM per suite."""
+    copy of the third-party leaderboard in docs/data), the ISE, effort and jet-rate ratios' IQMs per suite."""
     board = load(source(THIRD_PARTY / "leaderboard.json", "data/third_party_leaderboard.json", "third_party_excerpt"))
-    rows = [[f"`{c['label']}`", *(f"{board['cells'][c['label']][s]['ise_charged_ratio']['iqm']:.3g}" for s in board["suites"])]
-            for c in board["controllers"]]  # fmt: skip
+    cells = board["cells"]
+    rows = [[f"`{c['label']}`", *(
+        f"{cells[c['label']][s]['ise_charged_ratio']['iqm']:.3g} / {cells[c['label']][s]['control_effort_ratio']['iqm']:.3g} / "
+        f"{cells[c['label']][s]['smoothness_u_ratio']['iqm']:.3g}" for s in board["suites"]
+    )] for c in board["controllers"]]  # fmt: skip
     return "\n".join([
         "Third-party controllers (the CleanRL-style actor, the TorchRL policy and the LQR factory of `examples/`, "
-        f"the two nets untrained: the point is the path, not the score) on every in-distribution suite, paired ISE ratio IQM, "
-        f"{board['wall_s']:.0f} s: `{board['command']}`",
+        f"the two nets untrained: the point is the path, not the score) on every in-distribution suite, paired IQM ratios "
+        f"ISE / effort / jet rate, {board['wall_s']:.0f} s: `{board['command']}`",
         "",
         md_table(["controller", *(s.rsplit("-v", 1)[0] for s in board["suites"])], rows),
     ])  # fmt: skip

@@ -1,0 +1,76 @@
+"""Where and from what a result was made: the commit, its sj_gym version, the date, the machine and the numeric
+environment. Recorded by every run that writes a committed file (the leaderboard, training, the benchmarks), so a
+published number names what produced it."""
+
+from __future__ import annotations
+
+import os
+import platform
+import subprocess
+import time
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]  # the checkout (a wheel has none: the commit is then "unknown")
+
+
+def _git(*args: str) -> str | None:
+    try:
+        out = subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True, timeout=30)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return out.stdout.strip() if out.returncode == 0 else None
+
+
+def commit() -> str:
+    """The checkout's HEAD, with ``+dirty`` when tracked files differ from it; ``unknown`` outside a git checkout."""
+    head = _git("rev-parse", "HEAD")
+    if not head:
+        return "unknown"
+    return head + ("+dirty" if _git("status", "--porcelain", "--untracked-files=no") else "")
+
+
+def version_at(rev: str) -> str | None:
+    """sj_gym's version at commit ``rev`` (its ``pyproject.toml``); None where the commit is not in this clone."""
+    import tomllib
+
+    text = _git("show", f"{rev.split('+')[0]}:pyproject.toml")
+    return None if text is None else tomllib.loads(text)["project"]["version"]
+
+
+def machine() -> dict[str, Any]:
+    """The CPU model and core count (what a wall time was measured on)."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version()}
+
+
+def record() -> dict[str, Any]:
+    """The whole provenance of a result made now, here."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    import tomllib
+
+    from sj_gym.numeric_env import numeric_environment
+
+    pyproject = ROOT / "pyproject.toml"  # the checkout's own version (an editable install's metadata can be older)
+    if pyproject.is_file():
+        sj_version = tomllib.loads(pyproject.read_text())["project"]["version"]
+    else:
+        try:
+            sj_version = version("sj-gym")
+        except PackageNotFoundError:
+            sj_version = "unknown"
+    return {
+        "commit": commit(),
+        "sj_gym_version": sj_version,
+        "date": time.strftime("%Y-%m-%d"),
+        "machine": machine(),
+        "numeric_environment": numeric_environment(),
+    }
