@@ -33,13 +33,18 @@ from sj_gym import portable
 from sj_gym.model import BASELINE_JET, N_ARRAYS, Prior, Truth
 
 
+EDGE_RTOL = 1e-12  # a voltage this close (relative) to v_min or v_max is on the bound, not past it (float rounding)
+
+
 class InverseController(Controller):
     """Shared machinery: ``u_d`` (Eq. 24), the inverse (Eq. 6) with assumption-(7) handling, the action map.
 
     Assumption (7) ``u_d < theta2``: where it fails the inverse has no finite positive
     solution; the voltage is set to ``v_max`` (the largest deflection available, the
     closest the array can come) and the violation is counted. Any voltage outside
-    [v_min, v_max] is saturated there and counted as a saturation. Never NaN, inf or v <= 0.
+    [v_min, v_max] is saturated there, and counted as a saturation when it is past the bound by more than rounding
+    (:data:`EDGE_RTOL`: a command exactly on the reach's edge, where a residual's limit puts it, gives the bound to
+    an ulp or two). Never NaN, inf or v <= 0.
     """
 
     def __init__(self, prior: Prior) -> None:
@@ -74,8 +79,9 @@ class InverseController(Controller):
         lo, hi = self.prior.v_min, self.prior.v_max
         sat = (v < lo) | (v > hi)
         if sat.any():
-            if count:
-                self.saturations = self.saturations + sat.sum(-1)
+            if count:  # a command on the reach's edge gives v_min or v_max to rounding: clamped, not counted
+                beyond = (v < lo * (1.0 - EDGE_RTOL)) | (v > hi * (1.0 + EDGE_RTOL))
+                self.saturations = self.saturations + beyond.sum(-1)
             v = np.minimum(np.maximum(v, lo), hi)
         return v
 
