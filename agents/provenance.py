@@ -74,3 +74,17 @@ def record() -> dict[str, Any]:
         "machine": machine(),
         "numeric_environment": numeric_environment(),
     }
+
+
+def last_commit(path: Path) -> str | None:
+    """The commit that last changed ``path`` (10 hex digits); None outside a git checkout or for an untracked file."""
+    rev = _git("log", "-1", "--format=%H", "--", str(Path(path).resolve().relative_to(ROOT)))
+    return rev[:10] if rev else None
+
+
+def changed_since(rev: str | None, paths: list[str]) -> list[str] | None:
+    """Which of ``paths`` differ now (the working tree) from commit ``rev``; None where ``rev`` is not in this clone."""
+    if not rev or _git("cat-file", "-e", f"{rev.split('+')[0]}^{{commit}}") is None:
+        return None
+    out = _git("diff", "--name-only", rev.split("+")[0], "--", *paths)
+    return None if out is None else sorted(line for line in out.splitlines() if line)

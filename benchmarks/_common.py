@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import sys
 import time
 from pathlib import Path
@@ -16,36 +14,19 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 
 def machine() -> dict[str, Any]:
+    """Where a measurement ran (:func:`agents.provenance.machine`), with numpy's version and the date."""
     import numpy
 
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return {
-        "cpu": cpu,
-        "cores": os.cpu_count(),
-        "python": platform.python_version(),
-        "numpy": numpy.__version__,
-        "date": time.strftime("%Y-%m-%d"),
-    }
+    from agents.provenance import machine as cpu
+
+    return {**cpu(), "numpy": numpy.__version__, "date": time.strftime("%Y-%m-%d")}
 
 
 def commit() -> str:
     """The checkout's commit (``+dirty`` when tracked files differ from it): what a measurement measured."""
-    import subprocess
+    from agents.provenance import commit as head
 
-    root = Path(__file__).resolve().parents[1]
-    try:
-        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root, capture_output=True, text=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-    return head + ("+dirty" if dirty else "")
+    return head()
 
 
 _NARROWED: list[str] = []  # the options of this run that differ from their defaults (parse_args)
@@ -66,7 +47,7 @@ def save(name: str, payload: dict[str, Any]) -> Path:
     folder = RESULTS / "partial" if _NARROWED else RESULTS
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"{name}.json"
-    atomic_write_json(path, {"machine": machine(), **payload})
+    atomic_write_json(path, {"machine": machine(), "commit": commit(), **payload})
     if _NARROWED:
         print(f"{', '.join(_NARROWED)} not the defaults: the result is {path}, which update_readme.py does not read")
     return path

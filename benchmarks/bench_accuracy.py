@@ -14,6 +14,12 @@ import numpy as np
 from sj_gym.env import SyntheticJetEnv
 from sj_gym.testing import EVERY_FAULT, SWITCHING_REFERENCE, compare_with_solve_ivp
 
+MEASURES = [
+    "sj_gym/dynamics.py",
+    "sj_gym/kernel.py",
+    "sj_gym/model.py",
+]  # the paths this benchmark measures: its result is stale once one changes
+
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__)

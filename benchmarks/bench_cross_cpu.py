@@ -21,6 +21,13 @@ from agents.files import atomic_write_json
 from sj_gym.numeric_env import EMULATIONS, numeric_environment
 from sj_gym.suites import SUITES
 
+MEASURES = [
+    "sj_gym/portable.py",
+    "sj_gym/kernel.py",
+    "agents/learning/forward.py",
+    "agents/controllers/adaptive_inverse.py",
+]  # the paths this benchmark measures: its result is stale once one changes
+
 
 def main() -> None:
     import argparse

@@ -21,6 +21,8 @@ import sj_gym
 from sj_gym import kernel
 from sj_gym.model import GYRO_NOISE_SIGMA, JET_LAG_TAU, Fault
 
+MEASURES = ["sj_gym/kernel.py"]  # the paths this benchmark measures: its result is stale once one changes
+
 FAULTS = [Fault("loss", 0, 0.0, value=0.5), Fault("drift", 2, 0.0, theta1_rate=0.01), Fault("stuck", 5, 0.0)]
 CASES = {
     "off": {},

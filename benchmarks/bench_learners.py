@@ -24,6 +24,14 @@ from agents.learning.algorithms import algorithm
 from agents.learning.envs import build_vec_env
 from agents.learning.hyperparams import default_hyperparams, load_hyperparams, override_hyperparams
 
+MEASURES = [
+    "agents/learning/training.py",
+    "agents/learning/algorithms.py",
+    "sj_gym/sb3.py",
+    "configs/ppo.yml",
+    "configs/sac.yml",
+]  # the paths this benchmark measures: its result is stale once one changes
+
 ENV = "sj_gym/SyntheticJetRandomized-v0"
 # residual-ppo's earlier recipes: 0.12's held and batched as now, with no ramp and no hold mean (each base step's
 # preview of the base command is what the hold mean adds to the collection); 0.11's, a decision per 5 base steps

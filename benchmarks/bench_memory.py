@@ -12,6 +12,8 @@ import _common
 import gymnasium as gym
 import numpy as np
 
+MEASURES = ["sj_gym/vector.py", "sj_gym/kernel.py"]  # the paths this benchmark measures: its result is stale once one changes
+
 
 def rss_mb() -> float:
     with open("/proc/self/statm") as fh:

@@ -21,6 +21,12 @@ from agents.controllers import make_controller
 from sj_gym.model import GYRO_NOISE_SIGMA
 from sj_gym.suites import load_suite
 
+MEASURES = [
+    "sj_gym/wrappers.py",
+    "agents/controllers/adaptive_inverse.py",
+    "configs/ppo.yml",
+]  # the paths this benchmark measures: its result is stale once one changes
+
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = {"configs/ppo.yml": "sj_gym/SyntheticJet-v0", "configs/generalist.yml": "sj_gym/SyntheticJetRandomized-v0"}
 NAMES = [

@@ -17,6 +17,14 @@ from stable_baselines3 import PPO
 from agents.learning.envs import build_vec_env, make_native_vec_env
 from agents.learning.hyperparams import default_hyperparams, load_hyperparams
 
+MEASURES = [
+    "sj_gym/sb3.py",
+    "sj_gym/vector.py",
+    "sj_gym/kernel.py",
+    "agents/learning/envs.py",
+    "configs/ppo.yml",
+]  # the paths this benchmark measures: its result is stale once one changes
+
 DEFAULT_HYPERPARAMS = default_hyperparams("ppo")
 
 ENV = "sj_gym/SyntheticJet-v0"

@@ -15,6 +15,8 @@ import time
 import _common
 import gymnasium as gym
 
+MEASURES = ["sj_gym/render.py"]  # the paths this benchmark measures: its result is stale once one changes
+
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__)

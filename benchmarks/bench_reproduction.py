@@ -16,6 +16,12 @@ import sj_gym
 from agents.benchmark.episodes import run_episode
 from agents.controllers import make_controller
 
+MEASURES = [
+    "agents/controllers/adaptive_inverse.py",
+    "sj_gym/env.py",
+    "sj_gym/kernel.py",
+]  # the paths this benchmark measures: its result is stale once one changes
+
 CONTROLLERS = ("adaptive-inverse", "fixed-inverse", "baseline-inverse", "perfect-inverse")
 IDS = ("sj_gym/SyntheticJet-v0", "sj_gym/SyntheticJetDisturbed-v0")
 

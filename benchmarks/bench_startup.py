@@ -18,11 +18,18 @@ from pathlib import Path
 
 import _common
 
+MEASURES = [
+    "sj_gym/__init__.py",
+    "sj_gym/env.py",
+    "sj_gym/kernel.py",
+]  # the paths this benchmark measures: its result is stale once one changes
+
 PROBE = r"""
 import json, time
 t0 = time.perf_counter()
 import gymnasium as gym
 import sj_gym
+
 t1 = time.perf_counter()
 env = gym.make("sj_gym/SyntheticJet-v0")
 env.reset(seed=0)

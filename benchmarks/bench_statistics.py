@@ -21,6 +21,11 @@ from agents.benchmark.leaderboard import leaderboard
 from agents.benchmark.runner import parse_controllers, run_suite_batched
 from sj_gym.suites import load_suite
 
+MEASURES = [
+    "agents/benchmark/statistics.py",
+    "agents/benchmark/leaderboard.py",
+]  # the paths this benchmark measures: its result is stale once one changes
+
 CLASSICAL = "adaptive-inverse,fixed-inverse,baseline-inverse,perfect-inverse"
 ROOT = Path(__file__).resolve().parents[1]
 

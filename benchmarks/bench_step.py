@@ -18,6 +18,13 @@ import numpy as np
 
 from sj_gym.model import GYRO_NOISE_SIGMA, JET_LAG_TAU, Fault
 
+MEASURES = [
+    "sj_gym/env.py",
+    "sj_gym/kernel.py",
+    "sj_gym/dynamics.py",
+    "sj_gym/model.py",
+]  # the paths this benchmark measures: its result is stale once one changes
+
 # faults that take effect at once and stay (every episode pays for the look-ups)
 FAULTS = [Fault("loss", 0, 0.0, value=0.5), Fault("drift", 2, 0.0, theta1_rate=0.01), Fault("stuck", 5, 0.0)]
 REALISM = {

@@ -18,6 +18,14 @@ import _common
 from agents.benchmark.runner import parse_controllers, run_suite, run_suite_batched
 from sj_gym.suites import load_suite, suite_names
 
+MEASURES = [
+    "agents/benchmark/runner.py",
+    "agents/benchmark/episodes.py",
+    "sj_gym/vector.py",
+    "sj_gym/kernel.py",
+    "sj_gym/suites.py",
+]  # the paths this benchmark measures: its result is stale once one changes
+
 CLASSICAL = "adaptive-inverse,fixed-inverse,baseline-inverse,perfect-inverse"
 LEADERBOARD = (
     CLASSICAL + ",ppo-paper=ppo:policies/ppo/SyntheticJet-v0_1,ppo-randomized=ppo:policies/ppo/SyntheticJetRandomized-v0_1"

@@ -1,11 +1,10 @@
 """Time to quality of every learned contender, beside the limit a learner could reach on this machine.
 
-**Quality** of a contender: the median validation ISE of the selected models committed at ``QUALITY_REV`` (the
-0.4.0 release's folders, read from git, so that a new commit of a row does not move its own bar), or the adaptive
-inverse's on the same validation episodes where that is lower (a learned row that did not beat the paper's controller
-at 0.4.0, as ``sac``, must beat it now: issue 28's bar for a learner from scratch), or that alone for a row 0.4.0
-did not have (``sbx-sac``); ``ppo-paper`` also has to fly the
-paper scenario (seed 0) at ISE <= 0.03 and below the adaptive inverse's (issue 28).
+**Quality** of a contender: the median validation ISE of its own committed selected models (``policies/``, as checked
+out: the bar is what the committed row reached), or the adaptive inverse's on the same validation episodes where that
+is lower (a learned row must beat the paper's controller); ``ppo-paper`` also has to fly the paper scenario (seed 0)
+at ISE <= 0.03 and below the adaptive inverse's (issue 28). ``--reuse-limits`` recomputes the bar and the seeds'
+times from the committed files and keeps the committed limit probe's rates (each row names where they were timed).
 
 **Time to quality**, per committed seed: the wall seconds at which its learning curve (validation ISE every
 ``eval_freq`` agent steps, ``learning_curve.csv``) first reaches the bar, and the whole training's wall and agent
@@ -42,23 +41,25 @@ import numpy as np
 
 from agents.learning.contenders import CONTENDERS, Contender, contender
 
+MEASURES = [
+    "agents/learning/training.py",
+    "agents/learning/callbacks.py",
+    "sj_gym/sb3.py",
+    "configs",
+]  # the paths this benchmark measures: its result is stale once one changes
+
 ROOT = Path(__file__).resolve().parents[1]
-QUALITY_REV = "5971717"  # sj-gym 0.4.0 as landed: the committed rows whose quality each contender must reach
+QUALITY = "the committed folders at HEAD"  # whose selected models' median validation ISE is each contender's bar
 PAPER_ISE_MAX = 0.03  # issue 28's bar for the default's paper-scenario ISE
 
 
-def committed_quality(c: Contender, rev: str = QUALITY_REV) -> float | None:
-    """Median over the seeds committed at ``rev`` of the selected model's validation ISE (its learning curve's min);
-    None for a row that ``rev`` did not have (its bar is the adaptive inverse's alone)."""
-    board = json.loads(_git_show(rev, "docs/data/committed_leaderboard.json"))
-    rows = [r for r in board["controllers"] if r["label"] == c.label]
-    if not rows:
-        return None
-    (row,) = rows
+def committed_quality(c: Contender) -> float:
+    """Median over the contender's committed seeds (``policies/``, as checked out) of the selected model's validation
+    ISE (its learning curve's min): the quality its own committed models reached."""
     best = []
-    for run in row["runs"]:
-        rows = _git_show(rev, f"{run.partition(':')[2]}/learning_curve.csv").splitlines()[1:]
-        best.append(min(float(r.split(",")[1]) for r in rows))
+    for s in range(c.seeds):
+        curve = np.atleast_1d(np.genfromtxt(ROOT / c.policy_dir(s) / "learning_curve.csv", delimiter=",", names=True))
+        best.append(float(curve["ise"].min()))
     return float(statistics.median(best))
 
 
@@ -68,10 +69,6 @@ def paper_controller_validation_ise() -> float:
     from sj_gym.suites import N_VALIDATION
 
     return float(fly(None, N_VALIDATION, {"clean": {}})["clean"]["ise"].mean())
-
-
-def _git_show(rev: str, path: str) -> str:
-    return subprocess.run(["git", "show", f"{rev}:{path}"], cwd=ROOT, check=True, capture_output=True, text=True).stdout
 
 
 def train_seed(c: Contender, seed: int, out: Path, target: float) -> dict[str, Any]:
@@ -260,20 +257,35 @@ def main() -> None:
     p.add_argument("--train", action="store_true", help="retrain the seeds here (else: the committed folders' curves)")
     p.add_argument("--seeds", default="0", help="with --train: the training seeds, N or LO-HI")
     p.add_argument("--out", default="runs/time_to_quality", help="with --train: where the runs go")
+    p.add_argument(
+        "--reuse-limits", action="store_true", help="keep the committed limit probe's rates (the bar alone is recomputed)"
+    )
     args = p.parse_args()
     if not args.train and args.seeds != "0":
         p.error("--seeds applies to --train only (without it every committed seed is read)")
+    if args.reuse_limits and args.train:
+        p.error("--reuse-limits applies without --train only (a retraining times its own seeds)")
+    name = "time_to_quality" + ("_retrained" if args.train else "")
     results = {}
     paper_ise = paper_controller_validation_ise()
     for label in args.contenders.split(","):
         c = contender(label.strip())
-        at_rev = committed_quality(c)
-        target = paper_ise if at_rev is None else min(at_rev, paper_ise)
+        own = committed_quality(c)
+        target = min(own, paper_ise)
         row: dict[str, Any] = {"algo": c.algo, "hyperparams": c.hyperparams, "env_id": c.env_id, "quality_ise": target,
-                               "quality_rev_ise": at_rev, "adaptive_inverse_validation_ise": paper_ise}  # fmt: skip
-        row["limit"] = limit_probe(c)
-        if c.algo == "ppo" and label.strip() == "ppo-paper":
-            row["minibatch_ms"] = minibatch_cost(c)
+                               "committed_median_ise": own, "adaptive_inverse_validation_ise": paper_ise}  # fmt: skip
+        if args.reuse_limits:  # the bar moved, the learners did not: the committed probe's rates, with where they were timed
+            old = json.loads((ROOT / "docs" / "data" / f"bench_{name}.json").read_text())
+            kept = old["contenders"][c.label]
+            row["limit"] = kept["limit"]
+            row["limit_measured"] = kept.get("limit_measured") or {"machine": old["machine"], "commit": old.get("commit")}
+            if "minibatch_ms" in kept:
+                row["minibatch_ms"] = kept["minibatch_ms"]
+        else:
+            row["limit"] = limit_probe(c)
+            row["limit_measured"] = {"machine": _common.machine(), "commit": _common.commit()}
+            if c.algo == "ppo" and label.strip() == "ppo-paper":
+                row["minibatch_ms"] = minibatch_cost(c)
         if args.train:
             row["seeds"] = [train_seed(c, s, (ROOT / args.out).resolve(), target) for s in _seeds(args.seeds)]
         else:
@@ -281,10 +293,9 @@ def main() -> None:
         row["summary"] = _summary(row["seeds"], c.label)
         results[c.label] = row
         print(_common.dump({c.label: {k: row[k] for k in ("quality_ise", "limit", "summary")}}), flush=True)
-    name = "time_to_quality" + ("_retrained" if args.train else "")
     if args.train:  # one contender retrained at a time: the others' retrained records stay
         results = with_earlier(name, results)
-    print(_common.save(name, {"quality_rev": QUALITY_REV, "paper_ise_max": PAPER_ISE_MAX, "contenders": results}))
+    print(_common.save(name, {"quality": QUALITY, "paper_ise_max": PAPER_ISE_MAX, "contenders": results}))
 
 
 def with_earlier(name: str, results: dict[str, Any]) -> dict[str, Any]:
@@ -297,7 +308,7 @@ def _earlier(name: str) -> dict[str, Any]:
     for path in (_common.RESULTS / f"{name}.json", ROOT / "docs" / "data" / f"bench_{name}.json"):
         if path.exists():
             earlier = json.loads(path.read_text())
-            return earlier["contenders"] if earlier.get("quality_rev") == QUALITY_REV else {}
+            return earlier["contenders"] if earlier.get("quality") == QUALITY else {}
     return {}
 
 

@@ -20,6 +20,12 @@ from bench_step import REALISM
 
 from sj_gym import kernel
 
+MEASURES = [
+    "sj_gym/vector.py",
+    "sj_gym/kernel.py",
+    "sj_gym/dynamics.py",
+]  # the paths this benchmark measures: its result is stale once one changes
+
 
 def rate(env_id: str, n: int, seconds: float, rounds: int = 3, **kwargs: Any) -> float:
     env = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **kwargs)

@@ -32,11 +32,11 @@ def bench(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> ModuleType:
 
 def _write(path: Path, rev: str, contenders: dict) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps({"quality_rev": rev, "contenders": contenders}))
+    path.write_text(json.dumps({"quality": rev, "contenders": contenders}))
 
 
 def test_earlier_records_come_from_the_run_else_the_committed_copy(bench: ModuleType, tmp_path: Path) -> None:
-    rev = bench.QUALITY_REV
+    rev = bench.QUALITY
     committed = tmp_path / "docs" / "data" / "bench_time_to_quality_retrained.json"
     _write(committed, rev, {"ppo-paper": {"from": "docs"}})
     assert bench._earlier("time_to_quality_retrained") == {"ppo-paper": {"from": "docs"}}
@@ -45,13 +45,13 @@ def test_earlier_records_come_from_the_run_else_the_committed_copy(bench: Module
 
 
 def test_earlier_records_against_another_quality_are_dropped(bench: ModuleType, tmp_path: Path) -> None:
-    _write(tmp_path / "results" / "time_to_quality_retrained.json", "0000000", {"ppo-paper": {"seeds": []}})
+    _write(tmp_path / "results" / "time_to_quality_retrained.json", "another bar", {"ppo-paper": {"seeds": []}})
     assert bench._earlier("time_to_quality_retrained") == {}
     assert bench._earlier("no_such_result") == {}
 
 
 def test_a_retrained_contender_replaces_its_record_and_keeps_the_others(bench: ModuleType, tmp_path: Path) -> None:
     earlier = {"ppo-paper": {"run": 1}, "generalist-ppo": {"run": 1}}
-    _write(tmp_path / "results" / "time_to_quality_retrained.json", bench.QUALITY_REV, earlier)
+    _write(tmp_path / "results" / "time_to_quality_retrained.json", bench.QUALITY, earlier)
     merged = bench.with_earlier("time_to_quality_retrained", {"generalist-ppo": {"run": 2}})
     assert merged == {"ppo-paper": {"run": 1}, "generalist-ppo": {"run": 2}}

@@ -77,7 +77,12 @@ def _copies_that_differ(data: Path) -> list[str]:
 
     from agents.benchmark.leaderboard import markdown
 
-    return [b for b in BOARDS if (data / f"{b}.md").is_file() and (data / f"{b}.md").read_text() != markdown(json.loads((data / f"{b}.json").read_text()))]
+    return [
+        b
+        for b in BOARDS
+        if (data / f"{b}.md").is_file()
+        and (data / f"{b}.md").read_text() != markdown(json.loads((data / f"{b}.json").read_text()))
+    ]
 
 
 def test_every_committed_markdown_board_is_the_markdown_of_its_json(tmp_path: Path) -> None:
@@ -106,7 +111,9 @@ def test_every_cell_of_the_committed_board_recomputes_from_its_per_episode_recor
     from agents.benchmark.leaderboard import recompute
 
     board, records = _board_and_records()
-    n = sum(c["n_runs"] for c in board["controllers"]) * sum(board["cells"][board["baseline"]][s]["n_episodes"] for s in board["suites"])
+    n = sum(c["n_runs"] for c in board["controllers"]) * sum(
+        board["cells"][board["baseline"]][s]["n_episodes"] for s in board["suites"]
+    )
     assert len(records) == n == len({(r["controller"], r["run"], r["suite"], r["episode"]) for r in records})
     again = recompute(board, records)
     for key in ("cells", "pareto_front", "bootstrap_seed", "controllers", "suites"):

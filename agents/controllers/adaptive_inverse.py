@@ -32,7 +32,6 @@ from agents.controllers.base import XM, Controller, D, R, X
 from sj_gym import portable
 from sj_gym.model import BASELINE_JET, N_ARRAYS, Prior, Truth
 
-
 EDGE_RTOL = 1e-12  # a voltage this close (relative) to v_min or v_max is on the bound, not past it (float rounding)
 
 

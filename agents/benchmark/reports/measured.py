@@ -167,6 +167,54 @@ def sweep() -> str:
     return "\n".join(lines)
 
 
+def target(value: float, op: str, bound: float, unit: str = "") -> str:
+    """``target <= 0.6: met`` / ``missed``: a generated sentence states a missed target as missed."""
+    ok = {"<=": value <= bound, "<": value < bound, ">=": value >= bound}[op]
+    sign = {"<=": "≤", "<": "<", ">=": "≥"}[op]
+    return f"target {sign} {bound:g}{unit}: {'met' if ok else '**missed**'}"
+
+
+def provenance_rows(names: list[str]) -> list[str]:
+    """Per measured file: its machine, date and commit, and ``stale`` when a path its benchmark measures changed since
+    (the benchmark's ``MEASURES``; a file with no recorded commit is dated by the commit that committed it)."""
+    from agents import provenance
+
+    rows = []
+    for name in names:
+        b = bench(name)
+        if not b:
+            continue
+        m = b["machine"]
+        rev = b.get("commit")
+        where = (
+            f"recorded {rev.split('+')[0][:10]}"
+            if rev
+            else f"not recorded; committed in {provenance.last_commit(sources.DOCS / 'data' / f'bench_{name}.json') or 'unknown'}"
+        )
+        paths = benchmark_measures(name)
+        changed = provenance.changed_since(rev or provenance.last_commit(sources.DOCS / "data" / f"bench_{name}.json"), paths)
+        state = (
+            "unknown (commit not in this clone)"
+            if changed is None
+            else ("**stale**: " + ", ".join(f"`{c}`" for c in changed) + " changed since" if changed else "current")
+        )
+        rows.append([f"`bench_{name}.json`", f"{m['cpu']}, {m['cores']} cores", m["date"], where, state])
+    return ["", md_table(["file", "machine", "date", "commit", "the code it measures"], rows)] if rows else []
+
+
+def benchmark_measures(name: str) -> list[str]:
+    """The paths benchmark ``name`` measures: its script's ``MEASURES`` (read from the source, not imported)."""
+    import ast
+
+    script = sources.ROOT / "benchmarks" / f"bench_{name}.py"
+    if not script.is_file():
+        script = sources.ROOT / "benchmarks" / f"probe_{name}.py"
+    for node in ast.parse(script.read_text()).body:
+        if isinstance(node, ast.Assign) and any(getattr(t, "id", None) == "MEASURES" for t in node.targets):
+            return list(ast.literal_eval(node.value))
+    raise sources.MissingSource(f"benchmarks/{script.name}: expected a MEASURES list of the paths it measures")
+
+
 def benchmarks() -> str | None:
     lines = [
         "## Performance",
@@ -178,10 +226,10 @@ def benchmarks() -> str | None:
     )
     if not any((step, vec, ppo_b, rep, mem, acc, render, startup, suites)):
         return None
-    anym = next((b for b in (step, vec, ppo_b, rep, mem, acc, render, startup, suites) if b), None)
-    if anym:
-        m = anym["machine"]
-        lines += ["", f"Machine: {m['cpu']}, {m['cores']} cores, Python {m['python']}, numpy {m['numpy']}, {m['date']}."]
+    lines += ["", "Where and when each figure below was measured, and whether the code it measures has changed since:"]
+    lines += provenance_rows(
+        ["accuracy", "step", "vector", "startup", "suites", "ppo", "reproduction", "render", "obs_clipping", "memory"]
+    )
     if acc:
         _acc_lines(lines, acc)
     lines += [
@@ -215,7 +263,7 @@ def _acc_lines(lines: list[str], acc: Any) -> None:
     errs = ", ".join(f"{e:.1e} at dt = {dt}" for dt, e in acc["worst_relative_error"].items())
     lines += [
         "",
-        f"- Integration accuracy against `solve_ivp` (DOP853, rtol 1e-12), {acc['steps']} random ZOH steps (`bench_accuracy.py`): worst relative state error {errs} (target ≤ 1e-9)"
+        f"- Integration accuracy against `solve_ivp` (DOP853, rtol 1e-12), {acc['steps']} random ZOH steps (`bench_accuracy.py`): worst relative state error {errs} ({target(max(acc['worst_relative_error'].values()), '<=', 1e-9)})"
         + (
             "; with the realism options at dt = 0.01: "
             + ", ".join(f"{k} {v:.1e}" for k, v in acc["realism_worst_relative_error"].items())
@@ -231,11 +279,13 @@ def _step_lines(lines: list[str], step: Any) -> None:
     lines += [
         "",
         f"- Single env step through `gymnasium.make` (`bench_step.py`): {u['sj_gym/SyntheticJet-v0']:.2f} µs vs Pendulum-v1 {u['Pendulum-v1']:.2f} µs, "
-        f"ratio **{step['ratio_vs_pendulum']:.2f}** (target ≤ 0.6).",
+        f"ratio **{step['ratio_vs_pendulum']:.2f}** ({target(step['ratio_vs_pendulum'], '<=', 0.6)}).",
     ]
     if "realism_ratio_vs_off" in step:
         lines[-1] += (
-            " Realism options on, time per step as a ratio to off (target ≤ 1.15): "
+            " Realism options on, time per step as a ratio to off ("
+            + target(max(step["realism_ratio_vs_off"].values()), "<=", 1.15)
+            + "): "
             + ", ".join(f"{k} {v:.2f}" for k, v in step["realism_ratio_vs_off"].items())
             + "."
         )
@@ -243,19 +293,22 @@ def _step_lines(lines: list[str], step: Any) -> None:
 
 def _vec_lines(lines: list[str], vec: Any) -> None:
     rows = [
-        [n, f"{r['sj_gym']:.3g}", f"{r['CartPoleVectorEnv']:.3g}", f"{r['ratio']:.2f}"] for n, r in vec["env_steps_per_s"].items()
-    ]
+        [n, f"{r['sj_gym']:.3g}", f"{r['CartPoleVectorEnv']:.3g}", f"{r['ratio']:.2f}",
+         target(r["ratio"], ">=", 1.5) if n in ("1024", "16384") else "–"]
+        for n, r in vec["env_steps_per_s"].items()
+    ]  # fmt: skip
     par = f"; the rows are spread over the cores from N = {vec['parallel_min_rows']}" if "parallel_min_rows" in vec else ""
     lines += [
         "",
         f"- Batched env-steps/s against Gymnasium's CartPoleVectorEnv (`bench_vector.py`; target ≥ 1.5 at N = 1024 and 16384{par}):",
         "",
-        md_table(["N", "sj_gym", "CartPoleVectorEnv", "ratio"], rows),
+        md_table(["N", "sj_gym", "CartPoleVectorEnv", "ratio", "target"], rows),
     ]
     if "realism_ratio_vs_off" in vec:
         lines += [
             "",
-            f"  Realism options at N = {vec['realism_n']}, time per step as a ratio to off (target ≤ 1.15): "
+            f"  Realism options at N = {vec['realism_n']}, time per step as a ratio to off "
+            f"({target(max(vec['realism_ratio_vs_off'].values()), '<=', 1.15)}): "
             + ", ".join(f"{k} {v:.2f}" for k, v in vec["realism_ratio_vs_off"].items())
             + ".",
         ]
@@ -266,7 +319,7 @@ def _startup_lines(lines: list[str], startup: Any) -> None:
     lines += [
         "",
         f"- Start-up in a fresh process (`bench_startup.py`): `import sj_gym` {w['import_s']:.2f} s; `gym.make` + reset + first step "
-        f"**{w['make_first_step_s']:.2f} s** with a warm numba cache (target < 2 s), {c['make_first_step_s']:.2f} s the first time "
+        f"**{w['make_first_step_s']:.2f} s** with a warm numba cache ({target(w['make_first_step_s'], '<', 2, ' s')}), {c['make_first_step_s']:.2f} s the first time "
         f"(compiling the kernel); the parallel kernel's first compile {c['vector_make_first_step_s']:.2f} s, then {w['vector_make_first_step_s']:.2f} s.",
     ]
 
@@ -281,9 +334,9 @@ def _suites_lines(lines: list[str], suites: Any) -> None:
     lines += [
         "",
         f"- Suite evaluation (`bench_suites.py`, each suite one batch of the native vector env per controller, `evaluate.py --suite`'s default): "
-        f"unknown-jets × the 4 classical controllers **{u['batched_s']:.1f} s** (target ≤ 10 s) against {u['sequential_s']:.1f} s one episode at a time "
+        f"unknown-jets × the 4 classical controllers **{u['batched_s']:.1f} s** ({target(u['batched_s'], '<=', 10, ' s')}) against {u['sequential_s']:.1f} s one episode at a time "
         f"({u['speedup']:.1f}x; bit-identical metrics: {u['identical']}); every suite ({a['episodes']} episodes) × {a['controller_runs']} controllers, "
-        f"the committed PPO policies included, **{a['batched_s']:.0f} s** (target ≤ 120 s){seq}.",
+        f"the committed PPO policies included, **{a['batched_s']:.0f} s** ({target(a['batched_s'], '<=', 120, ' s')}){seq}.",
     ]
 
 
@@ -292,7 +345,7 @@ def _ppo_b_lines(lines: list[str], ppo_b: Any) -> None:
     lines += [
         "",
         f"- PPO end to end at n_envs = {ppo_b['n_envs']} (`bench_ppo.py`): native adapter {r['native']:.0f} agent steps/s vs DummyVecEnv {r['dummy']:.0f}, "
-        f"**{ppo_b['ratio_native_vs_dummy']:.2f}x** (target ≥ 1.3x); each agent step is {ppo_b['action_repeat']} env steps.",
+        f"**{ppo_b['ratio_native_vs_dummy']:.2f}x** ({target(ppo_b['ratio_native_vs_dummy'], '>=', 1.3, 'x')}); each agent step is {ppo_b['action_repeat']} env steps.",
     ]
 
 
@@ -300,7 +353,7 @@ def _rep_lines(lines: list[str], rep: Any) -> None:
     ivp = sum(rep["solve_ivp_s"].values()) / len(rep["solve_ivp_s"])
     lines += [
         "",
-        f"- Paper reproduction, 2 scenarios × 4 controllers × 100 s at dt = 0.01 (`bench_reproduction.py`): **{rep['wall_s']:.2f} s** wall (target ≤ 5 s); "
+        f"- Paper reproduction, 2 scenarios × 4 controllers × 100 s at dt = 0.01 (`bench_reproduction.py`): **{rep['wall_s']:.2f} s** wall ({target(rep['wall_s'], '<=', 5, ' s')}); "
         f"one closed-loop run {rep['per_run_s']:.2f} s vs {ivp:.2f} s for `solve_ivp` (RK45, rtol 1e-8) on the same continuous closed loop ({rep['speedup_vs_solve_ivp']:.1f}x).",
     ]
 
@@ -351,6 +404,7 @@ def learners() -> str | None:
         "agent steps/s times the row's hold, so that rows of different holds compare):",
         "",
         md_table(["learner (VecEnv)", "agent steps/s", "env steps/s", "x plain PPO"], rows),
+        *provenance_rows(["learners"]),
     ])  # fmt: skip
 
 
@@ -371,9 +425,11 @@ def statistics_speed() -> str | None:
         "",
         md_table(["what", "s", "x simulation"], rows),
         "",
-        f"Statistics / simulation {d['statistics_s'] / sim:.2f} (issue target <= 0.10); the whole process "
-        f"{d['process_batched_s']:.1f} s (target <= 6 s), {d['process_sequential_s'] / d['process_batched_s']:.1f}x the "
-        "one-episode-at-a-time process (target >= 10x).",
+        f"Statistics / simulation {d['statistics_s'] / sim:.2f} ({target(d['statistics_s'] / sim, '<=', 0.1)}); the whole process "
+        f"{d['process_batched_s']:.1f} s ({target(d['process_batched_s'], '<=', 6, ' s')}), "
+        f"{d['process_sequential_s'] / d['process_batched_s']:.1f}x the one-episode-at-a-time process "
+        f"({target(d['process_sequential_s'] / d['process_batched_s'], '>=', 10, 'x')}).",
+        *provenance_rows(["statistics"]),
     ])  # fmt: skip
 
 
@@ -400,11 +456,9 @@ def time_to_quality() -> str | None:
         ])  # fmt: skip
     paper = d["contenders"].get("ppo-paper")
     ai_val = {c.get("adaptive_inverse_validation_ise") for c in d["contenders"].values()} - {None}
-    new_rows = any(c.get("quality_rev_ise") is None for c in d["contenders"].values())
     floor = (
         f", or the adaptive inverse's mean ISE on the same validation episodes, {min(ai_val):.3g}, where that is lower"
-        + (" and alone for a row that revision did not have" if new_rows else "")
-        + ": a learned row must beat the paper's controller"
+        ": a learned row must beat the paper's controller"
         if ai_val
         else ""
     )
@@ -412,8 +466,8 @@ def time_to_quality() -> str | None:
         "### Time to quality and the learners' limit (measured)",
         "",
         "`python benchmarks/bench_time_to_quality.py`: each committed seed's wall seconds until its validation ISE first "
-        f"reaches the contender's quality (the median of the selected models committed at `{d['quality_rev']}`, "
-        f"read from git{floor}), from its committed learning curve and training summary (timed where and as each seed was "
+        f"reaches the contender's quality (the median validation ISE of its own committed selected models, "
+        f"{d['quality']}{floor}), from its committed learning curve and training summary (timed where and as each seed was "
         "trained, one at a time or two at once: `docs/contenders.md`); beside it the limit probe, run here "
         "in one process with one torch thread per core: agent steps/s of rollout collection alone, of the learner's "
         "own update alone (in brackets: with one thread, `--torch-threads 1`), and of a bare "
@@ -438,6 +492,13 @@ def time_to_quality() -> str | None:
             rows,
         ),  # fmt: skip
     ]
+    timed = {}
+    for label, c in d["contenders"].items():
+        lm = c.get("limit_measured") or {"machine": d["machine"], "commit": d.get("commit")}
+        key = f"{lm['machine']['cpu']}, {lm['machine']['date']}, commit {(lm.get('commit') or 'not recorded').split('+')[0][:10]}"
+        timed.setdefault(key, []).append(f"`{label}`")
+    lines += ["", "The limit probe was timed on " + "; ".join(f"{k} ({', '.join(v)})" for k, v in timed.items()) + ".",
+              *provenance_rows(["time_to_quality"])]  # fmt: skip
     if paper is not None and "minibatch_ms" in paper:
         cost = ", ".join(f"{ms:.1f} ms at {int(b):,} rows" for b, ms in paper["minibatch_ms"].items())
         lines += ["", f"`ppo-paper`'s PPO update per minibatch (SB3's `train()`, same network, one thread per core): {cost}."]
