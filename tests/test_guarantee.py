@@ -1,11 +1,13 @@
 """The residual's guarantee (docs/contenders.md, "What it guarantees"), at the contenders' rho = 1 deg.
 
-Under the worst correction of bound rho, delta_i = rho sign((B^T P e)_i) (it maximizes 2 e^T P B delta in V'), on the
-paper scenario and on randomized episodes: no saturation and no violation of (7) caused by the correction, the
-estimates inside the projection set, the mean-square bound, V <= max(V(0), V_bar) and the bound on ||e|| it gives.
-The mutations that would make the guarantee false are tests too: laws fed the uncorrected regressor, the projection
-onto the compact set removed, the correction limit removed; each makes a check fail. And r = 0 is the paper's
-controller bit for bit through all three paths (the wrapper, PolicyController, NativeResidual).
+The correction limit as a function (both edges, in and out of reach, seven wrong limits caught); flights under the
+greedy correction delta_i = rho sign((B^T P e)_i) and under adversaries that attack the upper edge of the reach as
+well as the lower, and along committed residual policies' own trajectories: no saturation or violation of (7) caused
+by the correction, the estimates inside the projection set, and while (P) holds V <= V(0) + 2 beta^2 t / lambda and
+the mean-square bound, each used over a tenth by the greedy correction (not vacuous). The mutations that would make
+the guarantee false are tests too: laws fed the uncorrected regressor, the theta or the k3 projection removed, the
+correction limit removed or one-edged; each makes a check fail. And r = 0 is the paper's controller bit for bit
+through all three paths (the wrapper, PolicyController, NativeResidual).
 """
 
 from __future__ import annotations

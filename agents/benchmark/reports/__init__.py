@@ -21,6 +21,7 @@ SECTIONS: dict[str, Callable[[], str | None]] = {
     "learners": measured.learners,
     "time_to_quality": measured.time_to_quality,
     "gain_search": measured.gain_search,
+    "premise": measured.premise,
     "ood": sections.ood,
     "third_party": sections.third_party,
     "reproduction": measured.reproduction,

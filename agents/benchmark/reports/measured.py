@@ -607,3 +607,49 @@ def _always_more(trials: list[dict[str, Any]], conditions: list[str]) -> list[st
         for c in conditions if all(t["ratios"][c]["effort"] > 1 for t in trials)
     ]  # fmt: skip
     return ["", "; ".join(lines) + "."] if lines else []
+
+
+def premise() -> str | None:
+    """How the residual guarantee's premise (P) fails under the greedy correction, by bound (probe_premise.py)."""
+    d = bench("premise", "premise")
+    rows = []
+    for r in d["rows"]:
+        ex = r["exit"]
+        if ex is None:
+            rows.append(
+                [
+                    f"{r['rho']:g}",
+                    "never (100 s)",
+                    "–",
+                    "–",
+                    "–",
+                    f"{r['V0']:.3g} / {r['V_max_before_exit']:.3g}",
+                    f"{r['max_norm_e_before_exit']:.3g}",
+                ]
+            )
+            continue
+        rows.append([
+            f"{r['rho']:g}", f"{ex['t_s']:.3g}", f"array {ex['array']}, {ex['edge']} edge (u_d {ex['u_d']:.3g})",
+            f"theta1 {ex['theta1_start']:.4g} -> {ex['theta1']:.4g}, theta2 {ex['theta2_start']:.4g} -> {ex['theta2']:.4g}",
+            f"lo {ex['lo_start']:.3g} -> {ex['lo']:.3g}, hi {ex['hi_start']:.3g} -> {ex['hi']:.3g}",
+            f"{r['V0']:.3g} / {r['V_max_before_exit']:.3g}", f"{r['max_norm_e_before_exit']:.3g}",
+        ])  # fmt: skip
+    one = next(r for r in d["rows"] if r["rho"] == 1.0)
+    return "\n".join([
+        "### How the premise (P) fails (measured)",
+        "",
+        f"`python benchmarks/probe_premise.py`: the greedy correction delta = rho sign(B^T P e) on {d['scenario']}; for each "
+        "bound rho, the first time the adaptive inverse's own u_d leaves the inverse's reach, the array that leaves, its "
+        "estimates and the reach's edges at the start and at that time, V(0) and the largest V before it (Eq. 18 with "
+        "the truth), and the largest ||e||:",
+        "",
+        md_table(["rho (deg)", "(P) first fails (s)", "where", "estimates: start -> exit", "reach: start -> exit", "V(0) / max V", "max ||e|| (deg/s)"], rows),
+        "",
+        "The mechanism is the estimates' drift, not a large state: the correction keeps the laws' regressor busy, the "
+        "leaving array's estimates move inside the projection set, and the reach's edge moves to u_d while ||e|| is "
+        f"still small. At rho = 1 deg the bound V <= max(V(0), V_bar) holds but says little: V_bar = {one['v_bar']:.4g} "
+        f"(D = {one['D']:.4g}, the set's size) against V(0) = {one['V0']:.3g}, and the ||e|| bound it gives is "
+        f"{one['e_bound_from_V_bar']:.3g} deg/s; the tests check V <= V(0) + 2 beta^2 t / lambda instead (beta = "
+        f"{one['beta']:.3g}, lambda = {one['lam']:.3g}), which the greedy correction uses over a tenth of.",
+        *provenance_rows(["premise"]),
+    ])  # fmt: skip
