@@ -93,3 +93,43 @@ def test_the_contenders_registry_names_every_learned_row_and_its_committed_seeds
 def test_run_all_trains_the_registry() -> None:
     text = (ROOT / "benchmarks" / "run_all.sh").read_text()
     assert "python -m agents.learning.contenders" in text.replace("$PY", "python")
+
+
+FOLDERS = sorted(p for p in (ROOT / "policies").glob("*/*") if p.is_dir())
+
+
+def _strings(obj: object) -> list[str]:
+    if isinstance(obj, dict):
+        return [s for v in obj.values() for s in _strings(v)]
+    if isinstance(obj, list):
+        return [s for v in obj for s in _strings(v)]
+    return [obj] if isinstance(obj, str) else []
+
+
+def test_every_policy_folder_names_its_commit_version_and_numeric_environment_and_no_machine_path() -> None:
+    """provenance.json's version is the one pyproject.toml had at its commit (read from git: a hand edit of either
+    fails); numeric_env.json is there; config.json holds no absolute path."""
+    from agents.provenance import version_at
+
+    tracked = _tracked()
+    assert len(FOLDERS) == 80
+    for folder in FOLDERS:
+        rel = folder.relative_to(ROOT).as_posix()
+        record = json.loads((folder / "provenance.json").read_text())
+        assert len(record["commit"].split("+")[0]) == 40 and record["commit_source"], rel
+        assert version_at(record["commit"]) == record["sj_gym_version"], rel
+        env = json.loads((folder / "numeric_env.json").read_text())
+        assert len(env["libm_fingerprint"]) == 12 and env["packages"]["numpy"], rel
+        assert {f"{rel}/provenance.json", f"{rel}/numeric_env.json"} <= tracked, rel
+        paths = [s for s in _strings(json.loads((folder / "config.json").read_text())) if s.startswith(("/", "~"))]
+        assert paths == [], (rel, paths)
+
+
+def test_a_wrong_version_or_a_machine_path_is_caught(tmp_path: Path) -> None:
+    from agents.learning.export import portable_config
+    from agents.provenance import version_at
+
+    record = json.loads((FOLDERS[0] / "provenance.json").read_text())
+    assert version_at(record["commit"]) != "0.0.1"  # the pair check can fail
+    assert portable_config({"run_dir": str(ROOT / "runs" / "x" / "seed0")})["run_dir"] == "runs/x/seed0"
+    assert portable_config({"run_dir": "/tmp/frozen/runs/seed3"})["run_dir"] == "seed3"

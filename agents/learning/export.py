@@ -21,7 +21,29 @@ from pathlib import Path
 from agents.files import atomic_write_json, atomic_write_text
 from agents.learning.algorithms import ALGORITHMS
 
-COPIED = ("config.json", "vecnormalize.pkl", "learning_curve.csv", "train_summary.json")
+COPIED = ("vecnormalize.pkl", "learning_curve.csv", "train_summary.json", "numeric_env.json")
+PROVENANCE = "provenance.json"  # the commit a folder was trained at and that commit's sj_gym version
+
+
+def portable_config(cfg: dict) -> dict:
+    """A run's config.json without machine paths: ``run_dir`` relative to the checkout (or its last part)."""
+    run_dir = Path(cfg.get("run_dir", ""))
+    if run_dir.is_absolute():
+        try:
+            run_dir = run_dir.relative_to(ROOT)
+        except ValueError:
+            run_dir = Path(run_dir.name)
+    return {**cfg, "run_dir": run_dir.as_posix()}
+
+
+def write_provenance(dest: Path, commit: str, source: str) -> dict:
+    """``provenance.json``: the training commit, its sj_gym version (read from git at that commit), and how the commit
+    is known (recorded by training, or inferred for a folder trained before training recorded it)."""
+    from agents.provenance import version_at
+
+    record = {"commit": commit, "sj_gym_version": version_at(commit) if commit != "unknown" else None, "commit_source": source}
+    atomic_write_json(Path(dest) / PROVENANCE, record)
+    return record
 
 
 def export_policy(run_dir: Path, dest: Path) -> Path:
@@ -35,6 +57,8 @@ def export_policy(run_dir: Path, dest: Path) -> Path:
     env_name = cfg["env_id"].split("/")[-1]
     dest.mkdir(parents=True, exist_ok=True)
     shutil.copyfile(run_dir / "best_model.zip", dest / f"{env_name}.zip")
+    atomic_write_json(dest / "config.json", portable_config(cfg))
+    write_provenance(dest, cfg.get("commit", "unknown"), "recorded by train.py in the run's config.json")
     for name in COPIED:
         if (run_dir / name).is_file():
             shutil.copyfile(run_dir / name, dest / name)
@@ -62,6 +86,29 @@ def measure_paper_ise(dest: Path) -> float:
     record = {"env_id": "sj_gym/SyntheticJet-v0", "seed": 0, "ise": ise, "numeric_env": numeric_environment()}
     atomic_write_json(Path(dest) / "paper_ise.json", record)
     return ise
+
+
+def backfill_provenance(folder: Path) -> dict:
+    """Provenance for a folder exported before export wrote it: the training commit inferred as the commit that last
+    committed its model (the first tree that holds both the model and the code that trained and flies it), the
+    numeric environment recorded when its paper ISE was measured at export (``paper_ise.json``; the training's own was
+    not exported then), and its config without machine paths."""
+    from agents.provenance import _git
+
+    folder = Path(folder)
+    cfg = json.loads((folder / "config.json").read_text())
+    model = folder / f"{cfg['env_id'].split('/')[-1]}.zip"
+    last = _git("log", "-1", "--format=%H", "--", model.relative_to(ROOT).as_posix())
+    if not (folder / "numeric_env.json").is_file():
+        env = json.loads((folder / "paper_ise.json").read_text())["numeric_env"]
+        atomic_write_json(
+            folder / "numeric_env.json", {**env, "recorded": "at export (paper_ise.json's measurement), not at training"}
+        )
+    atomic_write_json(folder / "config.json", portable_config(cfg))
+    return write_provenance(
+        folder, last or "unknown", "inferred: the commit that committed the model, with the code it was trained with "
+        "(the training process reported sj_gym " + str(cfg.get("sj_gym")) + "; a release bumps the version after its trainings)",
+    )  # fmt: skip
 
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -143,6 +190,7 @@ def model_card(folder: Path, board: dict | None = None) -> str:
     cfg = json.loads((folder / "config.json").read_text())
     summary = json.loads((folder / "train_summary.json").read_text())
     paper = json.loads((folder / "paper_ise.json").read_text())
+    prov = json.loads((folder / PROVENANCE).read_text()) if (folder / PROVENANCE).is_file() else None
     algo, env_id, rel = cfg.get("algo", "ppo"), cfg["env_id"], folder.relative_to(ROOT).as_posix()
     board = board if board is not None else (json.loads(BOARD.read_text()) if BOARD.is_file() else None)
     lines = [
@@ -159,6 +207,14 @@ def model_card(folder: Path, board: dict | None = None) -> str:
         f"| training | {summary['num_timesteps']} agent steps in {summary['train_wall_s'] / 60:.1f} min ({summary['agent_steps_per_s']:.0f} steps/s) |",
         f"| training distribution | {training_distribution(cfg)} |",
         f"| paper-scenario ISE (recorded, checked by the tests) | {paper['ise']:.6g} |",
+        *(
+            [
+                f"| trained at | commit `{prov['commit'][:10]}`, sj_gym {prov['sj_gym_version']} ({prov['commit_source']}); "
+                "numeric environment: `numeric_env.json` |"
+            ]
+            if prov
+            else []
+        ),  # fmt: skip
         f"| hyperparameters | `config.yml` (rl-baselines3-zoo format: `{retrain_command(cfg, rel)}`) |",
         "",
         "Use"
@@ -212,6 +268,10 @@ USAGE = (
 if __name__ == "__main__":
     if sys.argv[1:] == ["--cards"]:
         print("\n".join(str(p) for p in write_cards()))
+        sys.exit(0)
+    if sys.argv[1:] == ["--backfill-provenance"]:  # folders exported before export wrote provenance.json
+        for folder in sorted(p for p in (ROOT / "policies").glob("*/*") if p.is_dir() and not (p / PROVENANCE).is_file()):
+            print(folder.relative_to(ROOT), backfill_provenance(folder))
         sys.exit(0)
     if len(sys.argv) != 3:
         sys.exit(USAGE)

@@ -101,6 +101,7 @@ def _train_locked(
     from stable_baselines3.common.utils import set_random_seed
 
     import sj_gym
+    from agents import provenance
     from sj_gym.numeric_env import numeric_environment
 
     checkpoints = run_dir / "checkpoints"
@@ -119,6 +120,7 @@ def _train_locked(
         "run_dir": str(run_dir),
         "hyperparams_resolved": spec.to_json(),
         "sj_gym": sj_gym.__version__,
+        "commit": provenance.commit(),  # the code this run trained with (+dirty: with uncommitted changes)
     }
     atomic_write_json(run_dir / "config.json", config)
     atomic_write_json(run_dir / "numeric_env.json", numeric_environment())  # what the run's bits depend on
