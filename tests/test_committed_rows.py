@@ -132,4 +132,6 @@ def test_a_wrong_version_or_a_machine_path_is_caught(tmp_path: Path) -> None:
     record = json.loads((FOLDERS[0] / "provenance.json").read_text())
     assert version_at(record["commit"]) != "0.0.1"  # the pair check can fail
     assert portable_config({"run_dir": str(ROOT / "runs" / "x" / "seed0")})["run_dir"] == "runs/x/seed0"
-    assert portable_config({"run_dir": "/tmp/frozen/runs/seed3"})["run_dir"] == "seed3"
+    assert portable_config({"run_dir": "/tmp/frozen/runs/seed3"})["run_dir"] == "runs/seed3"
+    assert portable_config({"hyperparams": "/work/x/configs/a.yml"})["hyperparams"] == "configs/a.yml"
+    assert portable_config({"run_dir": "/tmp/seed3"})["run_dir"] == "seed3"

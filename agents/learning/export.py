@@ -25,15 +25,28 @@ COPIED = ("vecnormalize.pkl", "learning_curve.csv", "train_summary.json", "numer
 PROVENANCE = "provenance.json"  # the commit a folder was trained at and that commit's sj_gym version
 
 
+def portable_path(text: str) -> str:
+    """A machine path made portable: relative to the checkout, else from its ``configs/`` or ``runs/`` part, else its
+    last part; anything not absolute is kept."""
+    path = Path(text)
+    if not path.is_absolute():
+        return text
+    try:
+        return path.relative_to(ROOT).as_posix()
+    except ValueError:
+        parts = path.parts
+        for anchor in ("configs", "runs"):
+            if anchor in parts:
+                return Path(*parts[parts.index(anchor) :]).as_posix()
+        return path.name
+
+
 def portable_config(cfg: dict) -> dict:
-    """A run's config.json without machine paths: ``run_dir`` relative to the checkout (or its last part)."""
-    run_dir = Path(cfg.get("run_dir", ""))
-    if run_dir.is_absolute():
-        try:
-            run_dir = run_dir.relative_to(ROOT)
-        except ValueError:
-            run_dir = Path(run_dir.name)
-    return {**cfg, "run_dir": run_dir.as_posix()}
+    """A run's config.json without machine paths (:func:`portable_path` on its path fields)."""
+    return {
+        k: portable_path(v) if k in ("run_dir", "hyperparams", "sweep_dir") and isinstance(v, str) and v else v
+        for k, v in cfg.items()
+    }
 
 
 def write_provenance(dest: Path, commit: str, source: str) -> dict:
