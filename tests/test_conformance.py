@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import importlib.util
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -116,9 +118,11 @@ def test_unknown_keyword_reads_like_pythons_own() -> None:
         gym.make("sj_gym/SyntheticJet-v0", frameskip=1)
 
 
-torchrl = pytest.importorskip("torchrl", reason="the TorchRL conformance tests run where torchrl is installed (the test extra)")
+# the TorchRL tests run where torchrl is installed (the test extra); the tests above and below run anywhere
+needs_torchrl = pytest.mark.skipif(importlib.util.find_spec("torchrl") is None, reason="needs torchrl (the test extra)")
 
 
+@needs_torchrl
 @pytest.mark.parametrize("env_id", IDS)
 def test_torchrl_gym_env_single_and_batched(env_id: str) -> None:
     from torchrl.envs import GymEnv, GymWrapper

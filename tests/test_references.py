@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from typing import Any
 
 import pytest
@@ -27,6 +28,16 @@ def test_shipped_references_equal_a_fresh_computation(name: str) -> None:
     shipped, fresh = references.load(name), references.compute(name)
     rel_tol = cross_cpu.tolerance("references", references.pinned_environment()["libm_fingerprint"], name)
     assert len(shipped) == len(fresh) == len({r["episode"] for r in fresh})
+    if rel_tol is None:  # parted on this libm: the suite's statistics, not its episodes one by one
+        warnings.warn(
+            f"{name}: this CPU's libm parts this suite's episodes (measured spread x {cross_cpu.MARGIN:g} >= "
+            f"{cross_cpu.LIMIT}); its records are not checked one by one, only its ISE, effort and jet-rate IQMs "
+            "against a quarter of their CI's width",
+            stacklevel=1,
+        )
+        for metric, (a, b, allowed) in cross_cpu.stable_statistics(shipped, fresh).items():
+            assert abs(a - b) <= allowed, f"{name} {metric}: IQM shipped {a!r}, computed {b!r} (allowed {allowed:g})"
+        return
     for i, (a, b) in enumerate(zip(shipped, fresh, strict=True)):
         _close(a, b, f"{name}[{i}]", rel_tol)
 

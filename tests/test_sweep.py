@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import signal
@@ -14,7 +15,8 @@ import pytest
 
 from tests.test_scripts import ROOT, TINY, run
 
-pytest.importorskip("ray", reason="the sweep tests run where ray[tune] is installed (the test extra)")
+# the tests that start Ray run where ray[tune] is installed (the test extra); the one for a machine without Ray runs anywhere
+needs_ray = pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason="needs ray[tune] (the test extra)")
 pytestmark = pytest.mark.xdist_group("ray")  # one Ray instance at a time (pyproject.toml: --dist loadgroup)
 
 SHORT = '{"duration": 5.0}'
@@ -40,6 +42,7 @@ def sweep(yml: Path, sweep_dir: Path, *extra: str, env: dict | None = None, chec
     return out
 
 
+@needs_ray
 def test_two_seed_sweep_writes_todays_run_dirs_and_a_summary(yml: Path, tmp_path: Path) -> None:
     """A seed list with a comma, into a directory whose name holds a comma, a space and glob characters."""
     d = tmp_path / "sweep, [a] b"
@@ -76,6 +79,7 @@ def test_two_seed_sweep_writes_todays_run_dirs_and_a_summary(yml: Path, tmp_path
     assert res.returncode == 2 and "already holds a sweep" in res.stderr
 
 
+@needs_ray
 def test_sweep_on_a_two_node_cluster(yml: Path, tmp_path: Path) -> None:
     from ray.cluster_utils import Cluster
 
@@ -92,6 +96,7 @@ def test_sweep_on_a_two_node_cluster(yml: Path, tmp_path: Path) -> None:
         cluster.shutdown()
 
 
+@needs_ray
 def test_a_crashing_trial_is_retried(yml: Path, tmp_path: Path) -> None:
     marker = tmp_path / "crashed"
     d = tmp_path / "sweep"
@@ -103,6 +108,7 @@ def test_a_crashing_trial_is_retried(yml: Path, tmp_path: Path) -> None:
     assert json.loads((trial / "config.json").read_text())["hyperparams_resolved"]["n_epochs"] == 2  # the file says 1
 
 
+@needs_ray
 def test_an_interrupted_sweep_resumes(yml: Path, tmp_path: Path) -> None:
     d = tmp_path / "sweep"
     args = [sys.executable, str(ROOT / "train.py"), "--hyperparams", str(yml), "--env-kwargs", SHORT, "--sweep-dir", str(d),
@@ -126,6 +132,7 @@ def test_an_interrupted_sweep_resumes(yml: Path, tmp_path: Path) -> None:
     assert (d / "SyntheticJet-v0__ppo__seed0" / "learning_curve.csv").read_text() == first  # finished trials are kept
 
 
+@needs_ray
 def test_search_writes_zoo_hyperparameters_train_accepts(yml: Path, tmp_path: Path) -> None:
     from agents.learning.hyperparams import load_hyperparams
 
@@ -151,6 +158,7 @@ def test_the_default_sweep_directory_has_no_comma() -> None:
     assert str(default_sweep_dir(cfg, ["sj_gym/SyntheticJet-v0"])) == "runs/sweep__SyntheticJet-v0__residual-ppo__seeds0_2_7-9"
 
 
+@needs_ray
 def test_options_that_do_not_apply_to_a_sweep_or_a_run_are_refused(yml: Path, tmp_path: Path) -> None:
     res = sweep(yml, tmp_path / "s", "--seeds", "0-1", "--run-dir", str(tmp_path / "r"), check=False)
     assert res.returncode == 2 and "--run-dir: does not apply to a sweep" in res.stderr, res.stderr
@@ -163,6 +171,7 @@ def test_options_that_do_not_apply_to_a_sweep_or_a_run_are_refused(yml: Path, tm
     assert not (tmp_path / "s").exists()  # refused before Ray starts or any trial runs
 
 
+@needs_ray
 def test_a_sweep_directory_in_use_is_refused(yml: Path, tmp_path: Path) -> None:
     from agents.learning.rundir import locked
 

@@ -4,10 +4,13 @@ Two kinds of pinned numbers: the adaptive inverse's shipped records on every sui
 every committed policy's recorded paper ISE (``policies/*/*/paper_ise.json``). :func:`fresh` recomputes them here;
 run under one of :data:`sj_gym.numeric_env.EMULATIONS` (``python -m agents.benchmark.cross_cpu``, as a subprocess with those
 variables) it computes them as that CPU family would. :func:`tolerance` is what a test may allow on this machine:
-0 where libm's fingerprint is the pinned one (bit for bit), else the measured spread (``benchmarks/bench_cross_cpu.py``
-writes ``docs/data/cross_cpu_spread.json``, per suite and per policy) times :data:`MARGIN`. The spread is large
-where the closed loop is chaotic: the noisy suites' gyro noise is drawn with libm's log, sin and cos, so a CPU with
-another libm flies other noise bits, and under heavy noise and saturation the episodes part (``docs/benchmark.md``).
+0 where libm's fingerprint is the pinned one (bit for bit), what a real machine with this fingerprint measured
+(``machines``), else the emulations' spread (``benchmarks/bench_cross_cpu.py`` writes
+``docs/data/cross_cpu_spread.json``, per suite and per policy) times :data:`MARGIN`, and never :data:`LIMIT` or more.
+The spread is large where the closed loop is chaotic: the noisy suites' gyro noise is drawn with libm's log, sin and
+cos, so a CPU with another libm flies other noise bits, and under heavy noise and saturation the episodes part (of
+the 25 suites only ``ood-noise-3`` does, under the x86-64-v2 emulation): such a group is compared by its statistics
+(:func:`stable_statistics`), and the test says so.
 """
 
 from __future__ import annotations
@@ -101,19 +104,52 @@ def spread_of(got: dict[str, float], shipped: dict[str, float]) -> dict[str, flo
     return {g: max_relative({k: got[k] for k in keys}, {k: shipped[k] for k in keys}) for g, keys in by_group(shipped).items()}
 
 
-def tolerance(kind: str, pinned_fingerprint: str, group: str) -> float:
-    """The relative tolerance a test allows here for ``kind``'s numbers of ``group`` (a suite, or a policy folder): 0 on
-    the pinned libm, else :data:`MARGIN` times the largest deviation measured for that group (see the module notes)."""
+LIMIT = 0.05  # no check allows this much or more: a group whose spread would need it has parted (tolerance None)
+
+
+def tolerance(kind: str, pinned_fingerprint: str, group: str) -> float | None:
+    """The relative tolerance a test allows here for ``kind``'s numbers of ``group`` (a suite, or a policy folder):
+
+    - 0 on the pinned libm (bit for bit);
+    - on a libm measured on a real machine (``machines`` in the spread file, keyed by fingerprint): :data:`MARGIN`
+      times what that machine measured (0 where it reproduced every number bit for bit);
+    - else :data:`MARGIN` times the largest deviation the emulations measured for the group;
+    - None where that would be :data:`LIMIT` or more: the group's episodes have parted (another libm flies other noise
+      bits, and under heavy noise and saturation the closed loop is chaotic), so its numbers are not compared one by
+      one; the caller compares what is stable (:func:`stable_statistics`) and says so."""
     from sj_gym.numeric_env import libm_fingerprint
 
     if kind not in KINDS:
         raise CLIError(f"tolerance: expected a kind from {KINDS}, got {kind!r}")
-    if libm_fingerprint() == pinned_fingerprint:
+    here = libm_fingerprint()
+    if here == pinned_fingerprint:
         return 0.0
-    spread = json.loads(SPREAD.read_text())["emulations"].values()
-    if not all(group in e["max_relative"][kind] for e in spread):
+    spread = json.loads(SPREAD.read_text())
+    measured = spread.get("machines", {}).get(here)
+    sources = [measured] if measured is not None else list(spread["emulations"].values())
+    if not all(group in e["max_relative"][kind] for e in sources):
         raise CLIError(f"tolerance: no measured spread for {kind} {group!r}: rerun python benchmarks/bench_cross_cpu.py")
-    return MARGIN * max(e["max_relative"][kind][group] for e in spread)
+    tol = MARGIN * max(e["max_relative"][kind][group] for e in sources)
+    return tol if tol < LIMIT else None
+
+
+def stable_statistics(
+    shipped: list[dict[str, Any]], got: list[dict[str, Any]], fraction: float = 0.25
+) -> dict[str, tuple[float, float, float]]:
+    """For a parted group: per metric (ISE charged, effort, jet rate), the shipped IQM, the fresh IQM and the allowed
+    difference, ``fraction`` of the shipped IQM's 95 % bootstrap CI width (the board's seed): the statistic a
+    leaderboard reports must agree to well inside its own uncertainty, though single episodes part."""
+    import numpy as np
+
+    from agents.benchmark.statistics import iqm_ci
+
+    out = {}
+    for metric in ("ise_charged", "control_effort", "smoothness_u"):
+        a = np.array([[r[metric] for r in shipped]])
+        b = np.array([[r[metric] for r in got]])
+        ci = iqm_ci(a)
+        out[metric] = (ci["iqm"], float(iqm_ci(b)["iqm"]), fraction * (ci["ci_high"] - ci["ci_low"]))
+    return out
 
 
 def close(a: float, b: float, rel_tol: float) -> bool:
