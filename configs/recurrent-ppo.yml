@@ -2,7 +2,7 @@
 # identify the jets in context. The randomized entry trains on configs/generalist.yml's distribution (paper jets in the
 # mix, noise-proof observation scales).
 sj_gym/SyntheticJetRandomized-v0: &default
-  n_timesteps: 1000000         # agent steps: about 10 min on one core (~1600 agent steps/s with the MLP critic)
+  n_timesteps: 1000000         # agent steps (the committed seeds' wall and rate: the training table, docs/benchmark.md)
   policy: MlpLstmPolicy
   n_envs: 8
   action_repeat: 5

@@ -135,3 +135,45 @@ def test_a_wrong_version_or_a_machine_path_is_caught(tmp_path: Path) -> None:
     assert portable_config({"run_dir": "/tmp/frozen/runs/seed3"})["run_dir"] == "runs/seed3"
     assert portable_config({"hyperparams": "/work/x/configs/a.yml"})["hyperparams"] == "configs/a.yml"
     assert portable_config({"run_dir": "/tmp/seed3"})["run_dir"] == "seed3"
+
+
+SLICE = 5  # noise-free unknown-jets episodes every committed policy flies again
+
+
+def _learned_rows() -> list[str]:
+    return [c["label"] for c in json.loads(BOARD.read_text())["controllers"] if c["learned"]]
+
+
+@pytest.mark.parametrize("label", _learned_rows())
+def test_each_committed_policy_flies_its_leaderboard_records_again_on_a_noise_free_slice(label: str) -> None:
+    """Every run of a learned row on the first five unknown-jets episodes, one batch: each record the board reads
+    equals the committed per-episode record bit for bit where libm is the board's (else within the measured spread
+    of that policy's paper ISE, never 5 %)."""
+    pytest.importorskip("stable_baselines3")
+    import dataclasses
+
+    from agents.benchmark.cross_cpu import close, tolerance
+    from agents.benchmark.leaderboard import EPISODE_FIELDS, read_episodes
+    from agents.benchmark.runner import ControllerSpec, run_suite_batched
+    from sj_gym.suites import load_suite
+
+    board = json.loads(BOARD.read_text())
+    (row,) = [c for c in board["controllers"] if c["label"] == label]
+    suite = load_suite("unknown-jets")
+    sliced = dataclasses.replace(suite, episodes=suite.episodes[:SLICE])
+    committed = {(r["run"], r["episode"]): r for r in read_episodes(ROOT / board["episodes"])
+                 if r["controller"] == label and r["suite"] == suite.id and r["episode"] < SLICE}  # fmt: skip
+    runs = tuple(f"policy:{ROOT / r.partition(':')[2]}" for r in row["runs"])
+    fresh = run_suite_batched(sliced, [ControllerSpec(label, runs, learned=True)]).records
+    assert len(fresh) == len(committed) == SLICE * row["n_runs"]
+    pinned = board["provenance"]["numeric_environment"]["libm_fingerprint"]
+    for r in fresh:
+        folder = row["runs"][r["run"]].partition(":")[2].removeprefix("policies/")
+        tol = tolerance("policies", pinned, folder)
+        assert tol is not None
+        want = committed[(r["run"], r["episode"])]
+        for key in EPISODE_FIELDS:
+            if key in want:
+                a, b = r[key], want[key]
+                ok = a == b if not isinstance(b, float) else close(a, b, tol)
+                assert ok, (label, folder, r["episode"], key, a, b, tol)

@@ -116,10 +116,14 @@ def ppo() -> str:
 def sweep() -> str:
     dist = data(RESULTS / "sweep" / "sweep_disturbance.json", "data/sweep_disturbance.json", "sweep")
     mis = data(RESULTS / "sweep" / "sweep_mismatch.json", "data/sweep_mismatch.json", "sweep")
+    per = {}
+    for r in mis or []:
+        per[r["controller"]] = per.get(r["controller"], 0) + 1
+    ctrls = list(dist) if dist is not None else list(per)
     lines = [
         "## Robustness sweeps",
         "",
-        "`python evaluate.py --sweep all --controllers ... --episodes 30 --out results/sweep`",
+        f"`python evaluate.py --sweep all --controllers {','.join(ctrls)} --episodes {max(per.values(), default=0)} --out results/sweep`",
         "",
     ]
     if dist is not None:

@@ -10,6 +10,15 @@ from agents.benchmark.reports import findings, sources
 from agents.benchmark.reports.sources import BENCHMARK, SEED_SWEEP, THIRD_PARTY, data, figure, load, md_table, source
 
 
+def where(board: dict) -> str:
+    """The machine, date and commit a board was run on (its ``provenance``), or that they were not recorded."""
+    p = board.get("provenance")
+    if not p:
+        return "a machine this board does not record (run before boards recorded their provenance)"
+    m = p["machine"]
+    return f"{m['cpu']} ({m['cores']} cores), {p['date']}, commit `{p['commit'].split('+')[0][:10]}`"
+
+
 def committed_board(section: str) -> dict:
     """The committed leaderboard (``docs/data/committed_leaderboard.json``) with its per-episode records
     (``docs/data/committed_episodes.jsonl.gz``, named by the board's ``episodes``) and its markdown copy beside it: a
@@ -39,7 +48,7 @@ def leaderboard() -> str | None:
     lines = [
         "## Benchmark: the frozen suites",
         "",
-        f"`{board['command']}` — **{board['wall_s'] / 60:.1f} min** wall on this 2-core machine "
+        f"`{board['command']}` — **{board['wall_s'] / 60:.1f} min** wall on {where(board)} "
         f"({sum(len(c['runs']) for c in board['controllers'])} controller runs x {sum(cells[base][s]['n_episodes'] for s in board['suites'])} "
         "episodes, in and out of distribution). Every learned row is every committed seed of its contender "
         "(`policies/<contender>/<EnvName>_<n>`, a test checks each row's glob against the committed runs); "
@@ -76,7 +85,7 @@ def leaderboard() -> str | None:
 
 def training_table(board: dict) -> list[str]:
     """Each contender's training, from its committed folders (:func:`findings.training`): agent steps, wall time and
-    rate (median over seeds; trained two at a time on this 2-core machine), and the validation ISE of the selected
+    rate (median over seeds; see the contenders page for how many trained at once), and the validation ISE of the selected
     model (median, range)."""
     import numpy as np
 
@@ -88,8 +97,8 @@ def training_table(board: dict) -> list[str]:
         return []
     return [
         "",
-        "Training of each contender (its committed folders' `train_summary.json` and `learning_curve.csv`; trained two "
-        "or three at a time on 2-core machines, so the walls measure a shared machine; the learners' own rates are "
+        "Training of each contender (its committed folders' `train_summary.json` and `learning_curve.csv`; how many "
+        "trained at once, per row, is on the contenders page, so a wall may measure a shared machine; the learners' own rates are "
         "the time-to-quality benchmark's limit probe, on the performance page):",
         "",
         md_table(
@@ -145,8 +154,8 @@ def targets_table(board: dict, rows_of: list[dict]) -> list[str]:
         "",
         "Targets for a controller that dominates the paper's (issues 19 and 28), for every row against the adaptive "
         "inverse, each the worst over the in-distribution suites (paper and paper-disturbed included) of the paired IQM "
-        "ratio; episodes out: the most on one suite, over all seeds; OOD: the worst ratio over the 18 "
-        "out-of-distribution suites and their episodes out, summed:",
+        "ratio; episodes out: the most on one suite, over all seeds; OOD: the worst ratio over the "
+        f"{sum(s.startswith('ood-') for s in board['suites'])} out-of-distribution suites and their episodes out, summed:",
         "",
         md_table(header, rows),
     ]
@@ -163,7 +172,7 @@ def seeds() -> str | None:
     rows = [[f"seed {sd}"] + [f"{per_seed[sd][x]:.3g}" for x in suites] for sd in sorted(per_seed, key=int)]
     ppo = cells["ppo-SyntheticJet-v0"]
     rows.append(
-        ["**IQM [95 % CI], 5 seeds**"]
+        [f"**IQM [95 % CI], {len(per_seed)} seeds**"]
         + [f"{ppo[x]['ise']['iqm']:.3g} [{ppo[x]['ise']['ci_low']:.3g}, {ppo[x]['ise']['ci_high']:.3g}]" for x in suites]
     )
     rows.append(["adaptive inverse (IQM)"] + [f"{cells['adaptive-inverse'][x]['ise']['iqm']:.3g}" for x in suites])
@@ -175,7 +184,7 @@ def seeds() -> str | None:
         ]
     )
     return "\n".join([
-        "## The default configuration over 5 seeds (Ray Tune)",
+        f"## The default configuration over {len(per_seed)} seeds (Ray Tune)",
         "",
         f"`python train.py --seeds 0-4` (the defaults of `configs/ppo.yml`; one trial per seed on Ray Tune, embedded, "
         f"{summary['max_concurrent']} trials at a time on this {summary['cores']}-core machine), then every trial's best policy "
@@ -184,7 +193,7 @@ def seeds() -> str | None:
         "",
         md_table(["", *short], rows),
         "",
-        f"Wall time of the training (Ray Tune's fit): **{summary['wall_s'] / 60:.1f} min** for the 5 seeds, "
+        f"Wall time of the training (Ray Tune's fit): **{summary['wall_s'] / 60:.1f} min** for the {len(per_seed)} seeds, "
         f"{summary['max_concurrent']} at a time. Training is chaotic in the last bits of every step, "
         "so on another CPU family the same command trains other policies of the same distribution: compare the spread, "
         "not the seeds.",
@@ -210,7 +219,7 @@ def third_party() -> str | None:
     return "\n".join([
         "### Third-party controllers on every suite (measured)",
         "",
-        f"`{board['command']}` — {board['wall_s']:.0f} s wall on this 2-core machine; the adaptive inverse's scores "
+        f"`{board['command']}` — {board['wall_s']:.0f} s wall on {where(board)}; the adaptive inverse's scores "
         f"{'shipped with the suites (not re-run)' if board.get('reference') == 'shipped' else 'run here'}.",
         "",
         "ISE ratio to the adaptive inverse, IQM [95 % CI] over the suite's episodes (untrained nets of the two torch "
