@@ -96,21 +96,23 @@ def test_every_committed_markdown_board_is_the_markdown_of_its_json(tmp_path: Pa
     assert _copies_that_differ(tmp_path / "data") == ["committed_leaderboard"]
 
 
-def _board_and_records() -> tuple[dict, list[dict]]:
+def _board_and_records(name: str = "committed") -> tuple[dict, list[dict]]:
     import json
 
     from agents.benchmark.leaderboard import read_episodes
 
-    board = json.loads((ROOT / "docs" / "data" / "committed_leaderboard.json").read_text())
-    assert board["episodes"] == "docs/data/committed_episodes.jsonl.gz"  # named relative to the repository root
+    board = json.loads((ROOT / "docs" / "data" / f"{name}_leaderboard.json").read_text())
+    assert board["episodes"] == f"docs/data/{name}_episodes.jsonl.gz"  # named relative to the repository root
     return board, read_episodes(ROOT / board["episodes"])
 
 
-def test_every_cell_of_the_committed_board_recomputes_from_its_per_episode_records() -> None:
-    """IQMs, CIs (the board's bootstrap seed), P(improvement), fronts: all from the committed records alone."""
+@pytest.mark.parametrize("name", ["committed", "third_party"])
+def test_every_cell_of_a_committed_board_recomputes_from_its_per_episode_records(name: str) -> None:
+    """IQMs, CIs (the board's bootstrap seed), P(improvement), fronts: all from the committed records alone; the board
+    names the commit, date, machine and numeric environment of its run."""
     from agents.benchmark.leaderboard import recompute
 
-    board, records = _board_and_records()
+    board, records = _board_and_records(name)
     n = sum(c["n_runs"] for c in board["controllers"]) * sum(
         board["cells"][board["baseline"]][s]["n_episodes"] for s in board["suites"]
     )

@@ -5,9 +5,26 @@ sweep. Every number comes from a committed file (:mod:`agents.benchmark.reports.
 
 from __future__ import annotations
 
-from agents.benchmark.leaderboard import EPISODES_FILE, markdown
+from agents.benchmark.leaderboard import markdown
 from agents.benchmark.reports import findings, sources
-from agents.benchmark.reports.sources import BENCHMARK, SEED_SWEEP, THIRD_PARTY, data, figure, load, md_table, source
+from agents.benchmark.reports.sources import BENCHMARK, SEED_SWEEP, THIRD_PARTY, data, figure, md_table
+
+
+def records_line(board: dict) -> list[str]:
+    """Where a board's cells come from: its per-episode records file, its size and count, and its provenance."""
+    if "episodes" not in board:
+        return []
+    from agents.benchmark.leaderboard import read_episodes
+
+    path = sources.ROOT / board["episodes"]
+    n = len(read_episodes(path))
+    return [
+        "",
+        f"Every cell recomputes from the committed per-episode records, `{board['episodes']}` ({n:,} records, one per "
+        f"row label, run, suite and episode; {path.stat().st_size / 2**20:.1f} MiB gzipped), with the board's bootstrap "
+        f"seed {board['bootstrap_seed']} (`tests/test_generated.py`). Run on {where(board)}, libm "
+        f"`{board['provenance']['numeric_environment']['libm_fingerprint']}`.",
+    ]
 
 
 def where(board: dict) -> str:
@@ -23,10 +40,7 @@ def committed_board(section: str) -> dict:
     """The committed leaderboard (``docs/data/committed_leaderboard.json``) with its per-episode records
     (``docs/data/committed_episodes.jsonl.gz``, named by the board's ``episodes``) and its markdown copy beside it: a
     section renders from the JSON alone; the copies are refreshed from a run's ``results/committed``."""
-    board = load(source(BENCHMARK / "leaderboard.json", "data/committed_leaderboard.json", section))
-    source(BENCHMARK / "leaderboard.md", "data/committed_leaderboard.md", section)
-    if "episodes" in board:
-        source(BENCHMARK / EPISODES_FILE, "data/committed_episodes.jsonl.gz", section)
+    board = sources.board(BENCHMARK, "committed", section)
     return board
 
 
@@ -53,6 +67,7 @@ def leaderboard() -> str | None:
         "episodes, in and out of distribution). Every learned row is every committed seed of its contender "
         "(`policies/<contender>/<EnvName>_<n>`, a test checks each row's glob against the committed runs); "
         "`benchmarks/run_all.sh` holds the command.",
+        *records_line(board),
         "",
         in_distribution(markdown(board)),
         "",
@@ -202,8 +217,7 @@ def seeds() -> str | None:
 
 def third_party() -> str | None:
     """Third-party controllers (examples/) scored on every suite against the shipped reference scores."""
-    board = load(source(THIRD_PARTY / "leaderboard.json", "data/third_party_leaderboard.json", "third_party"))
-    source(THIRD_PARTY / "leaderboard.md", "data/third_party_leaderboard.md", "third_party")
+    board = sources.board(THIRD_PARTY, "third_party", "third_party")
     cells = board["cells"]
     rows = [c for c in board["controllers"] if c["label"] != board["baseline"]]
     suites = board["suites"]
@@ -299,7 +313,7 @@ def three_number_table(board: dict) -> str:
 def third_party_excerpt() -> str | None:
     """The README's third-party line: the examples/ controllers scored on every in-distribution suite (the committed
     copy of the third-party leaderboard in docs/data), the ISE, effort and jet-rate ratios' IQMs per suite."""
-    board = load(source(THIRD_PARTY / "leaderboard.json", "data/third_party_leaderboard.json", "third_party_excerpt"))
+    board = sources.board(THIRD_PARTY, "third_party", "third_party_excerpt")
     cells = board["cells"]
     rows = [[f"`{c['label']}`", *(
         f"{cells[c['label']][s]['ise_charged_ratio']['iqm']:.3g} / {cells[c['label']][s]['control_effort_ratio']['iqm']:.3g} / "

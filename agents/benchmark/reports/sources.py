@@ -32,21 +32,21 @@ class MissingSource(FileNotFoundError):
 READ: set[str] = set()  # every docs/ file a section has read since import (tests: no committed copy is an orphan)
 
 
-def keep(src: Path, name: str) -> str:
-    """Copy a source file into docs/ (when it exists, and not in STRICT mode: else the committed copy stays) and
-    return its README-relative path."""
+def keep(src: Path, name: str, copy: bool = True) -> str:
+    """Copy a source file into docs/ (when it exists, ``copy`` and not in STRICT mode: else the committed copy stays)
+    and return its README-relative path."""
     dst = DOCS / name
     READ.add(name)
     dst.parent.mkdir(parents=True, exist_ok=True)
-    if src.is_file() and not STRICT and src.resolve() != dst.resolve():
+    if copy and src.is_file() and not STRICT and src.resolve() != dst.resolve():
         shutil.copyfile(src, dst)
     return dst.relative_to(ROOT).as_posix()
 
 
-def source(fresh: Path, name: str, section: str) -> Path:
+def source(fresh: Path, name: str, section: str, copy: bool = True) -> Path:
     """The committed copy ``docs/<name>`` of a measured file, refreshed from ``fresh`` when a run left one (not in
-    STRICT mode); missing, an error naming the section and the file."""
-    dst = ROOT / keep(fresh, name)
+    STRICT mode, and ``copy``); missing, an error naming the section and the file."""
+    dst = ROOT / keep(fresh, name, copy)
     if not dst.is_file():
         raise MissingSource(
             f"generated section {section!r}: source {dst.relative_to(ROOT)} is missing (a run writes {fresh.relative_to(fresh.parents[2])})"
@@ -83,3 +83,24 @@ def md_table(header: list[str], rows: list[list[str]]) -> str:
     out = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     out += ["| " + " | ".join(r) + " |" for r in rows]
     return "\n".join(out)
+
+
+EPISODES = "episodes.jsonl.gz"  # beside a run's leaderboard.json (agents.benchmark.leaderboard.EPISODES_FILE)
+
+
+def board(fresh: Path, name: str, section: str) -> Any:
+    """A committed leaderboard ``docs/data/<name>_leaderboard.json`` with its markdown and per-episode records beside
+    it, refreshed from a run's folder ``fresh`` (not in STRICT mode): the records are copied to
+    ``docs/data/<name>_episodes.jsonl.gz`` and the board's ``episodes`` names that copy (relative to the repository)."""
+    from agents.files import atomic_write_json
+
+    episodes = f"data/{name}_episodes.jsonl.gz"
+    run = load(fresh / "leaderboard.json")
+    if run is not None and not STRICT and "episodes" in run:
+        keep(fresh / run["episodes"], episodes)
+        atomic_write_json(DOCS / "data" / f"{name}_leaderboard.json", {**run, "episodes": f"docs/{episodes}"})
+    out = load(source(fresh / "leaderboard.json", f"data/{name}_leaderboard.json", section, copy=False))
+    source(fresh / "leaderboard.md", f"data/{name}_leaderboard.md", section)
+    if "episodes" in out:
+        source(fresh / EPISODES, episodes, section, copy=False)
+    return out
