@@ -378,29 +378,35 @@ def test_mutant_without_the_correction_limit_takes_the_command_out_of_reach_by_i
     assert np.sum(~g["uc_in"] & g["ud_in"]) > 10  # saturations that the correction alone caused
 
 
-PROJECTION_MUTANTS = {  # what each mutant frees (the prior's bounds set out of reach), and what must then escape
-    "theta upper bounds removed": ({"theta1_upper", "theta2_upper"}, {"theta1", "theta2"}),
-    "k3 projection removed": ({"k3_bound"}, {"k3"}),
+FREE, FLOOR = np.full(6, 1e6), np.full(6, 1e-9)  # a bound out of reach; a lower bound near 0 (the prior needs > 0)
+PROJECTION_MUTANTS = {  # the prior's bounds a mutant changes, and which estimates must then leave the set
+    "theta upper bounds removed": ({"theta1_upper": FREE, "theta2_upper": FREE}, {"theta1", "theta2"}),
+    "k3 projection removed": ({"k3_bound": FREE}, {"k3"}),
+    "theta lower bounds (Eq. 16's theta^a) dropped to 1e-9": (
+        {"theta1_lower": FLOOR, "theta2_lower": FLOOR},
+        {"theta1 low", "theta2 low"},
+    ),
 }
 
 
-def _escapes(free: set[str]) -> set[str]:
+def _escapes(changes: dict) -> set[str]:
     """Which estimates leave the projection set on the out-of-distribution episode that drives them farthest (a lag of
-    the jets, outside every assumption), with the bounds named in ``free`` removed from the controller's prior."""
+    the jets, outside every assumption), with the controller's prior bounds changed by ``changes``."""
     from sj_gym.suites import load_suite
 
     ep = load_suite("ood-lag-3").episodes[3]
     env = ep.make_env()
     obs, _ = env.reset(seed=ep.seed)
     bounds = env.unwrapped.prior
-    c = AdaptiveInverseController(dataclasses.replace(bounds, **{name: np.full(6, 1e6) for name in free}))
+    c = AdaptiveInverseController(dataclasses.replace(bounds, **changes))
     c.reset()
-    peak = {"theta1": 0.0, "theta2": 0.0, "k3": 0.0}
+    peak = dict.fromkeys(("theta1", "theta2", "k3", "theta1 low", "theta2 low"), 0.0)
     for _ in range(10_000):
         obs, _, terminated, truncated, _ = env.step(c.act(obs))
-        peak = {"theta1": max(peak["theta1"], float(np.max(c.theta1 / bounds.theta1_upper))),
-                "theta2": max(peak["theta2"], float(np.max(c.theta2 / bounds.theta2_upper))),
-                "k3": max(peak["k3"], float(np.max(np.abs(c.k3) / bounds.k3_bound)))}  # fmt: skip
+        now = {"theta1": np.max(c.theta1 / bounds.theta1_upper), "theta2": np.max(c.theta2 / bounds.theta2_upper),
+               "k3": np.max(np.abs(c.k3) / bounds.k3_bound), "theta1 low": np.max(bounds.theta1_lower / c.theta1),
+               "theta2 low": np.max(bounds.theta2_lower / c.theta2)}  # fmt: skip
+        peak = {k: max(peak[k], float(v)) for k, v in now.items()}
         if terminated or truncated:
             break
     return {name for name, p in peak.items() if p > 1.0}
@@ -409,7 +415,7 @@ def _escapes(free: set[str]) -> set[str]:
 def test_the_projection_bounds_the_estimates_whatever_drives_them() -> None:
     """Bounded estimates need no assumption: theta1, theta2 and k3 all stay in the set on the episode that drives them
     farthest."""
-    assert _escapes(set()) == set()
+    assert _escapes({}) == set()
 
 
 @pytest.mark.parametrize("mutant", list(PROJECTION_MUTANTS))
