@@ -13,7 +13,7 @@ MAX_SCRIPT_LINES = 200
 # the layers, bottom first: a module may import its own layer's modules and those of the layers below
 LAYERS = (
     ("sj_gym",),
-    ("agents.config", "agents.files"),
+    ("agents.config", "agents.files", "agents.provenance"),
     ("agents.controllers",),
     ("agents.benchmark",),
     ("agents.learning",),
