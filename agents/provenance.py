@@ -78,7 +78,11 @@ def record() -> dict[str, Any]:
 
 def last_commit(path: Path) -> str | None:
     """The commit that last changed ``path`` (10 hex digits); None outside a git checkout or for an untracked file."""
-    rev = _git("log", "-1", "--format=%H", "--", str(Path(path).resolve().relative_to(ROOT)))
+    try:
+        rel = Path(path).resolve().relative_to(ROOT)
+    except ValueError:  # not in this checkout (a copy elsewhere): no commit holds it
+        return None
+    rev = _git("log", "-1", "--format=%H", "--", str(rel))
     return rev[:10] if rev else None
 
 

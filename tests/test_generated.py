@@ -92,7 +92,10 @@ def test_every_committed_markdown_board_is_the_markdown_of_its_json(tmp_path: Pa
     assert _copies_that_differ(ROOT / "docs" / "data") == []
     shutil.copytree(ROOT / "docs" / "data", tmp_path / "data")
     md = tmp_path / "data" / "committed_leaderboard.md"
-    md.write_text(md.read_text().replace("| adaptive-inverse | 1 [1, 1]", "| adaptive-inverse | 0.9 [1, 1]", 1))
+    text = md.read_text()
+    cell = re.search(r"\| ppo-paper \(10 seeds\) \| ([0-9.]+) ", text)
+    assert cell is not None
+    md.write_text(text.replace(cell.group(0), cell.group(0).replace(cell.group(1), str(float(cell.group(1)) * 0.9)), 1))
     assert _copies_that_differ(tmp_path / "data") == ["committed_leaderboard"]
 
 
@@ -125,7 +128,7 @@ def test_every_cell_of_a_committed_board_recomputes_from_its_per_episode_records
 
 
 def test_a_changed_per_episode_record_changes_the_recomputed_board() -> None:
-    """The recomputation can fail: one episode's ISE moved changes that row's cell."""
+    """The recomputation can fail: one episode's ISE moved by 1 % changes that row's cell."""
     from agents.benchmark.leaderboard import recompute
 
     board, records = _board_and_records()
@@ -133,6 +136,6 @@ def test_a_changed_per_episode_record_changes_the_recomputed_board() -> None:
     small = {**board, "suites": suites, "suite_wall_s": {s: board["suite_wall_s"][s] for s in suites}}
     recs = [r for r in records if r["suite"] in suites]
     assert recompute(small, recs)["cells"]["ppo-paper"]["unknown-jets-v1"] == board["cells"]["ppo-paper"]["unknown-jets-v1"]
-    target = next(r for r in recs if r["controller"] == "ppo-paper" and r["run"] == 3 and r["episode"] == 7)
-    target["ise_charged"] *= 1.5
+    row = sorted((r for r in recs if r["controller"] == "ppo-paper"), key=lambda r: r["ise_charged"])
+    row[len(row) // 2]["ise_charged"] *= 1.01  # a middle record (the IQM trims the tails by design)
     assert recompute(small, recs)["cells"]["ppo-paper"]["unknown-jets-v1"] != board["cells"]["ppo-paper"]["unknown-jets-v1"]

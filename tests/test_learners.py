@@ -340,7 +340,11 @@ def test_the_desired_control_residual_keeps_the_lyapunov_identity() -> None:
     mismatch = []
     for dt in (0.01, 0.005, 0.0025):
         f = _adversarial_flight(0.2, dt, 10.0)
-        assert f["diag"] == {"assumption7_violations": 0, "saturations": 0}  # the derivation's assumptions hold
+        assert f["diag"] == {
+            "assumption7_violations": 0,
+            "saturations": 0,
+            "reach_exit_step": -1,
+        }  # the derivation's assumptions hold
         mismatch.append(np.abs(np.diff(f["V"]) - f["pred"]).sum())
     assert mismatch[1] <= 0.6 * mismatch[0] and mismatch[2] <= 0.6 * mismatch[1], mismatch
     assert mismatch[-1] < 0.1 * np.abs(f["pred"]).sum()  # and small against the predicted changes themselves
@@ -351,7 +355,7 @@ def test_the_derived_bound_holds_under_an_adversarial_residual() -> None:
     100 s of the paper scenario with the worst residual of bound 0.2 deg; the bound is not vacuous (the residual
     really hurts, and the tracking error uses most of the bound)."""
     f = _adversarial_flight(0.2, 0.01, 100.0)
-    assert f["diag"] == {"assumption7_violations": 0, "saturations": 0}
+    assert f["diag"] == {"assumption7_violations": 0, "saturations": 0, "reach_exit_step": -1}
     t = np.arange(len(f["V"])) * f["dt"]
     lam, beta, V, ise = f["lam"], f["beta"], f["V"], f["ise"]
     bound = 2 * (V[0] - V) / lam + 4 * beta**2 * t / lam**2

@@ -183,7 +183,8 @@ class AdaptiveInverseController(InverseController):
         self._step += 1
 
     def diagnostics(self) -> dict[str, Any]:
-        return {**super().diagnostics(), "reach_exit_step": self.reach_exit_step}
+        exit_step = self.reach_exit_step
+        return {**super().diagnostics(), "reach_exit_step": int(exit_step) if np.ndim(exit_step) == 0 else exit_step}
 
     def limit_correction(self, ud: np.ndarray, delta: np.ndarray) -> np.ndarray:
         """A residual's correction of u_d, limited so that it never takes the command out of the inverse's reach.

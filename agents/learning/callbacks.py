@@ -76,18 +76,14 @@ class ValidationCallback(BaseCallback):
     def validation_ise(self) -> float:
         from stable_baselines3.common.vec_env import VecNormalize
 
-        from agents.benchmark.episodes import episode_metrics
-        from agents.benchmark.runner import run_batch
+        from agents.benchmark.runner import batch_metrics, run_batch
         from agents.learning.policy import PolicyController
 
         env = self.model.get_env()
         ctrl = PolicyController.from_model(self.model, self.spec, self.venv, "validation",
                                            env if isinstance(env, VecNormalize) else None, self.prior)  # fmt: skip
         records = run_batch(self.venv, self.seeds, self.options, ctrl)
-        ises = [
-            episode_metrics(r, ctrl, e.env_id, e.seed, i)["ise_charged"]
-            for i, (r, e) in enumerate(zip(records, self.suite.episodes, strict=True))
-        ]
+        ises = [m["ise_charged"] for m in batch_metrics(self.suite, records, ctrl.name)]  # each row's own diagnostics
         return float(sum(ises) / len(ises))
 
     def _on_step(self) -> bool:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import statistics
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -210,9 +211,10 @@ def benchmark_measures(name: str) -> list[str]:
     """The paths benchmark ``name`` measures: its script's ``MEASURES`` (read from the source, not imported)."""
     import ast
 
-    script = sources.ROOT / "benchmarks" / f"bench_{name}.py"
+    scripts = Path(__file__).resolve().parents[3] / "benchmarks"  # the checkout's scripts (not a copy's data)
+    script = scripts / f"bench_{name}.py"
     if not script.is_file():
-        script = sources.ROOT / "benchmarks" / f"probe_{name}.py"
+        script = scripts / f"probe_{name}.py"
     for node in ast.parse(script.read_text()).body:
         if isinstance(node, ast.Assign) and any(getattr(t, "id", None) == "MEASURES" for t in node.targets):
             return list(ast.literal_eval(node.value))
