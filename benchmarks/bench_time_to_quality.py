@@ -68,7 +68,9 @@ def paper_controller_validation_ise() -> float:
     from agents.benchmark.gain_search import fly
     from sj_gym.suites import N_VALIDATION
 
-    return float(fly(None, N_VALIDATION, ("unknown-jets",))["unknown-jets"]["ise"].mean())  # the clean condition: validation_suite's episodes
+    return float(
+        fly(None, N_VALIDATION, ("unknown-jets",))["unknown-jets"]["ise"].mean()
+    )  # the clean condition: validation_suite's episodes
 
 
 def train_seed(c: Contender, seed: int, out: Path, target: float) -> dict[str, Any]:
