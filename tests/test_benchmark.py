@@ -275,15 +275,16 @@ def test_one_episode_has_no_ci_in_the_statistics_and_in_the_cells() -> None:
 
 
 def test_bootstrap_summary_is_the_percentile_bootstrap_its_docstring_names() -> None:
-    """The CI of the mean against an independent percentile bootstrap (numpy, 20000 resamples), on a skewed sample
-    where BCa's interval differs by more than the Monte Carlo error."""
+    """The CI of the mean against an independent percentile bootstrap written in numpy: the same generator's 2000
+    resamples (seed 0, as the function's), their means' 2.5 and 97.5 percentiles, equal to round-off; on a skewed
+    sample where BCa's interval differs by far more."""
     from agents.benchmark.statistics import bootstrap_summary
 
     v = np.random.default_rng(0).lognormal(sigma=2.0, size=15)
     got = bootstrap_summary(v)
-    means = v[np.random.default_rng(1).integers(0, len(v), (20_000, len(v)))].mean(axis=1)
+    means = v[np.random.default_rng(0).integers(0, len(v), (2000, len(v)))].mean(axis=1)
     low, high = np.percentile(means, [2.5, 97.5])
-    assert got["ci95_low"] == pytest.approx(low, rel=0.05) and got["ci95_high"] == pytest.approx(high, rel=0.05)
+    assert got["ci95_low"] == pytest.approx(low, rel=1e-12) and got["ci95_high"] == pytest.approx(high, rel=1e-12)
     bca = stats.bootstrap((v,), np.mean, n_resamples=20_000, method="BCa", rng=np.random.default_rng(2)).confidence_interval
     assert (
         abs(bca.high - high) > 0.15 * high and abs(bca.low - low) > 0.15 * low

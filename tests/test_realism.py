@@ -108,8 +108,10 @@ def test_sensor_noise_changes_observations_only() -> None:
         diffs.append(s1[0][:3].astype(float) - s0[0][:3])
         np.testing.assert_allclose(s1[0][13:] - s0[0][13:], diffs[-1], atol=1e-6)  # the measured e = x + n - x_m
     n = np.array(diffs)
-    # white Gaussian noise of sigma 0.03 deg/s: sample std within 5 %, mean within 4 standard errors
-    np.testing.assert_allclose(n.std(axis=0), GYRO_NOISE_SIGMA, rtol=0.05)
+    # white Gaussian noise of sigma 0.03 deg/s: the pooled sample std within 4 of its standard errors (sigma /
+    # sqrt(2 N) for N samples: 2.6 % here), the mean within 4 standard errors
+    pooled = n.ravel()
+    np.testing.assert_allclose(pooled.std(), GYRO_NOISE_SIGMA, rtol=4 / np.sqrt(2 * len(pooled)))
     assert np.all(np.abs(n.mean(axis=0)) < 4 * GYRO_NOISE_SIGMA / np.sqrt(len(n)))
     assert abs(np.corrcoef(n[:-1, 0], n[1:, 0])[0, 1]) < 0.05  # white: no lag-1 correlation
 
