@@ -27,6 +27,7 @@ def make_eval_env(env_id: str, env_kwargs: dict[str, Any]) -> Any:
 
 def evaluate(cfg: EvalConfig, verbose: bool = True) -> list[dict[str, Any]]:
     """Run every controller of ``cfg`` and write the outputs; return the metric records."""
+    from agents import provenance
     from agents.benchmark.episodes import episode_metrics, run_episode
     from agents.benchmark.figures import paper_figures
     from agents.benchmark.statistics import bootstrap_summary
@@ -56,7 +57,9 @@ def evaluate(cfg: EvalConfig, verbose: bool = True) -> list[dict[str, Any]]:
     }
     atomic_write_json(out / "config.json", dataclasses.asdict(cfg))
     atomic_write_json(out / "metrics.json", records)
-    atomic_write_json(out / "summary.json", {"metric": "ise", "env_id": cfg.env_id, "controllers": summary})
+    atomic_write_json(
+        out / "summary.json", {"metric": "ise", "env_id": cfg.env_id, "controllers": summary, "provenance": provenance.record()}
+    )
     if cfg.figures:
         paper_figures(first, env.unwrapped.reveal_truth().plant.B, out / "figures", cfg.env_id.split("/")[-1])
     if verbose:

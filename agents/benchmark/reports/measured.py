@@ -56,6 +56,7 @@ def reproduction() -> str:
         env = stem.rsplit("_", 1)[1]
         src = RESULTS / ("paper" if env == "SyntheticJet-v0" else "paper_disturbed") / "figures" / f"{stem}.png"
         lines.append(f"| ![{stem}]({figure(src, f'figures/{stem}.png', 'reproduction')}) | {text} |")
+    lines += data_rows(["paper_metrics.json", *(f"{d.name}_summary.json" for d in dirs.values())])
     return "\n".join(lines)
 
 
@@ -110,6 +111,7 @@ def ppo() -> str:
         "Tracking errors of the three controllers on the paper scenario (PPO's small fast oscillations are visible in pitch):",
         "",
         f"![ppo tracking errors]({figure(PPO_RUN / 'eval' / 'figures' / 'tracking_errors_SyntheticJet-v0.png', 'figures/ppo_tracking_errors_SyntheticJet-v0.png', 'ppo')})",
+        *data_rows(["ppo_train_summary.json", "ppo_config.json", "ppo_learning_curve.csv"]),
     ]
     return "\n".join(lines)
 
@@ -169,6 +171,7 @@ def sweep() -> str:
             "",
             f"![mismatch sweep]({figure(RESULTS / 'sweep' / 'sweep_mismatch.png', 'figures/sweep_mismatch.png', 'sweep')})",
         ]
+    lines += data_rows(["sweep_disturbance.json", "sweep_mismatch.json"])
     return "\n".join(lines)
 
 
@@ -205,6 +208,26 @@ def provenance_rows(names: list[str]) -> list[str]:
         )
         rows.append([f"`bench_{name}.json`", f"{m['cpu']}, {m['cores']} cores", m["date"], where, state])
     return ["", md_table(["file", "machine", "date", "commit", "the code it measures"], rows)] if rows else []
+
+
+def data_rows(names: list[str]) -> list[str]:
+    """Per committed data file a section reads (``docs/data/<name>``): the machine, date and commit it records, or
+    that it records none and which commit committed it (these files predate recorded provenance)."""
+    from agents import provenance
+
+    rows = []
+    for name in names:
+        path = sources.DOCS / "data" / name
+        rec = json.loads(path.read_text()) if name.endswith(".json") and path.is_file() else None
+        prov = rec.get("provenance") if isinstance(rec, dict) else None
+        m = (prov or {}).get("machine") or (rec.get("machine") if isinstance(rec, dict) else None)
+        commit = (prov or {}).get("commit") or (rec.get("commit") if isinstance(rec, dict) else None)
+        rows.append([
+            f"`docs/data/{name}`", f"{m['cpu']}, {m['cores']} cores" if m else "not recorded",
+            (prov or {}).get("date") or (m or {}).get("date") or "not recorded",
+            f"recorded {commit.split('+')[0][:10]}" if commit else f"not recorded; committed in {provenance.last_commit(path) or 'unknown'}",
+        ])  # fmt: skip
+    return ["", "Where these numbers were made:", "", md_table(["file", "machine", "date", "commit"], rows)]
 
 
 def benchmark_measures(name: str) -> list[str]:
@@ -598,6 +621,7 @@ def gain_search() -> str | None:
         "",
         md_table(["condition", "ISE < 1", "effort > 1", "smoothness > 1", "episodes out"], rows),
         *_always_more(others, conditions),
+        *data_rows(["gain_search_all_conditions.json"]),
     ])  # fmt: skip
 
 

@@ -6,7 +6,7 @@ sweep. Every number comes from a committed file (:mod:`agents.benchmark.reports.
 from __future__ import annotations
 
 from agents.benchmark.leaderboard import markdown
-from agents.benchmark.reports import findings, sources
+from agents.benchmark.reports import findings, measured, sources
 from agents.benchmark.reports.sources import BENCHMARK, SEED_SWEEP, THIRD_PARTY, data, figure, md_table
 
 
@@ -212,6 +212,7 @@ def seeds() -> str | None:
         f"{summary['max_concurrent']} at a time. Training is chaotic in the last bits of every step, "
         "so on another CPU family the same command trains other policies of the same distribution: compare the spread, "
         "not the seeds.",
+        *measured.data_rows(["seeds_sweep_summary.json", "seeds_leaderboard.json"]),
     ])  # fmt: skip
 
 
@@ -243,6 +244,7 @@ def third_party() -> str | None:
         table,
         "",
         "Full leaderboard: `docs/data/third_party_leaderboard.md`.",
+        *measured.data_rows(["third_party_leaderboard.json"]),
     ])  # fmt: skip
 
 
