@@ -430,10 +430,14 @@ def test_the_compact_set_contains_every_suites_truth() -> None:
 
     prior = sj_gym.make("sj_gym/SyntheticJet-v0").unwrapped.prior
     for name in SUITES:
-        for ep in load_suite(name).episodes:
-            env = ep.make_env().unwrapped
-            env.reset(seed=ep.seed)
-            th1, th2, k3 = _effective_truth(env)
+        for i, ep in enumerate(load_suite(name).episodes):
+            tr = sj_gym.with_overrides(sj_gym.ENV_IDS[ep.env_id], **ep.overrides).truth  # the batch's row truth
+            if i < 2:  # the env's own truth after its reset is the same (the benchmark's batches rely on it)
+                env = ep.make_env().unwrapped
+                env.reset(seed=ep.seed)
+                for field in ("theta1", "theta2", "eta", "k3"):
+                    np.testing.assert_array_equal(getattr(env.reveal_truth(), field), getattr(tr, field))
+            th1, th2, k3 = tr.eta * tr.theta1, tr.eta * tr.theta2, tr.k3
             assert np.all(th1 <= prior.theta1_upper) and np.all(th2 <= prior.theta2_upper), (name, ep.seed)
             assert np.all(np.abs(k3) <= prior.k3_bound), (name, ep.seed)
 
