@@ -108,7 +108,7 @@ def ppo() -> str:
         "",
         f"![learning curve]({figure(png, 'figures/ppo_learning_curve.png', 'ppo')})",
         "",
-        "Tracking errors of the three controllers on the paper scenario (PPO's small fast oscillations are visible in pitch):",
+        "Tracking errors of the three controllers on the paper scenario:",
         "",
         f"![ppo tracking errors]({figure(PPO_RUN / 'eval' / 'figures' / 'tracking_errors_SyntheticJet-v0.png', 'figures/ppo_tracking_errors_SyntheticJet-v0.png', 'ppo')})",
         *data_rows(["ppo_train_summary.json", "ppo_config.json", "ppo_learning_curve.csv"]),
@@ -136,9 +136,11 @@ def sweep() -> str:
             "",
             md_table(["controller", *scales], [[c, *(f"{r[s]:.4g}" for s in scales)] for c, r in dist.items()]),
             "",
-            "Table 3 gives equal amplitudes and frequencies to each symmetric pair of arrays, whose B columns are opposite in roll and yaw: "
-            "the disturbance then acts on the strongly damped pitch axis only, which is why the amplitude barely matters here. "
-            "The randomized env draws each array's amplitude independently.",
+            "Across the scales each controller's ISE moves by at most "
+            f"{100 * max((max(r.values()) - min(r.values())) / min(r.values()) for r in dist.values()):.2g} % of its lowest "
+            "value. Table 3 gives equal amplitudes and frequencies to each symmetric pair of arrays, whose B columns are "
+            "opposite in roll and yaw, so the disturbance acts on the pitch axis only; the randomized env draws each "
+            "array's amplitude independently.",
             "",
         ]
         lines.append(
