@@ -85,13 +85,11 @@ def md_table(header: list[str], rows: list[list[str]]) -> str:
     return "\n".join(out)
 
 
-EPISODES = "episodes.jsonl.gz"  # beside a run's leaderboard.json (agents.benchmark.leaderboard.EPISODES_FILE)
-
-
 def board(fresh: Path, name: str, section: str) -> Any:
     """A committed leaderboard ``docs/data/<name>_leaderboard.json`` with its markdown and per-episode records beside
     it, refreshed from a run's folder ``fresh`` (not in STRICT mode): the records are copied to
     ``docs/data/<name>_episodes.jsonl.gz`` and the board's ``episodes`` names that copy (relative to the repository)."""
+    from agents.benchmark.leaderboard import EPISODES_FILE
     from agents.files import atomic_write_json
 
     episodes = f"data/{name}_episodes.jsonl.gz"
@@ -102,5 +100,5 @@ def board(fresh: Path, name: str, section: str) -> Any:
     out = load(source(fresh / "leaderboard.json", f"data/{name}_leaderboard.json", section, copy=False))
     source(fresh / "leaderboard.md", f"data/{name}_leaderboard.md", section)
     if "episodes" in out:
-        source(fresh / EPISODES, episodes, section, copy=False)
+        source(fresh / EPISODES_FILE, episodes, section, copy=False)
     return out
