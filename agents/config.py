@@ -40,8 +40,15 @@ class _Parser(argparse.ArgumentParser):
         raise CLIError(message)
 
 
-def parse_config(cls: type[T], argv: list[str] | None = None, description: str | None = None) -> T:
-    """Parse ``argv`` into an instance of dataclass ``cls``; every field becomes ``--field-name``."""
+def parse_config(
+    cls: type[T], argv: list[str] | None = None, description: str | None = None, helps: dict[str, str] | None = None
+) -> T:
+    """Parse ``argv`` into an instance of dataclass ``cls``; every field becomes ``--field-name``. ``helps`` replaces a
+    field's help text (the command line builds the lists of algorithms, controllers and suites from their registries,
+    which sit above this module)."""
+    unknown = sorted(set(helps or {}) - {f.name for f in dataclasses.fields(cls)})
+    if unknown:
+        raise ValueError(f"parse_config: helps expected fields of {cls.__name__}, got {unknown}")
     parser = _Parser(description=description or cls.__doc__, formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     types = {f.name: f.type for f in dataclasses.fields(cls)}
     for f in dataclasses.fields(cls):
@@ -51,7 +58,7 @@ def parse_config(cls: type[T], argv: list[str] | None = None, description: str |
             if isinstance(typ, type)
             else {"int": int, "float": float, "str": str, "bool": bool}.get(str(typ).split(" ")[0], str)
         )
-        kw: dict[str, Any] = {"default": f.default, "help": f.metadata.get("help", "")}
+        kw: dict[str, Any] = {"default": f.default, "help": (helps or {}).get(f.name) or f.metadata.get("help", "")}
         kw["type"] = _parse_bool if typ is bool else typ
         if typ is bool:
             kw["nargs"] = "?"
@@ -82,8 +89,8 @@ def reject_inapplicable(cfg: Any, names: list[str] | tuple[str, ...], why: str) 
 
 @dataclass
 class TrainConfig:
-    """Train a learned contender (PPO, residual PPO on the adaptive inverse, recurrent PPO, SAC, TQC, residual SAC or TQC) on a registered sj_gym env,
-    then compare it with the paper's controller; or, with --seeds / --tune, a sweep of such runs on Ray Tune."""
+    """Train a registered learned contender (--algo) on a registered sj_gym env, then compare it with the paper's
+    controller; or, with --seeds / --tune, a sweep of such runs on Ray Tune."""
 
     env_id: str = arg("sj_gym/SyntheticJet-v0", "registered sj_gym env id")
     seed: int = arg(
@@ -93,10 +100,7 @@ class TrainConfig:
     total_timesteps: int = arg(0, "agent steps to train (0: the hyperparameter file's n_timesteps)")
     n_envs: int = arg(0, "parallel training envs (0: the hyperparameter file's n_envs)")
     env_kwargs: str = arg("{}", "JSON object of env keyword overrides (training and evaluation)")
-    algo: str = arg("ppo", "ppo; residual-ppo (PPO correcting the adaptive inverse, agents/controllers/residual.py); "
-                    "recurrent-ppo (sb3-contrib RecurrentPPO, an LSTM policy); sac (SB3 SAC); tqc (sb3-contrib TQC); "
-                    "residual-sac, residual-tqc (SAC, TQC correcting the adaptive inverse); sbx-sac, sbx-residual-sac "
-                    "(the SACs in JAX: sbx-rl, the jax extra)")  # fmt: skip
+    algo: str = arg("ppo", "a registered algorithm (agents.learning.algorithms.ALGORITHMS; train.py --help lists them)")
     hyperparams: str = arg("", "YAML file in rl-baselines3-zoo's layout (env id -> settings; default: configs/<algo>.yml, "
                            "an sbx- algo the file of its SB3 twin)")  # fmt: skip
     hp_overrides: str = arg("{}", "JSON object of hyperparameters replacing the file entry's (rl-zoo3's --hyperparams "
@@ -107,7 +111,7 @@ class TrainConfig:
     vec_env: str = arg("native", "training VecEnv: native (sj_gym's batched env), dummy (DummyVecEnv) or subproc (SubprocVecEnv)")
     eval_episodes: int = arg(1, "episodes per comparison controller after training (model selection always flies the "
                              "validation episodes: sj_gym.suites.validation_suite)")  # fmt: skip
-    compare: bool = arg(True, "after training, evaluate PPO against adaptive-inverse and fixed-inverse")
+    compare: bool = arg(True, "after training, evaluate the trained policy against adaptive-inverse and fixed-inverse")
     torch_threads: int = arg(1, "torch CPU threads (1 leaves a core to the env or a second run; 0: one per core; "
                              "an SBX learner's XLA takes every core it may: pin the run, as benchmarks/run_all.sh does)")  # fmt: skip
     progress_bar: str = arg("auto", "SB3's progress bar: auto (when stderr is a terminal), true or false")
@@ -130,8 +134,8 @@ class EvalConfig:
     env_id: str = arg("sj_gym/SyntheticJet-v0", "registered sj_gym env id")
     controllers: str = arg(
         "adaptive-inverse,fixed-inverse,baseline-inverse,perfect-inverse",
-        "comma-separated, each NAME or LABEL=NAME: adaptive-inverse, fixed-inverse, baseline-inverse, perfect-inverse (oracle), "
-        "policy:RUN_DIR_OR_MODEL (a glob: one run per match; ppo: is an alias), or your own: PATH.py:NAME or "
+        "comma-separated, each NAME or LABEL=NAME: a registered controller (agents.controllers.CONTROLLERS; "
+        "evaluate.py --help lists them), policy:RUN_DIR_OR_MODEL (a glob: one run per match), or your own: PATH.py:NAME or "
         "package.module:NAME (a policy function, a factory NAME(prior), a torch module or a TorchRL policy; see "
         "agents/controllers/external.py); double-quote an item whose path holds a comma",
     )
@@ -148,8 +152,8 @@ class EvalConfig:
     sweep_scales: str = arg("0,0.5,1,2,4", "disturbance sweep: multiples of Table 3's k3*")
     suite: str = arg(
         "none",
-        "benchmark instead of the plain evaluation: 'all' or comma-separated frozen suites (paper, paper-disturbed, "
-        "unknown-jets, jet-damage, array-failure, noisy-sensors, lagged-actuators); writes a leaderboard paired against "
+        "benchmark instead of the plain evaluation: 'all' (in distribution), 'ood', 'everything' or comma-separated "
+        "frozen suites (sj_gym.suites.SUITE_SPECS; evaluate.py --help lists them); writes a leaderboard paired against "
         "adaptive-inverse (run when among --controllers, else its shipped per-episode scores). The suites fix the env, "
         "episodes and seeds: --env-id, --episodes, --seed and --env-kwargs do not apply then",
     )

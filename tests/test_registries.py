@@ -147,3 +147,27 @@ def test_a_registered_suite_is_written_pinned_and_scored_with_one_command(
     finally:
         suites.unregister_suite("toy-short")
         references.REFERENCES.pop("toy-short", None)
+
+
+def test_the_help_texts_list_every_registered_algorithm_controller_and_suite() -> None:
+    """The command lines' lists come from the registries: a toy entry appears in them, and leaves with its entry."""
+    from agents.cli.commands import evaluate_helps, train_helps
+    from agents.config import EvalConfig, parse_config
+
+    algorithms.register(
+        algorithms.Algorithm("toy-ppo", learner="stable_baselines3:PPO", keys=algorithms.ON_POLICY_KEYS, card="a toy PPO")
+    )
+    registry.register("toy-hold", f"{__name__}:HoldAtNominal", "prior", "the prior's nominal voltages")
+    try:
+        assert "toy-ppo (a toy PPO)" in train_helps()["algo"]
+        assert all(f"{name} (" in train_helps()["algo"] for name in algorithms.ALGORITHMS)
+        helps = evaluate_helps()
+        assert "toy-hold (the prior's nominal voltages)" in helps["controllers"]
+        assert all(name in helps["controllers"] for name in registry.CONTROLLERS)
+        assert all(name in helps["suite"] for name in suites.SUITE_SPECS) and "'everything'" in helps["suite"]
+    finally:
+        algorithms.unregister("toy-ppo")
+        registry.unregister("toy-hold")
+    assert "toy-ppo" not in train_helps()["algo"] and "toy-hold" not in evaluate_helps()["controllers"]
+    with pytest.raises(ValueError, match=r"helps expected fields of EvalConfig, got \['nope'\]"):
+        parse_config(EvalConfig, [], helps={"nope": "x"})

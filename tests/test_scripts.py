@@ -443,10 +443,12 @@ def test_a_run_dir_in_use_is_refused_and_a_dead_holders_lock_is_not(tiny_yaml: P
 
 def test_help_describes_what_the_scripts_do(tmp_path: Path) -> None:
     train_help = run("train.py", "--help", cwd=tmp_path).stdout
-    assert "residual PPO" in train_help and "recurrent PPO" in train_help and "Ray Tune" in train_help
+    flat = " ".join(train_help.split())
+    assert "residual-ppo (SB3 PPO correcting the adaptive inverse)" in flat and "sbx-sac (" in flat and "Ray Tune" in flat
     assert "Train SB3 PPO (MlpPolicy)" not in train_help
-    eval_help = run("evaluate.py", "--help", cwd=tmp_path).stdout
-    assert "policy:RUN_DIR_OR_MODEL" in eval_help and "ppo: is an alias" in eval_help
+    eval_help = " ".join(run("evaluate.py", "--help", cwd=tmp_path).stdout.split())
+    assert "policy:RUN_DIR_OR_MODEL" in eval_help and "ppo:RUN_DIR_OR_MODEL (older alias of policy:" in eval_help
+    assert "ood-noise-3" in eval_help.replace(" ", "") and "'everything'" in eval_help  # every suite, the OOD ladders too
 
 
 def test_model_selection_flies_the_validation_episodes_never_a_test_episode(trained_run: Path) -> None:

@@ -4,6 +4,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import shlex
 import sys
@@ -31,9 +32,31 @@ def run_cli(main: Any, argv: list[str] | None = None) -> int:
     return 0
 
 
+def train_helps() -> dict[str, str]:
+    """``--algo``'s help from the algorithm registry: every registered algorithm, its learner, and its extra."""
+    from agents.learning.algorithms import ALGORITHMS
+
+    algos = "; ".join(f"{a.name} ({a.card}{'' if a.extra == 'train' else f', the {a.extra} extra'})" for a in ALGORITHMS.values())
+    return {"algo": f"one of: {algos}"}
+
+
+def evaluate_helps() -> dict[str, str]:
+    """``--controllers`` and ``--suite``'s help from their registries (controllers, suites)."""
+    from agents.controllers.registry import CONTROLLERS
+    from sj_gym.suites import group
+
+    field = {f.name: f.metadata["help"] for f in dataclasses.fields(EvalConfig)}
+    named = "; ".join(f"{e.name}{'RUN_DIR_OR_MODEL' if e.kind == 'policy' else ''} ({e.summary})" for e in CONTROLLERS.values())
+    suites = f"'all' = {', '.join(group('in'))}; 'ood' = {', '.join(group('ood'))}; 'everything'"
+    return {
+        "controllers": f"{field['controllers']}. Registered: {named}",
+        "suite": f"{field['suite']}. Suites: {suites}",
+    }
+
+
 def train_main(argv: list[str] | None = None) -> None:
     """One training run (:func:`agents.learning.training.train`), or a sweep with ``--seeds`` / ``--tune``."""
-    cfg = parse_config(TrainConfig, argv)
+    cfg = parse_config(TrainConfig, argv, helps=train_helps())
     if cfg.seeds or cfg.tune:
         from agents.learning.tuning import sweep_main
 
@@ -46,7 +69,7 @@ def train_main(argv: list[str] | None = None) -> None:
 
 def evaluate_main(argv: list[str] | None = None, prog: str = "python evaluate.py") -> None:
     """The plain evaluation, the suites (``--suite``) or the robustness sweeps (``--sweep``)."""
-    cfg = parse_config(EvalConfig, argv)
+    cfg = parse_config(EvalConfig, argv, helps=evaluate_helps())
     if cfg.suite != "none" and cfg.sweep != "none":
         raise CLIError("--suite and --sweep: expected one of them, got both")
     if cfg.suite != "none":
