@@ -12,6 +12,7 @@
 
 from __future__ import annotations
 
+import agents.learning  # noqa: F401  (registers the learned policies' loader: policy:, ppo:)
 from agents.controllers import Controller, UnknownControllerError, make_controller
 
 __all__ = ["Controller", "UnknownControllerError", "make_controller"]

@@ -5,6 +5,7 @@ downwards: sj_gym, then agents' config and files, controllers, benchmark, learni
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -21,6 +22,10 @@ LAYERS = (
     ("agents",),
     SCRIPTS,
 )
+
+
+# a string naming a project module, alone (an import_module target) or as "module:attribute" (an entry point)
+ENTRY_POINT = re.compile(r"(?:agents|sj_gym)(?:\.\w+)+(?::[\w.]+)?")
 
 
 def layer_of(module: str) -> int:
@@ -67,6 +72,9 @@ def import_graph() -> dict[str, set[str]]:
                     anchor = package.split(".")[: len(package.split(".")) - (node.level - 1)]
                     base = ".".join([*anchor, base] if base else anchor)
                 targets = [f"{base}.{a.name}" if f"{base}.{a.name}" in mods else base for a in node.names]
+            elif isinstance(node, ast.Constant) and isinstance(node.value, str) and ENTRY_POINT.fullmatch(node.value):
+                named = node.value.partition(":")[0]  # an entry point ("module:attr") or an import_module target
+                targets = [named] if named in mods else []  # a module's exact name (not a data package's)
             for t in targets:
                 dep = resolve(t)
                 if dep is not None and dep != mod:
@@ -125,6 +133,8 @@ def test_the_checker_sees_function_level_imports_and_circles() -> None:
     """The checker itself: a function-level import is an arrow, and a two-module loop is found."""
     graph = import_graph()
     assert "agents.controllers.external" in graph["agents.controllers.registry"]  # imported inside make_controller
+    assert "agents.learning.policy" in graph["agents.learning"]  # a string entry point ("agents.learning.policy:...")
+    assert "agents.controllers.adaptive_inverse" in graph["agents.controllers.registry"]  # its entries' module string
     assert cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
 
 

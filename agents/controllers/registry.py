@@ -76,8 +76,7 @@ register(
     "the adaptive inverse at gains and Lyapunov weights tuned on validation episodes (the paper's proof intact)",
 )  # fmt: skip
 register("perfect-inverse", f"{_INVERSE}:PerfectInverseController", "oracle", "the inverse with the true parameters (oracle)")
-register("policy:", "agents.learning.policy:PolicyController.load", "policy", "a learned policy: a train.py run folder")
-register("ppo:", "agents.learning.policy:PolicyController.load", "policy", "older alias of policy:, same results")
+# the learned policies' prefixes (policy:, ppo:) are registered by agents.learning itself, the layer that loads them
 
 
 def names_of(kind: Kind) -> tuple[str, ...]:
