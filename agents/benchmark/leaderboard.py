@@ -65,11 +65,8 @@ def recompute(board: dict[str, Any], records: list[dict[str, Any]]) -> dict[str,
         SimpleNamespace(suite=SimpleNamespace(id=s), records=recs, wall_s=board["suite_wall_s"][s])
         for s, recs in by_suite.items()
     ]
-    specs = [
-        SimpleNamespace(label=c["label"], runs=tuple(c["runs"]), n_runs=c["n_runs"], learned=c["learned"])
-        for c in board["controllers"]
-    ]
-    return finite_board(leaderboard(results, specs))  # type: ignore[arg-type]
+    specs = [ControllerSpec(c["label"], tuple(c["runs"]), c["learned"]) for c in board["controllers"]]
+    return finite_board(leaderboard(results, specs))  # type: ignore[arg-type]  # results: suite ids and records only
 
 
 def _fmt(x: float | None, digits: int = 3) -> str:
