@@ -86,9 +86,14 @@ def last_commit(path: Path) -> str | None:
     return rev[:10] if rev else None
 
 
+def has_commit(rev: str | None) -> bool:
+    """Whether commit ``rev`` (``+dirty`` allowed) is in this clone (a shallow clone may lack it)."""
+    return bool(rev) and _git("cat-file", "-e", f"{rev.split('+')[0]}^{{commit}}") is not None
+
+
 def changed_since(rev: str | None, paths: list[str]) -> list[str] | None:
     """Which of ``paths`` differ now (the working tree) from commit ``rev``; None where ``rev`` is not in this clone."""
-    if not rev or _git("cat-file", "-e", f"{rev.split('+')[0]}^{{commit}}") is None:
+    if not has_commit(rev):
         return None
     out = _git("diff", "--name-only", rev.split("+")[0], "--", *paths)
     return None if out is None else sorted(line for line in out.splitlines() if line)
