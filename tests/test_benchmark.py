@@ -116,17 +116,11 @@ def _record(e: np.ndarray, u: np.ndarray, dt: float = 0.5) -> EpisodeRecord:
 
 
 def test_episode_metrics_closed_forms() -> None:
-    class C:
-        name = "c"
-
-        def diagnostics(self) -> dict:
-            return {}
-
     n, dt = 100, 0.5  # 50 s; transient = first 20 steps
     e = np.zeros((n, 3))
     e[:, 0] = np.arange(n) * 0.01
     u = np.outer(np.arange(n), np.arange(1, 7)) * 0.2  # du/dt = 0.2 j / dt for array j
-    m = episode_metrics(_record(e, u, dt), C(), "id", 0, 0, fault_time=30.0)
+    m = episode_metrics(_record(e, u, dt), "c", {}, "id", 0, 0, fault_time=30.0)
     ise = dt * np.sum((np.arange(n) * 0.01) ** 2)
     assert m["ise"] == pytest.approx(ise)
     assert m["ise_transient"] == pytest.approx(dt * np.sum((np.arange(20) * 0.01) ** 2))
@@ -138,22 +132,16 @@ def test_episode_metrics_closed_forms() -> None:
 
 
 def test_a_terminated_episode_is_charged_for_what_it_did_not_fly() -> None:
-    class C:
-        name = "c"
-
-        def diagnostics(self) -> dict:
-            return {}
-
     e = np.full((40, 3), 0.1)
     rec = _record(e, np.zeros((40, 6)), dt=0.5)  # flew 20 s of a 100 s horizon
     rec.terminated, rec.horizon_s, rec.x_max = True, 100.0, 10.0
-    m = episode_metrics(rec, C(), "id", 0, 0, fault_time=30.0)
+    m = episode_metrics(rec, "c", {}, "id", 0, 0, fault_time=30.0)
     assert m["ise_charged"] == pytest.approx(m["ise"] + 3 * 10.0**2 * 80.0)
     assert m["ise_after_fault_charged"] == pytest.approx(3 * 10.0**2 * 70.0)  # it ended before the fault
     assert m["rms_norm_last_10s_charged"] == pytest.approx(np.sqrt(3) * 10.0)
     assert m["recovered"] is False
     rec.terminated = False
-    m = episode_metrics(rec, C(), "id", 0, 0)
+    m = episode_metrics(rec, "c", {}, "id", 0, 0)
     assert m["ise_charged"] == m["ise"] and m["rms_norm_last_10s_charged"] == m["rms_norm_last_10s"]
 
 

@@ -454,8 +454,7 @@ def test_help_describes_what_the_scripts_do(tmp_path: Path) -> None:
 def test_model_selection_flies_the_validation_episodes_never_a_test_episode(trained_run: Path) -> None:
     """best_model.zip is the policy with the lowest mean ISE on the validation episodes (recomputed here), and those
     episodes are disjoint from every frozen suite's (seeds and jets)."""
-    from agents.benchmark.episodes import episode_metrics
-    from agents.benchmark.runner import run_batch, suite_batch
+    from agents.benchmark.runner import batch_metrics, run_batch, suite_batch
     from agents.learning.policy import PolicyController
     from sj_gym.suites import SUITES, TEST_SEED_BASE, VALIDATION_SEED_BASE, load_suite, validation_suite
 
@@ -466,12 +465,7 @@ def test_model_selection_flies_the_validation_episodes_never_a_test_episode(trai
     venv, seeds, options = suite_batch(suite)
     ctrl = PolicyController.load(str(trained_run / "best_model.zip"), venv)
     recs = run_batch(venv, seeds, options, ctrl)
-    ise = np.mean(
-        [
-            episode_metrics(r, ctrl, e.env_id, e.seed, i)["ise_charged"]
-            for i, (r, e) in enumerate(zip(recs, suite.episodes, strict=True))
-        ]
-    )
+    ise = np.mean([m["ise_charged"] for m in batch_metrics(suite, recs, ctrl.name)])
     curve = [float(line.split(",")[1]) for line in (trained_run / "learning_curve.csv").read_text().splitlines()[1:]]
     assert len(curve) >= 2 and ise == pytest.approx(min(curve), rel=1e-5)
 

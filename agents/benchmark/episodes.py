@@ -6,6 +6,7 @@ The harness (not the controllers) may read the env's truth, to plot estimates ag
 from __future__ import annotations
 
 import time
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -46,13 +47,13 @@ def run_episode(env: Any, controller: Controller, seed: int, record_estimates: b
     base = env.unwrapped
     cols: dict[str, list[Any]] = {k: [] for k in ("t", "e", "x", "xm", "v", "u", "ud", "r", "c")}
     est: dict[str, list[np.ndarray]] = {}
-    has_ud = hasattr(controller, "ud")
     start = time.perf_counter()
     terminated = truncated = False
     while not (terminated or truncated):
         action = controller.act(obs)
-        if has_ud:
-            cols["ud"].append(controller.ud)
+        ud = controller.desired_deflection()
+        if ud is not None:
+            cols["ud"].append(ud)
         obs, reward, terminated, truncated, info = env.step(action)
         cols["t"].append(info["t"])
         cols["e"].append(info["e"])
@@ -73,7 +74,7 @@ def run_episode(env: Any, controller: Controller, seed: int, record_estimates: b
         xm=np.array(cols["xm"], dtype=np.float64),
         v=np.array(cols["v"]),
         u=np.array(cols["u"]),
-        ud=np.array(cols["ud"]) if has_ud else None,
+        ud=np.array(cols["ud"]) if cols["ud"] else None,
         rewards=np.array(cols["r"]),
         clipped=np.array(cols["c"]),
         terminated=bool(terminated),
@@ -116,16 +117,23 @@ def recovery_time(t: np.ndarray, e: np.ndarray, fault_time: float, band: float =
 
 
 def episode_metrics(
-    rec: EpisodeRecord, controller: Controller, env_id: str, seed: int, episode: int, fault_time: float | None = None
+    rec: EpisodeRecord,
+    name: str,
+    diagnostics: Mapping[str, Any],
+    env_id: str,
+    seed: int,
+    episode: int,
+    fault_time: float | None = None,
 ) -> dict[str, Any]:
-    """The metrics.json record of one episode (schema in the README). Every number is finite."""
+    """The metrics.json record of one episode (schema in the README) flown by controller ``name``, with that episode's
+    ``diagnostics`` (the controller's, or one row's of a batch). Every number is finite."""
     dt = rec.dt
     n_tr = min(len(rec.e), max(1, round(TRANSIENT_S / dt)))
     sq = (rec.e**2).sum(axis=1)
     lo, hi = rec.v_bounds
     at_bound = (np.abs(rec.v - lo) <= 1e-9 * lo) | (np.abs(rec.v - hi) <= 1e-9 * hi)
     out: dict[str, Any] = {
-        "controller": controller.name,
+        "controller": name,
         "env_id": env_id,
         "seed": seed,
         "episode": episode,
@@ -159,7 +167,7 @@ def episode_metrics(
         out["recovered"] = out["recovery_time_s"] is not None
         out["ise_after_fault"] = float(sq[rec.t > fault_time].sum() * dt)
         out["ise_after_fault_charged"] = out["ise_after_fault"] + rate * max(rec.horizon_s - max(t_end, fault_time), 0.0)
-    diag = {k: int(v) for k, v in controller.diagnostics().items()}
+    diag = {k: int(v) for k, v in diagnostics.items()}
     exit_step = diag.pop("reach_exit_step", None)
     out.update(diag)
     if exit_step is not None:  # a controller with a reach: premise (P), the first time its own u_d left it (None: never)

@@ -47,7 +47,7 @@ def evaluate(cfg: EvalConfig, verbose: bool = True) -> list[dict[str, Any]]:
         for ep in range(cfg.episodes):
             seed = cfg.seed + ep
             rec = run_episode(env, ctrl, seed)
-            m = episode_metrics(rec, ctrl, cfg.env_id, seed, ep)
+            m = episode_metrics(rec, ctrl.name, ctrl.diagnostics(), cfg.env_id, seed, ep)
             m["controller"] = label
             records.append(m)
             if ep == 0:

@@ -148,7 +148,7 @@ def run_suite(suite: Suite, specs: list[ControllerSpec], verbose: bool = False) 
                     rec = run_episode(env, ctrl, ep.seed, record_estimates=False)
                 except ControllerError as exc:
                     raise SuiteRunError.at(spec.label, suite.id, idx, exc) from None
-                m = episode_metrics(rec, ctrl, ep.env_id, ep.seed, idx, fault_time=ep.fault_time)
+                m = episode_metrics(rec, ctrl.name, ctrl.diagnostics(), ep.env_id, ep.seed, idx, fault_time=ep.fault_time)
                 m.update(suite=suite.id, controller=spec.label, run=run_idx, run_name=name)
                 result.records.append(m)
                 if idx == 0 and run_idx == 0:
@@ -265,16 +265,6 @@ def run_suite_batched(suite: Suite, specs: list[ControllerSpec], verbose: bool =
 def batch_metrics(suite: Suite, records: list[EpisodeRecord], name: str) -> list[dict[str, Any]]:
     """The metrics of :func:`run_batch`'s records, episode by episode (each with its own diagnostics)."""
     return [
-        episode_metrics(rec, _Fixed(name, rec.diagnostics), ep.env_id, ep.seed, idx, fault_time=ep.fault_time)
+        episode_metrics(rec, name, rec.diagnostics, ep.env_id, ep.seed, idx, fault_time=ep.fault_time)
         for idx, (ep, rec) in enumerate(zip(suite.episodes, records, strict=True))
     ]
-
-
-class _Fixed:
-    """A controller's name and one episode's diagnostics, as :func:`episode_metrics` reads them."""
-
-    def __init__(self, name: str, diagnostics: dict[str, Any]) -> None:
-        self.name, self._diagnostics = name, diagnostics
-
-    def diagnostics(self) -> dict[str, Any]:
-        return self._diagnostics

@@ -204,6 +204,9 @@ class AdaptiveInverseController(InverseController):
         ud = self.desired_control(obs[..., X], obs[..., R], obs[..., D], self.k3 if self.disturbance else None)
         return self.to_action(self.inverse(ud, self.theta1, self.theta2, count=False))
 
+    def desired_deflection(self) -> np.ndarray:
+        return self.ud
+
     def estimates(self) -> dict[str, np.ndarray]:
         out = {"theta1": self.theta1.copy(), "theta2": self.theta2.copy()}
         if self.disturbance:

@@ -25,6 +25,8 @@ class Controller(ABC):
     - ``diagnostics()``: counters such as assumption-(7) violations; in a batch each value is an ``(N,)`` array or a
       list with one entry per row (the benchmark records row i's), else a scalar for every row.
     - ``estimates()``: internal estimates (copies) for logging, empty if it has none.
+    - ``desired_deflection()``: the desired deflection u_d (deg) its last ``act`` formed, for a controller that forms
+      one (the inverse family), else None; the paper's figures plot it.
 
     A controller is built from the env's prior only (:func:`agents.controllers.make_controller`); only one
     registered as an oracle is handed the truth.
@@ -40,6 +42,9 @@ class Controller(ABC):
 
     def estimates(self) -> dict[str, np.ndarray]:
         return {}
+
+    def desired_deflection(self) -> np.ndarray | None:
+        return None
 
     def diagnostics(self) -> dict[str, Any]:
         return {}
