@@ -184,51 +184,48 @@ def target(value: float, op: str, bound: float, unit: str = "") -> str:
     return f"target {sign} {bound:g}{unit}: {'met' if ok else '**missed**'}"
 
 
+def made(name: str) -> tuple[list[str], str | None]:
+    """Where committed data file ``docs/data/<name>`` was made, as a table row (file, machine, date, commit: recorded,
+    or that it records none and the commit that committed it), and the commit it dates from."""
+    from agents import provenance
+
+    path = sources.DOCS / "data" / name
+    rec = json.loads(path.read_text()) if name.endswith(".json") and path.is_file() else None
+    prov = rec.get("provenance") if isinstance(rec, dict) else None
+    m = (prov or {}).get("machine") or (rec.get("machine") if isinstance(rec, dict) else None)
+    recorded = (prov or {}).get("commit") or (rec.get("commit") if isinstance(rec, dict) else None)
+    rev = recorded or provenance.last_commit(path)
+    row = [
+        f"`docs/data/{name}`", f"{m['cpu']}, {m['cores']} cores" if m else "not recorded",
+        (prov or {}).get("date") or (m or {}).get("date") or "not recorded",
+        f"recorded {recorded.split('+')[0][:10]}" if recorded else f"not recorded; committed in {rev or 'unknown'}",
+    ]  # fmt: skip
+    return row, rev
+
+
 def provenance_rows(names: list[str]) -> list[str]:
-    """Per measured file: its machine, date and commit, and ``stale`` when a path its benchmark measures changed since
-    (the benchmark's ``MEASURES``; a file with no recorded commit is dated by the commit that committed it)."""
+    """Per benchmark result: where it was made (:func:`made`), and ``stale`` when a path its benchmark measures (its
+    ``MEASURES``) changed since that commit."""
     from agents import provenance
 
     rows = []
     for name in names:
-        b = bench(name)
-        if not b:
+        if not bench(name):
             continue
-        m = b["machine"]
-        rev = b.get("commit")
-        where = (
-            f"recorded {rev.split('+')[0][:10]}"
-            if rev
-            else f"not recorded; committed in {provenance.last_commit(sources.DOCS / 'data' / f'bench_{name}.json') or 'unknown'}"
-        )
-        paths = benchmark_measures(name)
-        changed = provenance.changed_since(rev or provenance.last_commit(sources.DOCS / "data" / f"bench_{name}.json"), paths)
+        row, rev = made(f"bench_{name}.json")
+        changed = provenance.changed_since(rev, benchmark_measures(name))
         state = (
             "unknown (commit not in this clone)"
             if changed is None
             else ("**stale**: " + ", ".join(f"`{c}`" for c in changed) + " changed since" if changed else "current")
         )
-        rows.append([f"`bench_{name}.json`", f"{m['cpu']}, {m['cores']} cores", m["date"], where, state])
+        rows.append([f"`bench_{name}.json`", *row[1:], state])
     return ["", md_table(["file", "machine", "date", "commit", "the code it measures"], rows)] if rows else []
 
 
 def data_rows(names: list[str]) -> list[str]:
-    """Per committed data file a section reads (``docs/data/<name>``): the machine, date and commit it records, or
-    that it records none and which commit committed it (these files predate recorded provenance)."""
-    from agents import provenance
-
-    rows = []
-    for name in names:
-        path = sources.DOCS / "data" / name
-        rec = json.loads(path.read_text()) if name.endswith(".json") and path.is_file() else None
-        prov = rec.get("provenance") if isinstance(rec, dict) else None
-        m = (prov or {}).get("machine") or (rec.get("machine") if isinstance(rec, dict) else None)
-        commit = (prov or {}).get("commit") or (rec.get("commit") if isinstance(rec, dict) else None)
-        rows.append([
-            f"`docs/data/{name}`", f"{m['cpu']}, {m['cores']} cores" if m else "not recorded",
-            (prov or {}).get("date") or (m or {}).get("date") or "not recorded",
-            f"recorded {commit.split('+')[0][:10]}" if commit else f"not recorded; committed in {provenance.last_commit(path) or 'unknown'}",
-        ])  # fmt: skip
+    """Per committed data file a section reads: where it was made (:func:`made`)."""
+    rows = [made(name)[0] for name in names]
     return ["", "Where these numbers were made:", "", md_table(["file", "machine", "date", "commit"], rows)]
 
 
