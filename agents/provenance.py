@@ -30,12 +30,21 @@ def commit() -> str:
     return head + ("+dirty" if _git("status", "--porcelain", "--untracked-files=no") else "")
 
 
-def version_at(rev: str) -> str | None:
-    """sj_gym's version at commit ``rev`` (its ``pyproject.toml``); None where the commit is not in this clone."""
+def bare(rev: str) -> str:
+    """A recorded commit without its ``+dirty`` mark."""
+    return rev.split("+")[0]
+
+
+def _version(pyproject_text: str) -> str:
     import tomllib
 
-    text = _git("show", f"{rev.split('+')[0]}:pyproject.toml")
-    return None if text is None else tomllib.loads(text)["project"]["version"]
+    return tomllib.loads(pyproject_text)["project"]["version"]
+
+
+def version_at(rev: str) -> str | None:
+    """sj_gym's version at commit ``rev`` (its ``pyproject.toml``); None where the commit is not in this clone."""
+    text = _git("show", f"{bare(rev)}:pyproject.toml")
+    return None if text is None else _version(text)
 
 
 def machine() -> dict[str, Any]:
@@ -55,13 +64,11 @@ def record() -> dict[str, Any]:
     """The whole provenance of a result made now, here."""
     from importlib.metadata import PackageNotFoundError, version
 
-    import tomllib
-
     from sj_gym.numeric_env import numeric_environment
 
     pyproject = ROOT / "pyproject.toml"  # the checkout's own version (an editable install's metadata can be older)
     if pyproject.is_file():
-        sj_version = tomllib.loads(pyproject.read_text())["project"]["version"]
+        sj_version = _version(pyproject.read_text())
     else:
         try:
             sj_version = version("sj-gym")
@@ -88,12 +95,12 @@ def last_commit(path: Path) -> str | None:
 
 def has_commit(rev: str | None) -> bool:
     """Whether commit ``rev`` (``+dirty`` allowed) is in this clone (a shallow clone may lack it)."""
-    return bool(rev) and _git("cat-file", "-e", f"{rev.split('+')[0]}^{{commit}}") is not None
+    return bool(rev) and _git("cat-file", "-e", f"{bare(rev)}^{{commit}}") is not None
 
 
 def changed_since(rev: str | None, paths: list[str]) -> list[str] | None:
     """Which of ``paths`` differ now (the working tree) from commit ``rev``; None where ``rev`` is not in this clone."""
     if not has_commit(rev):
         return None
-    out = _git("diff", "--name-only", rev.split("+")[0], "--", *paths)
+    out = _git("diff", "--name-only", bare(rev), "--", *paths)
     return None if out is None else sorted(line for line in out.splitlines() if line)
