@@ -29,6 +29,17 @@ MEASURES = [
 ]  # the paths this benchmark measures: its result is stale once one changes
 
 
+def deviation(got: dict, shipped: dict) -> dict:
+    """How far recomputed numbers are from the shipped ones: bit for bit or not, the largest relative deviation per
+    group (suite or policy folder) and overall, per kind, and how many numbers."""
+    return {
+        "bit_for_bit": all(got[k] == shipped[k] for k in cross_cpu.KINDS),
+        "max_relative": {k: cross_cpu.spread_of(got[k], shipped[k]) for k in cross_cpu.KINDS},
+        "max_relative_overall": {k: cross_cpu.max_relative(got[k], shipped[k]) for k in cross_cpu.KINDS},
+        "numbers": {k: len(shipped[k]) for k in cross_cpu.KINDS},
+    }
+
+
 def main() -> None:
     import argparse
 
@@ -50,10 +61,7 @@ def main() -> None:
         out["emulations"][name] = {
             "variables": variables,
             "libm_fingerprint": got["libm_fingerprint"],
-            "bit_for_bit": all(got[k] == shipped[k] for k in cross_cpu.KINDS),
-            "max_relative": {k: cross_cpu.spread_of(got[k], shipped[k]) for k in cross_cpu.KINDS},
-            "max_relative_overall": {k: cross_cpu.max_relative(got[k], shipped[k]) for k in cross_cpu.KINDS},
-            "numbers": {k: len(shipped[k]) for k in cross_cpu.KINDS},
+            **deviation(got, shipped),
             "wall_s": time.perf_counter() - t0,
         }
         print(name, out["emulations"][name]["max_relative_overall"], out["emulations"][name]["bit_for_bit"], flush=True)
@@ -99,16 +107,12 @@ def add_machine() -> None:
     t0 = time.perf_counter()
     got = cross_cpu.fresh(suites, policies)
     out = json.loads(cross_cpu.SPREAD.read_text())
-    env = numeric_environment()
     out.setdefault("machines", {})[libm_fingerprint()] = {
         "cpu": _common.machine()["cpu"],
         "date": time.strftime("%Y-%m-%d"),
         "commit": _common.commit(),
-        "numeric_environment": env,
-        "bit_for_bit": all(got[k] == shipped[k] for k in cross_cpu.KINDS),
-        "max_relative": {k: cross_cpu.spread_of(got[k], shipped[k]) for k in cross_cpu.KINDS},
-        "max_relative_overall": {k: cross_cpu.max_relative(got[k], shipped[k]) for k in cross_cpu.KINDS},
-        "numbers": {k: len(shipped[k]) for k in cross_cpu.KINDS},
+        "numeric_environment": numeric_environment(),
+        **deviation(got, shipped),
         "wall_s": time.perf_counter() - t0,
     }
     print(libm_fingerprint(), out["machines"][libm_fingerprint()]["max_relative_overall"], flush=True)
