@@ -60,4 +60,7 @@ def setup(app) -> None:  # noqa: ANN001
     gen = DOCS / "_generated"
     gen.mkdir(exist_ok=True)
     (gen / "env_cards.md").write_text(env_cards())
+    from agents.learning.hyperparams import key_table  # the schema's own table: never typed here
+
+    (gen / "hyperparameters.md").write_text(key_table())
     app.connect("autodoc-process-docstring", _escape_rst)

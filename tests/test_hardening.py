@@ -138,9 +138,6 @@ def test_ppo_config_without_a_key_is_named(tmp_path: Path) -> None:
     [
         (["--torch-threads", "-1"], None, "--torch-threads: expected an int >= 0 (0: one per core), got -1"),
         (["--eval-episodes", "-2"], None, "--eval-episodes: expected an int >= 1, got -2"),
-        ([], "  gamma: 1.5\n", "gamma expected a finite number in [0, 1], got 1.5"),
-        ([], "  batch_size: 1\n", "expected 2 <= batch_size <= n_steps * n_envs"),
-        ([], "  n_steps: 16\n  batch_size: 512\n", "batch_size = 512, n_steps * n_envs = 32"),
         (["--n-envs", "1"], "  n_steps: 1\n  batch_size: 2\n", "n_steps * n_envs = 1"),
         (["--seed", "1.5"], None, "argument --seed: invalid int value: '1.5'"),
     ],

@@ -68,7 +68,7 @@ def test_a_registered_algorithm_is_checked_and_carded_from_its_entry_alone() -> 
     from agents.learning.hyperparams import HyperparameterError, TrainingSpec
 
     algorithms.register(algorithms.Algorithm(
-        "toy-ppo", learner="stable_baselines3:PPO", keys=algorithms.ON_POLICY_KEYS - {"clip_range"}, card="a toy PPO",
+        "toy-ppo", learner="stable_baselines3:PPO", keys={k: v for k, v in algorithms.ON_POLICY_KEYS.items() if k != "clip_range"}, card="a toy PPO",
     ))  # fmt: skip
     try:
         spec = TrainingSpec.from_mapping({"n_envs": 4, "n_steps": 8, "batch_size": 32, "clip_range": 0.2}, "toy")

@@ -267,12 +267,8 @@ def test_signals_save_a_checkpoint_and_resume_continues(
 
 @pytest.mark.parametrize(
     ("hp", "message"),
-    [
-        ("sj_gym/SyntheticJet-v0: {n_steps: '128'}", "n_steps expected int, got '128'"),
-        ("sj_gym/SyntheticJet-v0: {n_stepz: 128}", "unknown key(s) ['n_stepz']"),
-        ("sj_gym/SyntheticJet-v0: {gamma: true}", "gamma expected int or float, got True"),
-        ("sj_gym/SyntheticJet-v0: {error_scale: -0.1}", "error_scale expected a finite number >= 0, got -0.1"),
-        ("sj_gym/SyntheticJetDisturbed-v0: {}", "has no entry for 'sj_gym/SyntheticJet-v0'"),
+    [  # one bad value and one unreadable file through the command line; every kind of bad entry: tests/test_hyperparams.py
+        ("sj_gym/SyntheticJet-v0: {n_steps: '128'}", "n_steps expected an int >= 1, got '128'"),
         ("sj_gym/SyntheticJet-v0: [1, 2", "is not valid YAML"),
     ],
 )

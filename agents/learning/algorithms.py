@@ -13,38 +13,99 @@ not depend on the batch size; a policy whose structure it does not know is an er
 from __future__ import annotations
 
 import importlib
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 from agents.config import CLIError
+from agents.learning.schema import Bool, Choice, Int, Key, Layers, Nested, Number, Text, merge
 
-# the learners' own arguments (SB3's constructor keywords), by family
-COMMON_KEYS = frozenset({"policy", "batch_size", "gamma", "learning_rate", "ent_coef", "policy_kwargs"})
-ON_POLICY_KEYS = COMMON_KEYS | {"n_steps", "n_epochs", "gae_lambda", "clip_range", "vf_coef", "max_grad_norm"}
-OFF_POLICY_KEYS = COMMON_KEYS | {"buffer_size", "learning_starts", "tau", "train_freq", "gradient_steps", "target_entropy"}
-LSTM_KWARGS = ("lstm_hidden_size", "enable_critic_lstm", "shared_lstm")  # RecurrentPPO's MlpLstmPolicy (one LSTM layer)
-CRITIC_KWARGS = ("n_critics", "n_quantiles")  # SAC's and TQC's critics (n_quantiles: TQC's)
-POLICY_KWARGS = frozenset({"ortho_init", *LSTM_KWARGS, *CRITIC_KWARGS})  # those that belong to one learner only
+
+def _learner_number(lo: float | None = None, hi: float | None = None, lo_open: bool = False, words: str = "") -> Number:
+    """A learner's number: checked, and handed to SB3 as the file wrote it."""
+    return Number(lo, hi, lo_open, words=words, as_float=False)
+
+
+# The learners' own arguments (SB3's constructor keywords), each declared once with its kind, by family; an entry
+# takes a family's keys plus its ``policy_kwargs`` (:func:`policy_kwargs_key`).
+COMMON_KEYS = merge((
+    Key("policy", Text(), "the SB3 policy class (the entry's ``policy``)"),
+    Key("batch_size", Int(1), "minibatch size"),
+    Key("gamma", _learner_number(0, 1), "discount factor"),
+    Key("learning_rate", _learner_number(0, lo_open=True, words="lin"), "Adam's step size (``lin_<x>``: decays to 0)"),
+))  # fmt: skip
+ON_POLICY_KEYS = merge(COMMON_KEYS, (
+    Key("n_steps", Int(1), "rollout steps per env between updates"),
+    Key("n_epochs", Int(1), "passes over each rollout"),
+    Key("gae_lambda", _learner_number(0, 1), "GAE's lambda"),
+    Key("clip_range", _learner_number(0, lo_open=True, words="lin"), "PPO's ratio clip (``lin_<x>``: decays to 0)"),
+    Key("ent_coef", _learner_number(0), "entropy bonus"),
+    Key("vf_coef", _learner_number(0), "value loss weight"),
+    Key("max_grad_norm", _learner_number(0, lo_open=True), "gradient clip"),
+))  # fmt: skip
+OFF_POLICY_KEYS = merge(COMMON_KEYS, (
+    Key("buffer_size", Int(1), "replay buffer size"),
+    Key("learning_starts", Int(0), "steps before the first update"),
+    Key("tau", _learner_number(0, 1, lo_open=True), "target network's soft update rate"),
+    Key("train_freq", Int(1), "env steps between updates"),
+    Key("gradient_steps", Int(1), "updates per train_freq"),
+    Key("ent_coef", _learner_number(0, words="auto"), "entropy weight (``auto``, ``auto_<initial>``: learned)"),
+    Key("target_entropy", _learner_number(words="auto"), "the learned entropy weight's target"),
+))  # fmt: skip
+TQC_KEYS = merge(OFF_POLICY_KEYS, (Key("top_quantiles_to_drop_per_net", Int(0), "TQC's truncated quantiles per critic"),))
+# policy_kwargs: those every learner takes, and those of one learner only
+SHARED_POLICY_KWARGS = (
+    Key("net_arch", Layers(), "hidden layer widths (one list, or ``{pi: [...], vf: [...]}``)"),
+    Key("log_std_init", Number(as_float=False), "initial log standard deviation of the actions"),
+    Key("activation_fn", Choice(("tanh", "relu")), "hidden activation"),
+    Key("squash_output", Bool(), "tanh-squashed actions"),
+    Key(
+        "optimizer_kwargs",
+        Nested(
+            (Key("fused", Bool(), "torch's fused CPU Adam"), Key("eps", Number(0, lo_open=True, as_float=False), "Adam's eps"))
+        ),
+        "Adam's keywords",
+    ),
+)
+ORTHO_INIT = Key("ortho_init", Bool(), "orthogonal initialisation (on-policy learners)")
+LSTM_KWARGS = (  # RecurrentPPO's MlpLstmPolicy (one LSTM layer)
+    Key("lstm_hidden_size", Int(1), "LSTM width"),
+    Key("enable_critic_lstm", Bool(), "the critic has its own LSTM"),
+    Key("shared_lstm", Bool(), "actor and critic share one LSTM"),
+)
+N_CRITICS = Key("n_critics", Int(1), "critics (SAC, TQC)")
+N_QUANTILES = Key("n_quantiles", Int(1), "quantiles per critic (TQC)")
+
+
+def policy_kwargs_key(*own: Key) -> Key:
+    """``policy_kwargs`` as a learner takes it: the shared keys and ``own``."""
+    return Key("policy_kwargs", Nested((*SHARED_POLICY_KWARGS, *own)), "the policy network's keywords")
 
 
 @dataclass(frozen=True)
 class Algorithm:
     """One ``--algo``: ``learner`` is ``"module:Class"`` (``extra``: the pip extra that installs it); ``keys`` the
-    hyperparameters it takes, ``policy_kwargs`` those of :data:`POLICY_KWARGS` it takes; ``policy`` the SB3 policy
-    name its file must use; ``residual``: it corrects the adaptive inverse (``residual_bound > 0``); ``card``: the
-    learner in the model card's words; ``numeric_ent_coef``: ``ent_coef`` must be a number (no ``auto``); ``hyperparams``: the ``configs/<file>.yml``
-    it reads by default when not its own name (SBX's SAC reads SB3 SAC's, as rl-zoo3's ``train_sbx``)."""
+    learner's arguments it takes, each with its kind (a family's: :data:`ON_POLICY_KEYS`, :data:`OFF_POLICY_KEYS`,
+    :data:`TQC_KEYS`, or keys of its own), ``policy_kwargs`` its own ``policy_kwargs`` beyond
+    :data:`SHARED_POLICY_KWARGS`; ``policy`` the SB3 policy name its file must use; ``residual``: it corrects the
+    adaptive inverse (``residual_bound > 0``); ``card``: the learner in the model card's words; ``hyperparams``: the
+    ``configs/<file>.yml`` it reads by default when not its own name (SBX's SAC reads SB3 SAC's, as rl-zoo3's
+    ``train_sbx``)."""
 
     name: str
     learner: str
-    keys: frozenset[str]
+    keys: Mapping[str, Key]
     card: str
     policy: str = "MlpPolicy"
-    policy_kwargs: frozenset[str] = frozenset()
+    policy_kwargs: tuple[Key, ...] = ()
     residual: bool = False
-    numeric_ent_coef: bool = False
     extra: str = "train"
     hyperparams: str = ""
+
+    @property
+    def schema(self) -> dict[str, Key]:
+        """Every learner key this algorithm takes, ``policy_kwargs`` included, name -> key."""
+        return merge(self.keys, (policy_kwargs_key(*self.policy_kwargs),))
 
     @property
     def hyperparams_name(self) -> str:
@@ -88,9 +149,12 @@ def register(algorithm: Algorithm) -> Algorithm:
         raise ValueError(f"algorithms: {algorithm.name!r} is already registered ({ALGORITHMS[algorithm.name].learner})")
     if ":" not in algorithm.learner:
         raise ValueError(f"algorithms: {algorithm.name}.learner expected 'module:Class', got {algorithm.learner!r}")
-    unknown = sorted(algorithm.policy_kwargs - POLICY_KWARGS)
-    if unknown:
-        raise ValueError(f"algorithms: {algorithm.name}.policy_kwargs expected some of {sorted(POLICY_KWARGS)}, got {unknown}")
+    bad = [k for k, v in algorithm.keys.items() if not isinstance(v, Key) or v.name != k]
+    if bad or "policy_kwargs" in algorithm.keys:
+        raise ValueError(
+            f"algorithms: {algorithm.name}.keys expected a mapping name -> Key of that name, without policy_kwargs "
+            f"(its own go in policy_kwargs), got {bad or ['policy_kwargs']}"
+        )
     ALGORITHMS[algorithm.name] = algorithm
     return algorithm
 
@@ -107,17 +171,15 @@ def algorithm(name: str, flag: str = "--algo") -> Algorithm:
     return ALGORITHMS[name]
 
 
-_PPO = dict(learner="stable_baselines3:PPO", keys=ON_POLICY_KEYS, policy_kwargs=frozenset({"ortho_init"}), numeric_ent_coef=True)
-_SAC = dict(learner="stable_baselines3:SAC", keys=OFF_POLICY_KEYS, policy_kwargs=frozenset({"n_critics"}))
-_TQC = dict(
-    learner="sb3_contrib:TQC", keys=OFF_POLICY_KEYS | {"top_quantiles_to_drop_per_net"}, policy_kwargs=frozenset(CRITIC_KWARGS)
-)
+_PPO = dict(learner="stable_baselines3:PPO", keys=ON_POLICY_KEYS, policy_kwargs=(ORTHO_INIT,))
+_SAC = dict(learner="stable_baselines3:SAC", keys=OFF_POLICY_KEYS, policy_kwargs=(N_CRITICS,))
+_TQC = dict(learner="sb3_contrib:TQC", keys=TQC_KEYS, policy_kwargs=(N_CRITICS, N_QUANTILES))
 _ON_INVERSE = " correcting the adaptive inverse"
 register(Algorithm("ppo", card="SB3 PPO", **_PPO))
 register(Algorithm("residual-ppo", card="SB3 PPO" + _ON_INVERSE, residual=True, **_PPO))
 register(Algorithm(
     "recurrent-ppo", learner="sb3_contrib:RecurrentPPO", keys=ON_POLICY_KEYS, card="sb3-contrib RecurrentPPO",
-    policy="MlpLstmPolicy", policy_kwargs=frozenset({"ortho_init", *LSTM_KWARGS}), numeric_ent_coef=True,
+    policy="MlpLstmPolicy", policy_kwargs=(ORTHO_INIT, *LSTM_KWARGS),
 ))  # fmt: skip
 register(Algorithm("sac", card="SB3 SAC", **_SAC))
 register(Algorithm("tqc", card="sb3-contrib TQC", **_TQC))

@@ -46,7 +46,7 @@ def train(cfg: TrainConfig, on_eval: Any = None, hp_overrides: dict[str, Any] | 
     from sj_gym.suites import MAX_TRAIN_SEED
 
     reject_inapplicable(cfg, SWEEP_ONLY, "to a single run (a sweep is --seeds or --tune)")
-    entry = algorithm(cfg.algo)
+    algorithm(cfg.algo)  # an unknown --algo is the first error
     if not cfg.hyperparams:
         cfg = dataclasses.replace(cfg, hyperparams=default_hyperparams(cfg.algo))
 
@@ -65,15 +65,6 @@ def train(cfg: TrainConfig, on_eval: Any = None, hp_overrides: dict[str, Any] | 
         source += " + --hp-overrides"
         spec = override_hyperparams(spec, overrides, source)
     spec = override_hyperparams(spec, hp_overrides or {}, f"{source} + search sample")
-    residual = entry.residual
-    if (spec.residual_bound > 0) != residual:
-        raise CLIError(
-            f"--algo {cfg.algo}: expected residual_bound {'> 0' if residual else '= 0'} in {cfg.hyperparams}"
-            f"[{cfg.env_id}], got {spec.residual_bound}"
-        )
-    if spec.learner.get("policy", "MlpPolicy") != entry.policy:
-        raise CLIError(f"--algo {cfg.algo}: expected policy {entry.policy}, got {spec.learner.get('policy', 'MlpPolicy')}")
-    spec.check_algo(cfg.algo, f"{cfg.hyperparams}[{cfg.env_id}]")
     if cfg.total_timesteps < 0 or cfg.n_envs < 0:
         raise CLIError(f"--total-timesteps and --n-envs: expected >= 0, got {cfg.total_timesteps}, {cfg.n_envs}")
     if cfg.vec_env not in VEC_ENVS:
@@ -87,7 +78,7 @@ def train(cfg: TrainConfig, on_eval: Any = None, hp_overrides: dict[str, Any] | 
         n_timesteps=cfg.total_timesteps or spec.n_timesteps,
         n_envs=cfg.n_envs or spec.n_envs,
     )
-    spec.validate(f"{cfg.hyperparams}[{cfg.env_id}] with --n-envs {spec.n_envs}")
+    spec.check_algo(cfg.algo, f"{cfg.hyperparams}[{cfg.env_id}]" + (f" with --n-envs {cfg.n_envs}" if cfg.n_envs else ""))
     ensure_writable(run_dir, "--run-dir")
     with locked(run_dir, "--run-dir"):  # one process per run directory: a second one is refused here
         return _train_locked(cfg, spec, run_dir, env_kwargs, progress_bar, on_eval)
