@@ -36,7 +36,6 @@ def train_helps() -> dict[str, str]:
     """``--algo``'s help from the algorithm registry (every registered algorithm, its learner, its extra), and
     ``--hp-overrides``' from the hyperparameter schema (every key)."""
     from agents.learning.algorithms import ALGORITHMS
-
     from agents.learning.hyperparams import learner_keys, own_keys
 
     field = {f.name: f.metadata["help"] for f in dataclasses.fields(TrainConfig)}
