@@ -1,5 +1,5 @@
 """Training rates of the learned contenders, agent steps/s in one process: plain PPO on the native batched env (the
-baseline) against the residual on the native batch (the adaptive inverse batched, agents.controllers.residual.NativeResidual)
+baseline) against the residual on the native batch (the adaptive inverse batched, agents.learning.pipeline)
 and on the DummyVecEnv stack it replaces, with the committed residual configuration (configs/residual-ppo.yml's
 n_envs, train_lagged_envs of them lagged, stacked as two native batches; the row labels give the counts), every row
 with that file's PPO hyperparameters (two rows with earlier recipes instead: 0.11's, a decision per 5 base steps on
@@ -27,7 +27,8 @@ from agents.learning.hyperparams import default_hyperparams, load_hyperparams, o
 MEASURES = [
     "agents/learning/training.py",
     "agents/learning/algorithms.py",
-    "sj_gym/sb3.py",
+    "agents/learning/vec_env.py",
+    "agents/learning/pipeline.py",
     "configs/ppo.yml",
     "configs/sac.yml",
 ]  # the paths this benchmark measures: its result is stale once one changes

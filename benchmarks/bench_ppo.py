@@ -18,7 +18,8 @@ from agents.learning.envs import build_vec_env, make_native_vec_env
 from agents.learning.hyperparams import default_hyperparams, load_hyperparams
 
 MEASURES = [
-    "sj_gym/sb3.py",
+    "agents/learning/vec_env.py",
+    "agents/learning/pipeline.py",
     "sj_gym/vector.py",
     "sj_gym/kernel.py",
     "agents/learning/envs.py",

@@ -44,7 +44,8 @@ from agents.learning.contenders import CONTENDERS, Contender, contender
 MEASURES = [
     "agents/learning/training.py",
     "agents/learning/callbacks.py",
-    "sj_gym/sb3.py",
+    "agents/learning/vec_env.py",
+    "agents/learning/pipeline.py",
     "configs",
 ]  # the paths this benchmark measures: its result is stale once one changes
 

@@ -150,7 +150,11 @@ def trim_action(env: gym.Env) -> np.ndarray:
 
     Uses only the public prior (what a designer knows), never the truth.
     """
-    prior = env.unwrapped.prior
+    return prior_trim_action(env.unwrapped.prior)
+
+
+def prior_trim_action(prior: Any) -> np.ndarray:
+    """:func:`trim_action` of a prior: ``voltage_to_action(theta1(0) / theta2(0))``."""
     return prior.voltage_to_action(prior.theta1_init / prior.theta2_init)
 
 

@@ -345,7 +345,7 @@ def test_a_residual_policy_flies_with_the_prior_it_trained_with() -> None:
     env = sj_gym.make("sj_gym/SyntheticJet-v0")
     assert not env.unwrapped.prior.disturbance_model
     ctrl = make_controller(f"policy:{ROOT / 'policies' / 'residual-ppo' / 'SyntheticJetRandomized-v0_1'}", env)
-    assert ctrl._base.prior.disturbance_model  # the randomized env's prior, not the evaluation env's
+    assert ctrl.base.prior.disturbance_model  # the randomized env's prior, not the evaluation env's
     with pytest.raises(ValueError, match=r"the policy trained with v_max = 10.0, the env has 12.0"):
         make_controller(f"policy:{ROOT / 'policies' / 'residual-ppo' / 'SyntheticJetRandomized-v0_1'}",
                         sj_gym.make("sj_gym/SyntheticJet-v0", v_max=12.0))  # fmt: skip

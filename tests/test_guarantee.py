@@ -7,7 +7,7 @@ by the correction, the estimates inside the projection set, and while (P) holds 
 the mean-square bound, each used over a tenth by the greedy correction (not vacuous). The mutations that would make
 the guarantee false are tests too: laws fed the uncorrected regressor, the theta or the k3 projection removed, the
 correction limit removed or one-edged; each makes a check fail. And r = 0 is the paper's controller bit for bit
-through all three paths (the wrapper, PolicyController, NativeResidual).
+through all three paths (the wrapper, PolicyController, the pipeline's ResidualOnUd).
 """
 
 from __future__ import annotations
@@ -304,7 +304,7 @@ def _policy_flight(folder: str, suite: str, index: int, seconds: float = 30.0) -
     raw = env.unwrapped
     ctrl = make_controller(f"policy:{ROOT / 'policies' / folder}", env)
     ctrl.reset()
-    base = ctrl._base
+    base = ctrl.base
     p = base.prior
     th1, th2, k3 = _effective_truth(raw)
     P = p.design.P
@@ -442,14 +442,14 @@ def test_the_compact_set_contains_every_suites_truth() -> None:
             assert np.all(np.abs(k3) <= prior.k3_bound), (name, ep.seed)
 
 
-def test_a_zero_residual_is_the_paper_controller_through_policy_controller_and_native_residual() -> None:
+def test_a_zero_residual_is_the_paper_controller_through_policy_controller_and_the_pipeline() -> None:
     """r = 0 bit for bit: a committed residual-ppo policy with its output layer zeroed (PolicyController), and the
-    native batch's residual hook (NativeResidual), against the adaptive inverse of the same prior."""
+    pipeline's action map on a batch (ResidualOnUd), against the adaptive inverse of the same prior."""
     pytest.importorskip("stable_baselines3")
     import torch
 
     from agents.controllers import make_controller
-    from agents.controllers.residual import NativeResidual
+    from agents.learning.pipeline import ResidualOnUd
 
     env = sj_gym.make("sj_gym/SyntheticJetRandomized-v0")
     ctrl = make_controller(f"policy:{ROOT / 'policies' / 'residual-ppo' / 'SyntheticJetRandomized-v0_1'}", env)
@@ -459,20 +459,22 @@ def test_a_zero_residual_is_the_paper_controller_through_policy_controller_and_n
     from agents.learning.forward import network_of
 
     ctrl.network = network_of(ctrl.model)
-    paper = AdaptiveInverseController(ctrl._base.prior)
-    native = NativeResidual(ctrl._base.prior, 3, RHO, "desired_control")
-    batch = AdaptiveInverseController(ctrl._base.prior)
+    paper = AdaptiveInverseController(ctrl.base.prior)
+    native = ResidualOnUd(ctrl.base.prior, 3, RHO, 1, False, False)
+    batch = AdaptiveInverseController(ctrl.base.prior)
     obs, _ = env.reset(seed=4)
     ctrl.reset()
     paper.reset()
     batch.reset()
+    native.start(np.stack([obs] * 3))
     rng = np.random.default_rng(0)
     for _ in range(300):
         a, b = ctrl.act(obs), paper.act(obs)
         np.testing.assert_array_equal(a, b)
         rows = np.stack([obs, obs + rng.normal(0, 0.1, 16).astype(np.float32), obs])
-        held = native.hold(np.zeros((3, 6), np.float32))
-        np.testing.assert_array_equal(native.action(rows, held, None), batch.act(rows))
+        native.observe(rows)
+        native.decide(np.zeros((3, 6), np.float32))
+        np.testing.assert_array_equal(native.env_action(), batch.act(rows))
         obs, *_ = env.step(a)
 
 

@@ -452,18 +452,20 @@ def test_a_ramped_hold_mean_policy_flies_as_the_training_wrapper() -> None:
     pytest.importorskip("stable_baselines3")
     from agents.controllers import make_controller
     from agents.controllers.residual import ResidualOnDesiredControl
+    from agents.learning.policy import PolicyController
 
     env_id = "sj_gym/SyntheticJetRandomized-v0"
     env = sj_gym.make(env_id, sensor_noise=0.03)
     ctrl = make_controller(f"policy:{ROOT / 'policies' / 'residual-ppo' / 'SyntheticJetRandomized-v0_1'}", env)
-    hold = ctrl.action_repeat
-    assert ctrl.residual_target == "desired_control" and hold > 1
+    hold, prior = ctrl.action_repeat, ctrl.base.prior
+    assert ctrl.spec.residual_target == "desired_control" and hold > 1
     sent = {}
     for ramp, mean in ((False, False), (True, False), (False, True), (True, True)):
-        ctrl.residual_ramp, ctrl.residual_obs_mean = ramp, mean
+        spec = dataclasses.replace(ctrl.spec, residual_ramp=ramp, residual_obs_mean=mean)
+        ctrl = PolicyController(ctrl.model, ctrl._obs_rms, ctrl._clip_obs, ctrl._eps, spec, ctrl.name, prior)
         inner = _Spy(sj_gym.make(env_id, sensor_noise=0.03))
         wrapper = ResidualOnDesiredControl(inner, ctrl.residual_bound, hold, ramp, mean)
-        wrapper.base = AdaptiveInverseController(ctrl._base.prior)  # the policy's base: its training prior
+        wrapper.base = AdaptiveInverseController(prior)  # the policy's base: its training prior
         for seed in (4, 5):  # a reset between: the ramp and the mean restart
             obs, _ = env.reset(seed=seed)
             w_obs, _ = wrapper.reset(seed=seed)

@@ -171,7 +171,7 @@ def test_saved_policy_round_trip_and_action_repeat_schedule(trained_run: Path) -
             raw = row_wise_actions(c1.model, z[None])[0]  # the fixed-order float64 forward: torch's float32 to round-off
             np.testing.assert_allclose(raw, c1.model.predict(z, deterministic=True)[0], rtol=0, atol=2e-5)
             wobs, *_ = wrapped.step(raw)
-            np.testing.assert_array_equal(a1, affine_action(np.clip(raw, -1, 1), c1._center, c1._scale))
+            np.testing.assert_array_equal(a1, affine_action(np.clip(raw, -1, 1), c1._map.center, c1._map.scale))
         obs, *_ = env.step(a1)
 
 
@@ -498,7 +498,7 @@ def test_hp_overrides_reach_the_learner_and_the_saved_config(tiny_yaml: Path, tm
     ("overrides", "message"),
     [
         ('{"n_stepz": 1}', "+ --hp-overrides: unknown key(s) ['n_stepz']"),
-        ('{"gamma": true}', "+ --hp-overrides: gamma expected int or float, got True"),
+        ('{"gamma": true}', "+ --hp-overrides: gamma expected a finite number in [0, 1], got True"),
         ("[1]", "--hp-overrides: expected a JSON object, got list"),
         ("{n_steps: 1}", "--hp-overrides: expected a JSON object, got '{n_steps: 1}'"),
     ],

@@ -271,16 +271,22 @@ class ResidualHold:
 
 
 class BatchedBase:
-    """The adaptive inverse for a batch of training envs: per-row estimates that reset and advance row by row (rows
-    whose episode has ended, or that are resetting, keep or restart theirs; the arithmetic is the controller's own)."""
+    """The adaptive inverse for a batch of ``n`` envs: per-row estimates that reset and advance row by row (rows whose
+    episode has ended, or that are resetting, keep or restart theirs; the arithmetic is the controller's own).
+    ``n = None``: the controller on whatever batch it is handed, restarted as a whole (inference)."""
 
-    def __init__(self, prior: Any, n: int) -> None:
+    def __init__(self, prior: Any, n: int | None) -> None:
         self.ctrl = AdaptiveInverseController(prior)
         self.n = n
-        self.reset_rows(np.ones(n, dtype=bool))
+        self.reset_rows(None)
 
-    def reset_rows(self, mask: np.ndarray) -> None:
+    def reset_rows(self, mask: np.ndarray | None, seed: int | None = None) -> None:
+        """Restart the rows of ``mask`` (``None``: all; with ``n = None``, the controller's own reset)."""
         c = self.ctrl
+        if self.n is None:
+            c.reset(seed)
+            return
+        mask = np.ones(self.n, dtype=bool) if mask is None else mask
         for name in ("theta1", "theta2", "k3"):
             arr = np.array(np.broadcast_to(getattr(c, name), (self.n, N_ARRAYS)))
             arr[mask] = getattr(c, f"{name}_init")
@@ -301,67 +307,3 @@ class BatchedBase:
 
     def preview(self, obs: np.ndarray) -> np.ndarray:
         return self.ctrl.preview(obs)
-
-
-class NativeResidual:
-    """The residual wrappers' logic for :class:`sj_gym.sb3.NativeVecEnv` (its ``residual`` hook), row for row what
-    :class:`ResidualOnAdaptiveInverse` / :class:`ResidualOnDesiredControl` do under ActionRepeat in a DummyVecEnv:
-    ``observe`` (the policy's observation), ``hold`` and ``action`` (each base step's env action from the held ``r``),
-    ``after_step`` and ``reset_rows``."""
-
-    def __init__(
-        self,
-        prior: Any,
-        n: int,
-        bound: float,
-        target: str = "action",
-        hold: int = 1,
-        ramp: bool = False,
-        mean: bool = False,
-    ) -> None:
-        if target not in ("action", "desired_control"):
-            raise ValueError(f"residual_target: expected 'action' or 'desired_control', got {target!r}")
-        if (ramp or mean) and target != "desired_control":
-            raise ValueError(f"residual_ramp, residual_obs_mean: apply to residual_target 'desired_control', got {target!r}")
-        self.base, self.bound, self.target = BatchedBase(prior, n), float(bound), target
-        self._a_base = np.zeros((n, N_ARRAYS), np.float32)
-        # on u_d: the hold's correction and the policy's input (residual_ramp, residual_obs_mean)
-        self.held = ResidualHold(bound, hold, (n, N_ARRAYS), ramp, mean) if target == "desired_control" else None
-
-    def observation_space(self, env_space: gym.spaces.Box) -> gym.spaces.Box:
-        return residual_observation_space(env_space)
-
-    def _seen(self, obs: np.ndarray) -> np.ndarray | None:
-        """The policy observation on u_d, computed only where the hold's mean needs every base step's."""
-        return residual_observation(obs, self.base.preview(obs)) if self.held.averages else None
-
-    def reset_rows(self, mask: np.ndarray, obs: np.ndarray) -> None:
-        self.base.reset_rows(mask)
-        if self.held is not None:
-            self.held.start(self._seen(obs), mask)
-        else:  # the wrapper's reset: the base acts on the reset observation (its laws advance)
-            self._a_base[mask] = self.base.act(obs, mask)[mask]
-
-    def observe(self, obs: np.ndarray) -> np.ndarray:
-        if self.held is None:
-            return residual_observation(obs, self._a_base)
-        return self.held.policy_input(None if self.held.averages else residual_observation(obs, self.base.preview(obs)))
-
-    def hold(self, r: np.ndarray) -> np.ndarray:
-        """What the policy's output ``r`` holds over the action repeat (once per agent step): r itself on the action,
-        the correction of u_d (deg) on the desired deflection (``residual_ramp``: the ramp's target)."""
-        return r if self.held is None else self.held.decide(r)
-
-    def action(self, obs: np.ndarray, held: np.ndarray, active: np.ndarray | None) -> np.ndarray:
-        """Each base step's env action from the held output (:meth:`hold`)."""
-        if self.held is None:
-            return residual_action(self._a_base, held, self.bound)
-        return self.base.act(obs, active, ud_correction=self.held.correction())
-
-    def after_step(self, obs: np.ndarray, active: np.ndarray | None) -> None:
-        if self.held is not None:  # what the policy would see now, on the rows that took this step
-            self.held.see(self._seen(obs), active)
-        else:  # the base acts on every new observation, as in the wrapper's step
-            fresh = self.base.act(obs, active)
-            rows = slice(None) if active is None else active
-            self._a_base[rows] = fresh[rows]

@@ -1,6 +1,8 @@
-"""The training envs of the learned contenders: one env as the policy sees it in training (shorter episodes,
-robust error reward, termination penalty, reward scale, action repeat, residual wrapper, affine action, scaled observation), and the
-VecEnv that batches them: sj_gym's native batched env where the spec allows, else DummyVecEnv / SubprocVecEnv.
+"""The training VecEnvs of the learned contenders: sj_gym's native batched env running the pipeline
+(:mod:`agents.learning.pipeline`, :mod:`agents.learning.vec_env`; the default), or, ``--vec-env dummy | subproc``, one
+env per row as the policy sees it through :mod:`sj_gym.wrappers`' single-env wrappers (shorter episodes, robust error
+reward, termination penalty, control cost, reward scale, random start, residual wrapper, affine action, scaled
+observation, action repeat), equal to the pipeline row for row (``tests/test_vector.py``).
 
 Evaluation always runs the unwrapped-reward env for the full scenario; the policy controller
 (:mod:`agents.learning.policy`) reproduces ``ActionRepeat``'s schedule itself.
@@ -10,10 +12,9 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
-
 from agents.config import CLIError
 from agents.learning.hyperparams import TrainingSpec
+from agents.learning.pipeline import action_center, policy_obs_scale
 
 VEC_ENVS = ("native", "dummy", "subproc")
 
@@ -60,29 +61,10 @@ def make_training_env(env_id: str, env_kwargs: dict[str, Any], spec: TrainingSpe
             else ResidualOnAdaptiveInverse(env, spec.residual_bound)
         )
     if spec.action_center is not None or spec.action_scale != 1.0:
-        env = AffineAction(env, action_center(env, spec), spec.action_scale)
+        env = AffineAction(env, action_center(spec, env.unwrapped.prior), spec.action_scale)
     if spec.obs_scale is not None:
         env = ScaleObservation(env, policy_obs_scale(spec))
     return ActionRepeat(env, spec.action_repeat) if spec.action_repeat > 1 else env
-
-
-def policy_obs_scale(spec: TrainingSpec) -> np.ndarray | None:
-    """The divisors of the policy's observation: the env's 16, and 1 for a residual policy's 6 base commands."""
-    if spec.obs_scale is None:
-        return None
-    return np.concatenate([spec.obs_scale, np.ones(6)]) if spec.residual_bound > 0 else np.asarray(spec.obs_scale)
-
-
-def action_center(env: Any, spec: TrainingSpec) -> np.ndarray:
-    """The AffineAction centre for ``spec`` on ``env`` (from the env's public prior only)."""
-    from sj_gym.wrappers import trim_action
-
-    if spec.action_center == "trim":
-        return trim_action(env)
-    return np.full(
-        getattr(env, "single_action_space", env.action_space).shape,
-        0.0 if spec.action_center is None else float(spec.action_center),
-    )
 
 
 def build_vec_env(
@@ -98,8 +80,8 @@ def build_vec_env(
     from stable_baselines3.common.monitor import Monitor
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
+    from agents.learning.vec_env import StackedVecEnv
     from sj_gym.model import JET_LAG_TAU
-    from sj_gym.sb3 import StackedVecEnv
 
     def thunk(i: int) -> Any:
         lagged = not full_episode and i >= n_envs - spec.train_lagged_envs
@@ -109,7 +91,7 @@ def build_vec_env(
     if vec_env not in VEC_ENVS:
         raise CLIError(f"--vec-env: expected one of {list(VEC_ENVS)}, got {vec_env!r}")
     # native: one batched env per step map (a mixed lagged batch is two, stacked), the residual's base controller in
-    # batch (agents.controllers.residual.NativeResidual); row for row the DummyVecEnv stack (tests/test_vector.py)
+    # batch (agents.learning.pipeline); row for row the DummyVecEnv stack of sj_gym.wrappers (tests/test_vector.py)
     if vec_env == "native" and not full_episode:
         k = spec.train_lagged_envs
         parts = [make_native_vec_env(env_id, env_kwargs, spec, n_envs - k)] if n_envs > k else []
@@ -125,36 +107,11 @@ def build_vec_env(
 
 
 def make_native_vec_env(env_id: str, env_kwargs: dict[str, Any], spec: TrainingSpec, n_envs: int) -> Any:
-    """The batched env behind SB3's VecEnv API, with the training wrappers done in batch (sj_gym.sb3)."""
+    """The batched env behind SB3's VecEnv API, running ``spec``'s pipeline (:mod:`agents.learning.vec_env`)."""
     import sj_gym
-    from agents.controllers.residual import NativeResidual
-    from sj_gym.sb3 import NativeVecEnv
+    from agents.learning.vec_env import NativeVecEnv
     from sj_gym.vector import SyntheticJetVectorEnv
 
     scenario = sj_gym.with_overrides(sj_gym.ENV_IDS[env_id], **{**env_kwargs, **spec.train_env_kwargs})
     steps = max(1, round(spec.train_episode_seconds / scenario.dt))
-    venv = SyntheticJetVectorEnv(n_envs, scenario=scenario, max_episode_steps=steps)
-    return NativeVecEnv(
-        venv,
-        action_repeat=spec.action_repeat,
-        termination_penalty=spec.termination_penalty,
-        error_scale=spec.error_scale,
-        reward_scale=spec.reward_scale,
-        action_center=action_center(venv, spec),
-        action_scale=spec.action_scale,
-        start_time_max=spec.train_start_time_max,
-        obs_scale=policy_obs_scale(spec),
-        residual=NativeResidual(
-            scenario.prior,
-            n_envs,
-            spec.residual_bound,
-            spec.residual_target,
-            spec.action_repeat,
-            spec.residual_ramp,
-            spec.residual_obs_mean,
-        )
-        if spec.residual_bound > 0
-        else None,
-        effort_penalty=spec.effort_penalty,
-        smoothness_penalty=spec.smoothness_penalty,
-    )
+    return NativeVecEnv(SyntheticJetVectorEnv(n_envs, scenario=scenario, max_episode_steps=steps), spec)

@@ -129,13 +129,6 @@ class TrainingSpec:
         not PPO's), its policy class, a residual bound exactly for a residual algorithm, and :meth:`validate`."""
         entry = algorithm(algo)
         schema = entry.schema
-        extra = sorted(set(self.learner) - set(schema))
-        if extra:
-            raise HyperparameterError(
-                f"{source}: key(s) {extra} do not apply to --algo {algo} ({entry.learner} takes {sorted(schema)})"
-            )
-        for name, val in self.learner.items():
-            schema[name].kind(val, name, f"{source} (--algo {algo})")
         if self.learner.get("policy", "MlpPolicy") != entry.policy:
             raise HyperparameterError(
                 f"--algo {algo}: expected policy {entry.policy}, got {self.learner.get('policy', 'MlpPolicy')}"
@@ -144,6 +137,13 @@ class TrainingSpec:
             raise HyperparameterError(
                 f"--algo {algo}: expected residual_bound {'> 0' if entry.residual else '= 0'} in {source}, got {self.residual_bound}"
             )
+        extra = sorted(set(self.learner) - set(schema))
+        if extra:
+            raise HyperparameterError(
+                f"{source}: key(s) {extra} do not apply to --algo {algo} ({entry.learner} takes {sorted(schema)})"
+            )
+        for name, val in self.learner.items():
+            schema[name].kind(val, name, f"{source} (--algo {algo})")
         self.validate(source)
 
     def learner_kwargs(self, algo: str = "ppo") -> dict[str, Any]:

@@ -13,101 +13,59 @@ from typing import Any
 import numpy as np
 
 from agents.config import CLIError
-from agents.controllers.adaptive_inverse import AdaptiveInverseController
 from agents.controllers.base import Controller
-from agents.controllers.residual import (
-    ResidualHold,
-    residual_action,
-    residual_observation,
-)
 from agents.learning.algorithms import ALGORITHMS, algorithm
-from agents.learning.envs import action_center, policy_obs_scale
 from agents.learning.forward import network_of
 from agents.learning.hyperparams import TrainingSpec
-from sj_gym.model import N_ARRAYS
-from sj_gym.wrappers import affine_action, scale_observation
+from agents.learning.pipeline import action_map, policy_obs_scale, scale_policy_observation
 
 
 class PolicyController(Controller):
     """A trained policy of a train.py run behind the Controller interface (deterministic actions).
 
-    Observations are normalized with the run's saved VecNormalize statistics; each
-    decision is held for ``action_repeat`` base steps, exactly as ``ActionRepeat`` did
-    in training. A residual policy (``residual_bound`` > 0) corrects the adaptive inverse,
-    which runs every step (:mod:`agents.controllers.residual`); a recurrent one (RecurrentPPO) carries
-    its LSTM state per episode. Works on one observation (16,) or a batch (N, 16).
+    It flies the run's pipeline (:mod:`agents.learning.pipeline`) in inference: the same action map (affine, or a
+    residual on the adaptive inverse, which then acts every step), one decision every ``action_repeat`` calls as
+    training's ``action_repeat`` held it, the fixed observation scaling, then the run's saved VecNormalize
+    statistics. A recurrent policy (RecurrentPPO) carries its LSTM state per episode. Works on one observation (16,)
+    or a batch (N, 16), restarted as a whole by :meth:`reset`.
     """
 
     name = "policy"
 
     def __init__(
-        self,
-        model: Any,
-        obs_rms: Any,
-        clip_obs: float,
-        epsilon: float,
-        action_repeat: int,
-        label: str,
-        center: np.ndarray | None = None,
-        scale: float = 1.0,
-        obs_scale: Any = None,
-        residual_bound: float = 0.0,
-        prior: Any = None,
-        residual_target: str = "action",
-        residual_ramp: bool = False,
-        residual_obs_mean: bool = False,
+        self, model: Any, obs_rms: Any, clip_obs: float, epsilon: float, spec: TrainingSpec, label: str, prior: Any
     ) -> None:
         self.model = model
         self.network = network_of(model)  # the deterministic forward pass (agents.learning.forward), checked at load
-        self._center = np.zeros(model.action_space.shape) if center is None else np.asarray(center)
-        self._obs_scale = None if obs_scale is None else np.asarray(obs_scale, dtype=np.float64)
-        self._scale = scale
-        self._obs_rms = obs_rms
-        self._clip_obs = clip_obs
-        self._eps = epsilon
-        self.action_repeat = action_repeat
-        self.name = label
-        self.residual_bound = residual_bound
-        self.residual_target = residual_target
-        self.residual_ramp = residual_ramp  # the correction ramps over each hold (agents.controllers.residual.CorrectionRamp)
-        self.residual_obs_mean = residual_obs_mean  # it reads its hold's mean observation (residual.HoldMean)
-        self._base = None
-        if residual_bound > 0:
-            self._base = AdaptiveInverseController(prior)
+        self.spec, self.name, self.action_repeat = spec, label, spec.action_repeat
+        self.residual_bound = spec.residual_bound
+        self._obs_scale = policy_obs_scale(spec)
+        self._obs_rms, self._clip_obs, self._eps = obs_rms, clip_obs, epsilon
+        self._map = action_map(spec, prior, None)
         self.reset()
 
     def reset(self, seed: int | None = None) -> None:
         self._k = 0
-        self._action: np.ndarray | None = None
         self._lstm: tuple[Any, Any] | None = None
-        self._hold = None
-        if self.residual_target == "desired_control":  # the hold's correction and input, as the training wrapper's
-            self._hold = ResidualHold(
-                self.residual_bound, self.action_repeat, (N_ARRAYS,), self.residual_ramp, self.residual_obs_mean
-            )
-        if self._base is not None:
-            self._base.reset(seed)
+        self._seed = seed
 
     def normalize(self, obs: np.ndarray) -> np.ndarray:
-        if self._obs_scale is not None:
-            obs = scale_observation(obs, self._obs_scale, 10.0)
+        obs = scale_policy_observation(obs, self._obs_scale) if self._obs_scale is not None else obs
         if self._obs_rms is None:
-            return obs.astype(np.float32)
+            return np.asarray(obs).astype(np.float32)
         z = (obs - self._obs_rms.mean) / np.sqrt(self._obs_rms.var + self._eps)
         return np.clip(z, -self._clip_obs, self._clip_obs).astype(np.float32)
 
     def act(self, obs: np.ndarray) -> np.ndarray:
-        if self.residual_target == "desired_control":
-            return self._act_on_desired_control(np.asarray(obs))
-        obs = np.asarray(obs)
-        a_base = self._base.act(obs) if self._base is not None else None  # the base controller acts every step
-        if self._k % self.action_repeat == 0 or self._action is None:
-            action = self._decide(obs if a_base is None else residual_observation(obs, a_base))
-            self._action = action if a_base is not None else affine_action(action, self._center, self._scale)
+        obs, amap = np.asarray(obs), self._map
+        if self._k == 0:
+            amap.start(obs, None, self._seed)
+        else:
+            amap.observe(obs)
+        if self._k % self.action_repeat == 0:
+            amap.decide(self._decide(amap.policy_input()))
         self._k += 1
-        if a_base is not None:
-            return residual_action(a_base, self._action, self.residual_bound)
-        return self._action.copy()
+        return np.array(amap.env_action())
 
     def _decide(self, policy_obs: np.ndarray) -> np.ndarray:
         """The policy's deterministic output in [-1, 1] for one observation or a batch (row-wise forward passes; a
@@ -117,24 +75,14 @@ class PolicyController(Controller):
         action, self._lstm = self.network.act(rows, self._lstm)
         return np.clip(action[0] if z.ndim == 1 else action, -1.0, 1.0)
 
-    def _act_on_desired_control(self, obs: np.ndarray) -> np.ndarray:
-        """The theory-covered residual (agents.controllers.residual.ResidualOnDesiredControl): the policy sees (obs, the base's
-        uncorrected command), its decision is held for ``action_repeat`` steps, the base acts every step on
-        u_d + bound * r (``residual_ramp``: ramped over the hold from the correction in force; ``residual_obs_mean``:
-        decided on the mean of the hold's observations), as the training wrapper does."""
-        hold, first = self._hold, self._action is None
-        seen = residual_observation(obs, self._base.preview(obs)) if hold.due or hold.averages else None
-        if first:
-            hold.start(seen)
-        else:
-            hold.see(seen)
-        if hold.due:
-            self._action = self._decide(hold.policy_input(seen))
-            hold.decide(self._action)
-        return self._base.act(obs, ud_correction=hold.correction())
+    @property
+    def base(self) -> Any:
+        """A residual policy's adaptive inverse (its training prior's), or None."""
+        batched = getattr(self._map, "base", None)
+        return None if batched is None else batched.ctrl
 
     def diagnostics(self) -> dict[str, Any]:
-        return self._base.diagnostics() if self._base is not None else {}
+        return self.base.diagnostics() if self.base is not None else {}
 
     @classmethod
     def load(cls, path: str, env: Any, prefix: str = "policy") -> PolicyController:
@@ -210,10 +158,10 @@ class PolicyController(Controller):
             if vn.norm_obs:
                 obs_rms, clip_obs, eps = vn.obs_rms, vn.clip_obs, vn.epsilon
         label = f"{algo}:{run_dir.name}"
-        prior = training_prior(cfg, tspec, env.unwrapped.prior, f"{prefix}:{path}") if tspec.residual_bound > 0 else None
-        return cls(model, obs_rms, clip_obs, eps, tspec.action_repeat, label, action_center(env, tspec), tspec.action_scale,
-                   policy_obs_scale(tspec), tspec.residual_bound, prior, tspec.residual_target,
-                   tspec.residual_ramp, tspec.residual_obs_mean)  # fmt: skip
+        prior = env.unwrapped.prior  # the affine map's trim: the evaluation env's prior; a residual's base: its training's
+        if tspec.residual_bound > 0:
+            prior = training_prior(cfg, tspec, prior, f"{prefix}:{path}")
+        return cls(model, obs_rms, clip_obs, eps, tspec, label, prior)
 
     @classmethod
     def from_model(
@@ -224,9 +172,7 @@ class PolicyController(Controller):
         obs_rms, clip_obs, eps = None, 10.0, 1e-8
         if vecnormalize is not None and vecnormalize.norm_obs:
             obs_rms, clip_obs, eps = vecnormalize.obs_rms, vecnormalize.clip_obs, vecnormalize.epsilon
-        return cls(model, obs_rms, clip_obs, eps, spec.action_repeat, label, action_center(env, spec), spec.action_scale,
-                   policy_obs_scale(spec), spec.residual_bound, prior if spec.residual_bound > 0 else None,
-                   spec.residual_target, spec.residual_ramp, spec.residual_obs_mean)  # fmt: skip
+        return cls(model, obs_rms, clip_obs, eps, spec, label, prior if spec.residual_bound > 0 else env.unwrapped.prior)
 
 
 def training_prior(cfg: dict[str, Any], spec: TrainingSpec, env_prior: Any, source: str) -> Any:
