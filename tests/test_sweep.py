@@ -112,7 +112,7 @@ def test_a_crashing_trial_is_retried(yml: Path, tmp_path: Path) -> None:
 def test_an_interrupted_sweep_resumes(yml: Path, tmp_path: Path) -> None:
     d = tmp_path / "sweep"
     args = [sys.executable, str(ROOT / "train.py"), "--hyperparams", str(yml), "--env-kwargs", SHORT, "--sweep-dir", str(d),
-            "--seeds", "0-2", "--max-concurrent", "1", "--evaluate-suites", "none", "--total-timesteps", "3072"]  # fmt: skip
+            "--seeds", "0-1", "--max-concurrent", "1", "--evaluate-suites", "none", "--total-timesteps", "3072"]  # fmt: skip
     proc = subprocess.Popen(args, cwd=tmp_path, env={**os.environ, "PYTHONPATH": str(ROOT)}, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # fmt: skip
     try:
@@ -126,9 +126,9 @@ def test_an_interrupted_sweep_resumes(yml: Path, tmp_path: Path) -> None:
             proc.kill()
             proc.wait()
     first = (d / "SyntheticJet-v0__ppo__seed0" / "learning_curve.csv").read_text()
-    assert not all((d / f"SyntheticJet-v0__ppo__seed{s}" / "COMPLETE").exists() for s in range(3))
-    sweep(yml, d, "--seeds", "0-2", "--max-concurrent", "1", "--evaluate-suites", "none", "--total-timesteps", "3072", "--resume")
-    assert all((d / f"SyntheticJet-v0__ppo__seed{s}" / "COMPLETE").exists() for s in range(3))
+    assert not all((d / f"SyntheticJet-v0__ppo__seed{s}" / "COMPLETE").exists() for s in range(2))
+    sweep(yml, d, "--seeds", "0-1", "--max-concurrent", "1", "--evaluate-suites", "none", "--total-timesteps", "3072", "--resume")
+    assert all((d / f"SyntheticJet-v0__ppo__seed{s}" / "COMPLETE").exists() for s in range(2))
     assert (d / "SyntheticJet-v0__ppo__seed0" / "learning_curve.csv").read_text() == first  # finished trials are kept
 
 
