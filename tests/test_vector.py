@@ -175,14 +175,14 @@ def test_native_adapter_equals_dummy_vec_env_stack(env_id: str, kw: dict) -> Non
         od, rd, dd, infd = dummy.step(a)
         on, rn, dn, infn = native.step(a)
         np.testing.assert_array_equal(od, on)
-        np.testing.assert_allclose(rn, rd, rtol=1e-6)
+        np.testing.assert_array_equal(rn, rd)  # the same float64 sums in the same order, cast to float32
         np.testing.assert_array_equal(dd, dn)
         for i in np.flatnonzero(dd):
             episodes += 1
             np.testing.assert_array_equal(infd[i]["terminal_observation"], infn[i]["terminal_observation"])
             assert infd[i]["TimeLimit.truncated"] == infn[i]["TimeLimit.truncated"]
             assert infd[i]["episode"]["l"] == infn[i]["episode"]["l"]
-            assert infd[i]["episode"]["r"] == pytest.approx(infn[i]["episode"]["r"], rel=1e-6)
+            assert infd[i]["episode"]["r"] == infn[i]["episode"]["r"]
     assert episodes >= 3
 
 
