@@ -58,14 +58,19 @@ def residual_spaces(env: gym.Env) -> tuple[gym.spaces.Box, gym.spaces.Box]:
     return residual_observation_space(env.observation_space), gym.spaces.Box(-1.0, 1.0, (N_ARRAYS,), np.float32)
 
 
+def check_command_bound(bound: float) -> float:
+    """A residual on the command's bound (normalized units), checked where a caller builds one."""
+    if not (np.isfinite(bound) and 0 < bound <= 2):
+        raise ValueError(f"residual_bound: expected a number in (0, 2], got {bound!r}")
+    return float(bound)
+
+
 class ResidualOnAdaptiveInverse(gym.Wrapper):
     """Training wrapper: the env as the residual policy sees it (see the module docstring). Rewards are the env's."""
 
     def __init__(self, env: gym.Env, bound: float) -> None:
         super().__init__(env)
-        if not (np.isfinite(bound) and 0 < bound <= 2):
-            raise ValueError(f"residual_bound: expected a number in (0, 2], got {bound!r}")
-        self.bound = float(bound)
+        self.bound = check_command_bound(bound)
         self.base = AdaptiveInverseController(env.unwrapped.prior)
         self.observation_space, self.action_space = residual_spaces(env)
         self._a_base: np.ndarray | None = None

@@ -11,9 +11,11 @@ declarations; :data:`RULES` are the checks that span several keys. A key the run
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import functools
+from collections.abc import Callable, Mapping
 from dataclasses import MISSING, dataclass, fields
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
 from agents.learning.algorithms import ALGORITHMS, OFF_POLICY_KEYS, ON_POLICY_KEYS, algorithm
@@ -164,13 +166,16 @@ class TrainingSpec:
         return {**{f.name: getattr(self, f.name) for f in fields(self) if f.name != "learner"}, **self.learner}
 
 
-def own_keys() -> dict[str, Key]:
-    """sj_gym's own keys, from :class:`TrainingSpec`'s fields (``learner`` holds the rest)."""
-    return {
-        f.name: Key(f.name, f.metadata["kind"], f.metadata["doc"], f.default_factory() if f.default is MISSING else f.default)
-        for f in fields(TrainingSpec)
-        if f.name != "learner"
-    }
+@functools.cache
+def own_keys() -> Mapping[str, Key]:
+    """sj_gym's own keys, from :class:`TrainingSpec`'s fields (``learner`` holds the rest); built once, read-only."""
+    return MappingProxyType(
+        {
+            f.name: Key(f.name, f.metadata["kind"], f.metadata["doc"], f.default_factory() if f.default is MISSING else f.default)
+            for f in fields(TrainingSpec)
+            if f.name != "learner"
+        }
+    )
 
 
 class _AnyOf(Kind):
@@ -182,13 +187,12 @@ class _AnyOf(Kind):
         self.text = " or ".join(dict.fromkeys(k.text for k in kinds))
 
     def __call__(self, val: Any, name: str, source: str) -> Any:
-        errors = []
         for kind in self.kinds:
             try:
                 return kind(val, name, source)
-            except HyperparameterError as exc:
-                errors.append(exc)
-        raise errors[0] if len(errors) == 1 else HyperparameterError(f"{source}: {name} expected {self.text}, got {val!r}")
+            except HyperparameterError:
+                pass
+        raise HyperparameterError(f"{source}: {name} expected {self.text}, got {val!r}")
 
 
 def learner_keys() -> dict[str, Kind]:

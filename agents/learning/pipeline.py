@@ -26,6 +26,7 @@ import numpy as np
 from agents.controllers.residual import (
     BatchedBase,
     ResidualHold,
+    check_command_bound,
     residual_action,
     residual_observation,
     residual_observation_space,
@@ -82,9 +83,7 @@ class ResidualOnCommand(ActionMap):
     laws included, and the policy observes (obs, its command)."""
 
     def __init__(self, prior: Any, n: int | None, bound: float) -> None:
-        if not (np.isfinite(bound) and 0 < bound <= 2):
-            raise ValueError(f"residual_bound: expected a number in (0, 2], got {bound!r}")
-        self.base, self.bound = BatchedBase(prior, n), float(bound)
+        self.base, self.bound = BatchedBase(prior, n), check_command_bound(bound)
         self._a_base = np.zeros((n or 1, N_ARRAYS), np.float32)
 
     def observation_space(self, env_space: gym.spaces.Box) -> gym.spaces.Box:

@@ -42,9 +42,8 @@ class Kind:
     def __call__(self, val: Any, name: str, source: str) -> Any:
         try:
             return self.check(val)
-        except Invalid as exc:
-            why = f" ({exc})" if str(exc) else ""
-            raise HyperparameterError(f"{source}: {name} expected {self.text}, got {val!r}{why}") from None
+        except Invalid:
+            raise HyperparameterError(f"{source}: {name} expected {self.text}, got {val!r}") from None
 
 
 def _interval(lo: float | None, hi: float | None, lo_open: bool, hi_open: bool) -> str:
@@ -264,8 +263,11 @@ def spec_field(default: Any, kind: Kind, doc: str, *, factory: bool = False) -> 
 
 def table(rows: list[tuple[str, Key, str]]) -> str:
     """A markdown table of keys: (group, key, default as text) per row."""
+
+    def cell(text: str) -> str:
+        return text.replace("``", "`").replace("|", "\\|")
+
     lines = ["| key | takes | default | applies to | what it does |", "|---|---|---|---|---|"]
     for group, key, default in rows:
-        doc = key.doc.replace("``", "`").replace("|", "\\|")
-        lines.append(f"| `{key.name}` | {key.kind.text.replace('|', chr(92) + '|')} | {default} | {group} | {doc} |")
+        lines.append(f"| `{key.name}` | {cell(key.kind.text)} | {default} | {group} | {cell(key.doc)} |")
     return "\n".join(lines) + "\n"

@@ -2,8 +2,9 @@
 the action map, the training reward, ``action_repeat`` (rows that end inside a repeat stop there) and the random start
 time, SB3's autoreset (``terminal_observation``, ``TimeLimit.truncated``) and Monitor's ``info["episode"]``.
 
-``train.py --vec-env native`` (the default) trains on it; ``--vec-env dummy | subproc`` runs the same pipeline one env
-per row (:class:`agents.learning.envs.PipelineEnv`), and ``tests/test_vector.py`` checks the two row for row.
+``train.py --vec-env native`` (the default) trains on it; ``--vec-env dummy | subproc`` runs one env per row through
+:mod:`sj_gym.wrappers`' single-env wrappers (:func:`agents.learning.envs.make_training_env`), and
+``tests/test_vector.py`` checks the two row for row.
 """
 
 from __future__ import annotations
