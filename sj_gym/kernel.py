@@ -49,10 +49,17 @@ CHUNK = 256  # rows per block (one scratch allocation each)
 
 # consts layout (float64): dt, x_max, sqrt(v_min v_max), log(v_max / v_min) / 2, sigma (3), obs low (16), obs high (16)
 C_DT, C_XMAX, C_VMID, C_HLR, C_SIGMA, C_LOW, C_HIGH = 0, 1, 2, 3, 4, 7, 7 + OBS_DIM
-# dims layout (int64): n_state, out_dim, disturbed, noisy, table per row (1: table row i is row i's, 0: row k),
-# the faults array's gain switches G and drifts E, whether any row's schedule has a stuck array
-D_NSTATE, D_OUT, D_DISTURBED, D_NOISY, D_PER_ROW, D_GAINS, D_DRIFTS, D_STUCK = range(8)
-D_FAULTS = 8  # then the faults array's field offsets for its G and E (fault_offsets: one more than its fields)
+# the compiled functions take their arrays grouped in plain tuples, unpacked by name at each function's top (a
+# NamedTuple argument costs a call about 1 us to type, a plain tuple about 90 ns; measured on this machine):
+#   rows (w, ik, jets, faults): each row's state (the Simulator's layouts)
+#   model (maps, table, consts, layout): the step map, the exogenous table and the constants of a Simulator
+#   out (obs32, res, flags): a step's outputs
+# layout (int64, fixed between re-pads): n_state, out_dim, noisy, the faults array's gain switches G and drifts E,
+L_NSTATE, L_OUT, L_NOISY, L_GAINS, L_DRIFTS = range(5)
+L_FAULTS = 5  # then the faults array's field offsets for its G and E (fault_offsets: one more than its fields)
+# passes (int64, set per step): which rows need the disturbance and the stuck-array passes (any row's truth), and
+# whether the exogenous table is per row (1: table row i is row i's, 0: row k)
+P_DISTURBED, P_STUCK, P_PER_ROW = range(3)
 # the step's outputs, quantity-major res (rows of res; the envs' info keys): reward, e, u, v, the lagged surfaces
 RES_REWARD = 0
 RES_E = slice(1, 1 + N_STATES)
@@ -139,7 +146,7 @@ _FIELD_WIDTH = np.array([width for _, _, width in FAULT_LAYOUT], np.int64)
 
 def fault_offsets(G: int, E: int) -> np.ndarray:
     """Each field's first row in the faults array for G gain switches and E drifts, and the total (the last): the
-    table read once (the Simulator keeps them in ``dims[D_FAULTS:]``, so the kernel allocates nothing for them)."""
+    table read once (the Simulator keeps them in ``layout[L_FAULTS:]``, so the kernel allocates nothing for them)."""
     counts = {"G": G, "G+1": G + 1, "E": E, "1": 1}
     return np.cumsum([0, *(counts[by] * width for _, by, width in FAULT_LAYOUT)]).astype(np.int64)
 
@@ -172,12 +179,17 @@ def fault_fields(faults, o, G, E):  # noqa: ANN001, ANN201
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
-def _jets(lo, hi, t, jets, faults, fo, G, E, stuck, n_state, w, a, active, v, u, clipped, v_mid, hlr, f):  # noqa: ANN001, ANN202
+def _jets(lo, hi, rows, model, passes, a, active, jet_out):  # noqa: ANN001, ANN202
     """Rows lo..hi-1: the action map v = sqrt(v_min v_max) exp(a log(v_max / v_min) / 2), and the jets' deflections
-    u_i = eta_i (theta2_i - theta1_i / v_i) (Eqs. 2-4) under the fault schedule, into v and u ((6, B) scratch)."""
+    u_i = eta_i (theta2_i - theta1_i / v_i) (Eqs. 2-4) under the fault schedule, into ``jet_out``'s v and u."""
+    w, _, jets, faults = rows
+    _, _, consts, layout = model
+    t, clipped, f, v, u = jet_out  # ((B,), (B,), (3, B): the drift factors and eta under the schedule, (6, B), (6, B))
+    n_state, G, E, stuck = layout[L_NSTATE], layout[L_GAINS], layout[L_DRIFTS], passes[P_STUCK]
+    v_mid, hlr = consts[C_VMID], consts[C_HLR]
     theta1, theta2, eta = jets[THETA1], jets[THETA2], jets[ETA]
     gain_time, gain_set, gain_value, drift_t0, drift_t1, drift_rate1, drift_rate2, stuck_time, stuck_value = fault_fields(
-        faults, fo, G, E
+        faults, layout[L_FAULTS:], G, E
     )
     B = hi - lo
     ab = a[lo:hi]
@@ -197,7 +209,7 @@ def _jets(lo, hi, t, jets, faults, fo, G, E, stuck, n_state, w, a, active, v, u,
             for b in range(B):
                 um[b] = eta_m[b] * (th2[b] - th1[b] / vm[b])
             continue
-        f1, f2, eta_f = f[0], f[1], f[2]  # ((3, B) scratch) the drift factors and eta under the schedule
+        f1, f2, eta_f = f[0], f[1], f[2]
         for b in range(B):
             f1[b], f2[b], eta_f[b] = 1.0, 1.0, eta_m[b]
         for e in range(E):  # drifts (a row with fewer has rates 0: factors of exactly 1)
@@ -227,30 +239,14 @@ def _jets(lo, hi, t, jets, faults, fo, G, E, stuck, n_state, w, a, active, v, u,
                 um[b] = (u_prev[b] if math.isnan(sv[b]) else sv[b]) if t[b] >= st[b] else um[b]
 
 
-# not inline="always" (as the helpers are): the serial and parallel steps call this one function, so numba's parfor
-# pass does not run over a copy of it (that pass was most of the parallel kernel's cold compile); same for _restart_block
-@numba.njit(cache=True, error_model="numpy")
-def _block(lo, hi, w, ik, jets, faults, maps, table, consts, dims, a, active, obs32, res, flags):  # noqa: ANN001, ANN202
-    """Rows lo..hi-1 of one step, each operation a loop over the rows (scratch for one block, hot in cache); rows not
-    active get zeros (their outputs are not read) and keep their state."""
-    n_state, out_dim, disturbed, noisy, per_row = dims[D_NSTATE], dims[D_OUT], dims[D_DISTURBED], dims[D_NOISY], dims[D_PER_ROW]
-    G, E, stuck = dims[D_GAINS], dims[D_DRIFTS], dims[D_STUCK]
-    dt, x_max, v_mid, hlr = consts[C_DT], consts[C_XMAX], consts[C_VMID], consts[C_HLR]
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _exogenous_rows(lo, hi, jets, model, passes, tr, s, end) -> None:  # noqa: ANN001
+    """The step-end vector's start: each row's exogenous table row ``tr[b]`` (reference, then disturbances), and
+    b_i k3_i* sin(omega_i t) (and cos) through the disturbance rows of maps, scaled by each row's k3* (``s``: (B,)
+    scratch)."""
+    maps, table, _, layout = model
+    n_state, out_dim = layout[L_NSTATE], layout[L_OUT]
     B = hi - lo
-    # one allocation per block: t, clipped, s, the fault factors f, v, u, then out (the step-end vector, then the gyro noise)
-    scratch = np.empty((6 + 2 * N_ARRAYS + out_dim + N_STATES, B))
-    t, clipped, s, f = scratch[0], scratch[1], scratch[2], scratch[3:6]
-    v, u = scratch[6 : 6 + N_ARRAYS], scratch[6 + N_ARRAYS : 6 + 2 * N_ARRAYS]
-    out = scratch[6 + 2 * N_ARRAYS :]
-    tr = np.empty(B, np.int64)
-    ikb, act, ob = ik[lo:hi], active[lo:hi], obs32[lo:hi]  # (views of the block's rows: indices b >= 0, vectorizable)
-    for b in range(B):
-        k = ikb[b, 0]
-        t[b] = k * dt
-        tr[b] = lo + b if per_row else k  # the exogenous table's row
-    fo = dims[D_FAULTS:]  # (a view: the offsets of the faults array's fields)
-    _jets(lo, hi, t, jets, faults, fo, G, E, stuck, n_state, w, a, active, v, u, clipped, v_mid, hlr, f)
-    # ---- the exact step: out = exogenous row (reference, then disturbances) + (w, u) @ maps[:n_state + 6]
     same_k = True  # rows in step (a suite's episodes): one table row for the block
     for b in range(1, B):
         if tr[b] != tr[0]:
@@ -259,67 +255,96 @@ def _block(lo, hi, w, ik, jets, faults, maps, table, consts, dims, a, active, ob
         for c in range(out_dim):
             row_c = table[tr[0], c]
             for b in range(B):
-                out[c, b] = row_c
+                end[c, b] = row_c
     else:  # rows out of step: a row's table entries are contiguous, so each row's are read in one pass
         for b in range(B):
             row = table[tr[b]]
             for c in range(out_dim):
-                out[c, b] = row[c]
-    if disturbed:  # b_i k3_i* sin(omega_i t) (and cos): the disturbance columns, scaled by each row's k3*
-        k3 = jets[K3]
-        table_d0, maps_d0 = out_dim, n_state + N_ARRAYS  # the table's disturbance columns; maps' disturbance rows
-        dist = np.empty((2 * N_ARRAYS, B))
-        for b in range(B):
-            row = table[tr[b]]
-            for q in range(2 * N_ARRAYS):
-                dist[q, b] = row[table_d0 + q]
+                end[c, b] = row[c]
+    if not passes[P_DISTURBED]:
+        return
+    k3 = jets[K3]
+    table_d0, maps_d0 = out_dim, n_state + N_ARRAYS  # the table's disturbance columns; maps' disturbance rows
+    dist = np.empty((2 * N_ARRAYS, B))
+    for b in range(B):
+        row = table[tr[b]]
         for q in range(2 * N_ARRAYS):
-            k3q, dq = k3[q % N_ARRAYS, lo:hi], dist[q]
+            dist[q, b] = row[table_d0 + q]
+    for q in range(2 * N_ARRAYS):
+        k3q, dq = k3[q % N_ARRAYS, lo:hi], dist[q]
+        for b in range(B):
+            s[b] = dq[b] * k3q[b]
+        for c in range(out_dim):
+            mqc, oc = maps[maps_d0 + q, c], end[c]
             for b in range(B):
-                s[b] = dq[b] * k3q[b]
-            for c in range(out_dim):
-                mqc, oc = maps[maps_d0 + q, c], out[c]
-                for b in range(B):
-                    if s[b] != 0.0:
-                        oc[b] += s[b] * mqc
+                if s[b] != 0.0:
+                    oc[b] += s[b] * mqc
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _step_map(lo, hi, w, u, model, end) -> None:  # noqa: ANN001
+    """The exact step: end += (w, u) @ maps[:n_state + 6], skipping r and d (the exogenous columns, zero in maps)."""
+    maps, _, _, layout = model
+    n_state, out_dim = layout[L_NSTATE], layout[L_OUT]
+    B = hi - lo
     for r in range(n_state + N_ARRAYS):  # the step map's input (w, u); its rows of maps, then u's
         src = w[r, lo:hi] if r < n_state else u[r - n_state]
         for c in range(out_dim):
-            if c >= EXO.start and c < EXO.stop:  # r and d: the exogenous columns (zero in maps)
+            if c >= EXO.start and c < EXO.stop:
                 continue
-            mrc, oc = maps[r, c], out[c]
+            mrc, oc = maps[r, c], end[c]
             for b in range(B):
                 oc[b] += src[b] * mrc
-    if stuck and n_state > N_AUG:  # a stuck lagged surface ends the step exactly where _jets froze it (u = delta:
-        stuck_time = fault_fields(faults, fo, G, E)[_STUCK_TIME]  # delta' = 0, which the rounded step map keeps only to an ulp)
-        for m in range(N_ARRAYS):
-            st, um, om = stuck_time[m, lo:hi], u[m], out[DELTA_COL + m]
-            for b in range(B):
-                if t[b] >= st[b] and act[b]:
-                    om[b] = um[b]
-    # ---- state, reward (true e), termination (true x), measured and clipped observation; each a loop over rows
-    # rows not active keep their state: w = (x, x_m) and delta from the step-end vector, then u (a stuck array's memory)
-    _copy_active_rows(w, 0, out, 0, N_AUG, lo, act)
-    _copy_active_rows(w, N_AUG, out, DELTA_COL, n_state - N_AUG, lo, act)
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _freeze_stuck(lo, faults, layout, t, u, act, end) -> None:  # noqa: ANN001
+    """A stuck lagged surface ends the step exactly where :func:`_jets` froze it (u = delta: delta' = 0, which the
+    rounded step map keeps only to an ulp)."""
+    G, E = layout[L_GAINS], layout[L_DRIFTS]
+    stuck_time = fault_fields(faults, layout[L_FAULTS:], G, E)[_STUCK_TIME]
+    for m in range(N_ARRAYS):
+        st, um, om = stuck_time[m, lo : lo + act.shape[0]], u[m], end[DELTA_COL + m]
+        for b in range(act.shape[0]):
+            if t[b] >= st[b] and act[b]:
+                om[b] = um[b]
+
+
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _finish(lo, rows, consts, layout, end, jet_out, active, out) -> None:  # noqa: ANN001
+    """The step's end for the block's rows: the state (active rows only), reward (true e), termination (true x), the
+    info rows of ``res``, the measured and clipped observation, k advanced; rows not active get zeros (their outputs
+    are not read) and keep their state."""
+    w, ik, _, _ = rows
+    _, clipped, _, v, u = jet_out
+    obs32, res, flags = out
+    n_state, out_dim = layout[L_NSTATE], layout[L_OUT]
+    B = clipped.shape[0]
+    hi = lo + B
+    ikb, act, ob = ik[lo:hi], active[lo:hi], obs32[lo:hi]  # (views of the block's rows: indices b >= 0, vectorizable)
+    # w = (x, x_m) and delta from the step-end vector, then u (a stuck array's memory)
+    _copy_active_rows(w, 0, end, 0, N_AUG, lo, act)
+    _copy_active_rows(w, N_AUG, end, DELTA_COL, n_state - N_AUG, lo, act)
     _copy_active_rows(w, n_state, u, 0, N_ARRAYS, lo, act)
+    dt, x_max = consts[C_DT], consts[C_XMAX]
     reward, terminated, action_clipped = res[RES_REWARD, lo:hi], flags[FLAG_TERMINATED, lo:hi], flags[FLAG_CLIPPED, lo:hi]
     for b in range(B):
-        e_roll, e_pitch, e_yaw = out[E_COL, b], out[E_COL + 1, b], out[E_COL + 2, b]  # e = x - x_m (deg/s)
-        roll, pitch, yaw = out[0, b], out[1, b], out[2, b]  # the body rates x (deg/s)
+        e_roll, e_pitch, e_yaw = end[E_COL, b], end[E_COL + 1, b], end[E_COL + 2, b]  # e = x - x_m (deg/s)
+        roll, pitch, yaw = end[0, b], end[1, b], end[2, b]  # the body rates x (deg/s)
         reward[b] = -dt * (e_roll * e_roll + e_pitch * e_pitch + e_yaw * e_yaw)
         terminated[b] = not (abs(roll) <= x_max and abs(pitch) <= x_max and abs(yaw) <= x_max)
         action_clipped[b] = clipped[b] != 0.0
-    _copy_rows(res, RES_E.start, out, E_COL, N_STATES, lo, B)  # the true e (before the noise)
+    _copy_rows(res, RES_E.start, end, E_COL, N_STATES, lo, B)  # the true e (before the noise)
     _copy_rows(res, RES_U.start, u, 0, N_ARRAYS, lo, B)
     _copy_rows(res, RES_V.start, v, 0, N_ARRAYS, lo, B)
-    _copy_rows(res, RES_DEFLECTION.start, out, DELTA_COL, res.shape[0] - RES_DEFLECTION.start, lo, B)
-    if noisy:  # the measurement (_measure): the gyro noise of the observation at k + 1 of each row's stream ...
+    _copy_rows(res, RES_DEFLECTION.start, end, DELTA_COL, res.shape[0] - RES_DEFLECTION.start, lo, B)
+    if layout[L_NOISY]:  # the measurement (_measure): the gyro noise of the observation at k + 1 of each row's stream ...
         ksc = np.empty((2, B), np.int64)
         for b in range(B):
             ksc[0, b] = ikb[b, 1]
             ksc[1, b] = ikb[b, 0] + 1
-        _add_gyro_noise(out, ksc[0], ksc[1], consts, out[out_dim:])
-    _clip_cast(out, consts, ob)  # ... then clipped and cast
+        _add_gyro_noise(end, ksc[0], ksc[1], consts, end[out_dim:])
+    _clip_cast(end, consts, ob)  # ... then clipped and cast
     for b in range(B):
         if act[b]:
             ikb[b, 0] += 1
@@ -327,6 +352,36 @@ def _block(lo, hi, w, ik, jets, faults, maps, table, consts, dims, a, active, ob
             res[:, lo + b] = 0.0
             flags[:, lo + b] = False
             ob[b, :] = 0.0
+
+
+# not inline="always" (as the helpers are): the serial and parallel steps call this one function, so numba's parfor
+# pass does not run over a copy of it (that pass was most of the parallel kernel's cold compile); same for _restart_block
+@numba.njit(cache=True, error_model="numpy")
+def _block(lo, hi, rows, model, passes, a, active, out):  # noqa: ANN001, ANN202
+    """Rows lo..hi-1 of one step, each stage a loop over the rows (scratch for one block, hot in cache): the jets,
+    the exogenous signals, the exact step map, the stuck surfaces, the step's end (:func:`_finish`)."""
+    w, ik, _, faults = rows
+    _, _, consts, layout = model
+    n_state, out_dim, dt = layout[L_NSTATE], layout[L_OUT], consts[C_DT]
+    B = hi - lo
+    # one allocation per block: t, clipped, s, the fault factors f, v, u, then the step-end vector (and the gyro noise)
+    scratch = np.empty((6 + 2 * N_ARRAYS + out_dim + N_STATES, B))
+    t, clipped, s, f = scratch[0], scratch[1], scratch[2], scratch[3:6]
+    v, u = scratch[6 : 6 + N_ARRAYS], scratch[6 + N_ARRAYS : 6 + 2 * N_ARRAYS]
+    end = scratch[6 + 2 * N_ARRAYS :]
+    tr = np.empty(B, np.int64)
+    ikb = ik[lo:hi]
+    for b in range(B):
+        k = ikb[b, 0]
+        t[b] = k * dt
+        tr[b] = lo + b if passes[P_PER_ROW] else k  # the exogenous table's row
+    jet_out = (t, clipped, f, v, u)
+    _jets(lo, hi, rows, model, passes, a, active, jet_out)
+    _exogenous_rows(lo, hi, rows[2], model, passes, tr, s, end)
+    _step_map(lo, hi, w, u, model, end)
+    if passes[P_STUCK] and n_state > N_AUG:
+        _freeze_stuck(lo, faults, layout, t, u, active[lo:hi], end)
+    _finish(lo, rows, consts, layout, end, jet_out, active, out)
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
@@ -402,31 +457,33 @@ def _bad_action(a: np.ndarray) -> int:
     return -1
 
 
-def _step(w, ik, jets, faults, maps, table, consts, dims, a, active, obs32, res, flags):  # noqa: ANN001, ANN202
+def _step(rows, model, passes, a, active, obs32, res, flags):  # noqa: ANN001, ANN202
     """Step every active row (see :class:`Simulator` for the layouts), a block of rows per iteration (numba.prange:
     spread over the cores in the parallel compilation, a plain loop in the serial one). Returns -1, or the first row
-    whose action is not finite (then nothing was changed)."""
+    whose action is not finite (then nothing was changed). (The outputs come as three arguments, not a tuple: a
+    tuple argument costs the call about 90 ns to type, and this is the single env's step.)"""
     bad = _bad_action(a)
     if bad >= 0:
         return bad
-    n = ik.shape[0]
+    n, out = rows[1].shape[0], (obs32, res, flags)
     for c in numba.prange((n + CHUNK - 1) // CHUNK):
         lo, hi = c * CHUNK, min(n, (c + 1) * CHUNK)
-        _block(lo, hi, w, ik, jets, faults, maps, table, consts, dims, a, active, obs32, res, flags)
+        _block(lo, hi, rows, model, passes, a, active, out)
     return -1
 
 
-def _step_restart(w, ik, jets, faults, maps, table, consts, dims, a, active, obs32, res, flags, jet_col, fault_col, w0, obs0, k0):  # noqa: ANN001, ANN202, E501
-    """:func:`_step`, and every row not active restarts the same episode (:func:`_restart_block`) in the same pass:
-    the vector env's autoreset of a fixed scenario."""
+def _step_restart(rows, model, passes, a, active, out, restart):  # noqa: ANN001, ANN202
+    """:func:`_step`, and every row not active restarts the same episode (:func:`_restart_block`; ``restart``: the
+    episode's jet column, fault column, w0, true reset observation and k0) in the same pass: the vector env's
+    autoreset of a fixed scenario."""
     bad = _bad_action(a)
     if bad >= 0:
         return bad
-    n = ik.shape[0]
+    n = rows[1].shape[0]
     for c in numba.prange((n + CHUNK - 1) // CHUNK):
         lo, hi = c * CHUNK, min(n, (c + 1) * CHUNK)
-        _block(lo, hi, w, ik, jets, faults, maps, table, consts, dims, a, active, obs32, res, flags)
-        _restart_block(lo, hi, w, ik, jets, faults, consts, dims, active, obs32, jet_col, fault_col, w0, obs0, k0)
+        _block(lo, hi, rows, model, passes, a, active, out)
+        _restart_block(lo, hi, rows, model, active, out[0], restart)
     return -1
 
 
@@ -446,10 +503,11 @@ step_restart_rows, step_restart_rows_parallel = _compiled(_step_restart, False),
 
 
 @numba.njit(cache=True, error_model="numpy")
-def start_rows(rows, w, ik, jets, faults, jet_col, fault_col, w0, k0):  # noqa: ANN001, ANN201
-    """Start the same episode in ``rows``: one truth's jets and fault schedule (columns), w = (w0, zeros), k = k0
+def start_rows(idx, rows, jet_col, fault_col, w0, k0):  # noqa: ANN001, ANN201
+    """Start the same episode in rows ``idx``: one truth's jets and fault schedule (columns), w = (w0, zeros), k = k0
     (the noise keys ik[:, 1] are the caller's)."""
-    for i in rows:
+    w, ik, jets, faults = rows
+    for i in idx:
         jets[:, i] = jet_col
         faults[:, i] = fault_col
         w[:, i] = 0.0
@@ -458,10 +516,12 @@ def start_rows(rows, w, ik, jets, faults, jet_col, fault_col, w0, k0):  # noqa: 
 
 
 @numba.njit(cache=True, error_model="numpy")
-def _restart_block(lo, hi, w, ik, jets, faults, consts, dims, active, obs32, jet_col, fault_col, w0, obs0, k0):  # noqa: ANN001, ANN202
+def _restart_block(lo, hi, rows, model, active, obs32, restart):  # noqa: ANN001, ANN202
     """Rows lo..hi-1 not active start the same episode: one truth's jets and fault schedule (columns), w = (w0, zeros),
     k = k0 (the noise key ik[i, 1] set by the caller), and their reset observation: the true one ``obs0`` (16,),
     measured (the gyro noise of step k0) and clipped (:func:`_measure`)."""
+    jet_col, fault_col, w0, obs0, k0 = restart
+    _, _, consts, layout = model
     B = hi - lo
     idx = np.empty(B, np.int64)
     m = 0
@@ -471,14 +531,15 @@ def _restart_block(lo, hi, w, ik, jets, faults, consts, dims, active, obs32, jet
             m += 1
     if m == 0:
         return
-    start_rows(idx[:m], w, ik, jets, faults, jet_col, fault_col, w0, k0)
+    start_rows(idx[:m], rows, jet_col, fault_col, w0, k0)
+    ik = rows[1]
     x, keys, ks = np.empty((OBS_DIM, m)), np.empty(m, np.int64), np.full(m, k0, np.int64)
     for j in range(m):
         keys[j] = ik[idx[j], 1]
         for c in range(OBS_DIM):
             x[c, j] = obs0[c]
     ob = np.empty((m, OBS_DIM), np.float32)
-    _measure(x, keys, ks, consts, dims[D_NOISY], np.empty((N_STATES, m)), ob)
+    _measure(x, keys, ks, consts, layout[L_NOISY], np.empty((N_STATES, m)), ob)
     for j in range(m):
         obs32[idx[j]] = ob[j]
 
@@ -524,6 +585,8 @@ class Simulator:
     int64: the step index k (t = k dt) and the noise key. Outputs of a step: ``obs`` (N, 16) float32 (row-major, as
     the envs hand it out); quantity-major ``res`` (16 + hidden, N): reward, e (3), u (6), v (6), the lagged
     deflections, and ``flags`` (2, N): terminated, action clipped (the envs hand out row-major views of them).
+    The kernel reads them as the tuples ``rows`` (w, ik, jets, faults) and ``model`` (maps, table, consts,
+    ``layout``: sizes fixed between re-pads), beside ``passes``: the flags that change per step.
     """
 
     def __init__(self, sc, num_rows: int, table_steps: int | None = None) -> None:  # noqa: ANN001
@@ -542,9 +605,8 @@ class Simulator:
         self.consts = pack_constants(sc.dt, sc.x_max, am._mid, am._half_log_ratio, self.sigma, self.low, self.high)
         self._scenario_schedule = dynamics.fault_schedule(sc.truth, sc.duration)
         G, E = schedule_size(self._scenario_schedule)
-        self.dims = np.concatenate([[disc.n_state, disc.out_dim, 0, int(noisy), 0, G, E, 0], fault_offsets(G, E)]).astype(
-            np.int64
-        )
+        self.layout = np.concatenate([[disc.n_state, disc.out_dim, int(noisy), G, E], fault_offsets(G, E)]).astype(np.int64)
+        self.passes = np.zeros(3, np.int64)
         self.noisy = noisy
         self._scenario_faults = pack_faults(self._scenario_schedule, G, E)
         self.faults = np.ascontiguousarray(np.repeat(self._scenario_faults[:, None], n, axis=1))
@@ -552,8 +614,14 @@ class Simulator:
         self.jets = np.zeros((4 * N_ARRAYS, n))
         self.state, self.rowp = self.w.T, self.jets.T  # row-major views of the same storage
         self.ik = np.zeros((n, 2), dtype=np.int64)
+        self._rows = (self.w, self.ik, self.jets, self.faults)
+        self._model = (self.maps, self.table, self.consts, self.layout)
         self._all = np.ones(n, dtype=bool)
-        self._res_width = 1 + N_STATES + 2 * N_ARRAYS + disc.n_hidden
+        self._obs_shape, self._res_shape, self._flags_shape = (
+            (n, OBS_DIM),
+            (1 + N_STATES + 2 * N_ARRAYS + disc.n_hidden, n),
+            (2, n),
+        )
         self.obs, self.res, self.flags = self._outputs()  # (each step writes fresh ones)
         self._kernel = step_rows_parallel if n >= PARALLEL_MIN_ROWS else step_rows
         self._restart_kernel = step_restart_rows_parallel if n >= PARALLEL_MIN_ROWS else step_restart_rows
@@ -563,8 +631,7 @@ class Simulator:
         self._scenario_passes = bool(np.any(t.k3 != 0)), bool(np.any(self._scenario_schedule.stuck_time < np.inf))
 
     def _outputs(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        n = self.num_rows
-        return np.empty((n, OBS_DIM), np.float32), np.empty((self._res_width, n)), np.empty((2, n), bool)
+        return np.empty(self._obs_shape, np.float32), np.empty(self._res_shape), np.empty(self._flags_shape, bool)
 
     def _exogenous(self, k: np.ndarray) -> np.ndarray:
         """Rows ``T | Ud`` of the exogenous table for step indices ``k``."""
@@ -578,9 +645,9 @@ class Simulator:
         truths = list(truths) if per_row else [truths]
         self.rowp[rows] = np.stack([np.concatenate([t.theta1, t.theta2, t.eta, t.k3]) for t in truths])
         schedules = [self._schedule(t) for t in truths]
-        G = max(int(self.dims[D_GAINS]), *(schedule_size(s)[0] for s in schedules))
-        E = max(int(self.dims[D_DRIFTS]), *(schedule_size(s)[1] for s in schedules))
-        if (G, E) != (self.dims[D_GAINS], self.dims[D_DRIFTS]):  # more events than any row so far: re-pad every row
+        G = max(int(self.layout[L_GAINS]), *(schedule_size(s)[0] for s in schedules))
+        E = max(int(self.layout[L_DRIFTS]), *(schedule_size(s)[1] for s in schedules))
+        if (G, E) != (self.layout[L_GAINS], self.layout[L_DRIFTS]):  # more events than any row so far: re-pad every row
             self._repad(G, E)
         packed = [self._scenario_faults if s is self._scenario_schedule else pack_faults(s, G, E) for s in schedules]
         if per_row:
@@ -599,20 +666,20 @@ class Simulator:
     def _rows_started(self, every: bool, disturbed: bool, stuck: bool, k_max: int) -> None:
         """After rows started: the passes that only some rows need stay on while any row may need them (cleared when
         every row restarts), and the bound on every row's k."""
-        self.dims[D_DISTURBED] = int(disturbed or (not every and self.dims[D_DISTURBED]))
-        self.dims[D_STUCK] = int(stuck or (not every and self.dims[D_STUCK]))
+        self.passes[P_DISTURBED] = int(disturbed or (not every and self.passes[P_DISTURBED]))
+        self.passes[P_STUCK] = int(stuck or (not every and self.passes[P_STUCK]))
         self._k_bound = k_max if every else max(self._k_bound, k_max)
 
     def start_scenario_rows(self, rows: np.ndarray, w0: np.ndarray, k0: int, keys: np.ndarray | None = None) -> None:
         """:meth:`set_rows` with the scenario's own truth for every row (one compiled call: the autoreset's common
         case)."""
-        start_rows(rows, self.w, self.ik, self.jets, self.faults, self._scenario_jets, self._scenario_faults, w0, k0)
+        start_rows(rows, self._rows, self._scenario_jets, self._scenario_faults, w0, k0)
         self.ik[rows, 1] = 0 if keys is None else keys
         self._rows_started(len(rows) == self.num_rows, *self._scenario_passes, k0)
 
     def _repad(self, G: int, E: int) -> None:
         """The faults array re-laid for G gain switches and E drifts, each row's schedule kept (pads never happen)."""
-        old_G, old_E = int(self.dims[D_GAINS]), int(self.dims[D_DRIFTS])
+        old_G, old_E = int(self.layout[L_GAINS]), int(self.layout[L_DRIFTS])
         old = fault_fields(self.faults, fault_offsets(old_G, old_E), old_G, old_E)
         faults = np.zeros((fault_rows(G, E), self.num_rows))
         new = fault_fields(faults, fault_offsets(G, E), G, E)
@@ -620,8 +687,9 @@ class Simulator:
         for j, (name, by, _) in enumerate(FAULT_LAYOUT):  # (a field held once is its view's whole leading axis)
             new[j][: field_count(name, old_G, old_E) if by != "1" else None] = old[j]
         self.faults = faults
-        self.dims[D_GAINS], self.dims[D_DRIFTS] = G, E
-        self.dims[D_FAULTS:] = fault_offsets(G, E)
+        self._rows = (self.w, self.ik, self.jets, self.faults)
+        self.layout[L_GAINS], self.layout[L_DRIFTS] = G, E
+        self.layout[L_FAULTS:] = fault_offsets(G, E)
         self._scenario_faults = pack_faults(self._scenario_schedule, G, E)
 
     def _schedule(self, truth) -> dynamics.FaultSchedule:  # noqa: ANN001
@@ -642,35 +710,47 @@ class Simulator:
         """True observations ``obs`` (float64, one per row of ``rows``) as measured at the rows' current step (their
         noise streams) and clipped, in float32: the kernel's measurement (:func:`measure`)."""
         keys, ks = self.ik[rows, 1], self.ik[rows, 0]
-        return measure(np.ascontiguousarray(obs, dtype=np.float64), keys, ks, self.consts, self.dims[D_NOISY])
+        return measure(np.ascontiguousarray(obs, dtype=np.float64), keys, ks, self.consts, self.layout[L_NOISY])
 
-    def step(self, a: np.ndarray, active: np.ndarray | None = None, _restart: tuple = ()) -> int:
-        """Step the rows in ``active`` (all by default) under actions ``a`` ((N, 6), float32 or float64, C order).
-        (``_restart``: :meth:`step_restarting`'s template, for its kernel.)
-
-        Returns -1, or the first row whose action is not finite (then nothing changed)."""
-        table, per_row = self.table, False
+    def _step_model(self) -> tuple:
+        """The model tuple for this step: the Simulator's, or (beyond the exogenous table) one with this step's rows
+        computed per row (``passes[P_PER_ROW]`` set until :meth:`_stepped`)."""
         if self._k_bound >= self._table_len:  # (the bound tightened to the rows' largest k: restarts lower it)
             self._k_bound = int(self.ik[:, 0].max())
-            if self._k_bound >= self._table_len:  # beyond the table: this step's rows computed per row
-                self.dims[D_PER_ROW], per_row = 1, True
-                table = self._exogenous(self.ik[:, 0])
-        self.obs, self.res, self.flags = self._outputs()  # fresh outputs: handed out as they are, without copies
-        bad = (self._restart_kernel if _restart else self._kernel)(
-            self.w, self.ik, self.jets, self.faults, self.maps, table, self.consts, self.dims,
-            a, self._all if active is None else active, self.obs, self.res, self.flags, *_restart,
-        )  # fmt: skip
-        if per_row:
-            self.dims[D_PER_ROW] = 0
+            if self._k_bound >= self._table_len:
+                self.passes[P_PER_ROW] = 1
+                return (self.maps, self._exogenous(self.ik[:, 0]), self.consts, self.layout)
+        return self._model
+
+    def _stepped(self, bad: int, model: tuple) -> int:
+        if model is not self._model:
+            self.passes[P_PER_ROW] = 0
         if bad < 0:
             self._k_bound += 1
+        return bad
+
+    def step(self, a: np.ndarray, active: np.ndarray | None = None) -> int:
+        """Step the rows in ``active`` (all by default) under actions ``a`` ((N, 6), float32 or float64, C order).
+
+        Returns -1, or the first row whose action is not finite (then nothing changed)."""
+        model = self._model if self._k_bound < self._table_len else self._step_model()  # (inline: the single env's step)
+        self.obs = obs = np.empty(self._obs_shape, np.float32)  # fresh outputs: handed out as they are, without copies
+        self.res = res = np.empty(self._res_shape)
+        self.flags = flags = np.empty(self._flags_shape, bool)
+        bad = self._kernel(self._rows, model, self.passes, a, self._all if active is None else active, obs, res, flags)
+        if model is not self._model or bad >= 0:
+            return self._stepped(bad, model)
+        self._k_bound += 1
         return bad
 
     def step_restarting(self, a: np.ndarray, active: np.ndarray, w0: np.ndarray, obs0: np.ndarray, k0: int) -> int:
         """:meth:`step`, and every row not in ``active`` restarts the scenario's own episode in the same call
         (:meth:`start_scenario_rows` with w0 and k0; its noise key already in ``ik[:, 1]``), its reset observation
         the true ``obs0`` (16,) measured and clipped."""
-        bad = self.step(a, active, (self._scenario_jets, self._scenario_faults, w0, obs0, k0))
+        model = self._step_model()
+        out = self.obs, self.res, self.flags = self._outputs()
+        restart = (self._scenario_jets, self._scenario_faults, w0, obs0, k0)
+        bad = self._stepped(self._restart_kernel(self._rows, model, self.passes, a, active, out, restart), model)
         if bad < 0:
             self._rows_started(False, *self._scenario_passes, k0)
         return bad

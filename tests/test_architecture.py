@@ -11,6 +11,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPTS = ("train", "evaluate")
 MAX_SCRIPT_LINES = 200
+MAX_FUNCTION_LINES = 80  # issue 45: a function a reader takes in at once
+MAX_KERNEL_PARAMETERS = 8  # issue 45: the compiled kernel's functions take named groups, not positional lists
 # the layers, bottom first: a module may import its own layer's modules and those of the layers below
 LAYERS = (
     ("sj_gym",),
@@ -136,6 +138,38 @@ def test_the_checker_sees_function_level_imports_and_circles() -> None:
     assert "agents.learning.policy" in graph["agents.learning"]  # a string entry point ("agents.learning.policy:...")
     assert "agents.controllers.adaptive_inverse" in graph["agents.controllers.registry"]  # its entries' module string
     assert cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+
+
+def long_functions(source: str, limit: int = MAX_FUNCTION_LINES) -> list[tuple[str, int]]:
+    """The functions (methods and nested ones too) of ``source`` longer than ``limit`` lines, with their lengths."""
+    return [
+        (node.name, node.end_lineno - node.lineno + 1)
+        for node in ast.walk(ast.parse(source))
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and node.end_lineno - node.lineno + 1 > limit
+    ]
+
+
+def test_no_function_is_longer_than_80_lines() -> None:
+    found = {str(path.relative_to(ROOT)): long_functions(path.read_text()) for path in _modules().values()}
+    assert {path: fns for path, fns in found.items() if fns} == {}
+
+
+def test_the_length_check_sees_a_long_function() -> None:
+    body = "\n".join(f"    x{i} = {i}" for i in range(80))
+    assert long_functions(f"def short():\n{body[:40]}\n\ndef long():\n{body}\n") == [("long", 81)]
+
+
+def test_the_kernels_compiled_functions_take_at_most_8_parameters() -> None:
+    import inspect
+
+    import numba
+
+    from sj_gym import kernel
+
+    compiled = {n: f for n, f in vars(kernel).items() if isinstance(f, numba.core.registry.CPUDispatcher)}
+    assert {"_block", "_jets", "step_rows", "step_restart_rows_parallel", "start_rows"} <= set(compiled)
+    counts = {n: len(inspect.signature(f.py_func).parameters) for n, f in compiled.items()}
+    assert {n: c for n, c in counts.items() if c > MAX_KERNEL_PARAMETERS} == {}
 
 
 def test_the_scripts_are_thin() -> None:

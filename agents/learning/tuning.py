@@ -207,7 +207,6 @@ def _trials(grid: Any, sweep_dir: Path, algo: str) -> list[dict[str, Any]]:
 
 def _run_sweep(cfg: Any, env_ids: list[str], seeds: list[int], specs: dict[str, Any], sweep_dir: Path) -> Path:
     """:func:`sweep_main` once the sweep directory is this driver's."""
-    import ray
     from ray import tune
 
     tune_dir = sweep_dir / "tune"
@@ -233,34 +232,7 @@ def _run_sweep(cfg: Any, env_ids: list[str], seeds: list[int], specs: dict[str, 
     if not cfg.tune:
         param_space.update(env_id=tune.grid_search(env_ids), seed=tune.grid_search(seeds))
 
-    ray.init(
-        address=cfg.address or None,
-        include_dashboard=False,
-        ignore_reinit_error=True,
-        log_to_driver=False,
-        configure_logging=False,
-    )
-    try:
-        cores = int(ray.cluster_resources().get("CPU", os.cpu_count() or 1))
-        concurrent = cfg.max_concurrent or cores
-        trainable = tune.with_resources(_trial, {"cpu": 1})
-        if cfg.resume:
-            tuner = tune.Tuner.restore(str(tune_dir), trainable=trainable, resume_unfinished=True, resume_errored=True)
-        else:
-            param_space["grid"] = not cfg.tune
-            tuner = tune.Tuner(
-                trainable,
-                param_space=param_space,
-                tune_config=tune.TuneConfig(max_concurrent_trials=concurrent, **tune_config),
-                run_config=tune.RunConfig(
-                    name="tune", storage_path=str(sweep_dir), failure_config=tune.FailureConfig(max_failures=2), verbose=0
-                ),
-            )
-        start = time.perf_counter()
-        grid = tuner.fit()
-        wall = time.perf_counter() - start
-    finally:
-        ray.shutdown()
+    grid, cores, concurrent, wall = _fit(cfg, param_space, tune_config, sweep_dir)
     trials = _trials(grid, sweep_dir, cfg.algo)
     summary: dict[str, Any] = {
         "env_ids": env_ids,
@@ -290,6 +262,42 @@ def _run_sweep(cfg: Any, env_ids: list[str], seeds: list[int], specs: dict[str, 
     if failed:
         raise CLIError(f"{len(failed)} trial(s) failed after retries, e.g. {failed[0]['error']}; see {tune_dir}, then --resume")
     return sweep_dir
+
+
+def _fit(cfg: Any, param_space: dict[str, Any], tune_config: dict[str, Any], sweep_dir: Path) -> tuple[Any, int, int, float]:
+    """Ray up (embedded, or ``--address``'s cluster), the trials run (or resumed), Ray down: the result grid, the
+    cluster's cores, the trials run at once and the wall time."""
+    import ray
+    from ray import tune
+
+    ray.init(
+        address=cfg.address or None,
+        include_dashboard=False,
+        ignore_reinit_error=True,
+        log_to_driver=False,
+        configure_logging=False,
+    )
+    try:
+        cores = int(ray.cluster_resources().get("CPU", os.cpu_count() or 1))
+        concurrent = cfg.max_concurrent or cores
+        trainable = tune.with_resources(_trial, {"cpu": 1})
+        if cfg.resume:
+            tuner = tune.Tuner.restore(str(sweep_dir / "tune"), trainable=trainable, resume_unfinished=True, resume_errored=True)
+        else:
+            param_space["grid"] = not cfg.tune
+            tuner = tune.Tuner(
+                trainable,
+                param_space=param_space,
+                tune_config=tune.TuneConfig(max_concurrent_trials=concurrent, **tune_config),
+                run_config=tune.RunConfig(
+                    name="tune", storage_path=str(sweep_dir), failure_config=tune.FailureConfig(max_failures=2), verbose=0
+                ),
+            )
+        start = time.perf_counter()
+        grid = tuner.fit()
+        return grid, cores, concurrent, time.perf_counter() - start
+    finally:
+        ray.shutdown()
 
 
 def _evaluate(cfg: Any, sweep_dir: Path, env_ids: list[str]) -> dict[str, Any]:
