@@ -12,7 +12,7 @@ from gymnasium import spaces
 from sj_gym import dynamics
 from sj_gym._validation import MAX_TIME, SJGymTypeError, SJGymValueError, check_array, check_scalar
 from sj_gym.dynamics import observation_bounds
-from sj_gym.kernel import FLAG_CLIPPED, FLAG_TERMINATED, RES_DEFLECTION, RES_E, RES_REWARD, RES_U, RES_V, Simulator
+from sj_gym.kernel import FLAG_TERMINATED, RES_REWARD, RES_V, Simulator, step_info
 from sj_gym.model import N_ARRAYS, N_STATES, Prior, Truth
 from sj_gym.scenarios import Scenario, with_overrides
 
@@ -245,16 +245,7 @@ class SyntheticJetEnv(gym.Env[np.ndarray, np.ndarray]):
         self._k += 1
         res = sim.res[:, 0]  # the step's own outputs (fresh arrays): handed out without copies
         terminated = self._terminated = bool(sim.flags[FLAG_TERMINATED, 0])
-        # e: the true error (the reward's), not the measured one
-        info = {
-            "e": res[RES_E],
-            "u": res[RES_U],
-            "v": res[RES_V],
-            "t": self._k * self._dt,
-            "action_clipped": bool(sim.flags[FLAG_CLIPPED, 0]),
-        }
-        if len(res) > 16:
-            info["deflection"] = res[RES_DEFLECTION]
+        info = step_info(res, sim.flags[:, 0], self._k * self._dt)  # (e: the true error, the reward's, not the measured)
         if self.render_mode is not None:
             self._history[self._n_history % len(self._history)] = np.concatenate((sim.state[0, : dynamics.N_AUG], res[RES_V]))
             self._n_history += 1

@@ -68,6 +68,18 @@ RES_V = slice(RES_U.stop, RES_U.stop + N_ARRAYS)
 RES_DEFLECTION = slice(RES_V.stop, None)
 FLAG_TERMINATED, FLAG_CLIPPED = 0, 1  # rows of flags
 
+
+def step_info(res: np.ndarray, flags: np.ndarray, t: float | np.ndarray) -> dict:
+    """The step's info, the one builder of both envs: views of the kernel's outputs ``res`` and ``flags`` (a batch's
+    (width, N) and (2, N), handed out as (N, ...) rows; or one row's (width,) and (2,)) and the time ``t``."""
+    clipped = flags[FLAG_CLIPPED]
+    info = {"e": res[RES_E].T, "u": res[RES_U].T, "v": res[RES_V].T, "t": t}
+    info["action_clipped"] = clipped if clipped.ndim else bool(clipped)
+    if res.shape[0] > RES_DEFLECTION.start:  # the lagged surfaces (actuator_lag): their deflections
+        info["deflection"] = res[RES_DEFLECTION].T
+    return info
+
+
 _GAMMA = np.uint64(0x9E3779B97F4A7C15)
 _M1, _M2 = np.uint64(0xBF58476D1CE4E5B9), np.uint64(0x94D049BB133111EB)
 _S30, _S27, _S31, _S11 = np.uint64(30), np.uint64(27), np.uint64(31), np.uint64(11)

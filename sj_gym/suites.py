@@ -17,7 +17,7 @@ episode. Model selection uses the validation episodes (:func:`validation_suite`,
 (:mod:`agents.learning.datasets`).
 
 Every suite is one entry of :data:`SUITE_SPECS` (:func:`register_suite`: its name, version, group and the
-function that builds its episodes); its pins (the file's SHA-256 and its shipped reference scores') are data, in
+function that builds its episodes); its pins (the version and the file's SHA-256) are data, in
 ``suite_data/pins.json``. One command regenerates a suite and rewrites every pin:
 ``python -m agents.benchmark.references --write [NAME ...]`` (only for a new version: a frozen file never changes).
 """
@@ -43,7 +43,7 @@ VALIDATION_SEED_BASE = 3 * 10**8  # model selection: randomized episodes at thes
 N_VALIDATION = 5
 N_UNKNOWN_JETS = 50
 
-PINS = DATA / "pins.json"  # name -> version, the file's SHA-256 and its reference scores' (agents.benchmark.references)
+PINS = DATA / "pins.json"  # name -> version and the file's SHA-256 (the reference scores pin theirs in agents)
 FAULT_SUITES = ("jet-damage", "array-failure")
 # the multi-episode in-distribution suites whose conditions validation_conditions() puts on validation episodes
 VALIDATION_CONDITIONS = ("unknown-jets", "jet-damage", "array-failure", "noisy-sensors", "lagged-actuators")
@@ -353,9 +353,7 @@ def write(only: tuple[str, ...] = (), force: bool = False) -> dict[str, str]:
         written[name] = hashlib.sha256(raw).hexdigest()
     pins = read_pins()
     for name, digest in written.items():
-        old = pins.get(name, {})
-        keep = old.get("reference_sha256", "") if old.get("sha256") == digest else ""  # a new file: its scores are new too
-        pins[name] = {"version": SUITE_SPECS[name].version, "sha256": digest, "reference_sha256": keep}
+        pins[name] = {"version": SUITE_SPECS[name].version, "sha256": digest}
         SUITES[name] = (SUITE_SPECS[name].version, digest)
     write_pins(pins)
     return written

@@ -20,7 +20,7 @@ from sj_gym import dynamics, kernel
 from sj_gym._validation import SJGymTypeError, SJGymValueError
 from sj_gym.dynamics import observation_bounds
 from sj_gym.env import SJGymStateError, as_action, check_options, non_finite_action, parse_reset_options
-from sj_gym.kernel import FLAG_CLIPPED, FLAG_TERMINATED, RES_DEFLECTION, RES_E, RES_REWARD, RES_U, RES_V
+from sj_gym.kernel import FLAG_TERMINATED, RES_REWARD, step_info
 from sj_gym.model import N_ARRAYS, N_STATES, Truth, validate_truth_against_prior
 from sj_gym.scenarios import Scenario, with_overrides
 
@@ -282,10 +282,7 @@ class SyntheticJetVectorEnv(VectorEnv):
             res[RES_REWARD],
             flags[FLAG_TERMINATED],
         )  # (N,) rows: contiguous, as SyncVectorEnv's
-        info = {"e": res[RES_E].T, "u": res[RES_U].T, "v": res[RES_V].T, "t": sim.ik[:, 0] * sim.scenario.dt}
-        info["action_clipped"] = flags[FLAG_CLIPPED]
-        if res.shape[0] > 16:
-            info["deflection"] = res[RES_DEFLECTION].T
+        info = step_info(res, flags, sim.ik[:, 0] * sim.scenario.dt)
         if active is None:
             self._steps += 1
         else:  # (the kernel gave the idle rows reward 0, False flags and zero info)

@@ -248,26 +248,6 @@ def test_train_refuses_an_algo_that_does_not_match_its_hyperparameters(tmp_path:
         assert not (tmp_path / "r").exists()
 
 
-@pytest.mark.xdist_group("ray")
-def test_a_residual_sweep_on_ray_names_its_runs_by_algo(tmp_path: Path) -> None:
-    """train.py --algo residual-ppo --seeds: one trial per seed on Ray Tune, run dirs <env>__residual-ppo__seed<s>."""
-    pytest.importorskip("ray")
-    hp = tmp_path / "res.yml"
-    hp.write_text(TINY.replace("  train_lagged_envs: 1\n", "") + RESIDUAL)
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    args = [sys.executable, str(ROOT / "train.py"), "--algo", "residual-ppo", "--env-id", "sj_gym/SyntheticJetRandomized-v0"]
-    args += ["--hyperparams", str(hp), "--seeds", "0-1", "--env-kwargs", '{"duration": 5.0}', "--sweep-dir", str(tmp_path / "s")]
-    out = subprocess.run(
-        [*args, "--evaluate-suites", "paper"], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600
-    )
-    assert out.returncode == 0, out.stderr[-3000:]
-    for seed in (0, 1):
-        cfg = json.loads((tmp_path / "s" / f"SyntheticJetRandomized-v0__residual-ppo__seed{seed}" / "config.json").read_text())
-        assert cfg["algo"] == "residual-ppo" and cfg["seed"] == seed
-    summary = json.loads((tmp_path / "s" / "sweep_summary.json").read_text())
-    assert "residual-ppo-SyntheticJetRandomized-v0" in summary["benchmark"]["iqm_ise"]
-
-
 class _Spy(gym.Wrapper):
     """Records the actions the wrapped env receives."""
 

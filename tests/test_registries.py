@@ -130,8 +130,12 @@ def test_a_registered_suite_is_written_pinned_and_scored_with_one_command(
     (tmp_path / "pins.json").write_text(suites.PINS.read_text())
     monkeypatch.setattr(suites, "DATA", tmp_path)
     monkeypatch.setattr(suites, "PINS", tmp_path / "pins.json")
-    monkeypatch.setattr(references, "DATA", tmp_path)
-    monkeypatch.setattr(references, "ENVIRONMENT", tmp_path / "references.numeric-env.json")
+    shipped_references = json.loads(references.PINS.read_text())
+    (tmp_path / "references").mkdir()
+    (tmp_path / "references" / "pins.json").write_text(references.PINS.read_text())
+    monkeypatch.setattr(references, "DATA", tmp_path / "references")
+    monkeypatch.setattr(references, "PINS", tmp_path / "references" / "pins.json")
+    monkeypatch.setattr(references, "ENVIRONMENT", tmp_path / "references" / "numeric-env.json")
     build = lambda draws: ("two short paper episodes", [  # noqa: E731
         {"env_id": "sj_gym/SyntheticJet-v0", "seed": suites.TEST_SEED_BASE + 900_000 + i, "overrides": {"duration": 2.0}} for i in range(2)
     ])  # fmt: skip
@@ -141,9 +145,12 @@ def test_a_registered_suite_is_written_pinned_and_scored_with_one_command(
             suites.load_suite("toy-short")
         references.write(["toy-short"])
         pins = json.loads((tmp_path / "pins.json").read_text())
-        assert set(pins["toy-short"]) == {"version", "sha256", "reference_sha256"} and pins["toy-short"]["reference_sha256"]
+        ref_pins = json.loads((tmp_path / "references" / "pins.json").read_text())
+        assert set(pins["toy-short"]) == {"version", "sha256"}
+        assert ref_pins["toy-short"]["suite_sha256"] == pins["toy-short"]["sha256"] and ref_pins["toy-short"]["sha256"]
         assert len(suites.load_suite("toy-short").episodes) == 2 and len(references.load("toy-short")) == 2
         assert "toy-short" in suites.suite_names("everything") and {k: v for k, v in pins.items() if k != "toy-short"} == shipped
+        assert {k: v for k, v in ref_pins.items() if k != "toy-short"} == shipped_references
     finally:
         suites.unregister_suite("toy-short")
         references.REFERENCES.pop("toy-short", None)

@@ -1,4 +1,5 @@
-"""train.py on Ray Tune: a 2-seed sweep, a 2-node cluster, an interrupted sweep resumed, a crash retried, a search."""
+"""train.py on Ray Tune: a 2-seed sweep; a residual sweep on a 2-node cluster with a crash retried; an interrupted sweep
+resumed; a search."""
 
 from __future__ import annotations
 
@@ -80,32 +81,38 @@ def test_two_seed_sweep_writes_todays_run_dirs_and_a_summary(yml: Path, tmp_path
 
 
 @needs_ray
-def test_sweep_on_a_two_node_cluster(yml: Path, tmp_path: Path) -> None:
+def test_a_residual_sweep_on_a_two_node_cluster_retries_a_crashed_trial(tmp_path: Path) -> None:
+    """One sweep, three behaviours (each once was a sweep of its own): the trials spread over a 2-node cluster; run
+    dirs named <env>__residual-ppo__seed<s>, the algo in each config and in the benchmark's row; the first trial's
+    injected crash retried to completion, with the --hp-overrides value (the file says n_epochs 1)."""
     from ray.cluster_utils import Cluster
 
+    from tests.test_learners import RESIDUAL
+    from tests.test_learners import TINY as RANDOMIZED
+
+    hp = tmp_path / "residual.yml"
+    hp.write_text(RANDOMIZED.replace("  train_lagged_envs: 1\n", "") + RESIDUAL)
+    marker = tmp_path / "crashed"
     cluster = Cluster(initialize_head=True, head_node_args={"num_cpus": 1})
     try:
         cluster.add_node(num_cpus=1)
         cluster.wait_for_nodes()
         d = tmp_path / "sweep"
-        sweep(yml, d, "--seeds", "3,4", "--address", cluster.address, "--max-concurrent", "2")
-        summary = json.loads((d / "sweep_summary.json").read_text())
-        assert summary["cores"] == 2 and summary["address"] == cluster.address
-        assert all(t["error"] is None for t in summary["trials"])
+        sweep(hp, d, "--algo", "residual-ppo", "--env-id", "sj_gym/SyntheticJetRandomized-v0", "--seeds", "3,4",
+              "--address", cluster.address, "--max-concurrent", "2", "--hp-overrides", '{"n_epochs": 2}',
+              env={"SJ_GYM_SWEEP_CRASH_ONCE": str(marker)})  # fmt: skip
     finally:
         cluster.shutdown()
-
-
-@needs_ray
-def test_a_crashing_trial_is_retried(yml: Path, tmp_path: Path) -> None:
-    marker = tmp_path / "crashed"
-    d = tmp_path / "sweep"
-    sweep(yml, d, "--seeds", "0", "--evaluate-suites", "none", "--hp-overrides", '{"n_epochs": 2}',
-          env={"SJ_GYM_SWEEP_CRASH_ONCE": str(marker)})  # fmt: skip
-    assert marker.exists()  # the first attempt crashed
-    trial = d / "SyntheticJet-v0__ppo__seed0"
-    assert (trial / "COMPLETE").exists()
-    assert json.loads((trial / "config.json").read_text())["hyperparams_resolved"]["n_epochs"] == 2  # the file says 1
+    summary = json.loads((d / "sweep_summary.json").read_text())
+    assert summary["cores"] == 2 and summary["address"] == cluster.address
+    assert sorted((t["seed"], t["error"]) for t in summary["trials"]) == [(3, None), (4, None)]
+    assert marker.exists()  # a first attempt crashed, and its retry finished
+    for seed in (3, 4):
+        trial = d / f"SyntheticJetRandomized-v0__residual-ppo__seed{seed}"
+        cfg = json.loads((trial / "config.json").read_text())
+        assert (trial / "COMPLETE").exists() and cfg["algo"] == "residual-ppo" and cfg["seed"] == seed
+        assert cfg["hyperparams_resolved"]["n_epochs"] == 2
+    assert "residual-ppo-SyntheticJetRandomized-v0" in summary["benchmark"]["iqm_ise"]
 
 
 @needs_ray

@@ -1,12 +1,14 @@
-"""Shipped reference scores: the adaptive inverse's per-episode metrics on every suite, as data beside the suite.
+"""Shipped reference scores: the adaptive inverse's per-episode metrics on every suite, as data beside the code that
+computes them.
 
 A leaderboard is paired against the paper's controller (:data:`agents.benchmark.statistics.BASELINE`). These files let a
 leaderboard of third-party controllers alone compute its paired ratios without running it, with the same result as
 a run that includes ``adaptive-inverse`` (the records are the same numbers, JSON round-trips floats exactly).
 
-``sj_gym/suite_data/<suite>-v<version>.adaptive-inverse.json`` holds the records of
-:func:`agents.benchmark.runner.run_suite_batched` without their wall times; its SHA-256 is pinned in :data:`REFERENCES`
-like the suite's, and ``tests/test_references.py`` recomputes every file and compares every metric (<= 1e-9
+``agents/benchmark/reference_data/<suite>-v<version>.adaptive-inverse.json`` holds the records of
+:func:`agents.benchmark.runner.run_suite_batched` without their wall times. Its SHA-256 is pinned in that folder's
+``pins.json`` with the SHA-256 of the suite file it was computed on (a suite written anew leaves its old scores
+unpinned: :func:`load` refuses them), and ``tests/test_references.py`` recomputes every file and compares every metric (<= 1e-9
 relative), so they cannot drift from the code. Regenerate after a change of the numerics (a new version of a suite
 or of the kernel): ``python -m agents.benchmark.references --write`` (prints the new pins for :data:`REFERENCES`).
 """
@@ -20,16 +22,26 @@ from pathlib import Path
 from typing import Any
 
 from agents.config import CLIError
+from agents.files import atomic_write_text
 from sj_gym import suites
-from sj_gym.suites import DATA, SUITES, load_suite, read_pins
+from sj_gym.suites import SUITES, load_suite
 
 BASELINE_NAME = "adaptive-inverse"
 VOLATILE = ("wall_s",)  # fields that measure the machine, not the controller: not shipped
 
 
+DATA = Path(__file__).resolve().with_name("reference_data")
+PINS = DATA / "pins.json"  # suite name -> the SHA-256 of its reference file and of the suite file it was computed on
+
+
+def read_pins() -> dict[str, dict[str, str]]:
+    return json.loads(PINS.read_text()) if PINS.is_file() else {}
+
+
 def pinned() -> dict[str, str]:
-    """Suite name -> the SHA-256 of its reference file (``suite_data/pins.json``, beside the suite's own pin)."""
-    return {n: pin["reference_sha256"] for n, pin in read_pins().items() if n in SUITES}
+    """Suite name -> the SHA-256 of its reference file, for the registered suites whose file is the one it was
+    computed on."""
+    return {n: pin["sha256"] for n, pin in read_pins().items() if n in SUITES and pin["suite_sha256"] == SUITES[n][1]}
 
 
 REFERENCES: dict[str, str] = pinned()
@@ -76,7 +88,7 @@ def load(name: str) -> list[dict[str, Any]]:
     return json.loads(raw)["records"]
 
 
-ENVIRONMENT = DATA / "references.numeric-env.json"  # where the shipped records were computed (sj_gym.numeric_env)
+ENVIRONMENT = DATA / "numeric-env.json"  # where the shipped records were computed (sj_gym.numeric_env)
 
 
 def pinned_environment() -> dict[str, Any]:
@@ -86,7 +98,7 @@ def pinned_environment() -> dict[str, Any]:
 
 def write(names: list[str] | None = None) -> None:
     """The one command for the suites' data: write each suite of ``names`` (default: all; a frozen file must not
-    change), recompute its reference scores here, and rewrite every pin in ``pins.json``."""
+    change), recompute its reference scores here, and rewrite every pin (the suites' and the references' ``pins.json``)."""
     from sj_gym.numeric_env import numeric_environment
 
     names = names or list(suites.SUITE_SPECS)
@@ -96,9 +108,10 @@ def write(names: list[str] | None = None) -> None:
     for name in names:
         raw = _serialize(name, compute(name))
         reference_path(name).write_bytes(raw)
-        pins[name]["reference_sha256"] = REFERENCES[name] = hashlib.sha256(raw).hexdigest()
+        REFERENCES[name] = hashlib.sha256(raw).hexdigest()
+        pins[name] = {"suite_sha256": written[name], "sha256": REFERENCES[name]}
         print(f"{name}: suite {written[name][:12]}, reference {REFERENCES[name][:12]}")
-    suites.write_pins(pins)
+    atomic_write_text(PINS, json.dumps(pins, indent=1) + "\n")
 
 
 if __name__ == "__main__":
