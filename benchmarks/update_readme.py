@@ -7,9 +7,12 @@ benchmarks/run_all.sh first (or the commands it lists). Usage: python benchmarks
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 
-from agents.benchmark.reports import sources, update
+from agents.benchmark.reports import update
+
+ROOT = Path(__file__).resolve().parents[1]  # the checkout this script belongs to
 
 if __name__ == "__main__":
-    for path in update(sys.argv[1:] or None):
-        print(f"{path.relative_to(sources.ROOT)} updated")
+    for path in update(ROOT, sys.argv[1:] or None):
+        print(f"{path.relative_to(ROOT)} updated")

@@ -173,32 +173,6 @@ def test_pareto_front() -> None:
     assert sorted(pareto_front(pts)) == ["a", "b", "d"]
 
 
-@pytest.mark.parametrize("folder", sorted(f"{p.parent.name}/{p.name}" for p in (ROOT / "policies").glob("*/*") if p.is_dir()))
-def test_committed_policy_loads_acts_and_reproduces_its_recorded_ise(folder: str) -> None:
-    """rl-trained-agents style folders (policies/<algo>/<EnvName>_<n>): model, config, hyperparameters; evaluate.py's
-    path loads them as they are."""
-    from agents.benchmark.episodes import run_episode
-    from agents.controllers import make_controller
-
-    path = ROOT / "policies" / folder
-    recorded = json.loads((path / "paper_ise.json").read_text())
-    env = sj_gym.make("sj_gym/SyntheticJet-v0")
-    ctrl = make_controller(f"policy:{path}", env)
-    assert folder.split("/")[0].startswith(json.loads((path / "config.json").read_text()).get("algo", "ppo"))  # contender folder
-    rec = run_episode(env, ctrl, seed=0, record_estimates=False)
-    assert np.all(np.isfinite(rec.u))
-    from agents.benchmark.cross_cpu import close, tolerance
-
-    rel_tol = tolerance("policies", recorded["numeric_env"]["libm_fingerprint"], folder)  # 0: bit for bit (numeric_env)
-    assert close(float((rec.e**2).sum() * rec.dt), recorded["ise"], rel_tol), (recorded["ise"], rel_tol)
-    from agents.learning.hyperparams import TrainingSpec, load_hyperparams
-
-    env_id = json.loads((path / "config.json").read_text())["env_id"]
-    spec = load_hyperparams(path / "config.yml", env_id)  # train.py --hyperparams takes the committed file
-    resolved = json.loads((path / "config.json").read_text())["hyperparams_resolved"]
-    assert spec == TrainingSpec.from_mapping(resolved, "config.json")  # (keys added since default to the old behaviour)
-
-
 def test_batched_controllers_act_like_single_ones() -> None:
     """act((N, 16)) gives the N actions act((16,)) gives, with per-episode estimates and counters."""
     from agents.controllers import make_controller

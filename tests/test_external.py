@@ -99,7 +99,7 @@ def test_a_factory_gets_the_prior_one_object_per_episode_and_never_the_truth() -
 
 
 def test_the_example_factory_never_reads_the_truth() -> None:
-    """The truth-swap check of tests/test_agents.py on a third-party factory: the truth replaced before the controller
+    """The truth-swap check of tests/test_adaptive_inverse.py on a third-party factory: the truth replaced before the controller
     is built, the same actions on the same observations."""
     import dataclasses
 

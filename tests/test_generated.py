@@ -9,13 +9,13 @@ from pathlib import Path
 import pytest
 
 from agents.benchmark import reports
-from agents.benchmark.reports import sources
+from agents.benchmark.reports.sources import Sources
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_every_section_rebuilds_from_committed_files_to_its_committed_text() -> None:
-    rendered = reports.render()
+    rendered = reports.render(ROOT)
     assert set(rendered) == set(reports.SECTIONS)
     for name, (committed, rebuilt) in rendered.items():
         assert committed == rebuilt, f"section {name!r} differs from its sources (python benchmarks/update_readme.py {name})"
@@ -30,21 +30,19 @@ def test_every_section_has_one_home_that_shows_it() -> None:
             assert readme.count(f"<!-- BEGIN generated:{name} -->") == 1, name
         else:
             homes = [p for p, text in pages.items() if f"```{{include}} sections/{name}.md" in text]
-            assert len(homes) == 1 and reports.generated_path(name).is_file(), (name, homes)
+            assert len(homes) == 1 and reports.generated_path(ROOT, name).is_file(), (name, homes)
     assert not any(re.search(r"<!-- BEGIN generated:", t) for t in pages.values())
 
 
-def test_a_missing_source_is_an_error_naming_the_section_and_the_file(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_a_missing_source_is_an_error_naming_the_section_and_the_file(tmp_path: Path) -> None:
     (tmp_path / "README.md").write_text((ROOT / "README.md").read_text())
-    monkeypatch.setattr(sources, "DOCS", tmp_path / "docs")
-    monkeypatch.setattr(sources, "ROOT", tmp_path)
     with pytest.raises(
         reports.MissingSource, match=r"generated section 'excerpt': source docs/data/committed_leaderboard.json is missing"
     ):
-        reports.render(("excerpt",))
+        reports.render(tmp_path, ("excerpt",))
 
 
-def test_a_changed_source_changes_its_section(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_a_changed_source_changes_its_section(tmp_path: Path) -> None:
     """The check can fail: a committed copy with one number changed no longer rebuilds to the committed text."""
     import shutil
 
@@ -52,18 +50,18 @@ def test_a_changed_source_changes_its_section(tmp_path: Path, monkeypatch: pytes
     shutil.copytree(ROOT / "docs" / "sections", tmp_path / "docs" / "sections")
     path = tmp_path / "docs" / "data" / "bench_learners.json"
     path.write_text(re.sub(r'("timesteps": )(\d+)', lambda m: m.group(1) + str(int(m.group(2)) + 1), path.read_text(), count=1))
-    monkeypatch.setattr(sources, "DOCS", tmp_path / "docs")
-    monkeypatch.setattr(sources, "ROOT", tmp_path)
-    committed, rebuilt = reports.render(("learners",))["learners"]
+    (tmp_path / "benchmarks").mkdir()  # (the provenance rows read the benchmark's MEASURES)
+    shutil.copy(ROOT / "benchmarks" / "bench_learners.py", tmp_path / "benchmarks")
+    committed, rebuilt = reports.render(tmp_path, ("learners",))["learners"]
     assert committed != rebuilt
 
 
 def test_every_committed_measured_file_is_read_by_a_section() -> None:
     """No orphan under docs/data/ or docs/figures/: a file no section reads is a stale number nobody regenerates.
     ``cross_cpu_spread.json`` is read by the tests' tolerances (:mod:`agents.benchmark.cross_cpu`), not a section."""
-    sources.READ.clear()
-    reports.render()
-    read = set(sources.READ)
+    src = Sources(ROOT)
+    reports.render(ROOT, src=src)
+    read = src.read
     committed = {p.relative_to(ROOT / "docs").as_posix() for d in ("data", "figures") for p in (ROOT / "docs" / d).iterdir()}
     assert committed - read == {"data/cross_cpu_spread.json"}
 
@@ -139,3 +137,25 @@ def test_a_changed_per_episode_record_changes_the_recomputed_board() -> None:
     row = sorted((r for r in recs if r["controller"] == "ppo-paper"), key=lambda r: r["ise_charged"])
     row[len(row) // 2]["ise_charged"] *= 1.01  # a middle record (the IQM trims the tails by design)
     assert recompute(small, recs)["cells"]["ppo-paper"]["unknown-jets-v1"] != board["cells"]["ppo-paper"]["unknown-jets-v1"]
+
+
+def test_refreshing_reads_a_fresh_result_and_writes_only_when_told(tmp_path: Path) -> None:
+    """update's reader: a benchmark's fresh result is read in its committed copy's place, nothing under docs/ changes
+    while the sections are built, and Sources.write (the one writer) then copies it there."""
+    import shutil
+
+    from agents.benchmark.reports import measured
+
+    shutil.copytree(ROOT / "docs" / "data", tmp_path / "docs" / "data")
+    (tmp_path / "benchmarks" / "results").mkdir(parents=True)
+    shutil.copy(ROOT / "benchmarks" / "bench_learners.py", tmp_path / "benchmarks")
+    fresh = tmp_path / "benchmarks" / "results" / "learners.json"
+    text = (ROOT / "docs" / "data" / "bench_learners.json").read_text()
+    fresh.write_text(re.sub(r'("timesteps": )(\d+)', lambda m: m.group(1) + str(int(m.group(2)) + 1), text, count=1))
+    before = {p: p.read_bytes() for p in (tmp_path / "docs").rglob("*") if p.is_file()}
+    src = Sources(tmp_path, refresh=True)
+    refreshed = measured.learners(src)
+    assert {p: p.read_bytes() for p in (tmp_path / "docs").rglob("*") if p.is_file()} == before  # reading wrote nothing
+    assert refreshed != measured.learners(Sources(tmp_path))  # the fresh number, not the committed copy's
+    assert src.write() == [tmp_path / "docs" / "data" / "bench_learners.json"]
+    assert measured.learners(Sources(tmp_path)) == refreshed

@@ -1,6 +1,6 @@
 """The hyperparameter schema (agents.learning.schema, agents.learning.hyperparams): each key declared once, its kind's
 coercion and error message, the checks across keys, per-algorithm checks, and the docs' table, all from the
-declarations. The command-line path is one smoke run each in tests/test_scripts.py and tests/test_hardening.py."""
+declarations. The command-line path is one smoke run each in tests/test_scripts.py and tests/test_bad_input.py."""
 
 from __future__ import annotations
 

@@ -87,8 +87,8 @@ def test_a_residual_sweep_on_a_two_node_cluster_retries_a_crashed_trial(tmp_path
     injected crash retried to completion, with the --hp-overrides value (the file says n_epochs 1)."""
     from ray.cluster_utils import Cluster
 
-    from tests.test_learners import RESIDUAL
-    from tests.test_learners import TINY as RANDOMIZED
+    from tests.test_contenders import RESIDUAL
+    from tests.test_contenders import TINY as RANDOMIZED
 
     hp = tmp_path / "residual.yml"
     hp.write_text(RANDOMIZED.replace("  train_lagged_envs: 1\n", "") + RESIDUAL)

@@ -21,12 +21,12 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from agents.benchmark.statistics import BASELINE
 from agents.config import CLIError
 from agents.files import atomic_write_text
 from sj_gym import suites
 from sj_gym.suites import SUITES, load_suite
 
-BASELINE_NAME = "adaptive-inverse"
 VOLATILE = ("wall_s",)  # fields that measure the machine, not the controller: not shipped
 
 
@@ -53,20 +53,20 @@ class ReferenceError(CLIError):
 
 def reference_path(name: str) -> Path:
     version = SUITES[name][0]
-    return DATA / f"{name}-v{version}.{BASELINE_NAME}.json"
+    return DATA / f"{name}-v{version}.{BASELINE}.json"
 
 
 def compute(name: str) -> list[dict[str, Any]]:
     """The adaptive inverse's records on suite ``name``, as the benchmark computes them (one batch)."""
     from agents.benchmark.runner import ControllerSpec, run_suite_batched
 
-    res = run_suite_batched(load_suite(name), [ControllerSpec(BASELINE_NAME, (BASELINE_NAME,))])
+    res = run_suite_batched(load_suite(name), [ControllerSpec(BASELINE, (BASELINE,))])
     return [{k: v for k, v in r.items() if k not in VOLATILE} for r in res.records]
 
 
 def _serialize(name: str, records: list[dict[str, Any]]) -> bytes:
     suite = load_suite(name)
-    head = {"suite": suite.id, "controller": BASELINE_NAME, "regenerate": "python -m agents.benchmark.references --write"}
+    head = {"suite": suite.id, "controller": BASELINE, "regenerate": "python -m agents.benchmark.references --write"}
     lines = ",\n".join("  " + json.dumps(r, sort_keys=True) for r in records)
     return (json.dumps(head)[:-1] + ', "records": [\n' + lines + "\n]}\n").encode()
 

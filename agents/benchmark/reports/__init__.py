@@ -4,7 +4,9 @@ Each section is a function returning its markdown (:mod:`~agents.benchmark.repor
 :mod:`~agents.benchmark.reports.measured` for the measured runs), from the data of
 :mod:`~agents.benchmark.reports.findings`. :func:`update` writes them: the README's between its markers, the docs
 pages' into ``docs/sections/<name>.md``, which the pages include (MyST ``{include}``). :func:`render` rebuilds
-them from the committed copies alone, and ``tests/test_generated.py`` compares each with the committed text.
+them from the committed copies alone, and ``tests/test_generated.py`` compares each with the committed text. Both
+take the checkout they read (``root``); the sections read through a :class:`~agents.benchmark.reports.sources.Sources`,
+which never writes.
 """
 
 from __future__ import annotations
@@ -13,10 +15,10 @@ import re
 from collections.abc import Callable
 from pathlib import Path
 
-from agents.benchmark.reports import measured, sections, sources
-from agents.benchmark.reports.sources import MissingSource
+from agents.benchmark.reports import measured, sections
+from agents.benchmark.reports.sources import MissingSource, Sources
 
-SECTIONS: dict[str, Callable[[], str | None]] = {
+SECTIONS: dict[str, Callable[[Sources], str | None]] = {
     "statistics_speed": measured.statistics_speed,
     "learners": measured.learners,
     "time_to_quality": measured.time_to_quality,
@@ -37,17 +39,17 @@ README_SECTIONS = ("excerpt", "third_party_excerpt")  # between markers in READM
 CHECKED = tuple(SECTIONS)  # every section is rebuilt from committed files alone (tests/test_generated.py)
 
 
-def generated_path(name: str) -> Path:
+def generated_path(root: Path, name: str) -> Path:
     """Where a docs section lives: ``docs/sections/<name>.md`` (its page includes it)."""
-    return sources.DOCS / "sections" / f"{name}.md"
+    return root / "docs" / "sections" / f"{name}.md"
 
 
 def _pattern(name: str) -> re.Pattern[str]:
     return re.compile(rf"(<!-- BEGIN generated:{name} -->\n).*?(<!-- END generated:{name} -->)", re.S)
 
 
-def _build(name: str) -> str | None:
-    body = SECTIONS[name]()
+def _build(src: Sources, name: str) -> str | None:
+    body = SECTIONS[name](src)
     if body is None:
         return None
     if name not in README_SECTIONS:  # included from docs/: figure paths relative to docs/
@@ -55,49 +57,53 @@ def _build(name: str) -> str | None:
     return body + "\n" if body else ""
 
 
-def committed(name: str) -> str:
+def committed(root: Path, name: str) -> str:
     """A section's committed text: between its markers in README.md, or its docs/sections/ file."""
     if name in README_SECTIONS:
-        readme = (sources.ROOT / "README.md").read_text()
+        readme = (root / "README.md").read_text()
         m = _pattern(name).search(readme)
         if m is None:
             raise MissingSource(f"generated section {name!r}: README.md has no markers for it")
         return readme[m.end(1) : m.start(2)]
-    path = generated_path(name)
+    path = generated_path(root, name)
     return path.read_text() if path.is_file() else ""
 
 
-def render(names: tuple[str, ...] = CHECKED) -> dict[str, tuple[str, str]]:
-    """For each section of ``names``: (its committed text, the text rebuilt from committed files alone)."""
-    sources.STRICT = True
-    try:
-        return {name: (committed(name), _build(name) or "") for name in names}
-    finally:
-        sources.STRICT = False
+def render(root: Path, names: tuple[str, ...] = CHECKED, src: Sources | None = None) -> dict[str, tuple[str, str]]:
+    """For each section of ``names``: (its committed text, the text rebuilt from the committed files of checkout
+    ``root`` alone). ``src``: the reader to use (its ``read`` set then tells which files the sections read)."""
+    src = src or Sources(root)
+    if src.refresh:
+        raise ValueError("render: expected a Sources that reads the committed copies only (refresh=False)")
+    return {name: (committed(root, name), _build(src, name) or "") for name in names}
 
 
-def update(only: list[str] | None = None) -> list[Path]:
-    """Regenerate the sections (``only``: just these); a section whose sources are absent is left as it is."""
+def update(root: Path, only: list[str] | None = None) -> list[Path]:
+    """Regenerate the sections of checkout ``root`` (``only``: just these) from its fresh results where a run left
+    them: first every section is built (reading only), then the copies and figures are written, then the sections;
+    a section whose sources are absent is left as it is."""
     from agents.files import atomic_write_text
 
-    changed = []
-    readme_path = sources.ROOT / "README.md"
-    readme = new = readme_path.read_text()
-    for name in only or list(SECTIONS):
+    for name in only or ():
         if name not in SECTIONS:
             raise ValueError(f"section: expected one of {list(SECTIONS)}, got {name!r}")
-        body = _build(name)
+    src = Sources(root, refresh=True)
+    bodies = {name: _build(src, name) for name in only or list(SECTIONS)}
+    changed = src.write()
+    readme_path = root / "README.md"
+    readme = new = readme_path.read_text()
+    for name, body in bodies.items():
         if body is None:
             continue
         if name in README_SECTIONS:
             new = _pattern(name).sub(lambda m, body=body: m.group(1) + body + m.group(2), new)
-        elif committed(name) != body:
-            atomic_write_text(generated_path(name), body)
-            changed.append(generated_path(name))
+        elif committed(root, name) != body:
+            atomic_write_text(generated_path(root, name), body)
+            changed.append(generated_path(root, name))
     if new != readme:
         atomic_write_text(readme_path, new)
         changed.append(readme_path)
     return changed
 
 
-__all__ = ["CHECKED", "SECTIONS", "MissingSource", "render", "update"]
+__all__ = ["CHECKED", "SECTIONS", "MissingSource", "Sources", "render", "update"]

@@ -10,8 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.benchmark.reports import sources
-from agents.benchmark.reports.sources import DOCS, PPO_RUN, RESULTS, bench, data, figure, ise_table, md_table, source
+from agents.benchmark.reports.sources import MissingSource, Sources, load, md_table
 
 PAPER_SAYS = {
     "tracking_errors_SyntheticJet-v0": "Fig. 9: e(t) asymptotically approaches zero; a transient at 50 s from the change of r(t), after which the error again approaches zero.",
@@ -25,14 +24,14 @@ PAPER_SAYS = {
 }
 
 
-def reproduction() -> str:
+def reproduction(src: Sources) -> str:
     dirs = {
-        "SyntheticJet-v0, dt 0.01": RESULTS / "paper",
-        "SyntheticJet-v0, dt 0.001": RESULTS / "paper_dt0.001",
-        "SyntheticJetDisturbed-v0, dt 0.01": RESULTS / "paper_disturbed",
-        "SyntheticJetDisturbed-v0, dt 0.001": RESULTS / "paper_disturbed_dt0.001",
+        "SyntheticJet-v0, dt 0.01": src.results / "paper",
+        "SyntheticJet-v0, dt 0.001": src.results / "paper_dt0.001",
+        "SyntheticJetDisturbed-v0, dt 0.01": src.results / "paper_disturbed",
+        "SyntheticJetDisturbed-v0, dt 0.001": src.results / "paper_disturbed_dt0.001",
     }
-    cols, rows = ise_table(dirs, "reproduction")
+    cols, rows = src.ise_table(dirs, "reproduction")
     lines = [
         "## Reproduction of Sec. VII",
         "",
@@ -42,7 +41,7 @@ def reproduction() -> str:
     lines.append(
         md_table(["controller", *cols], [[c, *(f"{r[k]:.4g}" if k in r else "–" for k in cols)] for c, r in rows.items()])
     )
-    m = data(RESULTS / "paper" / "metrics.json", "data/paper_metrics.json", "reproduction")
+    m = src.data(src.results / "paper" / "metrics.json", "data/paper_metrics.json", "reproduction")
     for rec in m:
         if rec["controller"] == "adaptive-inverse":
             lines += [
@@ -54,22 +53,22 @@ def reproduction() -> str:
     lines += ["", "| reproduced figure | what the paper states |", "|---|---|"]
     for stem, text in PAPER_SAYS.items():
         env = stem.rsplit("_", 1)[1]
-        src = RESULTS / ("paper" if env == "SyntheticJet-v0" else "paper_disturbed") / "figures" / f"{stem}.png"
-        lines.append(f"| ![{stem}]({figure(src, f'figures/{stem}.png', 'reproduction')}) | {text} |")
-    lines += data_rows(["paper_metrics.json", *(f"{d.name}_summary.json" for d in dirs.values())])
+        png = src.results / ("paper" if env == "SyntheticJet-v0" else "paper_disturbed") / "figures" / f"{stem}.png"
+        lines.append(f"| ![{stem}]({src.figure(png, f'figures/{stem}.png', 'reproduction')}) | {text} |")
+    lines += data_rows(src, ["paper_metrics.json", *(f"{d.name}_summary.json" for d in dirs.values())])
     return "\n".join(lines)
 
 
-def ppo() -> str:
+def ppo(src: Sources) -> str:
     """The default training run (``python train.py``) against the classical controllers, from its committed copies."""
-    summary = data(PPO_RUN / "train_summary.json", "data/ppo_train_summary.json", "ppo")
-    cfg = data(PPO_RUN / "config.json", "data/ppo_config.json", "ppo")
+    summary = src.data(src.ppo_run / "train_summary.json", "data/ppo_train_summary.json", "ppo")
+    cfg = src.data(src.ppo_run / "config.json", "data/ppo_config.json", "ppo")
     dirs = {
-        "SyntheticJet-v0": PPO_RUN / "eval",
-        "SyntheticJetDisturbed-v0": RESULTS / "ppo_disturbed",
-        "SyntheticJetRandomized-v0 (mean over episodes)": RESULTS / "ppo_randomized",
+        "SyntheticJet-v0": src.ppo_run / "eval",
+        "SyntheticJetDisturbed-v0": src.results / "ppo_disturbed",
+        "SyntheticJetRandomized-v0 (mean over episodes)": src.results / "ppo_randomized",
     }
-    cols, rows = ise_table(dirs, "ppo")
+    cols, rows = src.ise_table(dirs, "ppo")
     rows = {("ppo (default run)" if k.startswith("ppo:") else k): v for k, v in rows.items()}
     lines = [
         "## PPO against the paper's controller (the default run)",
@@ -91,34 +90,35 @@ def ppo() -> str:
             "",
             f"On the paper scenario PPO's ISE is 1/{f / p:.0f} of the fixed inverse's (target: at most 1/40) and {p / a:.2f}x the adaptive inverse's.",
         ]
-    curve = source(PPO_RUN / "learning_curve.csv", "data/ppo_learning_curve.csv", "ppo")
+    curve = src.source(src.ppo_run / "learning_curve.csv", "data/ppo_learning_curve.csv", "ppo")
     pts = [line.split(",") for line in curve.read_text().splitlines()[1:]]
     sample = pts[:: max(1, len(pts) // 8)] + ([pts[-1]] if pts and pts[-1] not in pts[:: max(1, len(pts) // 8)] else [])
-    png = DOCS / "figures" / "ppo_learning_curve.png"
-    if not sources.STRICT:  # the figure is drawn from the committed curve (render only reads it)
+
+    def draw(png: Path) -> None:  # the figure from the curve's points (drawn by Sources.write, when refreshing)
         from agents.benchmark.figures import bar_plot
 
         bar_plot({"ppo (default run)": {t: float(i) for t, i, _ in pts}}, png, "agent steps",
                  "PPO: validation ISE against agent steps (deterministic policy)")  # fmt: skip
+
     lines += [
         "",
         "Learning curve (mean validation ISE of the deterministic policy against agent steps, `learning_curve.csv`):",
         "",
         md_table(["agent steps", "ISE", "wall s"], [[f"{int(t):,}", f"{float(i):.4g}", w] for t, i, w in sample]),
         "",
-        f"![learning curve]({figure(png, 'figures/ppo_learning_curve.png', 'ppo')})",
+        f"![learning curve]({src.draw('figures/ppo_learning_curve.png', draw, 'ppo')})",
         "",
         "Tracking errors of the three controllers on the paper scenario:",
         "",
-        f"![ppo tracking errors]({figure(PPO_RUN / 'eval' / 'figures' / 'tracking_errors_SyntheticJet-v0.png', 'figures/ppo_tracking_errors_SyntheticJet-v0.png', 'ppo')})",
-        *data_rows(["ppo_train_summary.json", "ppo_config.json", "ppo_learning_curve.csv"]),
+        f"![ppo tracking errors]({src.figure(src.ppo_run / 'eval' / 'figures' / 'tracking_errors_SyntheticJet-v0.png', 'figures/ppo_tracking_errors_SyntheticJet-v0.png', 'ppo')})",
+        *data_rows(src, ["ppo_train_summary.json", "ppo_config.json", "ppo_learning_curve.csv"]),
     ]
     return "\n".join(lines)
 
 
-def sweep() -> str:
-    dist = data(RESULTS / "sweep" / "sweep_disturbance.json", "data/sweep_disturbance.json", "sweep")
-    mis = data(RESULTS / "sweep" / "sweep_mismatch.json", "data/sweep_mismatch.json", "sweep")
+def sweep(src: Sources) -> str:
+    dist = src.data(src.results / "sweep" / "sweep_disturbance.json", "data/sweep_disturbance.json", "sweep")
+    mis = src.data(src.results / "sweep" / "sweep_mismatch.json", "data/sweep_mismatch.json", "sweep")
     per = {}
     for r in mis or []:
         per[r["controller"]] = per.get(r["controller"], 0) + 1
@@ -144,7 +144,7 @@ def sweep() -> str:
             "",
         ]
         lines.append(
-            f"![disturbance sweep]({figure(RESULTS / 'sweep' / 'sweep_disturbance.png', 'figures/sweep_disturbance.png', 'sweep')})"
+            f"![disturbance sweep]({src.figure(src.results / 'sweep' / 'sweep_disturbance.png', 'figures/sweep_disturbance.png', 'sweep')})"
         )
     if mis is not None:
         import numpy as np
@@ -171,9 +171,9 @@ def sweep() -> str:
         ]
         lines += [
             "",
-            f"![mismatch sweep]({figure(RESULTS / 'sweep' / 'sweep_mismatch.png', 'figures/sweep_mismatch.png', 'sweep')})",
+            f"![mismatch sweep]({src.figure(src.results / 'sweep' / 'sweep_mismatch.png', 'figures/sweep_mismatch.png', 'sweep')})",
         ]
-    lines += data_rows(["sweep_disturbance.json", "sweep_mismatch.json"])
+    lines += data_rows(src, ["sweep_disturbance.json", "sweep_mismatch.json"])
     return "\n".join(lines)
 
 
@@ -184,13 +184,14 @@ def target(value: float, op: str, bound: float, unit: str = "") -> str:
     return f"target {sign} {bound:g}{unit}: {'met' if ok else '**missed**'}"
 
 
-def made(name: str) -> tuple[list[str], str | None]:
+def made(src: Sources, name: str) -> tuple[list[str], str | None]:
     """Where committed data file ``docs/data/<name>`` was made, as a table row (file, machine, date, commit: recorded,
     or that it records none and the commit that committed it), and the commit it dates from."""
     from agents import provenance
 
-    path = sources.DOCS / "data" / name
-    rec = json.loads(path.read_text()) if name.endswith(".json") and path.is_file() else None
+    path = src.docs / "data" / name
+    content = src.pending_path(f"data/{name}", path)  # (refreshing: the fresh file about to be copied there)
+    rec = src.data(content, f"data/{name}", "provenance") if name.endswith(".json") and content.is_file() else None
     prov = rec.get("provenance") if isinstance(rec, dict) else None
     m = (prov or {}).get("machine") or (rec.get("machine") if isinstance(rec, dict) else None)
     recorded = (prov or {}).get("commit") or (rec.get("commit") if isinstance(rec, dict) else None)
@@ -203,17 +204,17 @@ def made(name: str) -> tuple[list[str], str | None]:
     return row, rev
 
 
-def provenance_rows(names: list[str]) -> list[str]:
+def provenance_rows(src: Sources, names: list[str]) -> list[str]:
     """Per benchmark result: where it was made (:func:`made`), and ``stale`` when a path its benchmark measures (its
     ``MEASURES``) changed since that commit."""
     from agents import provenance
 
     rows = []
     for name in names:
-        if not bench(name):
+        if not src.bench(name):
             continue
-        row, rev = made(f"bench_{name}.json")
-        changed = provenance.changed_since(rev, benchmark_measures(name))
+        row, rev = made(src, f"bench_{name}.json")
+        changed = provenance.changed_since(rev, benchmark_measures(src, name))
         state = (
             "unknown (commit not in this clone)"
             if changed is None
@@ -223,40 +224,40 @@ def provenance_rows(names: list[str]) -> list[str]:
     return ["", md_table(["file", "machine", "date", "commit", "the code it measures"], rows)] if rows else []
 
 
-def data_rows(names: list[str]) -> list[str]:
+def data_rows(src: Sources, names: list[str]) -> list[str]:
     """Per committed data file a section reads: where it was made (:func:`made`)."""
-    rows = [made(name)[0] for name in names]
+    rows = [made(src, name)[0] for name in names]
     return ["", "Where these numbers were made:", "", md_table(["file", "machine", "date", "commit"], rows)]
 
 
-def benchmark_measures(name: str) -> list[str]:
+def benchmark_measures(src: Sources, name: str) -> list[str]:
     """The paths benchmark ``name`` measures: its script's ``MEASURES`` (read from the source, not imported)."""
     import ast
 
-    scripts = Path(__file__).resolve().parents[3] / "benchmarks"  # the checkout's scripts (not a copy's data)
+    scripts = src.root / "benchmarks"
     script = scripts / f"bench_{name}.py"
     if not script.is_file():
         script = scripts / f"probe_{name}.py"
     for node in ast.parse(script.read_text()).body:
         if isinstance(node, ast.Assign) and any(getattr(t, "id", None) == "MEASURES" for t in node.targets):
             return list(ast.literal_eval(node.value))
-    raise sources.MissingSource(f"benchmarks/{script.name}: expected a MEASURES list of the paths it measures")
+    raise MissingSource(f"benchmarks/{script.name}: expected a MEASURES list of the paths it measures")
 
 
-def benchmarks() -> str | None:
+def benchmarks(src: Sources) -> str | None:
     lines = [
         "## Performance",
         "",
         "Measured by the scripts in `benchmarks/` (each prints its table and writes `benchmarks/results/*.json`; the figures below come from those files, copied into `docs/data/`).",
     ]
     step, vec, ppo_b, rep, mem, acc, render, startup, suites = (
-        bench(n) for n in ("step", "vector", "ppo", "reproduction", "memory", "accuracy", "render", "startup", "suites")
+        src.bench(n) for n in ("step", "vector", "ppo", "reproduction", "memory", "accuracy", "render", "startup", "suites")
     )
     if not any((step, vec, ppo_b, rep, mem, acc, render, startup, suites)):
         return None
     lines += ["", "Where and when each figure below was measured, and whether the code it measures has changed since:"]
     lines += provenance_rows(
-        ["accuracy", "step", "vector", "startup", "suites", "ppo", "reproduction", "render", "obs_clipping", "memory"]
+        src, ["accuracy", "step", "vector", "startup", "suites", "ppo", "reproduction", "render", "obs_clipping", "memory"]
     )
     if acc:
         _acc_lines(lines, acc)
@@ -279,7 +280,7 @@ def benchmarks() -> str | None:
         _rep_lines(lines, rep)
     if render:
         _render_lines(lines, render)
-    clip = bench("obs_clipping")
+    clip = src.bench("obs_clipping")
     if clip:
         _clip_lines(lines, clip)
     if mem:
@@ -416,9 +417,9 @@ def _mem_lines(lines: list[str], mem: Any) -> None:
     ]
 
 
-def learners() -> str | None:
+def learners(src: Sources) -> str | None:
     """Training rates of the contenders against plain PPO (benchmarks/bench_learners.py)."""
-    data = bench("learners", "learners")
+    data = src.bench("learners", "learners")
     rows = [
         [k, f"{v:.0f}", f"{data['env_steps_per_s'][k]:.0f}", f"{data['ratio_to_plain_ppo'][k]:.2f}"]
         for k, v in data["agent_steps_per_s"].items()
@@ -432,13 +433,13 @@ def learners() -> str | None:
         "agent steps/s times the row's hold, so that rows of different holds compare):",
         "",
         md_table(["learner (VecEnv)", "agent steps/s", "env steps/s", "x plain PPO"], rows),
-        *provenance_rows(["learners"]),
+        *provenance_rows(src, ["learners"]),
     ])  # fmt: skip
 
 
-def statistics_speed() -> str | None:
+def statistics_speed(src: Sources) -> str | None:
     """The leaderboard's statistics against the simulation, and evaluate.py --suite as a process (bench_statistics.py)."""
-    d = bench("statistics", "statistics_speed")
+    d = src.bench("statistics", "statistics_speed")
     sim = d["simulation_s"]
     rows = [
         ["simulation: unknown-jets x 4 classical controllers, one batch each", f"{sim:.2f}", "1"],
@@ -457,13 +458,13 @@ def statistics_speed() -> str | None:
         f"{d['process_batched_s']:.1f} s ({target(d['process_batched_s'], '<=', 6, ' s')}), "
         f"{d['process_sequential_s'] / d['process_batched_s']:.1f}x the one-episode-at-a-time process "
         f"({target(d['process_sequential_s'] / d['process_batched_s'], '>=', 10, 'x')}).",
-        *provenance_rows(["statistics"]),
+        *provenance_rows(src, ["statistics"]),
     ])  # fmt: skip
 
 
-def time_to_quality() -> str | None:
+def time_to_quality(src: Sources) -> str | None:
     """Each contender's wall time to its quality beside the limit probe (benchmarks/bench_time_to_quality.py)."""
-    d = bench("time_to_quality", "time_to_quality")
+    d = src.bench("time_to_quality", "time_to_quality")
 
     def rate(v: float | None) -> str:
         return "—" if v is None else f"{v:,.0f}"  # None: the probe does not apply (see the script)
@@ -526,21 +527,21 @@ def time_to_quality() -> str | None:
         key = f"{lm['machine']['cpu']}, {lm['machine']['date']}, commit {(lm.get('commit') or 'not recorded').split('+')[0][:10]}"
         timed.setdefault(key, []).append(f"`{label}`")
     lines += ["", "The limit probe was timed on " + "; ".join(f"{k} ({', '.join(v)})" for k, v in timed.items()) + ".",
-              *provenance_rows(["time_to_quality"])]  # fmt: skip
+              *provenance_rows(src, ["time_to_quality"])]  # fmt: skip
     if paper is not None and "minibatch_ms" in paper:
         cost = ", ".join(f"{ms:.1f} ms at {int(b):,} rows" for b, ms in paper["minibatch_ms"].items())
         lines += ["", f"`ppo-paper`'s PPO update per minibatch (SB3's `train()`, same network, one thread per core): {cost}."]
     if paper is not None:
-        lines += ["", *_default_per_seed(paper, d["paper_ise_max"])]
+        lines += ["", *_default_per_seed(src, paper, d["paper_ise_max"])]
     return "\n".join(lines)
 
 
-def _default_per_seed(paper: dict[str, Any], paper_ise_max: float) -> list[str]:
+def _default_per_seed(src: Sources, paper: dict[str, Any], paper_ise_max: float) -> list[str]:
     """The default (``ppo-paper``) seed by seed: time and steps to its quality, the selected model, the paper ISE; and
     the whole ``python train.py`` processes of the retrained run (``--train``)."""
-    records = data(RESULTS / "paper" / "metrics.json", "data/paper_metrics.json", "time_to_quality")
+    records = src.data(src.results / "paper" / "metrics.json", "data/paper_metrics.json", "time_to_quality")
     (ai,) = [r["ise"] for r in records if r["controller"] == "adaptive-inverse"]
-    again = bench("time_to_quality_retrained", "time_to_quality")["contenders"].get("ppo-paper", {})
+    again = src.bench("time_to_quality_retrained", "time_to_quality")["contenders"].get("ppo-paper", {})
     retrained = {x["seed"]: x for x in again.get("seeds", [])}
 
     def num(v: float | None, fmt: str) -> str:
@@ -580,14 +581,14 @@ def _default_per_seed(paper: dict[str, Any], paper_ise_max: float) -> list[str]:
     ]
 
 
-def gain_search() -> str | None:
+def gain_search(src: Sources) -> str | None:
     """The tuned gains' search (the committed one, on agents.benchmark.gain_search.CONDITIONS) beside the same search
     under every in-distribution condition, the fault suites' included (its committed record)."""
     from agents.benchmark.gain_search import CONDITIONS
     from agents.controllers.tuned import TUNED_GAINS
 
-    tuned = sources.load(TUNED_GAINS)
-    full = data(sources.BENCH / "gain_search_all_conditions.json", "data/gain_search_all_conditions.json", "gain_search")
+    tuned = load(TUNED_GAINS)
+    full = src.data(src.bench_results / "gain_search_all_conditions.json", "data/gain_search_all_conditions.json", "gain_search")
     conditions = full["search"]["conditions"]
     others = [t for t in full["trials"] if t["trial"] != 0]  # trial 0: the paper's gains (enqueued), all ratios 1
     best = min(full["trials"], key=lambda t: t["objective"])
@@ -620,7 +621,7 @@ def gain_search() -> str | None:
         "",
         md_table(["condition", "ISE < 1", "effort > 1", "smoothness > 1", "episodes out"], rows),
         *_always_more(others, conditions),
-        *data_rows(["gain_search_all_conditions.json"]),
+        *data_rows(src, ["gain_search_all_conditions.json"]),
     ])  # fmt: skip
 
 
@@ -638,9 +639,9 @@ def _always_more(trials: list[dict[str, Any]], conditions: list[str]) -> list[st
     return ["", "; ".join(lines) + "."] if lines else []
 
 
-def premise() -> str | None:
+def premise(src: Sources) -> str | None:
     """How the residual guarantee's premise (P) fails under the greedy correction, by bound (probe_premise.py)."""
-    d = bench("premise", "premise")
+    d = src.bench("premise", "premise")
     rows = []
     for r in d["rows"]:
         ex = r["exit"]
@@ -680,5 +681,5 @@ def premise() -> str | None:
         f"(D = {one['D']:.4g}, the set's size) against V(0) = {one['V0']:.3g}, and the ||e|| bound it gives is "
         f"{one['e_bound_from_V_bar']:.3g} deg/s; the tests check V <= V(0) + 2 beta^2 t / lambda instead (beta = "
         f"{one['beta']:.3g}, lambda = {one['lam']:.3g}), which the greedy correction uses over a tenth of.",
-        *provenance_rows(["premise"]),
+        *provenance_rows(src, ["premise"]),
     ])  # fmt: skip

@@ -6,17 +6,17 @@ sweep. Every number comes from a committed file (:mod:`agents.benchmark.reports.
 from __future__ import annotations
 
 from agents.benchmark.leaderboard import markdown
-from agents.benchmark.reports import findings, measured, sources
-from agents.benchmark.reports.sources import BENCHMARK, SEED_SWEEP, THIRD_PARTY, data, figure, md_table
+from agents.benchmark.reports import findings, measured
+from agents.benchmark.reports.sources import Sources, md_table
 
 
-def records_line(board: dict) -> list[str]:
+def records_line(src: Sources, board: dict) -> list[str]:
     """Where a board's cells come from: its per-episode records file, its size and count, and its provenance."""
     if "episodes" not in board:
         return []
     from agents.benchmark.leaderboard import read_episodes
 
-    path = sources.ROOT / board["episodes"]
+    path = src.records_path(board)
     n = len(read_episodes(path))
     return [
         "",
@@ -36,11 +36,11 @@ def where(board: dict) -> str:
     return f"{m['cpu']} ({m['cores']} cores), {p['date']}, commit `{p['commit'].split('+')[0][:10]}`"
 
 
-def committed_board(section: str) -> dict:
+def committed_board(src: Sources, section: str) -> dict:
     """The committed leaderboard (``docs/data/committed_leaderboard.json``) with its per-episode records
     (``docs/data/committed_episodes.jsonl.gz``, named by the board's ``episodes``) and its markdown copy beside it: a
     section renders from the JSON alone; the copies are refreshed from a run's ``results/committed``."""
-    board = sources.board(BENCHMARK, "committed", section)
+    board = src.board(src.benchmark, "committed", section)
     return board
 
 
@@ -50,12 +50,12 @@ def in_distribution(md: str) -> str:
     return (md if cut < 0 else md[:cut]).strip()
 
 
-def leaderboard() -> str | None:
+def leaderboard(src: Sources) -> str | None:
     """The benchmark section: the committed leaderboard's in-distribution block, verbatim, its figures, the targets
     and who wins where."""
-    board = committed_board("leaderboard")
+    board = committed_board(src, "leaderboard")
     figs = {
-        n: figure(BENCHMARK / "figures" / f"{n}.png", f"figures/benchmark_{n}.png", "leaderboard")
+        n: src.figure(src.benchmark / "figures" / f"{n}.png", f"figures/benchmark_{n}.png", "leaderboard")
         for n in ("performance_profile", "pareto", "fault_response", "learning_curves")
     }
     cells, base = board["cells"], board["baseline"]
@@ -67,7 +67,7 @@ def leaderboard() -> str | None:
         "episodes, in and out of distribution). Every learned row is every committed seed of its contender "
         "(`policies/<contender>/<EnvName>_<n>`, a test checks each row's glob against the committed runs); "
         "`benchmarks/run_all.sh` holds the command.",
-        *records_line(board),
+        *records_line(src, board),
         "",
         in_distribution(markdown(board)),
         "",
@@ -93,12 +93,12 @@ def leaderboard() -> str | None:
         "every suite; median and range over the committed seeds):",
         "",
         f"![learning curves]({figs['learning_curves']})",
-        *training_table(board),
+        *training_table(src, board),
     ]
     return "\n".join(lines)
 
 
-def training_table(board: dict) -> list[str]:
+def training_table(src: Sources, board: dict) -> list[str]:
     """Each contender's training, from its committed folders (:func:`findings.training`): agent steps, wall time and
     rate (median over seeds; see the contenders page for how many trained at once), and the validation ISE of the selected
     model (median, range)."""
@@ -107,7 +107,7 @@ def training_table(board: dict) -> list[str]:
     rows = [[
         f"`{t.label}`", str(t.seeds), f"{t.agent_steps:,}", f"{t.wall_min:.1f}", f"{t.agent_steps_per_s:.0f}",
         f"{np.median(t.selected_ise):.3g} [{min(t.selected_ise):.3g}, {max(t.selected_ise):.3g}]",
-    ] for t in findings.training(board, sources.ROOT)]  # fmt: skip
+    ] for t in findings.training(board, src.root)]  # fmt: skip
     if not rows:
         return []
     return [
@@ -176,10 +176,10 @@ def targets_table(board: dict, rows_of: list[dict]) -> list[str]:
     ]
 
 
-def seeds() -> str | None:
+def seeds(src: Sources) -> str | None:
     """The default configuration over 5 seeds on Ray Tune (train.py --seeds 0-4), against the same 5 runs one after another."""
-    summary = data(SEED_SWEEP / "sweep_summary.json", "data/seeds_sweep_summary.json", "seeds")
-    board = data(SEED_SWEEP / "benchmark" / "leaderboard.json", "data/seeds_leaderboard.json", "seeds")
+    summary = src.data(src.seed_sweep / "sweep_summary.json", "data/seeds_sweep_summary.json", "seeds")
+    board = src.data(src.seed_sweep / "benchmark" / "leaderboard.json", "data/seeds_leaderboard.json", "seeds")
     per_seed = summary["benchmark"]["per_seed_iqm_ise"]["ppo-SyntheticJet-v0"]
     suites = board["suites"]
     short = [x.rsplit("-v", 1)[0] for x in suites]
@@ -212,13 +212,13 @@ def seeds() -> str | None:
         f"{summary['max_concurrent']} at a time. Training is chaotic in the last bits of every step, "
         "so on another CPU family the same command trains other policies of the same distribution: compare the spread, "
         "not the seeds.",
-        *measured.data_rows(["seeds_sweep_summary.json", "seeds_leaderboard.json"]),
+        *measured.data_rows(src, ["seeds_sweep_summary.json", "seeds_leaderboard.json"]),
     ])  # fmt: skip
 
 
-def third_party() -> str | None:
+def third_party(src: Sources) -> str | None:
     """Third-party controllers (examples/) scored on every suite against the shipped reference scores."""
-    board = sources.board(THIRD_PARTY, "third_party", "third_party")
+    board = src.board(src.third_party, "third_party", "third_party")
     cells = board["cells"]
     rows = [c for c in board["controllers"] if c["label"] != board["baseline"]]
     suites = board["suites"]
@@ -244,14 +244,14 @@ def third_party() -> str | None:
         table,
         "",
         "Full leaderboard: `docs/data/third_party_leaderboard.md`.",
-        *measured.data_rows(["third_party_leaderboard.json"]),
+        *measured.data_rows(src, ["third_party_leaderboard.json"]),
     ])  # fmt: skip
 
 
-def ood() -> str | None:
+def ood(src: Sources) -> str | None:
     """Every committed policy and the classical controllers on every suite, in and out of distribution."""
-    board = committed_board("ood")
-    fig = figure(BENCHMARK / "figures" / "severity.png", "figures/benchmark_severity.png", "ood")
+    board = committed_board(src, "ood")
+    fig = src.figure(src.benchmark / "figures" / "severity.png", "figures/benchmark_severity.png", "ood")
     md = markdown(board)
     block = md[md.index("**Out of distribution**") :].strip()
     lines = [
@@ -281,10 +281,10 @@ def ood() -> str | None:
     return "\n".join(lines)
 
 
-def excerpt() -> str | None:
+def excerpt(src: Sources) -> str | None:
     """The README's leaderboard excerpt, from the committed board's JSON: per in-distribution suite, the ISE ratio
     beside the effort and jet-rate ratios, so no row reads as ISE alone."""
-    board = committed_board("excerpt")
+    board = committed_board(src, "excerpt")
     return "\n".join([
         "Paired ratios to the paper's adaptive inverse on each in-distribution suite's episodes (< 1: lower than the "
         "paper's controller), each cell **ISE IQM [95 % CI] / control effort IQM / jet rate IQM** (jet rate: mean "
@@ -312,10 +312,10 @@ def three_number_table(board: dict) -> str:
     return md_table(["controller", *(s.rsplit("-v", 1)[0] for s in suites)], rows)
 
 
-def third_party_excerpt() -> str | None:
+def third_party_excerpt(src: Sources) -> str | None:
     """The README's third-party line: the examples/ controllers scored on every in-distribution suite (the committed
     copy of the third-party leaderboard in docs/data), the ISE, effort and jet-rate ratios' IQMs per suite."""
-    board = sources.board(THIRD_PARTY, "third_party", "third_party_excerpt")
+    board = src.board(src.third_party, "third_party", "third_party_excerpt")
     cells = board["cells"]
     rows = [[f"`{c['label']}`", *(
         f"{cells[c['label']][s]['ise_charged_ratio']['iqm']:.3g} / {cells[c['label']][s]['control_effort_ratio']['iqm']:.3g} / "

@@ -1,4 +1,5 @@
-"""Issue 10's contenders: residual PPO on the adaptive inverse, recurrent PPO, the generalist training distribution."""
+"""The learned contenders: each trains, saves, loads and evaluates (batched as one at a time); residual PPO on the adaptive
+inverse, recurrent PPO, the generalist training distribution."""
 
 from __future__ import annotations
 
