@@ -97,14 +97,14 @@ def test_a_residual_sweep_on_a_two_node_cluster_retries_a_crashed_trial(tmp_path
     try:
         cluster.add_node(num_cpus=1)
         cluster.wait_for_nodes()
-        d = tmp_path / "sweep"
+        d, address = tmp_path / "sweep", cluster.address  # (None once the cluster is shut down)
         sweep(hp, d, "--algo", "residual-ppo", "--env-id", "sj_gym/SyntheticJetRandomized-v0", "--seeds", "3,4",
-              "--address", cluster.address, "--max-concurrent", "2", "--hp-overrides", '{"n_epochs": 2}',
+              "--address", address, "--max-concurrent", "2", "--hp-overrides", '{"n_epochs": 2}',
               env={"SJ_GYM_SWEEP_CRASH_ONCE": str(marker)})  # fmt: skip
     finally:
         cluster.shutdown()
     summary = json.loads((d / "sweep_summary.json").read_text())
-    assert summary["cores"] == 2 and summary["address"] == cluster.address
+    assert summary["cores"] == 2 and summary["address"] == address
     assert sorted((t["seed"], t["error"]) for t in summary["trials"]) == [(3, None), (4, None)]
     assert marker.exists()  # a first attempt crashed, and its retry finished
     for seed in (3, 4):
