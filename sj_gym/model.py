@@ -356,6 +356,24 @@ def design_control(
     )
 
 
+_DESIGNS: dict[bytes, ControlDesign] = {}  # the Sec. VII design of each nominal plant a Prior was built on
+
+
+def _paper_design(plant: Plant) -> ControlDesign:
+    """:func:`design_control` with the paper's weights for ``plant``, solved once per plant (a run builds its
+    scenario's Prior several times; the CARE's answer is the same bits each time): read-only arrays, shared."""
+    key = plant.A.tobytes() + plant.B.tobytes()
+    design = _DESIGNS.get(key)
+    if design is None:
+        design = design_control(plant)
+        for a in (design.K1, design.k2, design.P, design.P1):
+            a.setflags(write=False)
+        if len(_DESIGNS) >= 256:  # (a sweep over many plants: the oldest goes)
+            del _DESIGNS[next(iter(_DESIGNS))]
+        _DESIGNS[key] = design
+    return design
+
+
 @dataclass(frozen=True, eq=False)
 class Prior:
     """Everything a controller designer may know: never the true theta*, eta or k3*.
@@ -391,7 +409,7 @@ class Prior:
 
     def __post_init__(self) -> None:
         if self.design is None:
-            frozen_set(self, "design", design_control(self.plant))
+            frozen_set(self, "design", _paper_design(self.plant))
         for name in ("theta1_lower", "theta2_lower", "theta1_init", "theta2_init", "theta1_upper", "theta2_upper", "k3_bound"):
             frozen_set(self, name, _six(getattr(self, name), name, positive=True))
         frozen_set(self, "k3_init", _six(self.k3_init, "k3_init"))

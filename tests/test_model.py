@@ -136,3 +136,20 @@ def test_design_matches_the_closed_form_for_a_decoupled_plant(a: float) -> None:
     np.testing.assert_allclose(design.P, 10 / (2 * (2 * p - a)) * np.eye(3), rtol=1e-10)
     prior = Prior(plant=plant)
     np.testing.assert_allclose(prior.reference_model, (a - 2 * p) * np.eye(3), rtol=1e-10, atol=1e-12)
+
+
+def test_the_paper_design_is_solved_once_per_plant_and_shared_read_only(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A run builds its scenario's Prior several times: the CARE is solved once per nominal plant, and the shared
+    design cannot be written; another plant gets its own."""
+    from sj_gym import model
+
+    real, calls = model.design_control, []
+    monkeypatch.setattr(model, "design_control", lambda plant: calls.append(plant) or real(plant))
+    monkeypatch.setattr(model, "_DESIGNS", {})
+    a, b = model.Prior(), model.Prior()
+    assert a.design is b.design and len(calls) == 1
+    np.testing.assert_array_equal(a.design.P, real(model.Plant()).P)  # the shared design is the design
+    with pytest.raises(ValueError, match="read-only"):
+        a.design.K1[0, 0] = 0.0
+    c = model.Prior(plant=model.Plant(A=model.Plant().A * 1.01))
+    assert len(calls) == 2 and c.design is not a.design and not np.array_equal(c.design.K1, a.design.K1)
