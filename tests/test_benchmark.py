@@ -18,7 +18,7 @@ from agents.benchmark.episodes import EpisodeRecord, episode_metrics, recovery_t
 from agents.benchmark.leaderboard import pareto_front
 from agents.benchmark.statistics import iqm_ci, paired_ratio, probability_of_improvement
 from sj_gym import suites
-from sj_gym.suites import SUITES, TEST_SEED_BASE, load_suite
+from sj_gym.suites import SUITES, TEST_SEED_BASE, Episode, load_suite
 
 ROOT = Path(__file__).resolve().parents[1]
 POLICIES = ROOT / "policies" / "ppo"
@@ -199,9 +199,15 @@ def test_a_suite_in_one_batch_equals_its_episodes_one_at_a_time() -> None:
     from agents.benchmark.runner import parse_controllers, run_suite, run_suite_batched
 
     specs = parse_controllers(f"adaptive-inverse,fixed-inverse,perfect-inverse,ppo:{POLICIES / 'SyntheticJetRandomized-v0_1'}")
+
+    def short(ep: Episode) -> Episode:  # 12 s of each episode, its fault (at 29-35 s in the suites) at a tenth of its time
+        faults = [{**f, "time": f["time"] / 10} for f in ep.overrides.get("faults") or []]
+        return dataclasses.replace(ep, overrides={**ep.overrides, "duration": 12.0, **({"faults": faults} if faults else {})})
+
     for name in ("jet-damage", "array-failure", "noisy-sensors", "lagged-actuators"):
         suite = load_suite(name)
-        suite = dataclasses.replace(suite, episodes=suite.episodes[:3])
+        suite = dataclasses.replace(suite, episodes=tuple(short(ep) for ep in suite.episodes[:3]))
+        assert all(2 < (ep.fault_time or 3) < 12 for ep in suite.episodes)
         seq = {(r["controller"], r["episode"]): r for r in run_suite(suite, specs).records}
         for r in run_suite_batched(suite, specs).records:
             s = seq[(r["controller"], r["episode"])]

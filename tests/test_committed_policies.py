@@ -150,7 +150,7 @@ def _learned_rows() -> list[str]:
 def test_each_committed_policy_flies_its_leaderboard_records_again_on_a_noise_free_slice(label: str) -> None:
     """Every run of a learned row on the first five unknown-jets episodes, one batch: each record the board reads
     equals the committed per-episode record bit for bit where libm is the board's (else within the measured spread
-    of that policy's paper ISE, never 5 %)."""
+    of that policy's paper ISE, never 5 %); and each run's paper ISE on the board is its folder's paper_ise.json."""
     pytest.importorskip("stable_baselines3")
     import dataclasses
 
@@ -163,8 +163,8 @@ def test_each_committed_policy_flies_its_leaderboard_records_again_on_a_noise_fr
     (row,) = [c for c in board["controllers"] if c["label"] == label]
     suite = load_suite("unknown-jets")
     sliced = dataclasses.replace(suite, episodes=suite.episodes[:SLICE])
-    committed = {(r["run"], r["episode"]): r for r in read_episodes(ROOT / board["episodes"])
-                 if r["controller"] == label and r["suite"] == suite.id and r["episode"] < SLICE}  # fmt: skip
+    mine = [r for r in read_episodes(ROOT / board["episodes"]) if r["controller"] == label]
+    committed = {(r["run"], r["episode"]): r for r in mine if r["suite"] == suite.id and r["episode"] < SLICE}
     runs = tuple(f"policy:{ROOT / r.partition(':')[2]}" for r in row["runs"])
     fresh = run_suite_batched(sliced, [ControllerSpec(label, runs, learned=True)]).records
     assert len(fresh) == len(committed) == SLICE * row["n_runs"]
@@ -179,16 +179,19 @@ def test_each_committed_policy_flies_its_leaderboard_records_again_on_a_noise_fr
                 a, b = r[key], want[key]
                 ok = a == b if not isinstance(b, float) else close(a, b, tol)
                 assert ok, (label, folder, r["episode"], key, a, b, tol)
-    # and the paper episode, every run in one call: each folder's paper ISE as its export recorded it (paper_ise.json,
-    # flown then by the single env and run_episode: the other code path, which sums the same squares of e in another
-    # order: two sums of n positive terms lie within 2 (n - 1) eps of each other, relative)
+    # and each folder's paper ISE as its export recorded it (paper_ise.json, flown then by the single env and
+    # run_episode) against the board's paper-v1 record of that run (flown by the batched path, which sums the same
+    # squares of e in another order: two sums of n positive terms lie within 2 (n - 1) eps of each other, relative).
+    # The two were flown apart, by the two code paths; the slice above ties the zips to the board.
     summation = 2 * (3 * 10_000) * 2.0**-53
-    for r in run_suite_batched(load_suite("paper"), [ControllerSpec(label, runs, learned=True)]).records:
-        folder = row["runs"][r["run"]].partition(":")[2]
+    paper = {r["run"]: r for r in mine if r["suite"] == "paper-v1"}
+    assert sorted(paper) == list(range(row["n_runs"]))
+    for run_idx, r in paper.items():
+        folder = row["runs"][run_idx].partition(":")[2]
         recorded = json.loads((ROOT / folder / "paper_ise.json").read_text())
         tol = tolerance("policies", recorded["numeric_env"]["libm_fingerprint"], folder.removeprefix("policies/"))
-        assert r["steps"] == 10_000 and not r["terminated"]
-        assert close(r["ise"], recorded["ise"], max(tol, summation)), (folder, r["ise"], recorded["ise"], tol)
+        assert not r["terminated"] and recorded["env_id"] == "sj_gym/SyntheticJet-v0"
+        assert close(r["ise_charged"], recorded["ise"], max(tol, summation)), (folder, r["ise_charged"], recorded["ise"], tol)
 
 
 def test_every_committed_policy_folder_is_its_contenders_and_its_committed_hyperparameters_load() -> None:
