@@ -18,7 +18,7 @@ from agents.benchmark.episodes import EpisodeRecord, episode_metrics, recovery_t
 from agents.benchmark.leaderboard import pareto_front
 from agents.benchmark.statistics import iqm_ci, paired_ratio, probability_of_improvement
 from sj_gym import suites
-from sj_gym.suites import SUITES, TEST_SEED_BASE, Episode, load_suite
+from sj_gym.suites import SUITES, TEST_SEED_BASE, Episode, Suite, load_suite
 
 ROOT = Path(__file__).resolve().parents[1]
 POLICIES = ROOT / "policies" / "ppo"
@@ -192,22 +192,30 @@ def test_batched_controllers_act_like_single_ones() -> None:
             np.testing.assert_array_equal(val, [c.diagnostics()[key] for c in singles])
 
 
+def short_suite(name: str, n: int = 3) -> Suite:
+    """The first ``n`` episodes of suite ``name``, 12 s each, a fault (at 29-35 s in the suites) at a tenth of its time:
+    every branch of a whole episode (the fault included) at an eighth of its cost, for path-equivalence checks."""
+    import dataclasses
+
+    def short(ep: Episode) -> Episode:
+        faults = [{**f, "time": f["time"] / 10} for f in ep.overrides.get("faults") or []]
+        return dataclasses.replace(ep, overrides={**ep.overrides, "duration": 12.0, **({"faults": faults} if faults else {})})
+
+    suite = load_suite(name)
+    suite = dataclasses.replace(suite, episodes=tuple(short(ep) for ep in suite.episodes[:n]))
+    assert all(2 < (ep.fault_time or 3) < 12 for ep in suite.episodes)
+    return suite
+
+
 def test_a_suite_in_one_batch_equals_its_episodes_one_at_a_time() -> None:
     """The batched suite path (one native vector env, per-sub-env truths and faults) against the sequential one."""
-    import dataclasses
 
     from agents.benchmark.runner import parse_controllers, run_suite, run_suite_batched
 
     specs = parse_controllers(f"adaptive-inverse,fixed-inverse,perfect-inverse,ppo:{POLICIES / 'SyntheticJetRandomized-v0_1'}")
 
-    def short(ep: Episode) -> Episode:  # 12 s of each episode, its fault (at 29-35 s in the suites) at a tenth of its time
-        faults = [{**f, "time": f["time"] / 10} for f in ep.overrides.get("faults") or []]
-        return dataclasses.replace(ep, overrides={**ep.overrides, "duration": 12.0, **({"faults": faults} if faults else {})})
-
     for name in ("jet-damage", "array-failure", "noisy-sensors", "lagged-actuators"):
-        suite = load_suite(name)
-        suite = dataclasses.replace(suite, episodes=tuple(short(ep) for ep in suite.episodes[:3]))
-        assert all(2 < (ep.fault_time or 3) < 12 for ep in suite.episodes)
+        suite = short_suite(name)
         seq = {(r["controller"], r["episode"]): r for r in run_suite(suite, specs).records}
         for r in run_suite_batched(suite, specs).records:
             s = seq[(r["controller"], r["episode"])]

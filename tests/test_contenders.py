@@ -205,7 +205,7 @@ def test_robust_error_reward_is_the_cauchy_loss_of_the_true_error_and_the_ise_be
 def test_each_contender_trains_loads_and_evaluates_batched_as_one_at_a_time(tmp_path: Path, algo: str, extra: str) -> None:
     """train.py --algo, then the controller on a suite: the batched path gives the sequential path's bits."""
     from agents.benchmark.runner import parse_controllers, run_suite, run_suite_batched
-    from sj_gym.suites import load_suite
+    from tests.test_benchmark import short_suite
 
     run_dir = _train(tmp_path, algo, extra)
     cfg = json.loads((run_dir / "config.json").read_text())
@@ -217,8 +217,7 @@ def test_each_contender_trains_loads_and_evaluates_batched_as_one_at_a_time(tmp_
         a = ctrl.act(obs)
         assert a.shape == (6,) and np.all(np.abs(a) <= 1)
         obs, *_ = env.step(a)
-    suite = load_suite("array-failure")
-    suite = dataclasses.replace(suite, episodes=suite.episodes[:3])
+    suite = short_suite("array-failure")
     specs = parse_controllers(f"c=ppo:{run_dir}")
     seq = {r["episode"]: r for r in run_suite(suite, specs).records}
     for r in run_suite_batched(suite, specs).records:

@@ -40,9 +40,10 @@ def test_the_wheel_works_in_a_bare_venv_outside_the_repository(tmp_path: Path) -
 
     sh(sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(dist), str(ROOT))
     (wheel,) = dist.glob("sj_gym-*.whl")
-    sh(sys.executable, "-m", "venv", str(venv))
+    # a venv without its own pip, filled by this one's (pip --python), without byte-compiling: 10 s instead of 30 s
+    sh(sys.executable, "-m", "venv", "--without-pip", str(venv))
     py, bindir = venv / "bin" / "python", venv / "bin"
-    sh(str(py), "-m", "pip", "install", "-q", str(wheel))
+    sh(sys.executable, "-m", "pip", "--python", str(py), "install", "-q", "--no-compile", str(wheel))
     code = (
         "import gymnasium as gym, numpy as np, sj_gym\n"
         "from agents import make_controller\n"

@@ -1,5 +1,5 @@
-"""train.py on Ray Tune: a 2-seed sweep; a residual sweep on a 2-node cluster with a crash retried; an interrupted sweep
-resumed; a search."""
+"""train.py on Ray Tune: a 2-seed sweep interrupted and resumed; a residual sweep on a 2-node cluster with a crash
+retried; a search."""
 
 from __future__ import annotations
 
@@ -44,13 +44,33 @@ def sweep(yml: Path, sweep_dir: Path, *extra: str, env: dict | None = None, chec
 
 
 @needs_ray
-def test_two_seed_sweep_writes_todays_run_dirs_and_a_summary(yml: Path, tmp_path: Path) -> None:
-    """A seed list with a comma, into a directory whose name holds a comma, a space and glob characters."""
+def test_a_two_seed_sweep_interrupted_and_resumed_writes_todays_run_dirs_and_a_summary(yml: Path, tmp_path: Path) -> None:
+    """A seed list with a comma, into a directory whose name holds a comma, a space and glob characters; SIGINT once
+    the first trial is complete, then --resume: the finished trial kept as it was, the other run, the summary and the
+    benchmark over both; a trial is exactly today's run; a second start without --resume is refused."""
     d = tmp_path / "sweep, [a] b"
-    sweep(yml, d, "--seeds", "0,2")
+    extra = ["--seeds", "0,2", "--max-concurrent", "1", "--total-timesteps", "3072"]
+    args = [sys.executable, str(ROOT / "train.py"), "--hyperparams", str(yml), "--env-kwargs", SHORT, "--sweep-dir", str(d),
+            "--evaluate-suites", "paper", *extra]  # fmt: skip
+    proc = subprocess.Popen(args, cwd=tmp_path, env={**os.environ, "PYTHONPATH": str(ROOT)}, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # fmt: skip
+    try:
+        deadline = time.time() + 240
+        while time.time() < deadline and not (d / "SyntheticJet-v0__ppo__seed0" / "COMPLETE").exists():
+            time.sleep(0.5)
+        proc.send_signal(signal.SIGINT)
+        proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    first = (d / "SyntheticJet-v0__ppo__seed0" / "learning_curve.csv").read_text()
+    assert not all((d / f"SyntheticJet-v0__ppo__seed{s}" / "COMPLETE").exists() for s in (0, 2))
+    sweep(yml, d, *extra, "--resume")
     for seed in (0, 2):
         rd = d / f"SyntheticJet-v0__ppo__seed{seed}"
         assert (rd / "COMPLETE").exists() and (rd / "best_model.zip").exists() and (rd / "learning_curve.csv").exists()
+    assert (d / "SyntheticJet-v0__ppo__seed0" / "learning_curve.csv").read_text() == first  # finished trials are kept
     summary = json.loads((d / "sweep_summary.json").read_text())
     assert [(t["seed"], t["error"]) for t in sorted(summary["trials"], key=lambda t: t["seed"])] == [(0, None), (2, None)]
     assert set(summary["benchmark"]["per_seed_iqm_ise"]["ppo-SyntheticJet-v0"]) == {"0", "2"}
@@ -59,24 +79,12 @@ def test_two_seed_sweep_writes_todays_run_dirs_and_a_summary(yml: Path, tmp_path
     assert (d / "benchmark" / "leaderboard.md").exists()
     # a trial is exactly today's run: the same seed outside Ray gives the same learning curve
     plain = tmp_path / "plain"
-    run(
-        "train.py",
-        "--hyperparams",
-        str(yml),
-        "--env-kwargs",
-        SHORT,
-        "--seed",
-        "2",
-        "--run-dir",
-        str(plain),
-        "--compare",
-        "false",
-        cwd=tmp_path,
-    )
+    run("train.py", "--hyperparams", str(yml), "--env-kwargs", SHORT, "--seed", "2", "--total-timesteps", "3072",
+        "--run-dir", str(plain), "--compare", "false", cwd=tmp_path)  # fmt: skip
     assert (plain / "learning_curve.csv").read_text().split("\n")[1].split(",")[:2] == (
         d / "SyntheticJet-v0__ppo__seed2" / "learning_curve.csv"
     ).read_text().split("\n")[1].split(",")[:2]
-    res = sweep(yml, d, "--seeds", "0,2", check=False)  # a second start without --resume is refused
+    res = sweep(yml, d, *extra, check=False)  # a second start without --resume is refused
     assert res.returncode == 2 and "already holds a sweep" in res.stderr
 
 
@@ -113,30 +121,6 @@ def test_a_residual_sweep_on_a_two_node_cluster_retries_a_crashed_trial(tmp_path
         assert (trial / "COMPLETE").exists() and cfg["algo"] == "residual-ppo" and cfg["seed"] == seed
         assert cfg["hyperparams_resolved"]["n_epochs"] == 2
     assert "residual-ppo-SyntheticJetRandomized-v0" in summary["benchmark"]["iqm_ise"]
-
-
-@needs_ray
-def test_an_interrupted_sweep_resumes(yml: Path, tmp_path: Path) -> None:
-    d = tmp_path / "sweep"
-    args = [sys.executable, str(ROOT / "train.py"), "--hyperparams", str(yml), "--env-kwargs", SHORT, "--sweep-dir", str(d),
-            "--seeds", "0-1", "--max-concurrent", "1", "--evaluate-suites", "none", "--total-timesteps", "3072"]  # fmt: skip
-    proc = subprocess.Popen(args, cwd=tmp_path, env={**os.environ, "PYTHONPATH": str(ROOT)}, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # fmt: skip
-    try:
-        deadline = time.time() + 240
-        while time.time() < deadline and not (d / "SyntheticJet-v0__ppo__seed0" / "COMPLETE").exists():
-            time.sleep(0.5)
-        proc.send_signal(signal.SIGINT)
-        proc.communicate(timeout=120)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    first = (d / "SyntheticJet-v0__ppo__seed0" / "learning_curve.csv").read_text()
-    assert not all((d / f"SyntheticJet-v0__ppo__seed{s}" / "COMPLETE").exists() for s in range(2))
-    sweep(yml, d, "--seeds", "0-1", "--max-concurrent", "1", "--evaluate-suites", "none", "--total-timesteps", "3072", "--resume")
-    assert all((d / f"SyntheticJet-v0__ppo__seed{s}" / "COMPLETE").exists() for s in range(2))
-    assert (d / "SyntheticJet-v0__ppo__seed0" / "learning_curve.csv").read_text() == first  # finished trials are kept
 
 
 @needs_ray
