@@ -348,20 +348,13 @@ def test_evaluate_suites_write_a_finite_leaderboard(tmp_path: Path) -> None:
     assert "ISE ratio" in (out / "leaderboard.md").read_text() and "ppo-paper (1 seed)" in res.stdout
     # no multi-episode or fault suite here; the learned row recorded a learning curve
     assert {p.name for p in (out / "figures").glob("*.png")} == {"pareto.png", "learning_curves.png"}
-    sequential = tmp_path / "sequential"  # the one-episode-at-a-time path: the same numbers, bit for bit
-    run(
-        "evaluate.py",
-        "--suite",
-        "paper,paper-disturbed",
-        "--controllers",
-        ctrls,
-        "--out",
-        str(sequential),
-        "--batch",
-        "false",
-        cwd=tmp_path,
-    )
-    for a, b in zip(records, json.loads((sequential / "metrics.json").read_text()), strict=True):
+    # --batch false: the one-episode-at-a-time path, the same numbers bit for bit (every suite kind against the batched
+    # path: tests/test_benchmark.py; here the flag reaches it, on one suite and two of the controllers)
+    sequential = tmp_path / "sequential"
+    two = "adaptive-inverse,ppo-paper=ppo:" + str(ROOT / "policies/ppo/SyntheticJet-v0_1")
+    run("evaluate.py", "--suite", "paper", "--controllers", two, "--out", str(sequential), "--batch", "false", cwd=tmp_path)
+    batched = [r for r in records if r["suite"] == "paper-v1" and r["controller"] in ("adaptive-inverse", "ppo-paper")]
+    for a, b in zip(batched, json.loads((sequential / "metrics.json").read_text()), strict=True):
         assert (a["controller"], a["suite"]) == (b["controller"], b["suite"])
         assert {k: v for k, v in a.items() if "wall" not in k} == {k: v for k, v in b.items() if "wall" not in k}
 
