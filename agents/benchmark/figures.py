@@ -327,3 +327,28 @@ def _save_grid(fig, axes, used: int, title: str, path: Path) -> Path:  # noqa: A
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def frontier_figure(points: list[Any], ladder: tuple[float, ...], path: Path) -> Path:
+    """ISE against actuator budget (:mod:`agents.benchmark.frontier`): each point a controller, the step line of each
+    family's best ISE within each budget, the ladder's budgets dotted; log axes."""
+    fig, (ax,) = _figure(1, "ISE against actuator budget (worst in-distribution suite, paired IQM ratios)")
+    fig.set_size_inches(8, 5)
+    styles = {"learned": ("tab:red", "o"), "classical": ("tab:blue", "s"), "oracle": ("0.5", "^")}
+    top = max(p.budget for p in points) * 1.3
+    for fam, (color, marker) in styles.items():
+        mine = [p for p in points if p.family == fam]
+        ax.scatter([p.budget for p in mine], [p.ise for p in mine], c=color, marker=marker, s=28, label=fam, zorder=3)
+        for p in mine:
+            ax.annotate(p.label, (p.budget, p.ise), fontsize=6, xytext=(3, 2), textcoords="offset points")
+        if fam != "oracle":
+            xs = sorted({p.budget for p in mine} | {top})
+            best = [min((p.ise for p in mine if p.budget <= x), default=np.nan) for x in xs]
+            ax.step(xs, best, where="post", color=color, lw=1, alpha=0.7)
+    for b in ladder:
+        ax.axvline(b, color="0.8", ls=":", lw=0.8, zorder=0)
+    ax.set(xscale="log", yscale="log", xlabel="budget: max(effort, jet rate) ratio to the adaptive inverse",
+           ylabel="ISE ratio to the adaptive inverse")  # fmt: skip
+    ax.legend(fontsize=7, loc="upper right")
+    _save(fig, path)
+    return path

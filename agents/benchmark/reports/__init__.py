@@ -34,8 +34,10 @@ SECTIONS: dict[str, Callable[[Sources], str | None]] = {
     "seeds": sections.seeds,
     "excerpt": sections.excerpt,
     "third_party_excerpt": sections.third_party_excerpt,
+    "frontier": sections.frontier,  # the README's and, the same text, the benchmark page's
+    "frontier_page": sections.frontier,
 }
-README_SECTIONS = ("excerpt", "third_party_excerpt")  # between markers in README.md; the rest: docs/sections/
+README_SECTIONS = ("excerpt", "frontier", "third_party_excerpt")  # between markers in README.md; the rest: docs/sections/
 CHECKED = tuple(SECTIONS)  # every section is rebuilt from committed files alone (tests/test_generated.py)
 
 

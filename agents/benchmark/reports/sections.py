@@ -328,3 +328,45 @@ def third_party_excerpt(src: Sources) -> str | None:
         "",
         md_table(["controller", *(s.rsplit("-v", 1)[0] for s in board["suites"])], rows),
     ])  # fmt: skip
+
+
+def frontier(src: Sources) -> str | None:
+    """ISE against actuator budget (:mod:`agents.benchmark.frontier`): the committed board's rows and the classical
+    family's gain sets (``docs/data/bench_frontier.json``, paired here on the test suites' episodes), the best of each
+    family within each budget of the ladder, and the figure."""
+    from agents.benchmark import frontier as fr
+    from agents.benchmark.figures import frontier_figure
+    from agents.benchmark.statistics import BASELINE
+
+    board = committed_board(src, "frontier")
+    data = src.bench("frontier", "frontier")
+    cells = fr.paired_cells(data["records"], BASELINE)
+    suites = fr.in_distribution(board["suites"])
+    if sorted(data["suites"]) != sorted(suites):
+        raise ValueError(f"frontier: expected the board's in-distribution suites {suites}, got {data['suites']}")
+    extra = [fr.point(label, "classical", cells[label], suites) for label in data["gain_sets"] if label != BASELINE]
+    points = fr.board_points(board) + extra
+    fig = src.draw("figures/frontier.png", lambda path: frontier_figure(points, fr.LADDER, path), "frontier")
+    best = {fam: fr.frontier([p for p in points if p.family == fam]) for fam in ("learned", "classical")}
+
+    def cell(p: fr.Point | None) -> str:
+        return "none within it" if p is None else f"`{p.label}`: {p.ise:.3g} / {p.effort:.3g} / {p.jet_rate:.3g}"
+
+    rows = [[f"{b:g}", cell(best["learned"][b]), cell(best["classical"][b])] for b in fr.LADDER]
+    gains = ", ".join(f"`{k}` (validation budget {v['validation']['budget']:.3g}, ISE {v['validation']['ise']:.3g})"
+                      for k, v in data["gain_sets"].items() if k != BASELINE)  # fmt: skip
+    return "\n".join([
+        "Each controller's worst in-distribution suite: its ISE ratio against its budget, the larger of its effort and "
+        "jet-rate ratios (paired IQM ratios to the paper's adaptive inverse; a learned row pools its seeds, none "
+        "picked on test episodes). Per budget of the ladder, the lowest ISE of each family within it, **ISE / effort / "
+        "jet rate**:",
+        "",
+        md_table(["budget", "learned", "classical"], rows),
+        "",
+        f"Classical: the board's classical rows and the adaptive inverse at the gain sets on the validation front of "
+        f"the all-conditions gain search ({gains}), flown on the test suites' episodes by `{data['command']}` "
+        f"({data['wall_s'] / 60:.1f} min). The oracle (handed the truth) is drawn, not ranked.",
+        "",
+        f"![ISE against actuator budget]({fig})",
+        *measured.provenance_rows(src, ["frontier"]),
+    ])  # fmt: skip
