@@ -356,10 +356,10 @@ def frontier(src: Sources) -> str | None:
     gains = ", ".join(f"`{k}` (validation budget {v['validation']['budget']:.3g}, ISE {v['validation']['ise']:.3g})"
                       for k, v in data["gain_sets"].items() if k != BASELINE)  # fmt: skip
     return "\n".join([
-        "Each controller's worst in-distribution suite: its ISE ratio against its budget, the larger of its effort and "
-        "jet-rate ratios (paired IQM ratios to the paper's adaptive inverse; a learned row pools its seeds, none "
-        "picked on test episodes). Per budget of the ladder, the lowest ISE of each family within it, **ISE / effort / "
-        "jet rate**:",
+        "Each controller as one point: its ISE ratio against its budget, the larger of its effort and jet-rate ratios, "
+        "each number the largest over the in-distribution suites (paired IQM ratios to the paper's adaptive inverse; "
+        "a learned row pools its seeds, none picked on test episodes). Per budget of the ladder, the lowest ISE of each "
+        "family within it, **ISE / effort / jet rate**:",
         "",
         md_table(["budget", "learned", "classical"], rows),
         "",
