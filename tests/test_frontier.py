@@ -111,3 +111,20 @@ def test_the_classical_family_is_the_searchs_validation_front_flown_on_the_board
     label = next(k for k in data["gain_sets"] if k != "adaptive-inverse")
     again = fly({label: data["gain_sets"][label]["gains"]}, ("paper",))[label]["paper-v1"]
     assert again == {k: v for k, v in data["records"][label]["paper-v1"].items()}
+
+
+def test_a_seed_point_is_that_runs_worst_suite_iqm_of_its_paired_ratios() -> None:
+    from agents.benchmark.frontier import seed_points
+
+    board = {"suites": ["a-v1", "b-v1", "ood-x-v1"], "controllers": [{"label": "L", "learned": True}]}
+    ones = {"ise_charged": 1.0, "control_effort": 1.0, "smoothness_u": 1.0}
+    recs = [{"controller": "adaptive-inverse", "run": 0, "suite": s, "episode": e, **ones}
+            for s in board["suites"] for e in range(4)]  # fmt: skip
+    for run, scale in ((0, 2.0), (1, 0.5)):
+        for s, k in (("a-v1", 1.0), ("b-v1", 3.0), ("ood-x-v1", 100.0)):  # the ood suite never counts
+            recs += [{"controller": "L", "run": run, "suite": s, "episode": e, "ise_charged": scale * k * (1 + e),
+                      "control_effort": k, "smoothness_u": 1.0 / k} for e in range(4)]  # fmt: skip
+    pts = {p.label: p for p in seed_points(board, recs)}
+    # IQM of (1, 2, 3, 4) x c: the mean of the middle two, 2.5 c; the worst suite is b (k = 3) for ISE and effort
+    assert pts["L#0"] == Point("L#0", "seed", 2.0 * 3 * 2.5, 3.0, 1.0)
+    assert pts["L#1"] == Point("L#1", "seed", 0.5 * 3 * 2.5, 3.0, 1.0)

@@ -335,6 +335,9 @@ def frontier_figure(points: list[Any], ladder: tuple[float, ...], path: Path) ->
     fig, (ax,) = _figure(1, "ISE against actuator budget (worst in-distribution suite, paired IQM ratios)")
     fig.set_size_inches(8, 5)
     styles = {"learned": ("tab:red", "o"), "classical": ("tab:blue", "s"), "oracle": ("0.5", "^")}
+    seeds = [p for p in points if p.family == "seed"]
+    ax.scatter([p.budget for p in seeds], [p.ise for p in seeds], c="tab:red", s=6, alpha=0.25, zorder=2,
+               label="one seed of a learned row")  # fmt: skip
     top = max(p.budget for p in points) * 1.3
     for fam, (color, marker) in styles.items():
         mine = [p for p in points if p.family == fam]

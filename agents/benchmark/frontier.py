@@ -26,7 +26,8 @@ class Point(NamedTuple):
     """One controller's worst in-distribution paired IQM ratios."""
 
     label: str
-    family: str  # "learned", "classical" or "oracle" (handed the truth: shown, never a contender)
+    family: str  # "learned", "classical", "oracle" (handed the truth) or "seed" (one seed of a learned row): the last
+    # two drawn, never ranked
     ise: float
     effort: float
     jet_rate: float
@@ -56,6 +57,26 @@ def board_points(board: dict[str, Any]) -> list[Point]:
     """Every row of a leaderboard (its JSON) as a point."""
     suites = in_distribution(board["suites"])
     return [point(c["label"], family(c), board["cells"][c["label"]], suites) for c in board["controllers"]]
+
+
+def seed_points(board: dict[str, Any], records: list[dict[str, Any]]) -> list[Point]:
+    """Each committed seed of each learned row as a point (family ``"seed"``: its spread, never ranked), from the
+    board's per-episode records (:func:`agents.benchmark.leaderboard.read_episodes`)."""
+    from agents.benchmark.statistics import BASELINE, iqm
+
+    suites = in_distribution(board["suites"])
+    base = {(r["suite"], r["episode"]): r for r in records if r["controller"] == BASELINE}
+    by_run: dict[tuple[str, int], dict[str, list[dict[str, Any]]]] = {}
+    learned = {c["label"] for c in board["controllers"] if c["learned"]}
+    for r in records:
+        if r["controller"] in learned and r["suite"] in suites:
+            by_run.setdefault((r["controller"], r["run"]), {}).setdefault(r["suite"], []).append(r)
+    out = []
+    for (label, run), per_suite in by_run.items():
+        worst = {m: max(float(iqm(np.array([r[m] / base[(s, r["episode"])][m] for r in rs]))) for s, rs in per_suite.items())
+                 for m in METRICS}  # fmt: skip
+        out.append(Point(f"{label}#{run}", "seed", worst["ise_charged"], worst["control_effort"], worst["smoothness_u"]))
+    return out
 
 
 def frontier(points: list[Point], ladder: tuple[float, ...] = LADDER) -> dict[float, Point | None]:

@@ -336,6 +336,7 @@ def frontier(src: Sources) -> str | None:
     family within each budget of the ladder, and the figure."""
     from agents.benchmark import frontier as fr
     from agents.benchmark.figures import frontier_figure
+    from agents.benchmark.leaderboard import read_episodes
     from agents.benchmark.statistics import BASELINE
 
     board = committed_board(src, "frontier")
@@ -346,7 +347,8 @@ def frontier(src: Sources) -> str | None:
         raise ValueError(f"frontier: expected the board's in-distribution suites {suites}, got {data['suites']}")
     extra = [fr.point(label, "classical", cells[label], suites) for label in data["gain_sets"] if label != BASELINE]
     points = fr.board_points(board) + extra
-    fig = src.draw("figures/frontier.png", lambda path: frontier_figure(points, fr.LADDER, path), "frontier")
+    seeds = fr.seed_points(board, read_episodes(src.records_path(board)))
+    fig = src.draw("figures/frontier.png", lambda path: frontier_figure(points + seeds, fr.LADDER, path), "frontier")
     best = {fam: fr.frontier([p for p in points if p.family == fam]) for fam in ("learned", "classical")}
 
     def cell(p: fr.Point | None) -> str:
@@ -365,7 +367,8 @@ def frontier(src: Sources) -> str | None:
         "",
         f"Classical: the board's classical rows and the adaptive inverse at the gain sets on the validation front of "
         f"the all-conditions gain search ({gains}), flown on the test suites' episodes by `{data['command']}` "
-        f"({data['wall_s'] / 60:.1f} min). The oracle (handed the truth) is drawn, not ranked.",
+        f"({data['wall_s'] / 60:.1f} min). The oracle (handed the truth) and each learned seed alone (faint dots: "
+        f"{sum(p.budget <= 1 for p in seeds)} of the {len(seeds)} seeds fly within budget 1) are drawn, not ranked.",
         "",
         f"![ISE against actuator budget]({fig})",
         *measured.provenance_rows(src, ["frontier"]),
