@@ -180,7 +180,13 @@ def test_batched_controllers_act_like_single_ones() -> None:
     env = sj_gym.make("sj_gym/SyntheticJetDisturbed-v0")
     rng = np.random.default_rng(0)
     obs = rng.normal(0, 0.5, (5, 40, 16)).astype(np.float32)
-    for name in ("adaptive-inverse", "fixed-inverse", "baseline-inverse", f"ppo:{POLICIES / 'SyntheticJet-v0_1'}"):
+    for name in (
+        "adaptive-inverse",
+        "augmented-inverse",
+        "fixed-inverse",
+        "baseline-inverse",
+        f"ppo:{POLICIES / 'SyntheticJet-v0_1'}",
+    ):
         batch, singles = make_controller(name, env), [make_controller(name, env) for _ in range(5)]
         batch.reset()
         for c in singles:

@@ -75,6 +75,10 @@ register(
     "tuned-adaptive-inverse", "agents.controllers.tuned:TunedAdaptiveInverseController", "prior",
     "the adaptive inverse at gains and Lyapunov weights tuned on validation episodes (the paper's proof intact)",
 )  # fmt: skip
+register(
+    "augmented-inverse", "agents.controllers.augmented:AugmentedErrorInverse", "prior",
+    "the adaptive inverse with the augmented error: laws whose V_a never rises, whatever the correction or saturation",
+)  # fmt: skip
 register("perfect-inverse", f"{_INVERSE}:PerfectInverseController", "oracle", "the inverse with the true parameters (oracle)")
 # the learned policies' prefixes (policy:, ppo:) are registered by agents.learning itself, the layer that loads them
 

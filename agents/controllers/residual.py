@@ -31,6 +31,7 @@ import gymnasium as gym
 import numpy as np
 
 from agents.controllers.adaptive_inverse import AdaptiveInverseController
+from agents.controllers.augmented import AugmentedErrorInverse
 from sj_gym.model import N_ARRAYS
 
 
@@ -275,13 +276,18 @@ class ResidualHold:
         return self.ramp.next()
 
 
+def residual_base(name: str) -> type:
+    """The controller class a residual on u_d corrects (``residual_base``): the paper's or the augmented-error one."""
+    return {"adaptive-inverse": AdaptiveInverseController, "augmented-inverse": AugmentedErrorInverse}[name]
+
+
 class BatchedBase:
     """The adaptive inverse for a batch of ``n`` envs: per-row estimates that reset and advance row by row (rows whose
     episode has ended, or that are resetting, keep or restart theirs; the arithmetic is the controller's own).
     ``n = None``: the controller on whatever batch it is handed, restarted as a whole (inference)."""
 
-    def __init__(self, prior: Any, n: int | None) -> None:
-        self.ctrl = AdaptiveInverseController(prior)
+    def __init__(self, prior: Any, n: int | None, base: type = AdaptiveInverseController) -> None:
+        self.ctrl = base(prior)
         self.n = n
         self.reset_rows(None)
 
@@ -292,21 +298,23 @@ class BatchedBase:
             c.reset(seed)
             return
         mask = np.ones(self.n, dtype=bool) if mask is None else mask
-        for name in ("theta1", "theta2", "k3"):
-            arr = np.array(np.broadcast_to(getattr(c, name), (self.n, N_ARRAYS)))
-            arr[mask] = getattr(c, f"{name}_init")
+        for name in c.row_state:
+            init = getattr(c, f"{name}_init")
+            arr = np.array(np.broadcast_to(getattr(c, name), (self.n, *init.shape)))
+            arr[mask] = init
             setattr(c, name, arr)
 
     def act(self, obs: np.ndarray, active: np.ndarray | None, ud_correction: np.ndarray | None = None) -> np.ndarray:
         """The controller's batched act; the laws of rows outside ``active`` (None: all) are left as they were."""
         c = self.ctrl
-        before = (c.theta1, c.theta2, c.k3)
+        before = [getattr(c, name) for name in c.row_state]
         action = c.act(obs, ud_correction=ud_correction)
         if active is not None and not active.all():
             keep = ~active
-            for name, old in zip(("theta1", "theta2", "k3"), before, strict=True):
-                arr = np.array(np.broadcast_to(getattr(c, name), (self.n, N_ARRAYS)))
-                arr[keep] = np.broadcast_to(old, (self.n, N_ARRAYS))[keep]
+            for name, old in zip(c.row_state, before, strict=True):
+                shape = (self.n, *getattr(c, f"{name}_init").shape)
+                arr = np.array(np.broadcast_to(getattr(c, name), shape))
+                arr[keep] = np.broadcast_to(old, shape)[keep]
                 setattr(c, name, arr)
         return action
 

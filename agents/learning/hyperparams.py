@@ -83,6 +83,12 @@ class TrainingSpec:
         Choice(tuple(RESIDUAL_TARGETS)),
         "where a residual's correction acts: the command, or u_d before the inverse (the theory's)",
     )
+    residual_base: str = spec_field(
+        "adaptive-inverse",
+        Choice(("adaptive-inverse", "augmented-inverse")),
+        "the controller a residual on u_d corrects: the paper's, or its augmented-error twin (V_a never rises, for "
+        "every correction)",
+    )
     residual_ramp: bool = spec_field(
         False, Bool(), "a correction of u_d ramps over its hold from the one in force, instead of jumping"
     )
@@ -260,6 +266,15 @@ def _hold_options_apply(spec: TrainingSpec, source: str) -> None:
             )
 
 
+def _residual_base_applies(spec: TrainingSpec, source: str) -> None:
+    """Another ``residual_base`` is a base for a residual on the desired deflection only."""
+    if spec.residual_base != "adaptive-inverse" and not (spec.residual_bound > 0 and spec.residual_target == "desired_control"):
+        raise HyperparameterError(
+            f"{source}: residual_base applies to a residual on the desired deflection; expected residual_bound > 0 and "
+            f"residual_target 'desired_control', got {spec.residual_bound!r}, {spec.residual_target!r}"
+        )
+
+
 def _residual_action_is_a_correction(spec: TrainingSpec, source: str) -> None:
     if spec.residual_bound > 0 and (spec.action_center is not None or spec.action_scale != 1.0):
         raise HyperparameterError(
@@ -273,6 +288,7 @@ RULES: tuple[Callable[[TrainingSpec, str], None], ...] = (
     _lagged_envs_fit,
     _residual_bound_in_its_units,
     _hold_options_apply,
+    _residual_base_applies,
     _residual_action_is_a_correction,
 )  # the checks across keys; each key's own range is its kind's
 

@@ -28,6 +28,7 @@ from agents.controllers.residual import (
     ResidualHold,
     check_command_bound,
     residual_action,
+    residual_base,
     residual_observation,
     residual_observation_space,
 )
@@ -121,8 +122,8 @@ class ResidualOnUd(ActionMap):
     the policy reading the last observation or, ``mean``, the hold's mean); the policy observes (obs, the uncorrected
     command)."""
 
-    def __init__(self, prior: Any, n: int | None, bound_deg: float, hold: int, ramp: bool, mean: bool) -> None:
-        self.base = BatchedBase(prior, n)
+    def __init__(self, prior: Any, n: int | None, bound_deg: float, hold: int, ramp: bool, mean: bool, base: str) -> None:
+        self.base = BatchedBase(prior, n, residual_base(base))
         self.hold = ResidualHold(bound_deg, hold, (N_ARRAYS,) if n is None else (n, N_ARRAYS), ramp, mean)
 
     def observation_space(self, env_space: gym.spaces.Box) -> gym.spaces.Box:
@@ -156,7 +157,9 @@ def action_map(spec: TrainingSpec, prior: Any, n: int | None) -> ActionMap:
     if spec.residual_bound <= 0:
         return AffineMap(action_center(spec, prior), spec.action_scale)
     if spec.residual_target == "desired_control":
-        return ResidualOnUd(prior, n, spec.residual_bound, spec.action_repeat, spec.residual_ramp, spec.residual_obs_mean)
+        return ResidualOnUd(
+            prior, n, spec.residual_bound, spec.action_repeat, spec.residual_ramp, spec.residual_obs_mean, spec.residual_base
+        )
     return ResidualOnCommand(prior, n, spec.residual_bound)
 
 
