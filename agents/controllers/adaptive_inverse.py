@@ -103,7 +103,6 @@ class AdaptiveInverseController(InverseController):
     """
 
     name = "adaptive-inverse"
-    row_state = ("theta1", "theta2", "k3")  # what a batch keeps per row, each restarted from its ``<name>_init``
 
     def __init__(
         self,

@@ -48,7 +48,7 @@ class AugmentedErrorInverse(AdaptiveInverseController):
     adds the correction to u_d unlimited (no premise on the reach): saturation is accounted for, not avoided."""
 
     name = "augmented-inverse"
-    row_state = (*AdaptiveInverseController.row_state, "x_delta")
+    row_state = ("theta1", "theta2", "k3", "x_delta")  # what a batch keeps per row (BatchedBase), from <name>_init
 
     def __init__(self, prior: Any, **kwargs: Any) -> None:
         self.x_delta_init = np.zeros(3)

@@ -281,6 +281,12 @@ def residual_base(name: str) -> type:
     return {"adaptive-inverse": AdaptiveInverseController, "augmented-inverse": AugmentedErrorInverse}[name]
 
 
+def _row_state(ctrl: Any) -> tuple[str, ...]:
+    """What a batch keeps per row, each restarted from its ``<name>_init``: the estimates, and a controller's own
+    additions (``row_state``: the augmented error's x_Delta)."""
+    return getattr(ctrl, "row_state", ("theta1", "theta2", "k3"))
+
+
 class BatchedBase:
     """The adaptive inverse for a batch of ``n`` envs: per-row estimates that reset and advance row by row (rows whose
     episode has ended, or that are resetting, keep or restart theirs; the arithmetic is the controller's own).
@@ -298,7 +304,7 @@ class BatchedBase:
             c.reset(seed)
             return
         mask = np.ones(self.n, dtype=bool) if mask is None else mask
-        for name in c.row_state:
+        for name in _row_state(c):
             init = getattr(c, f"{name}_init")
             arr = np.array(np.broadcast_to(getattr(c, name), (self.n, *init.shape)))
             arr[mask] = init
@@ -307,11 +313,11 @@ class BatchedBase:
     def act(self, obs: np.ndarray, active: np.ndarray | None, ud_correction: np.ndarray | None = None) -> np.ndarray:
         """The controller's batched act; the laws of rows outside ``active`` (None: all) are left as they were."""
         c = self.ctrl
-        before = [getattr(c, name) for name in c.row_state]
+        before = [getattr(c, name) for name in _row_state(c)]
         action = c.act(obs, ud_correction=ud_correction)
         if active is not None and not active.all():
             keep = ~active
-            for name, old in zip(c.row_state, before, strict=True):
+            for name, old in zip(_row_state(c), before, strict=True):
                 shape = (self.n, *getattr(c, f"{name}_init").shape)
                 arr = np.array(np.broadcast_to(getattr(c, name), shape))
                 arr[keep] = np.broadcast_to(old, shape)[keep]
