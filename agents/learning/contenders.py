@@ -63,6 +63,9 @@ _R = "sj_gym/SyntheticJetRandomized-v0"
 register(Contender("ppo-paper", "ppo", "configs/ppo.yml", "sj_gym/SyntheticJet-v0", "ppo", 10))
 register(Contender("generalist-ppo", "ppo", "configs/generalist.yml", _R, "ppo", 10))
 register(Contender("residual-ppo", "residual-ppo", "configs/residual-ppo.yml", _R, "residual-ppo", 10))
+register(
+    Contender("residual-ppo-augmented", "residual-ppo", "configs/residual-ppo-augmented.yml", _R, "residual-ppo-augmented", 10)
+)
 register(Contender("residual-ppo-action", "residual-ppo", "configs/residual-ppo-action.yml", _R, "residual-ppo-action", 10))
 register(Contender("recurrent-ppo", "recurrent-ppo", "configs/recurrent-ppo.yml", _R, "recurrent-ppo", 10))
 register(Contender("residual-sac", "residual-sac", "configs/residual-sac.yml", _R, "residual-sac", 10))
