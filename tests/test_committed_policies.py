@@ -109,10 +109,11 @@ def _strings(obj: object) -> list[str]:
 def test_every_policy_folder_names_its_commit_version_and_numeric_environment_and_no_machine_path() -> None:
     """provenance.json's version is the one pyproject.toml had at its commit (read from git: a hand edit of either
     fails); numeric_env.json is there; config.json holds no absolute path."""
+    from agents.learning.contenders import CONTENDERS
     from agents.provenance import has_commit, version_at
 
     tracked = _tracked()
-    assert len(FOLDERS) == 80
+    assert len(FOLDERS) == sum(c.seeds for c in CONTENDERS.values())  # every contender's seeds, and nothing else
     for folder in FOLDERS:
         rel = folder.relative_to(ROOT).as_posix()
         record = json.loads((folder / "provenance.json").read_text())
