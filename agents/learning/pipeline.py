@@ -122,7 +122,9 @@ class ResidualOnUd(ActionMap):
     the policy reading the last observation or, ``mean``, the hold's mean); the policy observes (obs, the uncorrected
     command)."""
 
-    def __init__(self, prior: Any, n: int | None, bound_deg: float, hold: int, ramp: bool, mean: bool, base: str) -> None:
+    def __init__(
+        self, prior: Any, n: int | None, bound_deg: float, hold: int, ramp: bool, mean: bool, base: str = "adaptive-inverse"
+    ) -> None:
         self.base = BatchedBase(prior, n, residual_base(base))
         self.hold = ResidualHold(bound_deg, hold, (N_ARRAYS,) if n is None else (n, N_ARRAYS), ramp, mean)
 
