@@ -140,6 +140,14 @@ class SyntheticJetVectorEnv(VectorEnv):
             k3=p[3 * N_ARRAYS :].copy(),
         )
 
+    def twin(self) -> SyntheticJetVectorEnv:
+        """A second batch of the same scenario, row truths and episode length: reset with the same seeds and
+        options, its rows start the same episodes (jets, faults, disturbances, gyro noise), whatever each is flown
+        by (a paired comparison's shadow rows, :mod:`agents.learning.budget`)."""
+        return SyntheticJetVectorEnv(
+            self.num_envs, scenario=self._scenario, max_episode_steps=self.max_episode_steps, row_truths=self._row_truths
+        )
+
     # ------------------------------------------------------------------ resets
 
     def reset(

@@ -135,6 +135,11 @@ RESIDUAL_UD = {
         ("sj_gym/SyntheticJetRandomized-v0", {**RESIDUAL_UD, "residual_obs_mean": True, "train_lagged_envs": 1}),
         ("sj_gym/SyntheticJetRandomized-v0", {**RESIDUAL_UD, "residual_ramp": True, "residual_obs_mean": True}),
         ("sj_gym/SyntheticJetRandomized-v0", {"train_lagged_envs": 1}),  # a mixed batch: two step maps, stacked
+        # three parts: noisy, noise-free, lagged (and noisy)
+        (
+            "sj_gym/SyntheticJetRandomized-v0",
+            {"train_lagged_envs": 1, "train_noise_free_envs": 1, "train_env_kwargs": {"x_max": 2.0, "sensor_noise": 0.03}},
+        ),
         ("sj_gym/SyntheticJetDisturbed-v0", {**RESIDUAL_ACTION, "train_lagged_envs": 2}),
         # the control cost (effort and rate terms, large enough to dominate the reward), the rate reset per episode
         ("sj_gym/SyntheticJetRandomized-v0", {"effort_penalty": 0.01, "smoothness_penalty": 0.1, "train_lagged_envs": 1}),
@@ -162,11 +167,12 @@ def test_native_adapter_equals_dummy_vec_env_stack(env_id: str, kw: dict) -> Non
     from sj_gym.model import JET_LAG_TAU
 
     spec, N = _spec(**kw), 3
-    lagged = lambda i: {"actuator_lag": JET_LAG_TAU} if i >= N - spec.train_lagged_envs else {}  # noqa: E731
-    dummy = DummyVecEnv([lambda i=i: Monitor(make_training_env(env_id, lagged(i), spec)) for i in range(N)])
+    k, c = spec.train_lagged_envs, spec.train_noise_free_envs
+    row = lambda i: {"actuator_lag": JET_LAG_TAU} if i >= N - k else {"sensor_noise": 0.0} if i >= N - k - c else {}  # noqa: E731
+    dummy = DummyVecEnv([lambda i=i: Monitor(make_training_env(env_id, {}, spec, row=row(i))) for i in range(N)])
     native = build_vec_env(env_id, {}, spec, N, 5, full_episode=False, vec_env="native")
     dummy.seed(5)
-    assert type(native).__name__ == ("StackedVecEnv" if spec.train_lagged_envs else "NativeVecEnv")
+    assert type(native).__name__ == ("StackedVecEnv" if k or c else "NativeVecEnv")
     np.testing.assert_array_equal(dummy.reset(), native.reset())
     rng = np.random.default_rng(0)
     episodes = 0

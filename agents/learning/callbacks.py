@@ -3,24 +3,28 @@ evaluation, a line on stderr, a Ray report)."""
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import sys
 import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback, CheckpointCallback
 
 from agents.learning.signals import signals_deferred
 
 
 class LearningCurve:
-    """The learning curve: one CSV row (timesteps, ISE, wall s) per evaluation, a line on stderr, a report."""
+    """The learning curve: one CSV row (timesteps, ISE, wall s, and ``columns``) per evaluation, a line on stderr, a
+    report."""
 
-    def __init__(self, path: Path, log: bool = False, on_eval: Any = None) -> None:
+    def __init__(self, path: Path, log: bool = False, on_eval: Any = None, columns: tuple[str, ...] = ()) -> None:
         self.path = Path(path)
         self.log = log  # one line per evaluation on stderr (logs, CI, Ray workers: no progress bar there)
         self.on_eval = on_eval  # on_eval(timesteps, ise): e.g. a Ray Tune report
+        self.columns = columns
         self.start(0)
 
     def start(self, timesteps: int) -> None:
@@ -28,73 +32,178 @@ class LearningCurve:
         self._t0 = time.perf_counter()
         self._start_steps = timesteps
 
-    def record(self, timesteps: int, ise: float) -> None:
-        """Append one evaluation's row (and log it, and report it)."""
+    def rows(self) -> list[dict[str, float]]:
+        """The rows written so far (a resumed run's), as numbers."""
+        if not self.path.exists():
+            return []
+        head, *lines = self.path.read_text().splitlines()
+        names = head.split(",")
+        return [dict(zip(names, map(float, line.split(",")), strict=True)) for line in lines]
+
+    def record(self, timesteps: int, ise: float, extra: tuple[float, ...] = ()) -> None:
+        """Append one evaluation's row (and log it, and report it); ``extra``: the values of ``columns``."""
         wall = time.perf_counter() - self._t0
         new = not self.path.exists()
         with open(self.path, "a") as fh:
             if new:
-                fh.write("timesteps,ise,wall_s\n")
-            fh.write(f"{timesteps},{ise:.6g},{wall:.1f}\n")
+                fh.write(",".join(("timesteps", "ise", "wall_s", *self.columns)) + "\n")
+            fh.write(",".join((str(timesteps), f"{ise:.6g}", f"{wall:.1f}", *(f"{x:.6g}" for x in extra))) + "\n")
         if self.log:
             rate = (timesteps - self._start_steps) / max(wall, 1e-9)
-            print(f"steps {timesteps}  validation ISE {ise:.4g}  {rate:.0f} agent steps/s", file=sys.stderr, flush=True)
+            more = "".join(f"  {c} {x:.3g}" for c, x in zip(self.columns, extra, strict=True))
+            print(f"steps {timesteps}  validation ISE {ise:.4g}{more}  {rate:.0f} agent steps/s", file=sys.stderr, flush=True)
         if self.on_eval is not None:
             self.on_eval(timesteps, ise)
+
+
+BUDGET_COLUMNS = ("effort_ratio", "jet_ratio")  # a budgeted run's learning-curve columns (agents.learning.budget)
+
+
+def _spend(metrics: list[dict[str, Any]]) -> np.ndarray:
+    """``(episodes, 2)``: each episode's control effort and jet rate (the benchmark's ``smoothness_u``)."""
+    return np.array([[m["control_effort"], m["smoothness_u"]] for m in metrics])
+
+
+def selection_rank(ise: float, ratios: tuple[float, ...], budget: float) -> tuple[int, float]:
+    """Model selection's order, lower is better: (0, ISE) within the budget (or without one), else (1, the larger
+    ratio)."""
+    if not ratios or max(ratios) <= budget:
+        return (0, ise)
+    return (1, max(ratios))
+
+
+def selected(curve: Path, budget: float = 0.0) -> dict[str, float] | None:
+    """The learning-curve row model selection kept (``best_model.zip``'s), or None before the first evaluation."""
+    rows = LearningCurve(curve).rows()
+    cols = BUDGET_COLUMNS if budget > 0 else ()
+    return min(rows, key=lambda r: selection_rank(r["ise"], tuple(r[c] for c in cols), budget), default=None)
+
+
+class ValidationFlights:
+    """Named validation suites flown in as few batches as their episodes allow (one per shared setting: gyro noise,
+    lag), each distinct episode once; :meth:`fly` gives each suite's metrics in its own episode order."""
+
+    def __init__(self, suites: dict[str, Any]) -> None:
+        import json
+
+        from agents.benchmark.runner import BATCHED_KEYS, suite_batch
+        from sj_gym.suites import Suite
+
+        groups: dict[str, list[Any]] = {}
+        seen: dict[str, tuple[int, int]] = {}
+        self.where: dict[str, list[tuple[int, int]]] = {}
+        for name, suite in suites.items():
+            self.where[name] = []
+            for ep in suite.episodes:
+                key = json.dumps([ep.env_id, ep.seed, ep.overrides], sort_keys=True)
+                if key not in seen:
+                    shared = {k: v for k, v in ep.overrides.items() if k not in BATCHED_KEYS}
+                    group = groups.setdefault(json.dumps([ep.env_id, shared], sort_keys=True), [])
+                    seen[key] = (list(groups).index(json.dumps([ep.env_id, shared], sort_keys=True)), len(group))
+                    group.append(ep)
+                self.where[name].append(seen[key])
+        self.suites = [
+            Suite(f"validation-batch-{i}", 1, "validation episodes", tuple(eps)) for i, eps in enumerate(groups.values())
+        ]
+        self.batches = [suite_batch(suite) for suite in self.suites]
+
+    def fly(self, make: Any) -> dict[str, list[dict[str, Any]]]:
+        """The controller ``make(venv)`` on every batch; each named suite's episode metrics."""
+        from agents.benchmark.runner import batch_metrics, run_batch
+
+        flown = []
+        for suite, (venv, seeds, options) in zip(self.suites, self.batches, strict=True):
+            ctrl = make(venv)
+            flown.append(batch_metrics(suite, run_batch(venv, seeds, options, ctrl), ctrl.name))  # each row's own diagnostics
+        return {name: [flown[g][r] for g, r in rows] for name, rows in self.where.items()}
 
 
 class ValidationCallback(BaseCallback):
     """Every ``eval_freq`` calls, fly the current policy (deterministic, full episodes, the env's own reward) on the
     validation episodes (:func:`sj_gym.suites.validation_suite`: randomized jets at seeds 3 * 10**8 + i, never a test
-    episode) in one batch, exactly as the benchmark flies a policy; keep the best by mean charged ISE as
-    ``best_model.zip``, and append (timesteps, validation ISE, wall s) to the learning curve."""
+    episode) in one batch, exactly as the benchmark flies a policy; keep the best as ``best_model.zip``, and append
+    (timesteps, validation ISE, wall s) to the learning curve.
+
+    The best: the lowest mean charged ISE; at a ``budget`` (:mod:`agents.learning.budget`), the lowest among the
+    evaluations whose paired IQM effort and jet-rate ratios to the adaptive inverse are at most the budget under every
+    validation condition (:func:`sj_gym.suites.validation_conditions`: clean, each fault suite's faults, gyro noise,
+    lag; the same episodes for both; the curve's ``effort_ratio`` and ``jet_ratio``: the worst condition's), and while
+    none is, the one whose larger ratio is lowest."""
 
     def __init__(
         self, spec: Any, prior: Any, env_kwargs: dict[str, Any], run_dir: Path, eval_freq: int, log: bool = False,
-        on_eval: Any = None, n_episodes: int | None = None,
+        on_eval: Any = None, n_episodes: int | None = None, on_ratios: Any = None,
     ) -> None:  # fmt: skip
         super().__init__()
+        self.on_ratios = on_ratios  # on_ratios(ratios) after each validation at a budget: the multipliers' dual step
         from sj_gym.suites import N_VALIDATION, validation_suite
 
         self.spec, self.prior, self.run_dir, self.eval_freq = spec, prior, Path(run_dir), max(1, int(eval_freq))
         self.suite = validation_suite(n_episodes or N_VALIDATION, overrides=env_kwargs)
-        self.curve = LearningCurve(self.run_dir / "learning_curve.csv", log=log, on_eval=on_eval)
-        self.best = float("inf")
+        self.budget, self.env_kwargs = float(getattr(spec, "budget", 0.0)), dict(env_kwargs)
+        columns = BUDGET_COLUMNS if self.budget > 0 else ()
+        self.curve = LearningCurve(self.run_dir / "learning_curve.csv", log=log, on_eval=on_eval, columns=columns)
+        self.best: tuple[int, float] = (2, float("inf"))
+
+    def rank(self, ise: float, ratios: tuple[float, ...] = ()) -> tuple[int, float]:
+        return selection_rank(ise, ratios, self.budget)
 
     def _init_callback(self) -> None:
-        from agents.benchmark.runner import suite_batch
+        named = {"validation": self.suite}
+        if self.budget > 0:  # every validation condition too, and the adaptive inverse on each, once
+            from sj_gym.suites import Episode, validation_conditions
 
-        self.venv, self.seeds, self.options = suite_batch(self.suite)
+            for name, suite in validation_conditions(len(self.suite.episodes)).items():
+                eps = tuple(Episode(e.env_id, e.seed, {**e.overrides, **self.env_kwargs}) for e in suite.episodes)
+                named[name] = dataclasses.replace(suite, episodes=eps)
+        self.flights = ValidationFlights(named)
+        if self.budget > 0:
+            from agents.controllers import make_controller
+
+            flown = self.flights.fly(lambda venv: make_controller("adaptive-inverse", venv))
+            self.inverse = {name: _spend(ms) for name, ms in flown.items() if name != "validation"}
         self.curve.start(self.num_timesteps)
-        rows = (
-            (self.run_dir / "learning_curve.csv").read_text().splitlines()[1:]
-            if (self.run_dir / "learning_curve.csv").exists()
-            else []
-        )
-        self.best = min((float(r.split(",")[1]) for r in rows), default=float("inf"))  # a resumed run keeps its best
+        cols = self.curve.columns
+        self.best = min((self.rank(r["ise"], tuple(r[c] for c in cols)) for r in self.curve.rows()), default=(2, float("inf")))
 
-    def validation_ise(self) -> float:
+    def validation(self) -> tuple[float, tuple[float, ...]]:
+        """The mean charged ISE over the validation episodes and, at a budget, the worst validation condition's paired
+        IQM effort and jet-rate ratios."""
         from stable_baselines3.common.vec_env import VecNormalize
 
-        from agents.benchmark.runner import batch_metrics, run_batch
+        from agents.benchmark.statistics import iqm
         from agents.learning.policy import PolicyController
 
         env = self.model.get_env()
-        ctrl = PolicyController.from_model(self.model, self.spec, self.venv, "validation",
-                                           env if isinstance(env, VecNormalize) else None, self.prior)  # fmt: skip
-        records = run_batch(self.venv, self.seeds, self.options, ctrl)
-        ises = [m["ise_charged"] for m in batch_metrics(self.suite, records, ctrl.name)]  # each row's own diagnostics
-        return float(sum(ises) / len(ises))
+        stats = env if isinstance(env, VecNormalize) else None
+        flown = self.flights.fly(
+            lambda venv: PolicyController.from_model(self.model, self.spec, venv, "validation", stats, self.prior)
+        )
+        ms = flown["validation"]
+        ise = float(sum(m["ise_charged"] for m in ms) / len(ms))
+        if self.budget <= 0:
+            return ise, ()
+        worst = np.zeros(2)
+        for name, inverse in self.inverse.items():
+            ratios = _spend(flown[name]) / np.maximum(inverse, 1e-300)
+            worst = np.maximum(worst, [iqm(ratios[:, j]) for j in range(2)])
+        return ise, tuple(float(w) for w in worst)
+
+    def validation_ise(self) -> float:
+        return self.validation()[0]
 
     def _on_step(self) -> bool:
         if self.n_calls % self.eval_freq != 0:
             return True
-        ise = self.validation_ise()
-        if ise < self.best:
-            self.best = ise
+        ise, ratios = self.validation()
+        rank = self.rank(ise, ratios)
+        if rank < self.best:
+            self.best = rank
             with signals_deferred():  # an interrupt waits for the best model's files
                 self._save_best()
-        self.curve.record(self.num_timesteps, ise)
+        self.curve.record(self.num_timesteps, ise, ratios)
+        if ratios and self.on_ratios is not None:
+            self.on_ratios(ratios)
         return True
 
     def _save_best(self) -> None:

@@ -19,9 +19,11 @@ from agents.learning.pipeline import action_center, policy_obs_scale
 VEC_ENVS = ("native", "dummy", "subproc")
 
 
-def make_training_env(env_id: str, env_kwargs: dict[str, Any], spec: TrainingSpec, full_episode: bool = False) -> Any:
+def make_training_env(
+    env_id: str, env_kwargs: dict[str, Any], spec: TrainingSpec, full_episode: bool = False, row: dict[str, Any] | None = None
+) -> Any:
     """One env as the learner sees it: shorter episodes (unless ``full_episode``), robust error reward, penalty, control
-    cost, scale, action repeat."""
+    cost, scale, action repeat; ``row``: its row's own overrides, over ``train_env_kwargs`` (a mixed batch's)."""
     import gymnasium as gym
 
     import sj_gym
@@ -39,7 +41,7 @@ def make_training_env(env_id: str, env_kwargs: dict[str, Any], spec: TrainingSpe
     if full_episode:
         env = sj_gym.make(env_id, **env_kwargs)
     else:
-        kw = {**env_kwargs, **spec.train_env_kwargs}
+        kw = {**env_kwargs, **spec.train_env_kwargs, **(row or {})}
         scenario = sj_gym.with_overrides(gym.spec(env_id).kwargs["scenario"], **kw)
         env = gym.make(env_id, max_episode_steps=max(1, round(spec.train_episode_seconds / scenario.dt)), **kw)
         if spec.error_scale:
@@ -83,20 +85,30 @@ def build_vec_env(
     from agents.learning.vec_env import StackedVecEnv
     from sj_gym.model import JET_LAG_TAU
 
+    def row_of(i: int) -> dict[str, Any]:
+        """Row i's own overrides: a training batch's rows are the plain, the noise-free, then the lagged ones."""
+        if full_episode:
+            return {}
+        if i >= n_envs - spec.train_lagged_envs:
+            return {"actuator_lag": JET_LAG_TAU}
+        if i >= n_envs - spec.train_lagged_envs - spec.train_noise_free_envs:
+            return {"sensor_noise": 0.0}
+        return {}
+
     def thunk(i: int) -> Any:
-        lagged = not full_episode and i >= n_envs - spec.train_lagged_envs
-        kw = {**env_kwargs, "actuator_lag": JET_LAG_TAU} if lagged else env_kwargs
-        return lambda: Monitor(make_training_env(env_id, kw, spec, full_episode=full_episode))
+        return lambda: Monitor(make_training_env(env_id, env_kwargs, spec, full_episode=full_episode, row=row_of(i)))
 
     if vec_env not in VEC_ENVS:
         raise CLIError(f"--vec-env: expected one of {list(VEC_ENVS)}, got {vec_env!r}")
+    if spec.budget > 0 and vec_env != "native" and not full_episode:
+        raise CLIError(f"--vec-env: training at a budget (budget {spec.budget:g}) pairs shadow rows in the native "
+                       f"batch; expected 'native', got {vec_env!r}")  # fmt: skip
     # native: one batched env per step map (a mixed lagged batch is two, stacked), the residual's base controller in
     # batch (agents.learning.pipeline); row for row the DummyVecEnv stack of sj_gym.wrappers (tests/test_vector.py)
     if vec_env == "native" and not full_episode:
-        k = spec.train_lagged_envs
-        parts = [make_native_vec_env(env_id, env_kwargs, spec, n_envs - k)] if n_envs > k else []
-        if k:
-            parts.append(make_native_vec_env(env_id, {**env_kwargs, "actuator_lag": JET_LAG_TAU}, spec, k))
+        k, c = spec.train_lagged_envs, spec.train_noise_free_envs
+        groups = [(n_envs - k - c, {}), (c, {"sensor_noise": 0.0}), (k, {"actuator_lag": JET_LAG_TAU})]
+        parts = [make_native_vec_env(env_id, env_kwargs, spec, size, row) for size, row in groups if size]
         venv = parts[0] if len(parts) == 1 else StackedVecEnv(parts)
         venv.seed(seed)
         return venv
@@ -106,12 +118,14 @@ def build_vec_env(
     return venv
 
 
-def make_native_vec_env(env_id: str, env_kwargs: dict[str, Any], spec: TrainingSpec, n_envs: int) -> Any:
+def make_native_vec_env(
+    env_id: str, env_kwargs: dict[str, Any], spec: TrainingSpec, n_envs: int, row: dict[str, Any] | None = None
+) -> Any:
     """The batched env behind SB3's VecEnv API, running ``spec``'s pipeline (:mod:`agents.learning.vec_env`)."""
     import sj_gym
     from agents.learning.vec_env import NativeVecEnv
     from sj_gym.vector import SyntheticJetVectorEnv
 
-    scenario = sj_gym.with_overrides(sj_gym.ENV_IDS[env_id], **{**env_kwargs, **spec.train_env_kwargs})
+    scenario = sj_gym.with_overrides(sj_gym.ENV_IDS[env_id], **{**env_kwargs, **spec.train_env_kwargs, **(row or {})})
     steps = max(1, round(spec.train_episode_seconds / scenario.dt))
     return NativeVecEnv(SyntheticJetVectorEnv(n_envs, scenario=scenario, max_episode_steps=steps), spec)

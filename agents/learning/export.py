@@ -148,7 +148,16 @@ def training_distribution(cfg: dict) -> str:
     cost = [f"{k.split('_')[0]} term {hp[k]:g}" for k in ("effort_penalty", "smoothness_penalty") if hp.get(k)]
     parts = [
         jets,
-        f"gyro noise sigma {noise} deg/s" if noise else "no gyro noise",
+        (
+            f"gyro noise sigma {noise} deg/s"
+            + (
+                f" (none on {hp['train_noise_free_envs']} of the {hp['n_envs']} training envs)"
+                if hp.get("train_noise_free_envs")
+                else ""
+            )
+        )
+        if noise
+        else "no gyro noise",
         f"actuator lag 0.05 s on {lagged} of the {hp['n_envs']} training envs" if lagged else "no actuator lag",
         f"a fault (1-2 arrays losing 20-70 %, one dead or one stuck) in {100 * rz['fault_probability']:g} % of the episodes, "
         f"at a uniform time in {rz.get('fault_window', [0, 100])} s"
@@ -161,6 +170,12 @@ def training_distribution(cfg: dict) -> str:
         parts.append(f"training reward the robust error at scale {hp['error_scale']:g} deg/s (sj_gym.wrappers.RobustErrorReward)")
     if cost:
         parts.append("training reward minus the control cost (" + ", ".join(cost) + "; sj_gym.wrappers.ControlCost)")
+    if hp.get("budget"):
+        parts.append(
+            f"at budget {hp['budget']:g}: effort and jet rate each at most {hp['budget']:g} x the adaptive inverse's on the "
+            f"same episodes, by Lagrange multipliers stepped on the {hp.get('lagrange_measure', 'validation')} ratios "
+            "(agents.learning.budget), the best model the lowest validation ISE within the budget"
+        )
     return "; ".join(parts)
 
 

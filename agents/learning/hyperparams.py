@@ -98,12 +98,29 @@ class TrainingSpec:
     train_lagged_envs: int = spec_field(
         0, Int(0), "this many of the training envs fly with actuator lag JET_LAG_TAU (a mixed batch)"
     )
+    train_noise_free_envs: int = spec_field(
+        0, Int(0), "this many of the unlagged training envs fly without the gyro noise of train_env_kwargs (a mixed batch)"
+    )
     effort_penalty: float = spec_field(
         0.0, _NONNEGATIVE, "training reward - this * dt * ||u||^2 per base step (the effort metric's integrand)"
     )
     smoothness_penalty: float = spec_field(
         0.0, _NONNEGATIVE, "training reward - this * ||u_k - u_(k-1)||_1 per base step (the jet-rate metric's integrand)"
     )
+    budget: float = spec_field(
+        0.0,
+        _NONNEGATIVE,
+        "> 0: effort and jet rate each at most this times the adaptive inverse's on the same training "
+        "episodes, by a Lagrange multiplier per constraint (agents.learning.budget; native batch only)",
+    )
+    lagrange_lr: float = spec_field(
+        0.2, _POSITIVE, "the multipliers' dual-ascent step (per validation or per rollout), per unit of ratio over the budget"
+    )
+    lagrange_measure: str = spec_field(
+        "validation", Choice(("validation", "rollout")),
+        "what the dual step reads: the deployed policy's ratios on the validation conditions (each validation), or the "
+        "rollout's paired ratios (each rollout, OmniSafe's)",
+    )  # fmt: skip
     learner: dict[str, Any] = spec_field(dict, AnyMapping(), "the learning algorithm's own arguments", factory=True)
 
     @classmethod
@@ -242,6 +259,17 @@ def _lagged_envs_fit(spec: TrainingSpec, source: str) -> None:
         raise HyperparameterError(
             f"{source}: train_lagged_envs expected an int in [0, n_envs = {spec.n_envs}], got {spec.train_lagged_envs}"
         )
+    free = spec.n_envs - spec.train_lagged_envs
+    if spec.train_noise_free_envs > free:
+        raise HyperparameterError(
+            f"{source}: train_noise_free_envs expected an int in [0, n_envs - train_lagged_envs = {free}], got "
+            f"{spec.train_noise_free_envs}"
+        )
+    if spec.train_noise_free_envs and not spec.train_env_kwargs.get("sensor_noise"):
+        raise HyperparameterError(
+            f"{source}: train_noise_free_envs applies to training with gyro noise; expected train_env_kwargs.sensor_noise "
+            f"> 0, got {spec.train_env_kwargs.get('sensor_noise')!r}"
+        )
 
 
 def _residual_bound_in_its_units(spec: TrainingSpec, source: str) -> None:
@@ -283,6 +311,14 @@ def _residual_action_is_a_correction(spec: TrainingSpec, source: str) -> None:
         )
 
 
+def _lagrange_keys_apply(spec: TrainingSpec, source: str) -> None:
+    for name in ("lagrange_lr", "lagrange_measure"):
+        if getattr(spec, name) != own_keys()[name].default and spec.budget <= 0:
+            raise HyperparameterError(
+                f"{source}: {name} applies to training at a budget; expected budget > 0, got {spec.budget!r}"
+            )
+
+
 RULES: tuple[Callable[[TrainingSpec, str], None], ...] = (
     _batch_fits,
     _lagged_envs_fit,
@@ -290,6 +326,7 @@ RULES: tuple[Callable[[TrainingSpec, str], None], ...] = (
     _hold_options_apply,
     _residual_base_applies,
     _residual_action_is_a_correction,
+    _lagrange_keys_apply,
 )  # the checks across keys; each key's own range is its kind's
 
 

@@ -208,14 +208,21 @@ def _learn(model: Any, cfg: TrainConfig, spec: Any, env_kwargs: dict[str, Any], 
 
     every = max(1, spec.eval_freq // spec.n_envs)
     train_prior = sj_gym.with_overrides(sj_gym.ENV_IDS[cfg.env_id], **{**env_kwargs, **spec.train_env_kwargs}).prior
-    eval_cb = ValidationCallback(spec, train_prior, env_kwargs, run_dir, every, log=not progress_bar, on_eval=on_eval)
+    dual = None
+    if spec.budget > 0:
+        from agents.learning.budget import dual_ascent_callback
+
+        dual = dual_ascent_callback(spec.budget, spec.lagrange_lr, spec.lagrange_measure)
+    eval_cb = ValidationCallback(spec, train_prior, env_kwargs, run_dir, every, log=not progress_bar, on_eval=on_eval,
+                                 on_ratios=None if dual is None else dual.validation_step)  # fmt: skip
     ckpt_cb = Checkpoints(save_freq=every, save_path=str(checkpoints), name_prefix=CHECKPOINT_PREFIX, save_vecnormalize=True)
+    callbacks = [ckpt_cb, eval_cb] if dual is None else [dual, eval_cb, ckpt_cb]  # a checkpoint after the dual step
     start = time.perf_counter()
     try:
         with checkpoint_on_signals():
             model.learn(
                 total_timesteps=remaining,
-                callback=CallbackList([ckpt_cb, eval_cb]),
+                callback=CallbackList(callbacks),
                 reset_num_timesteps=fresh,
                 progress_bar=progress_bar,
             )

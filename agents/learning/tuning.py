@@ -97,10 +97,13 @@ def _trial(config: dict[str, Any]) -> None:
 
 
 def best_ise(run_dir: Path) -> float:
-    """The lowest evaluation ISE in a run's learning curve (the best model's)."""
-    lines = (run_dir / "learning_curve.csv").read_text().splitlines()[1:] if (run_dir / "learning_curve.csv").exists() else []
-    values = [float(line.split(",")[1]) for line in lines]
-    return min(values) if values else float("inf")
+    """The validation ISE of a run's best model (the lowest in its learning curve; at a budget, the lowest within it)."""
+    from agents.learning.callbacks import selected
+
+    config = run_dir / "config.json"
+    budget = json.loads(config.read_text()).get("hyperparams_resolved", {}).get("budget", 0.0) if config.exists() else 0.0
+    row = selected(run_dir / "learning_curve.csv", budget)
+    return float("inf") if row is None else row["ise"]
 
 
 def _search_space(entry: dict[str, Any], source: str) -> dict[str, Any]:

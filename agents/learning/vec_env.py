@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvStepReturn
 
+from agents.learning.budget import PairedBudget
 from agents.learning.hyperparams import TrainingSpec
 from agents.learning.pipeline import (
     TrainingReward,
@@ -35,6 +36,7 @@ class NativeVecEnv(VecEnv):
         self.venv, n = venv, venv.num_envs
         self.action_map = action_map(spec, venv.scenario.prior, n)
         self.reward = TrainingReward(spec, venv.scenario.dt, n)
+        self.budget = PairedBudget(venv, spec) if spec.budget > 0 else None  # the paired shadow rows
         self.obs_scale = policy_obs_scale(spec)
         self.action_repeat, self.start_time_max = spec.action_repeat, spec.train_start_time_max
         obs_space = policy_observation_space(spec, venv.single_observation_space, self.action_map)
@@ -70,7 +72,10 @@ class NativeVecEnv(VecEnv):
         else:
             seeds = None
         every = np.ones(self.num_envs, dtype=bool)
-        obs, _ = self.venv.reset(seed=seeds, options=self._start_times(every))
+        options = self._start_times(every)
+        obs, _ = self.venv.reset(seed=seeds, options=options)
+        if self.budget is not None:
+            self.budget.reset(seeds, options)
         self._seeds = []
         self._restart(every, obs)
         return self._policy_obs()
@@ -88,7 +93,8 @@ class NativeVecEnv(VecEnv):
         for _ in range(self.action_repeat):
             obs, rew, term, trunc, info = self.venv.advance(amap.env_action(active), active)
             amap.observe(obs.astype(np.float32, copy=False), active)  # (a fresh array each step: not written after)
-            total += self.reward(rew, info, term, active)
+            step_reward = self.reward(rew, info, term, active)
+            total += step_reward if self.budget is None else self.budget.shape(step_reward, info["u"], active)
             term_all |= term
             trunc_all |= trunc
             active = ~(term_all | trunc_all)
@@ -109,7 +115,10 @@ class NativeVecEnv(VecEnv):
                     "t": round(time.time() - self._t_start, 6),
                 }
             obs = obs.copy()
-            obs[dones] = self.venv.reset_rows(dones, self._start_times(dones))
+            options = self._start_times(dones)
+            obs[dones] = self.venv.reset_rows(dones, options)
+            if self.budget is not None:
+                self.budget.reset_rows(dones, options)
             self._restart(dones, obs)
         return self._policy_obs(), total.astype(np.float32), dones, infos
 
