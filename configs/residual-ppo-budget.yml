@@ -22,7 +22,8 @@ sj_gym/SyntheticJetRandomized-v0:
   residual_ramp: true
   residual_obs_mean: true
   budget: 1.0
-  lagrange_lr: 5.0               # its ratios sit within a few per cent of 1 from the start: a step that a 2 % excess moves by 0.1
+  lagrange_lr: 100.0            # its ratios sit within a few per cent of 1 from the start: a 2 % excess moves lambda by 2 per
+                                # validation (at 5, seed 0 reached lambda 0.5 by 200 k steps with its ratios still 1.01-1.03)
   normalize: {norm_obs: false, norm_reward: true}
   obs_scale: [0.1, 0.05, 0.5, 0.1, 0.002, 0.5, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.03, 0.03, 0.05]
   n_steps: 16
