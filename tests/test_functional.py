@@ -215,3 +215,62 @@ def test_gyro_noise_has_the_scenarios_sigma_and_is_white() -> None:
     chi = float((z**2).sum())
     assert stats.chi2.cdf(chi, n) > 1e-5 and stats.chi2.sf(chi, n) > 1e-5
     assert abs(np.corrcoef(z[:, :-1].ravel(), z[:, 1:].ravel())[0, 1]) < 5 / np.sqrt(n)
+
+
+@pytest.mark.parametrize("env_id", ["sj_gym/SyntheticJet-v0", "sj_gym/SyntheticJetDisturbed-v0"])
+def test_the_jax_adaptive_inverse_is_the_numpy_controller(env_id: str) -> None:
+    """Over the paper's whole episode, on the same observations: the estimates and the voltage to 1e-12 relative each
+    step, the float32 actions equal (one compiled scan)."""
+    from agents.controllers import functional as ctrl
+    from agents.controllers.adaptive_inverse import AdaptiveInverseController
+
+    env = sj_gym.make(env_id)
+    obs, _ = env.reset(seed=0)
+    numpy_ctrl = AdaptiveInverseController(env.unwrapped.prior)
+    seen, actions, est = [], [], []
+    for _ in range(env.unwrapped.scenario.max_episode_steps):
+        seen.append(obs)
+        actions.append(numpy_ctrl.act(obs))
+        est.append(np.concatenate([numpy_ctrl.theta1, numpy_ctrl.theta2, numpy_ctrl.k3]))
+        obs, _, term, trunc, _ = env.step(actions[-1])
+        if term or trunc:
+            break
+    params = ctrl.inverse_params(env.unwrapped.prior)
+
+    def one(state, o):  # noqa: ANN001, ANN202
+        a, state = ctrl.act(params, state, o)
+        return state, (a, jnp.concatenate([state.theta1, state.theta2, state.k3]))
+
+    _, (a, e) = jax.jit(lambda obs: jax.lax.scan(one, ctrl.init(params), obs))(jnp.asarray(np.asarray(seen)))
+    est = np.asarray(est)
+    assert len(est) == 10_000
+    assert (np.abs(np.asarray(e) - est) <= 1e-12 * np.abs(est)).all()
+    np.testing.assert_array_max_ulp(np.asarray(a), np.asarray(actions), 1)
+
+
+def test_the_jax_adaptive_inverse_has_gradients_in_its_gains() -> None:
+    """d(ISE)/d(gamma1) through 2 s of closed loop on the twin equals a central difference. Step 0.05: the twin's
+    float32 observations quantize the ISE, so a smaller step measures that noise (h = 1e-3: 6.5e-4 apart) and a
+    larger one the O(h^2) term (h = 1: 4e-3); at 0.05 they agreed to 1.1e-5."""
+    from agents.controllers import functional as ctrl
+    from sj_gym import functional
+
+    env, p = functional.make("sj_gym/SyntheticJetDisturbed-v0")
+    prior = sj_gym.make("sj_gym/SyntheticJetDisturbed-v0").unwrapped.prior
+
+    def ise(gamma1: jax.Array) -> jax.Array:
+        cp = ctrl.inverse_params(prior).replace(gamma1=gamma1)
+        obs, state = env.reset_env(jax.random.key(0), p)
+
+        def one(carry, k):  # noqa: ANN001, ANN202
+            obs, state, cs = carry
+            a, cs = ctrl.act(cp, cs, obs, cast=False)  # (a float32 action would quantize the difference quotient)
+            obs, state, r, _, _ = env.step_env(k, state, a, p)
+            return (obs, state, cs), -r
+
+        return jax.lax.scan(one, (obs, state, ctrl.init(cp)), jax.random.split(jax.random.key(1), 200))[1].sum()
+
+    g = float(jax.jit(jax.grad(ise))(20.0))
+    f = jax.jit(ise)
+    fd = float((f(20.05) - f(19.95)) / 0.1)
+    assert g != 0 and abs(g - fd) <= 1e-4 * abs(fd), (g, fd)
