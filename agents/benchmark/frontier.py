@@ -61,21 +61,18 @@ def board_points(board: dict[str, Any]) -> list[Point]:
 
 def seed_points(board: dict[str, Any], records: list[dict[str, Any]]) -> list[Point]:
     """Each committed seed of each learned row as a point (family ``"seed"``: its spread, never ranked), from the
-    board's per-episode records (:func:`agents.benchmark.leaderboard.read_episodes`)."""
-    from agents.benchmark.statistics import BASELINE, iqm
+    board's per-episode records (:func:`agents.benchmark.leaderboard.read_episodes`): per suite, the leaderboard's
+    paired ratios (:func:`~agents.benchmark.statistics.paired_ratio`), one IQM per run."""
+    from agents.benchmark.statistics import iqm, paired_ratio
 
     suites = in_distribution(board["suites"])
-    base = {(r["suite"], r["episode"]): r for r in records if r["controller"] == BASELINE}
-    by_run: dict[tuple[str, int], dict[str, list[dict[str, Any]]]] = {}
-    learned = {c["label"] for c in board["controllers"] if c["learned"]}
-    for r in records:
-        if r["controller"] in learned and r["suite"] in suites:
-            by_run.setdefault((r["controller"], r["run"]), {}).setdefault(r["suite"], []).append(r)
+    per_suite = {s: [r for r in records if r["suite"] == s] for s in suites}
     out = []
-    for (label, run), per_suite in by_run.items():
-        worst = {m: max(float(iqm(np.array([r[m] / base[(s, r["episode"])][m] for r in rs]))) for s, rs in per_suite.items())
-                 for m in METRICS}  # fmt: skip
-        out.append(Point(f"{label}#{run}", "seed", worst["ise_charged"], worst["control_effort"], worst["smoothness_u"]))
+    for c in board["controllers"]:
+        if not c["learned"]:
+            continue
+        worst = {m: np.max([iqm(paired_ratio(per_suite[s], c["label"], m), axis=1) for s in suites], axis=0) for m in METRICS}
+        out += [Point(f"{c['label']}#{run}", "seed", *(float(worst[m][run]) for m in METRICS)) for run in range(c["n_runs"])]
     return out
 
 
