@@ -146,7 +146,7 @@ def test_the_validation_measure_steps_on_the_deployed_policys_ratios_only() -> N
     model.learn(96, callback=dual)
     parts = budgets_of(venv)
     assert len(parts) == 3 and all((p.lambdas == 0).all() for p in parts)
-    dual.validation_step((1.4, 0.6))
+    dual.validation_step((1.4, 0.6))  # (the callback hands it the two ratios, not the episodes out)
     dual.validation_step((1.2, 1.1))
     for p in parts:
         np.testing.assert_allclose(p.lambdas, [0.5 * 0.4 + 0.5 * 0.2, 0.05], rtol=1e-12)
@@ -186,6 +186,11 @@ def test_model_selection_keeps_the_lowest_ise_within_the_budget(tmp_path: Path) 
     assert selected(curve, 0.0)["timesteps"] == 1  # no budget: the lowest ISE
     curve.write_text("timesteps,ise,wall_s,effort_ratio,jet_ratio\n1,0.1,1,1.3,0.5\n2,0.4,2,1.1,1.2\n")
     assert selected(curve, 1.0)["timesteps"] == 2  # none within: the smallest excess
+    # an evaluation with episodes out of the envelope is never within the budget (it spent less by flying less)
+    curve.write_text("timesteps,ise,wall_s,effort_ratio,jet_ratio,out\n1,9e3,1,0.2,0.3,4\n2,0.4,2,1.1,1.2,0\n3,0.3,3,1.2,1.3,0\n")
+    assert selected(curve, 1.0)["timesteps"] == 2
+    curve.write_text("timesteps,ise,wall_s,effort_ratio,jet_ratio,out\n1,9e3,1,0.2,0.3,4\n2,5e3,2,0.3,0.2,1\n")
+    assert selected(curve, 1.0)["timesteps"] == 2  # every one out: the lowest ISE
 
 
 def test_budget_keys_are_checked_where_they_apply() -> None:

@@ -56,7 +56,8 @@ class LearningCurve:
             self.on_eval(timesteps, ise)
 
 
-BUDGET_COLUMNS = ("effort_ratio", "jet_ratio")  # a budgeted run's learning-curve columns (agents.learning.budget)
+BUDGET_COLUMNS = ("effort_ratio", "jet_ratio", "out")  # a budgeted run's learning-curve columns (agents.learning.budget):
+# the worst validation condition's paired IQM ratios, and the validation episodes out of the envelope (all conditions)
 
 
 def _spend(metrics: list[dict[str, Any]]) -> np.ndarray:
@@ -64,19 +65,23 @@ def _spend(metrics: list[dict[str, Any]]) -> np.ndarray:
     return np.array([[m["control_effort"], m["smoothness_u"]] for m in metrics])
 
 
-def selection_rank(ise: float, ratios: tuple[float, ...], budget: float) -> tuple[int, float]:
-    """Model selection's order, lower is better: (0, ISE) within the budget (or without one), else (1, the larger
-    ratio)."""
-    if not ratios or max(ratios) <= budget:
+def selection_rank(ise: float, spend: tuple[float, ...], budget: float) -> tuple[int, float]:
+    """Model selection's order, lower is better: without a budget, the ISE. At one (``spend``: the effort and jet-rate
+    ratios, and the episodes out of the envelope): (0, ISE) within the budget with every validation episode inside
+    the envelope; (1, the larger ratio) over the budget but inside; (2, ISE) when an episode left it (its effort and
+    jet rate then cover a shorter flight: within the budget by leaving, not by flying)."""
+    if not spend:
         return (0, ise)
-    return (1, max(ratios))
+    if len(spend) > 2 and spend[2] > 0:
+        return (2, ise)
+    return (0, ise) if max(spend[:2]) <= budget else (1, max(spend[:2]))
 
 
 def selected(curve: Path, budget: float = 0.0) -> dict[str, float] | None:
     """The learning-curve row model selection kept (``best_model.zip``'s), or None before the first evaluation."""
     rows = LearningCurve(curve).rows()
     cols = BUDGET_COLUMNS if budget > 0 else ()
-    return min(rows, key=lambda r: selection_rank(r["ise"], tuple(r[c] for c in cols), budget), default=None)
+    return min(rows, key=lambda r: selection_rank(r["ise"], tuple(r[c] for c in cols if c in r), budget), default=None)
 
 
 class ValidationFlights:
@@ -118,6 +123,46 @@ class ValidationFlights:
         return {name: [flown[g][r] for g, r in rows] for name, rows in self.where.items()}
 
 
+def validation_flights(suite: Any, env_kwargs: dict[str, Any], budget: float) -> tuple[ValidationFlights, dict[str, Any]]:
+    """The flights of a run's validation: its validation episodes and, at a budget, every validation condition
+    (:func:`sj_gym.suites.validation_conditions`, with the run's env overrides), with the adaptive inverse's effort
+    and jet rate on each condition's episodes (flown once)."""
+    named = {"validation": suite}
+    if budget <= 0:
+        return ValidationFlights(named), {}
+    from agents.controllers import make_controller
+    from sj_gym.suites import Episode, validation_conditions
+
+    for name, cond in validation_conditions(len(suite.episodes)).items():
+        eps = tuple(Episode(e.env_id, e.seed, {**e.overrides, **env_kwargs}) for e in cond.episodes)
+        named[name] = dataclasses.replace(cond, episodes=eps)
+    flights = ValidationFlights(named)
+    flown = flights.fly(lambda venv: make_controller("adaptive-inverse", venv))
+    return flights, {name: _spend(ms) for name, ms in flown.items() if name != "validation"}
+
+
+def fly_validation(
+    model: Any, spec: Any, prior: Any, vecnormalize: Any, flights: ValidationFlights, inverse: dict[str, Any]
+) -> tuple[float, tuple[float, ...]]:
+    """``model`` (deterministic) on the flights: the mean charged ISE of the validation episodes and, at a budget
+    (``inverse`` not empty), the worst condition's paired IQM effort and jet-rate ratios and the episodes out of the
+    envelope under every condition."""
+    from agents.benchmark.statistics import iqm
+    from agents.learning.policy import PolicyController
+
+    flown = flights.fly(lambda venv: PolicyController.from_model(model, spec, venv, "validation", vecnormalize, prior))
+    ms = flown["validation"]
+    ise = float(sum(m["ise_charged"] for m in ms) / len(ms))
+    if not inverse:
+        return ise, ()
+    worst, out = np.zeros(2), 0
+    for name, spent in inverse.items():
+        ratios = _spend(flown[name]) / np.maximum(spent, 1e-300)
+        worst = np.maximum(worst, [iqm(ratios[:, j]) for j in range(2)])
+        out += sum(bool(m["terminated"]) for m in flown[name])
+    return ise, (*(float(w) for w in worst), float(out))
+
+
 class ValidationCallback(BaseCallback):
     """Every ``eval_freq`` calls, fly the current policy (deterministic, full episodes, the env's own reward) on the
     validation episodes (:func:`sj_gym.suites.validation_suite`: randomized jets at seeds 3 * 10**8 + i, never a test
@@ -127,8 +172,9 @@ class ValidationCallback(BaseCallback):
     The best: the lowest mean charged ISE; at a ``budget`` (:mod:`agents.learning.budget`), the lowest among the
     evaluations whose paired IQM effort and jet-rate ratios to the adaptive inverse are at most the budget under every
     validation condition (:func:`sj_gym.suites.validation_conditions`: clean, each fault suite's faults, gyro noise,
-    lag; the same episodes for both; the curve's ``effort_ratio`` and ``jet_ratio``: the worst condition's), and while
-    none is, the one whose larger ratio is lowest."""
+    lag; the same episodes for both; the curve's ``effort_ratio`` and ``jet_ratio``: the worst condition's) with no
+    validation episode out of the envelope (``out``); while none is, the one whose larger ratio is lowest among those
+    inside it (:func:`selection_rank`)."""
 
     def __init__(
         self, spec: Any, prior: Any, env_kwargs: dict[str, Any], run_dir: Path, eval_freq: int, log: bool = False,
@@ -145,49 +191,25 @@ class ValidationCallback(BaseCallback):
         self.curve = LearningCurve(self.run_dir / "learning_curve.csv", log=log, on_eval=on_eval, columns=columns)
         self.best: tuple[int, float] = (2, float("inf"))
 
-    def rank(self, ise: float, ratios: tuple[float, ...] = ()) -> tuple[int, float]:
-        return selection_rank(ise, ratios, self.budget)
+    def rank(self, ise: float, spend: tuple[float, ...] = ()) -> tuple[int, float]:
+        return selection_rank(ise, spend, self.budget)
 
     def _init_callback(self) -> None:
-        named = {"validation": self.suite}
-        if self.budget > 0:  # every validation condition too, and the adaptive inverse on each, once
-            from sj_gym.suites import Episode, validation_conditions
-
-            for name, suite in validation_conditions(len(self.suite.episodes)).items():
-                eps = tuple(Episode(e.env_id, e.seed, {**e.overrides, **self.env_kwargs}) for e in suite.episodes)
-                named[name] = dataclasses.replace(suite, episodes=eps)
-        self.flights = ValidationFlights(named)
-        if self.budget > 0:
-            from agents.controllers import make_controller
-
-            flown = self.flights.fly(lambda venv: make_controller("adaptive-inverse", venv))
-            self.inverse = {name: _spend(ms) for name, ms in flown.items() if name != "validation"}
+        self.flights, self.inverse = validation_flights(self.suite, self.env_kwargs, self.budget)
         self.curve.start(self.num_timesteps)
         cols = self.curve.columns
-        self.best = min((self.rank(r["ise"], tuple(r[c] for c in cols)) for r in self.curve.rows()), default=(2, float("inf")))
+        self.best = min(
+            (self.rank(r["ise"], tuple(r[c] for c in cols if c in r)) for r in self.curve.rows()), default=(2, float("inf"))
+        )
 
     def validation(self) -> tuple[float, tuple[float, ...]]:
         """The mean charged ISE over the validation episodes and, at a budget, the worst validation condition's paired
-        IQM effort and jet-rate ratios."""
+        IQM effort and jet-rate ratios and the episodes out of the envelope under every condition."""
         from stable_baselines3.common.vec_env import VecNormalize
 
-        from agents.benchmark.statistics import iqm
-        from agents.learning.policy import PolicyController
-
         env = self.model.get_env()
-        stats = env if isinstance(env, VecNormalize) else None
-        flown = self.flights.fly(
-            lambda venv: PolicyController.from_model(self.model, self.spec, venv, "validation", stats, self.prior)
-        )
-        ms = flown["validation"]
-        ise = float(sum(m["ise_charged"] for m in ms) / len(ms))
-        if self.budget <= 0:
-            return ise, ()
-        worst = np.zeros(2)
-        for name, inverse in self.inverse.items():
-            ratios = _spend(flown[name]) / np.maximum(inverse, 1e-300)
-            worst = np.maximum(worst, [iqm(ratios[:, j]) for j in range(2)])
-        return ise, tuple(float(w) for w in worst)
+        return fly_validation(self.model, self.spec, self.prior, env if isinstance(env, VecNormalize) else None,
+                              self.flights, self.inverse)  # fmt: skip
 
     def validation_ise(self) -> float:
         return self.validation()[0]
@@ -195,15 +217,15 @@ class ValidationCallback(BaseCallback):
     def _on_step(self) -> bool:
         if self.n_calls % self.eval_freq != 0:
             return True
-        ise, ratios = self.validation()
-        rank = self.rank(ise, ratios)
+        ise, spend = self.validation()
+        rank = self.rank(ise, spend)
         if rank < self.best:
             self.best = rank
             with signals_deferred():  # an interrupt waits for the best model's files
                 self._save_best()
-        self.curve.record(self.num_timesteps, ise, ratios)
-        if ratios and self.on_ratios is not None:
-            self.on_ratios(ratios)
+        self.curve.record(self.num_timesteps, ise, spend)
+        if spend and self.on_ratios is not None:
+            self.on_ratios(spend[:2])
         return True
 
     def _save_best(self) -> None:
@@ -224,3 +246,70 @@ class Checkpoints(CheckpointCallback):
     def _on_step(self) -> bool:
         with signals_deferred():
             return super()._on_step()
+
+
+def reselect(run_dir: Path) -> dict[str, Any]:
+    """Model selection again, under :func:`selection_rank`, for a budgeted run whose learning curve has no ``out``
+    column (trained before it): its evaluations in the rule's order with none out, each checkpoint (the model and the
+    statistics saved at that evaluation's step) flown on the validation conditions until one stays inside the
+    envelope; that one becomes ``best_model.zip`` (and its statistics), and ``reselection.json`` records every
+    checkpoint flown. The curve is kept as it was written."""
+    import json
+    import pickle
+    import shutil
+
+    import sj_gym
+    from agents.files import atomic_write_json
+    from agents.learning.algorithms import algorithm
+    from agents.learning.hyperparams import TrainingSpec
+    from agents.learning.training import CHECKPOINT_PREFIX
+    from sj_gym.suites import N_VALIDATION, validation_suite
+
+    run_dir = Path(run_dir)
+    cfg = json.loads((run_dir / "config.json").read_text())
+    spec = TrainingSpec.from_mapping(dict(cfg["hyperparams_resolved"]), str(run_dir / "config.json"))
+    if spec.budget <= 0:
+        raise ValueError(f"reselect: {run_dir} trained without a budget (budget {spec.budget}); expected budget > 0")
+    env_kwargs = json.loads(cfg.get("env_kwargs", "{}"))
+    prior = sj_gym.with_overrides(sj_gym.ENV_IDS[cfg["env_id"]], **{**env_kwargs, **spec.train_env_kwargs}).prior
+    flights, inverse = validation_flights(validation_suite(N_VALIDATION, overrides=env_kwargs), env_kwargs, spec.budget)
+    rows = sorted(LearningCurve(run_dir / "learning_curve.csv").rows(),
+                  key=lambda r: selection_rank(r["ise"], (r["effort_ratio"], r["jet_ratio"]), spec.budget))  # fmt: skip
+    learner, flown, chosen = algorithm(cfg.get("algo", "ppo")).learner_class(), [], None
+    for r in rows:
+        steps = int(r["timesteps"])
+        ckpt = run_dir / "checkpoints" / f"{CHECKPOINT_PREFIX}_{steps}_steps.zip"
+        stats = run_dir / "checkpoints" / f"{CHECKPOINT_PREFIX}_vecnormalize_{steps}_steps.pkl"
+        with open(stats, "rb") as fh:
+            vn = pickle.load(fh)
+        ise, spend = fly_validation(learner.load(ckpt, device="cpu"), spec, prior, vn, flights, inverse)
+        flown.append({"timesteps": steps, "ise": ise, "effort_ratio": spend[0], "jet_ratio": spend[1], "out": spend[2]})
+        if spend[2] == 0:
+            chosen = (ckpt, stats, flown[-1])
+            break
+    if chosen is None:  # every one out: the lowest ISE
+        best = min(flown, key=lambda f: f["ise"])
+        steps = best["timesteps"]
+        chosen = (run_dir / "checkpoints" / f"{CHECKPOINT_PREFIX}_{steps}_steps.zip",
+                  run_dir / "checkpoints" / f"{CHECKPOINT_PREFIX}_vecnormalize_{steps}_steps.pkl", best)  # fmt: skip
+    for src, name in ((chosen[0], "best_model.zip"), (chosen[1], "best_vecnormalize.pkl")):
+        shutil.copyfile(src, run_dir / f".{name}.tmp")
+        os.replace(run_dir / f".{name}.tmp", run_dir / name)
+    record = {"rule": "agents.learning.callbacks.selection_rank", "chosen": chosen[2], "flown": flown}
+    atomic_write_json(run_dir / "reselection.json", record)
+    return record
+
+
+def main(argv: list[str] | None = None) -> None:
+    """``python -m agents.learning.callbacks reselect RUN_DIR...``: :func:`reselect` each run, one line each."""
+    args = sys.argv[1:] if argv is None else argv
+    if len(args) < 2 or args[0] != "reselect":
+        raise SystemExit("usage: python -m agents.learning.callbacks reselect RUN_DIR [RUN_DIR ...]")
+    for run in args[1:]:
+        c = reselect(Path(run))["chosen"]
+        print(f"{run}: {c['timesteps']} steps, validation ISE {c['ise']:.4g}, effort {c['effort_ratio']:.4g}, "
+              f"jet rate {c['jet_ratio']:.4g}, out {c['out']:g}")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
