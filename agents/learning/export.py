@@ -21,7 +21,13 @@ from pathlib import Path
 from agents.files import atomic_write_json, atomic_write_text
 from agents.learning.algorithms import ALGORITHMS
 
-COPIED = ("vecnormalize.pkl", "learning_curve.csv", "train_summary.json", "numeric_env.json")
+COPIED = (
+    "vecnormalize.pkl",
+    "learning_curve.csv",
+    "train_summary.json",
+    "numeric_env.json",
+    "reselection.json",
+)  # (those present)
 PROVENANCE = "provenance.json"  # the commit a folder was trained at and that commit's sj_gym version
 
 
@@ -174,7 +180,8 @@ def training_distribution(cfg: dict) -> str:
         parts.append(
             f"at budget {hp['budget']:g}: effort and jet rate each at most {hp['budget']:g} x the adaptive inverse's on the "
             f"same episodes, by Lagrange multipliers stepped on the {hp.get('lagrange_measure', 'validation')} ratios "
-            "(agents.learning.budget), the best model the lowest validation ISE within the budget"
+            "(agents.learning.budget), the best model the lowest validation ISE within the budget with every validation "
+            "episode inside the envelope (else the smallest excess)"
         )
     return "; ".join(parts)
 
