@@ -116,7 +116,7 @@ def test_the_classical_family_is_the_searchs_validation_front_flown_on_the_board
 def test_a_seed_point_is_that_runs_worst_suite_iqm_of_its_paired_ratios() -> None:
     from agents.benchmark.frontier import seed_points
 
-    board = {"suites": ["a-v1", "b-v1", "ood-x-v1"], "controllers": [{"label": "L", "learned": True}]}
+    board = {"suites": ["a-v1", "b-v1", "ood-x-v1"], "controllers": [{"label": "L", "learned": True, "n_runs": 2}]}
     ones = {"ise_charged": 1.0, "control_effort": 1.0, "smoothness_u": 1.0}
     recs = [{"controller": "adaptive-inverse", "run": 0, "suite": s, "episode": e, **ones}
             for s in board["suites"] for e in range(4)]  # fmt: skip
