@@ -103,8 +103,9 @@ class ValidationFlights:
                 key = json.dumps([ep.env_id, ep.seed, ep.overrides], sort_keys=True)
                 if key not in seen:
                     shared = {k: v for k, v in ep.overrides.items() if k not in BATCHED_KEYS}
-                    group = groups.setdefault(json.dumps([ep.env_id, shared], sort_keys=True), [])
-                    seen[key] = (list(groups).index(json.dumps([ep.env_id, shared], sort_keys=True)), len(group))
+                    gkey = json.dumps([ep.env_id, shared], sort_keys=True)
+                    group = groups.setdefault(gkey, [])
+                    seen[key] = (list(groups).index(gkey), len(group))
                     group.append(ep)
                 self.where[name].append(seen[key])
         self.suites = [
@@ -276,10 +277,14 @@ def reselect(run_dir: Path) -> dict[str, Any]:
     rows = sorted(LearningCurve(run_dir / "learning_curve.csv").rows(),
                   key=lambda r: selection_rank(r["ise"], (r["effort_ratio"], r["jet_ratio"]), spec.budget))  # fmt: skip
     learner, flown, chosen = algorithm(cfg.get("algo", "ppo")).learner_class(), [], None
+
+    def checkpoint(steps: int) -> tuple[Path, Path]:  # the model and statistics saved at that evaluation's step
+        base = run_dir / "checkpoints" / CHECKPOINT_PREFIX
+        return Path(f"{base}_{steps}_steps.zip"), Path(f"{base}_vecnormalize_{steps}_steps.pkl")
+
     for r in rows:
         steps = int(r["timesteps"])
-        ckpt = run_dir / "checkpoints" / f"{CHECKPOINT_PREFIX}_{steps}_steps.zip"
-        stats = run_dir / "checkpoints" / f"{CHECKPOINT_PREFIX}_vecnormalize_{steps}_steps.pkl"
+        ckpt, stats = checkpoint(steps)
         with open(stats, "rb") as fh:
             vn = pickle.load(fh)
         ise, spend = fly_validation(learner.load(ckpt, device="cpu"), spec, prior, vn, flights, inverse)
@@ -289,9 +294,7 @@ def reselect(run_dir: Path) -> dict[str, Any]:
             break
     if chosen is None:  # every one out: the lowest ISE
         best = min(flown, key=lambda f: f["ise"])
-        steps = best["timesteps"]
-        chosen = (run_dir / "checkpoints" / f"{CHECKPOINT_PREFIX}_{steps}_steps.zip",
-                  run_dir / "checkpoints" / f"{CHECKPOINT_PREFIX}_vecnormalize_{steps}_steps.pkl", best)  # fmt: skip
+        chosen = (*checkpoint(best["timesteps"]), best)
     for src, name in ((chosen[0], "best_model.zip"), (chosen[1], "best_vecnormalize.pkl")):
         shutil.copyfile(src, run_dir / f".{name}.tmp")
         os.replace(run_dir / f".{name}.tmp", run_dir / name)
