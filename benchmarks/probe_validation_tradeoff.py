@@ -21,7 +21,7 @@ import _common  # noqa: F401  (the repository on sys.path)
 
 from agents.benchmark.runner import parse_controllers, run_suite_batched
 from agents.benchmark.statistics import iqm, paired_ratio
-from agents.learning.training import CHECKPOINT_PREFIX, checkpoint_steps, checkpoints_in
+from agents.learning.checkpoints import CHECKPOINT_PREFIX, checkpoint_steps, checkpoints_in
 from sj_gym.suites import validation_conditions
 
 METRICS = ("ise", "control_effort", "smoothness_u")

@@ -262,8 +262,8 @@ def reselect(run_dir: Path) -> dict[str, Any]:
     import sj_gym
     from agents.files import atomic_write_json
     from agents.learning.algorithms import algorithm
+    from agents.learning.checkpoints import checkpoint_files
     from agents.learning.hyperparams import TrainingSpec
-    from agents.learning.training import CHECKPOINT_PREFIX
     from sj_gym.suites import N_VALIDATION, validation_suite
 
     run_dir = Path(run_dir)
@@ -278,13 +278,9 @@ def reselect(run_dir: Path) -> dict[str, Any]:
                   key=lambda r: selection_rank(r["ise"], (r["effort_ratio"], r["jet_ratio"]), spec.budget))  # fmt: skip
     learner, flown, chosen = algorithm(cfg.get("algo", "ppo")).learner_class(), [], None
 
-    def checkpoint(steps: int) -> tuple[Path, Path]:  # the model and statistics saved at that evaluation's step
-        base = run_dir / "checkpoints" / CHECKPOINT_PREFIX
-        return Path(f"{base}_{steps}_steps.zip"), Path(f"{base}_vecnormalize_{steps}_steps.pkl")
-
     for r in rows:
         steps = int(r["timesteps"])
-        ckpt, stats = checkpoint(steps)
+        ckpt, stats = checkpoint_files(run_dir / "checkpoints", steps)
         with open(stats, "rb") as fh:
             vn = pickle.load(fh)
         ise, spend = fly_validation(learner.load(ckpt, device="cpu"), spec, prior, vn, flights, inverse)
@@ -294,7 +290,7 @@ def reselect(run_dir: Path) -> dict[str, Any]:
             break
     if chosen is None:  # every one out: the lowest ISE
         best = min(flown, key=lambda f: f["ise"])
-        chosen = (*checkpoint(best["timesteps"]), best)
+        chosen = (*checkpoint_files(run_dir / "checkpoints", best["timesteps"]), best)
     for src, name in ((chosen[0], "best_model.zip"), (chosen[1], "best_vecnormalize.pkl")):
         shutil.copyfile(src, run_dir / f".{name}.tmp")
         os.replace(run_dir / f".{name}.tmp", run_dir / name)

@@ -17,12 +17,18 @@ import os
 import signal
 import sys
 import time
-import zipfile
 from pathlib import Path
 from typing import Any
 
 from agents.config import CLIError, TrainConfig, parse_json_object, reject_inapplicable
 from agents.files import atomic_write_json, atomic_write_text, ensure_writable
+from agents.learning.checkpoints import (
+    CHECKPOINT_PREFIX,
+    checkpoint_files,
+    checkpoints_in,
+    newest_readable_checkpoint,
+    stats_of,
+)
 from agents.learning.hyperparams import default_hyperparams
 from agents.learning.rundir import locked
 
@@ -179,7 +185,7 @@ def _build_model(
     VecNormalize = _vec_normalize()
     venv = build_vec_env(cfg.env_id, env_kwargs, spec, spec.n_envs, cfg.seed, full_episode=False, vec_env=cfg.vec_env)
     if spec.normalize:
-        stats_path = _checkpoint_stats(resume_from) if resume_from else None
+        stats_path = stats_of(resume_from) if resume_from else None
         if stats_path is not None:
             venv = VecNormalize.load(str(stats_path), venv)
             venv.training = True
@@ -227,10 +233,10 @@ def _learn(model: Any, cfg: TrainConfig, spec: Any, env_kwargs: dict[str, Any], 
                 progress_bar=progress_bar,
             )
     except KeyboardInterrupt as exc:
-        path = checkpoints / f"{CHECKPOINT_PREFIX}_{model.num_timesteps}_steps.zip"
+        path, stats = checkpoint_files(checkpoints, model.num_timesteps)
         _save_model(model, path)
         if isinstance(model.get_env(), _vec_normalize()):
-            model.get_env().save(str(checkpoints / f"{CHECKPOINT_PREFIX}_vecnormalize_{model.num_timesteps}_steps.pkl"))
+            model.get_env().save(str(stats))
         signum = getattr(exc, "signum", signal.SIGINT)
         print(
             f"interrupted by {signal.Signals(signum).name} at {model.num_timesteps} steps; checkpoint {path}; "
@@ -258,40 +264,6 @@ def _compare(cfg: TrainConfig, run_dir: Path) -> None:
     )
 
 
-CHECKPOINT_PREFIX = "model"  # checkpoints/model_<steps>_steps.zip (and model_vecnormalize_<steps>_steps.pkl), any algorithm
-CHECKPOINTS = ("model_*_steps.zip", "ppo_*_steps.zip")  # (ppo_: the name of every algorithm's before 0.4, still resumed)
-
-
-def checkpoints_in(checkpoints: Path) -> list[Path]:
-    return [p for pattern in CHECKPOINTS for p in checkpoints.glob(pattern)] if checkpoints.is_dir() else []
-
-
-def newest_readable_checkpoint(checkpoints: Path) -> Path:
-    """The checkpoint with the most steps whose zip is intact; a truncated newer one is skipped, saying so."""
-    zips = checkpoints_in(checkpoints)
-    if not zips:
-        raise CLIError(f"--resume: no checkpoint in {checkpoints}")
-    for path in sorted(zips, key=checkpoint_steps, reverse=True):
-        try:
-            with zipfile.ZipFile(path) as zf:
-                bad = zf.testzip()
-            if bad is None:
-                return path
-            reason = f"corrupt member {bad}"
-        except (zipfile.BadZipFile, OSError) as exc:
-            reason = str(exc)
-        print(f"--resume: checkpoint {path.name} is unreadable ({reason}); falling back to the one before", file=sys.stderr)
-    raise CLIError(f"--resume: no readable checkpoint in {checkpoints}")
-
-
-def checkpoint_steps(path: Path) -> int:
-    """The agent steps in a checkpoint's name (``model_<steps>_steps.zip``); -1 for another name."""
-    try:
-        return int(path.stem.split("_")[-2])
-    except (IndexError, ValueError):
-        return -1
-
-
 def _progress_bar(setting: str) -> bool:
     if setting not in ("auto", "true", "false"):
         raise CLIError(f"--progress-bar: expected auto, true or false, got {setting!r}")
@@ -304,14 +276,6 @@ def _save_model(model: Any, path: Path) -> None:
     tmp = path.with_name(f".{path.stem}.tmp.zip")
     model.save(str(tmp))
     os.replace(tmp, path)
-
-
-def _checkpoint_stats(ckpt: Path) -> Path | None:
-    steps = ckpt.stem.split("_")[-2]
-    for p in (ckpt.parent / f"{prefix}_vecnormalize_{steps}_steps.pkl" for prefix in (CHECKPOINT_PREFIX, "ppo")):
-        if p.exists():
-            return p
-    return None
 
 
 def _has_tensorboard() -> bool:

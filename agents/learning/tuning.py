@@ -77,7 +77,8 @@ def _trial(config: dict[str, Any]) -> None:
     from ray import tune
 
     from agents.config import TrainConfig
-    from agents.learning.training import checkpoints_in, train
+    from agents.learning.checkpoints import checkpoints_in
+    from agents.learning.training import train
 
     if config.get("crash_once") and not Path(config["crash_once"]).exists():  # fault injection for the tests
         Path(config["crash_once"]).write_text("crashed once\n")
