@@ -23,6 +23,7 @@ SECTIONS: dict[str, Callable[[Sources], str | None]] = {
     "learners": measured.learners,
     "time_to_quality": measured.time_to_quality,
     "gain_search": measured.gain_search,
+    "gain_tuning": measured.gain_tuning,
     "premise": measured.premise,
     "ood": sections.ood,
     "third_party": sections.third_party,

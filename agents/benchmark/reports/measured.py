@@ -625,6 +625,64 @@ def gain_search(src: Sources) -> str | None:
     ])  # fmt: skip
 
 
+def gain_tuning(src: Sources) -> str | None:
+    """The random search beside gradient descent through the JAX closed loop, measured in one run
+    (benchmarks/bench_gain_tuning.py): objective reached and wall time, both scored by the same numba evaluation."""
+    d = src.bench("gain_tuning", "gain_tuning")
+    s, g = d["search"], d["descent"]
+    gd, conditions = g["descent"], list(g["validation_ratios"])
+
+    def ratios(r: dict[str, dict[str, float]]) -> str:
+        return "; ".join(f"{c} {r[c]['ise']:.3g} / {r[c]['effort']:.3g} / {r[c]['smoothness']:.4g}" for c in conditions)
+
+    def gains(x: dict[str, Any]) -> str:
+        return (
+            ", ".join(f"{k} {x[k]:.3g}" for k in ("gamma1", "gamma2", "gamma3")) + ", q " + "/".join(f"{v:.3g}" for v in x["q"])
+        )
+
+    rows = [
+        ["random search (Optuna TPE, seeded)", f"{s['search']['trials']} trials", f"{s['wall_s']:.0f}", "–",
+         f"{s['objective']:.4g}", ratios(s["validation_ratios"]), gains(s["gains"])],
+        [f"gradient descent ({gd['optimizer'].split(' ', 2)[-1]})", f"{gd['steps']} steps (best: {g['best_iterate']})",
+         f"{gd['wall_s']:.0f}", f"{gd['build_s']:.0f} + {gd['compile_s']:.0f}", f"{g['objective']:.4g}",
+         ratios(g["validation_ratios"]), gains(g["gains"])],
+    ]  # fmt: skip
+    reached = next((i for i, v in enumerate(s["best_so_far"]) if v <= g["objective"]), None)
+    curve = [
+        [str(r["iterate"]), f"{r['wall_s']:.0f}", f"{r['objective']:.4g}"] for r in g["iterates"][:: max(1, gd["steps"] // 10)]
+    ]
+    better = g["objective"] < s["objective"]
+    return "\n".join([
+        "### Gains tuned by gradient (measured)",
+        "",
+        f"`python benchmarks/bench_gain_tuning.py`, in one process: the search above's recipe (its {s['search']['trials']} "
+        f"trials, {s['search']['episodes_per_condition']} validation episodes per condition, {', '.join(f'`{c}`' for c in conditions)}, "
+        "its objective and box), then gradient descent on (log gamma_1..3, log q_1..3) from the paper's gains "
+        "(`agents.benchmark.gain_gradient`: the JAX twin flown by the paper's controller as pure functions, every "
+        "episode a row of one vmap, 100 s in one scan, P solving Eq. 15 inside the program; the kept iterate is the "
+        "lowest objective the descent saw). Both winners scored by the same numba evaluation (`gain_search.fly`); the "
+        "ratios are ISE / effort / smoothness to the paper's gains, geometric means over the episodes:",
+        "",
+        md_table(["method", "evaluations", "wall s", "of which build + first gradient (compile) s", "objective",
+                  "ratios per condition", "gains"], rows),  # fmt: skip
+        "",
+        f"The descent's objective is {'lower' if better else 'not lower'} than the search's "
+        f"({g['objective']:.4g} against {s['objective']:.4g}); the search "
+        + (f"first reached the descent's objective at trial {reached}" if reached is not None
+           else "never reached the descent's objective in its trials")
+        + f". What the gradient saw at its kept iterate (the twin: float64 actions, JAX's gyro-noise stream): "
+        f"{g['surrogate_objective']:.4g}; the numba env's noise is another draw of the same noise, so the two differ "
+        "where `noisy-sensors` sits on a constraint's edge. The descent's objective along its steps (the twin's):",
+        "",
+        md_table(["iterate", "s", "objective (twin)"], curve),
+        "",
+        ("The descent's gains beat the committed tuned gains on validation, so they could become a contender."
+         if better else "So the committed `tuned-adaptive-inverse` (the search's) stays the tuned row; the descent's "
+         "gains are not a contender."),
+        *provenance_rows(src, ["gain_tuning"]),
+    ])  # fmt: skip
+
+
 def _always_more(trials: list[dict[str, Any]], conditions: list[str]) -> list[str]:
     """A condition under which every trial spends more effort, or moves the jets more, than the paper's gains."""
     lines = [
