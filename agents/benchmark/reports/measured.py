@@ -628,6 +628,8 @@ def gain_search(src: Sources) -> str | None:
 def gain_tuning(src: Sources) -> str | None:
     """The random search beside gradient descent through the JAX closed loop, measured in one run
     (benchmarks/bench_gain_tuning.py): objective reached and wall time, both scored by the same numba evaluation."""
+    from agents.benchmark.gain_search import PENALTY
+
     d = src.bench("gain_tuning", "gain_tuning")
     s, g = d["search"], d["descent"]
     gd, conditions = g["descent"], list(g["validation_ratios"])
@@ -652,6 +654,11 @@ def gain_tuning(src: Sources) -> str | None:
         [str(r["iterate"]), f"{r['wall_s']:.0f}", f"{r['objective']:.4g}"] for r in g["iterates"][:: max(1, gd["steps"] // 10)]
     ]
     better = g["objective"] < s["objective"]
+    lower = [c for c in conditions if g["validation_ratios"][c]["ise"] < s["validation_ratios"][c]["ise"]]
+    over = [f"`{c}` {k} {r[k]:.4g}" for c, r in g["validation_ratios"].items() for k in ("effort", "smoothness") if r[k] > 1]
+    over += [f"`{c}` {r['terminated']} episodes out" for c, r in g["validation_ratios"].items() if r["terminated"]]
+    paid = (f"; its penalty is {PENALTY:g} x the excess of " + ", ".join(over)) if over else "; it pays no penalty"
+    still = " (the last: the objective was still falling)" if g["best_iterate"] == gd["steps"] else ""
     return "\n".join([
         "### Gains tuned by gradient (measured)",
         "",
@@ -667,7 +674,8 @@ def gain_tuning(src: Sources) -> str | None:
                   "ratios per condition", "gains"], rows),  # fmt: skip
         "",
         f"The descent's objective is {'lower' if better else 'not lower'} than the search's "
-        f"({g['objective']:.4g} against {s['objective']:.4g}); the search "
+        f"({g['objective']:.4g} against {s['objective']:.4g}): its ISE ratio is lower under {len(lower)} of the "
+        f"{len(conditions)} conditions{paid}. Its kept iterate is step {g['best_iterate']}{still}; the search "
         + (f"first reached the descent's objective at trial {reached}" if reached is not None
            else "never reached the descent's objective in its trials")
         + f". What the gradient saw at its kept iterate (the twin: float64 actions, JAX's gyro-noise stream): "
