@@ -14,12 +14,27 @@ jnp = jax.numpy
 from agents.benchmark import gain_gradient as gg  # noqa: E402
 
 NOISE_FREE = ("unknown-jets", "lagged-actuators")  # the twin equals the numba env on these (noise: in distribution only)
+SECONDS = 20.0  # the validation episodes cut to their first 20 s (the search flies 100 s): the same code, 5x fewer steps
+
+
+def _short(names: tuple[str, ...], n: int, **extra: object) -> dict:
+    """The first ``n`` validation episodes of each condition, ``SECONDS`` long (and ``extra`` overrides)."""
+    import dataclasses
+
+    from sj_gym.suites import Episode, validation_conditions
+
+    cut = {"duration": SECONDS, **extra}
+    return {c: dataclasses.replace(s, episodes=tuple(Episode(e.env_id, e.seed, {**e.overrides, **cut}) for e in s.episodes))
+            for c, s in validation_conditions(n).items() if c in names}  # fmt: skip
+
+
+SHORT = _short(NOISE_FREE, 2)
 
 
 @pytest.fixture(scope="module")
 def loop():
     with jax.enable_x64(True):
-        yield gg.ClosedLoop(2, NOISE_FREE)
+        yield gg.ClosedLoop(suites=SHORT)
 
 
 @pytest.fixture(autouse=True)
@@ -45,14 +60,14 @@ def test_p_solves_eq_15_as_scipys_lyapunov_solver() -> None:
 
 def test_the_closed_loop_scores_the_search_episodes_as_the_numba_env(loop: gg.ClosedLoop) -> None:
     """At the paper's gains and at the committed tuned ones, float32 actions as the numpy controller hands them: each
-    episode's ISE, effort and smoothness equal the numba env's (gain_search.fly) over the whole 100 s."""
+    episode's ISE, effort and smoothness equal the numba env's (gain_search.fly), every step of the episodes."""
     from agents.benchmark.gain_search import fly
     from agents.controllers.tuned import load_gains
 
     tuned = load_gains()
     metrics = jax.jit(lambda z: loop.metrics(z, cast=True))
     for gains, z in ((None, np.log(gg.PAPER)), (tuned, np.log([*(tuned[k] for k in gg.NAMES[:3]), *tuned["q"]]))):
-        got, want = metrics(jnp.asarray(z)), fly(gains, 2, NOISE_FREE)
+        got, want = metrics(jnp.asarray(z)), fly(gains, suites=SHORT)
         for c in NOISE_FREE:
             for k in ("ise", "effort", "smoothness"):
                 np.testing.assert_allclose(np.asarray(got[c][k]), want[c][k], rtol=1e-7, err_msg=f"{c} {k}")
@@ -61,26 +76,17 @@ def test_the_closed_loop_scores_the_search_episodes_as_the_numba_env(loop: gg.Cl
 
 def test_an_episode_out_of_the_envelope_is_charged_as_the_benchmark_charges_it() -> None:
     """Validation episodes in a narrow envelope (x_max 0.5 deg/s) at the paper's gains: those that leave it are
-    frozen there and charged 3 x_max^2 per second not flown, as the benchmark's ``ise_charged``; the benchmark's
-    runner on the numba env gives the same numbers."""
-    import dataclasses
+    frozen there and charged 3 x_max^2 per second not flown, as the benchmark's ``ise_charged``; the numba env
+    (gain_search.fly, the benchmark's runner and metrics) gives the same numbers."""
+    from agents.benchmark.gain_search import fly
 
-    from agents.benchmark.runner import batch_metrics, run_batch, suite_batch
-    from agents.controllers.adaptive_inverse import AdaptiveInverseController
-    from sj_gym.suites import Episode, validation_conditions
-
-    suite = validation_conditions(4)["unknown-jets"]  # the third leaves within 2 s
-    narrow = dataclasses.replace(suite, episodes=tuple(Episode(e.env_id, e.seed, {**e.overrides, "x_max": 0.5})
-                                                       for e in suite.episodes))  # fmt: skip
-    got = gg.ClosedLoop(suites={"narrow": narrow}).metrics(jnp.log(jnp.asarray(gg.PAPER)), cast=True)["narrow"]
-    venv, seeds, options = suite_batch(narrow)
-    ctrl = AdaptiveInverseController(venv.prior)
-    want = batch_metrics(narrow, run_batch(venv, seeds, options, ctrl), ctrl.name)
-    out = np.array([w["terminated"] for w in want])
-    assert 0 < out.sum() < len(out)  # some leave, some stay: both branches
-    np.testing.assert_array_equal(np.asarray(got["terminated"]), out)
-    for k, name in (("ise", "ise_charged"), ("effort", "control_effort"), ("smoothness", "smoothness_u")):
-        np.testing.assert_allclose(np.asarray(got[k]), [w[name] for w in want], rtol=1e-7, err_msg=k)
+    narrow = _short(("unknown-jets",), 4, x_max=0.5)  # the third leaves within 2 s
+    got = gg.ClosedLoop(suites=narrow).metrics(jnp.log(jnp.asarray(gg.PAPER)), cast=True)["unknown-jets"]
+    want = fly(None, suites=narrow)["unknown-jets"]
+    assert 0 < want["terminated"].sum() < len(want["terminated"])  # some leave, some stay: both branches
+    np.testing.assert_array_equal(np.asarray(got["terminated"]), want["terminated"])
+    for k in ("ise", "effort", "smoothness"):
+        np.testing.assert_allclose(np.asarray(got[k]), want[k], rtol=1e-7, err_msg=k)
 
 
 def test_the_gradient_is_the_central_difference(loop: gg.ClosedLoop) -> None:
@@ -102,14 +108,22 @@ def test_the_gradient_is_the_central_difference(loop: gg.ClosedLoop) -> None:
 
 
 def test_the_descent_keeps_the_premises_and_the_box(monkeypatch: pytest.MonkeyPatch) -> None:
-    """A huge step lands on the box's faces, never outside (at the corner it reaches, the loop's sensitivity
-    overflows: the descent backtracks halfway); the gains are positive, P > 0 (tuned_prior checks it); the scored
-    objective is the search's on the numba env."""
+    """A huge step lands on the box's faces, never outside; where the objective is not finite (a stiff gain set
+    whose sensitivity overflows: injected here below gamma1 = 0.1) the descent steps halfway back; the gains are
+    positive, P > 0 (tuned_prior checks it); the scored objective is the search's on the numba env."""
     import sj_gym
     from agents.benchmark.gain_search import fly, objective, paired_ratios
     from agents.controllers.tuned import tuned_prior
 
-    rec = gg.descend(steps=2, lr=50.0, n=1, conditions=("unknown-jets",))
+    one = _short(("unknown-jets",), 1)
+    metrics = gg.ClosedLoop.metrics
+
+    def stiff(self: gg.ClosedLoop, z: jax.Array, cast: bool = False) -> dict:
+        out = metrics(self, z, cast)
+        return {c: {**m, "ise": jnp.where(z[0] < np.log(0.1), jnp.nan, 1.0) * m["ise"]} for c, m in out.items()}
+
+    monkeypatch.setattr(gg.ClosedLoop, "metrics", stiff)
+    rec = gg.descend(steps=2, lr=50.0, suites=one)
     zs = np.array([r["z"] for r in rec["iterates"]])
     assert len(zs) == 3 and np.all(zs >= gg.LOW - 1e-12) and np.all(zs <= gg.HIGH + 1e-12)
     assert np.any(np.isclose(zs[1:], gg.LOW) | np.isclose(zs[1:], gg.HIGH))  # the step was clipped
@@ -117,9 +131,9 @@ def test_the_descent_keeps_the_premises_and_the_box(monkeypatch: pytest.MonkeyPa
     g = rec["gains"]
     assert min(g["gamma1"], g["gamma2"], g["gamma3"], *g["q"]) > 0
     tuned_prior(sj_gym.make("sj_gym/SyntheticJetDisturbed-v0").unwrapped.prior, **g)  # raises unless P > 0
-    ratios = paired_ratios(fly(g, 1, ("unknown-jets",)), fly(None, 1, ("unknown-jets",)))
+    ratios = paired_ratios(fly(g, suites=one), fly(None, suites=one))
     assert rec["objective"] == objective(ratios)
-    assert rec["iterates"][1]["backtracked"] and rec["iterates"][1]["objective"] is not None
+    assert rec["iterates"][1]["backtracked"] and rec["iterates"][1]["objective"] is None  # (no NaN in the record)
     np.testing.assert_allclose(zs[2], 0.5 * (zs[0] + zs[1]), rtol=1e-15)
     assert rec["surrogate_objective"] == min(r["objective"] for r in rec["iterates"] if not r["backtracked"])
     assert np.isclose(rec["iterates"][0]["objective"], 1.0, rtol=1e-12)  # the paper's gains against themselves

@@ -164,10 +164,16 @@ def surrogate(metrics: dict[str, dict[str, Any]], base: dict[str, dict[str, Any]
 
 
 def descend(
-    steps: int = 100, lr: float = 0.1, n: int = N_EPISODES, conditions: tuple[str, ...] = CONDITIONS, seed: int = 0
+    steps: int = 100,
+    lr: float = 0.1,
+    n: int = N_EPISODES,
+    conditions: tuple[str, ...] = CONDITIONS,
+    seed: int = 0,
+    suites: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Adam on z from the paper's gains, projected onto the search's box; the best iterate scored on the numba env
-    as the search scores a trial. Returns the record (every iterate, the compile time apart, the wall time)."""
+    as the search scores a trial. Returns the record (every iterate, the compile time apart, the wall time).
+    ``suites``: other episodes by name in place of the validation conditions (tests: shorter ones)."""
     import jax
     import jax.numpy as jnp
     import optax
@@ -176,7 +182,8 @@ def descend(
 
     with jax.enable_x64(True):  # float64 here only, as the numba env (the flag is JAX's, process-wide otherwise)
         start = time.perf_counter()
-        loop = ClosedLoop(n, conditions, seed)
+        loop = ClosedLoop(n, conditions, seed, suites)
+        conditions = loop.conditions
         z0 = jnp.log(jnp.asarray(PAPER))
         base = jax.jit(loop.metrics)(z0)
 
@@ -218,7 +225,7 @@ def descend(
         descent_s = time.perf_counter() - t0
     gains = gains_of(best["z"])
     t0 = time.perf_counter()
-    ratios = paired_ratios(fly(gains, n, conditions), fly(None, n, conditions))
+    ratios = paired_ratios(fly(gains, n, conditions, suites), fly(None, n, conditions, suites))
     score_s = time.perf_counter() - t0
     return {
         "gains": gains,

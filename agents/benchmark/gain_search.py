@@ -35,18 +35,21 @@ PENALTY = 10.0  # per unit of effort/smoothness ratio above 1, and per episode o
 
 
 def fly(
-    gains: dict[str, Any] | None, n: int = N_EPISODES, conditions: tuple[str, ...] | None = None
+    gains: dict[str, Any] | None,
+    n: int = N_EPISODES,
+    conditions: tuple[str, ...] | None = None,
+    suites: dict[str, Any] | None = None,
 ) -> dict[str, dict[str, np.ndarray]]:
     """Per condition (default: :data:`CONDITIONS`; any of :data:`sj_gym.suites.VALIDATION_CONDITIONS`), per validation
     episode: ISE, effort, smoothness and termination of the adaptive inverse at ``gains`` (None: the paper's), one
-    batch each."""
+    batch each. ``suites``: other episodes by name in place of the validation conditions (tests: shorter ones)."""
     from agents.benchmark.runner import batch_metrics, run_batch, suite_batch
     from agents.controllers.adaptive_inverse import AdaptiveInverseController
     from agents.controllers.tuned import TunedAdaptiveInverseController
 
     out = {}
-    for name in conditions if conditions is not None else CONDITIONS:
-        suite = _conditions(n)[name]
+    for name in conditions if conditions is not None else (tuple(suites) if suites else CONDITIONS):
+        suite = (suites or _conditions(n))[name]
         venv, seeds, options = suite_batch(suite)
         prior = venv.prior
         ctrl = AdaptiveInverseController(prior) if gains is None else TunedAdaptiveInverseController(prior, gains)
