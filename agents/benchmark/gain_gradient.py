@@ -141,7 +141,7 @@ def _episode(env: Any, params: Any, key: Any, ip: Any, cast: bool) -> dict[str, 
         return (es1, cs1, keep(obs1, obs), still, jnp.where(alive, u, u_prev), ise, effort, jet, n1), None
 
     (_, _, _, alive, _, ise, effort, jet, n), _ = jax.lax.scan(step, carry0, jnp.arange(steps))
-    out = ~alive & (n < steps)
+    out = ~alive  # left the envelope (at the last step too: the benchmark's ``terminated``)
     charged = ise + jnp.where(out, 3.0 * params.x_max**2 * (steps - n) * dt, 0.0)
     smooth = jet / (jnp.maximum(n - 1, 1) * ip.K1T.shape[1]) / dt
     return {"ise": charged, "effort": effort, "smoothness": smooth, "terminated": out}
