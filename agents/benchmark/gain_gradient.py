@@ -191,37 +191,12 @@ def descend(
             return surrogate(loop.metrics(z), base)
 
         value_and_grad = jax.jit(jax.value_and_grad(loss, has_aux=True))
-        opt = optax.adam(optax.cosine_decay_schedule(lr, max(steps, 1), alpha=DECAY))
-        z, state = z0, opt.init(z0)
         t0 = time.perf_counter()
-        jax.block_until_ready(value_and_grad(z))
+        jax.block_until_ready(value_and_grad(z0))
         compile_s = time.perf_counter() - t0
         built_s = t0 - start
-        low, high = jnp.asarray(LOW), jnp.asarray(HIGH)
-        rows, best, prev, backtracks = [], None, None, 0
         t0 = time.perf_counter()
-        for i in range(steps + 1):
-            (value, ratios), grad = value_and_grad(z)
-            value, finite = float(value), bool(np.isfinite(float(value)) and np.all(np.isfinite(np.asarray(grad))))
-            rows.append({"iterate": i, "z": np.asarray(z).tolist(), "objective": value if np.isfinite(value) else None,
-                         "wall_s": time.perf_counter() - t0, "backtracked": not finite,
-                         "ratios": {c: {k: float(v) for k, v in r.items()} for c, r in ratios.items()} if finite else None})  # fmt: skip
-            if not finite:  # the loop's sensitivity overflowed here (a stiff gain set): halfway back to the last good z
-                backtracks += 1
-                if prev is None or backtracks > MAX_BACKTRACKS:
-                    raise FloatingPointError(
-                        f"gain_gradient: iterate {i}: objective {value}, gradient {np.asarray(grad).tolist()} at gains "
-                        f"{gains_of(z)} ({backtracks} backtracks)"
-                    )
-                z = 0.5 * (prev + z)
-                continue
-            if best is None or value < best["objective"]:
-                best = rows[-1]
-            if i == steps:
-                break
-            prev = z
-            updates, state = opt.update(grad, state, z)
-            z = jnp.clip(optax.apply_updates(z, updates), low, high)
+        rows, best, backtracks = _adam(value_and_grad, z0, steps, lr)
         descent_s = time.perf_counter() - t0
     gains = gains_of(best["z"])
     t0 = time.perf_counter()
@@ -250,6 +225,41 @@ def descend(
         },
         "iterates": rows,
     }
+
+
+def _adam(value_and_grad: Any, z0: Any, steps: int, lr: float) -> tuple[list[dict[str, Any]], dict[str, Any], int]:
+    """The descent's loop: every evaluation's row, the best row, the backtracks (see :func:`descend`)."""
+    import jax.numpy as jnp
+    import optax
+
+    opt = optax.adam(optax.cosine_decay_schedule(lr, max(steps, 1), alpha=DECAY))
+    z, state = z0, opt.init(z0)
+    low, high = jnp.asarray(LOW), jnp.asarray(HIGH)
+    rows, best, prev, backtracks = [], None, None, 0
+    t0 = time.perf_counter()
+    for i in range(steps + 1):
+        (value, ratios), grad = value_and_grad(z)
+        value, finite = float(value), bool(np.isfinite(float(value)) and np.all(np.isfinite(np.asarray(grad))))
+        rows.append({"iterate": i, "z": np.asarray(z).tolist(), "objective": value if np.isfinite(value) else None,
+                     "wall_s": time.perf_counter() - t0, "backtracked": not finite,
+                     "ratios": {c: {k: float(v) for k, v in r.items()} for c, r in ratios.items()} if finite else None})  # fmt: skip
+        if not finite:  # the loop's sensitivity overflowed here (a stiff gain set): halfway back to the last good z
+            backtracks += 1
+            if prev is None or backtracks > MAX_BACKTRACKS:
+                raise FloatingPointError(
+                    f"gain_gradient: iterate {i}: objective {value}, gradient {np.asarray(grad).tolist()} at gains "
+                    f"{gains_of(z)} ({backtracks} backtracks)"
+                )
+            z = 0.5 * (prev + z)
+            continue
+        if best is None or value < best["objective"]:
+            best = rows[-1]
+        if i == steps:
+            break
+        prev = z
+        updates, state = opt.update(grad, state, z)
+        z = jnp.clip(optax.apply_updates(z, updates), low, high)
+    return rows, best, backtracks
 
 
 def main(argv: list[str] | None = None) -> None:
