@@ -44,7 +44,7 @@ def main() -> None:
     _common.save("gain_tuning", {
         "search": {k: search[k] for k in ("gains", "validation_ratios", "objective", "search")} | {"wall_s": search_s,
                    "best_so_far": best_so_far},
-        "descent": {k: v for k, v in descent.items()},
+        "descent": descent,
     })  # fmt: skip
 
 

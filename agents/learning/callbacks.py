@@ -277,7 +277,6 @@ def reselect(run_dir: Path) -> dict[str, Any]:
     rows = sorted(LearningCurve(run_dir / "learning_curve.csv").rows(),
                   key=lambda r: selection_rank(r["ise"], (r["effort_ratio"], r["jet_ratio"]), spec.budget))  # fmt: skip
     learner, flown, chosen = algorithm(cfg.get("algo", "ppo")).learner_class(), [], None
-
     for r in rows:
         steps = int(r["timesteps"])
         ckpt, stats = checkpoint_files(run_dir / "checkpoints", steps)
