@@ -57,7 +57,7 @@ class EnvParams:
 
     maps: jax.Array  # (n_state + 6 + 12, out_dim): sj_gym.dynamics.observation_map, then disturbance_map
     table: jax.Array  # (max_steps + 1, out_dim + 12): the exogenous rows of steps k = 0, 1, ... (sj_gym.dynamics)
-    obs0_signals: jax.Array  # (7,): r(0), d(0) of the reset observation
+    signals: jax.Array  # (max_steps + 1, 7): r(t_k), d(t_k) of a reset observation at step k (a start time t0 = k dt)
     theta1: jax.Array
     theta2: jax.Array
     eta: jax.Array
@@ -164,6 +164,12 @@ class SyntheticJetFunctional(environment.Environment[EnvState, EnvParams]):
 
     def reset_env(self, key: jax.Array, params: EnvParams) -> tuple[jax.Array, EnvState]:
         """The scenario's episode at t = 0, or (randomized) one drawn from its ranges; the observation measured."""
+        return self.reset_at(key, params, jnp.array(0))
+
+    def reset_at(self, key: jax.Array, params: EnvParams, k0: jax.Array) -> tuple[jax.Array, EnvState]:
+        """:meth:`reset_env` starting at t = k0 dt (the numba env's ``reset(options={"t0": k0 * dt})``: x(0), x_m(0)
+        as at t = 0, the exogenous signals and the fault schedule at t0); ``k0`` in [0, max_steps] (traced: a vmapped
+        batch may start each row elsewhere). The episode's own step count (gymnax's ``time``) starts at 0."""
         k_draw, k_fault, k_paper, k_noise = jax.random.split(key, 4)
         theta1, theta2, k3, x0, xm0 = params.theta1, params.theta2, params.k3, params.x0, params.xm0
         extra = (jnp.full((1,), jnp.inf), jnp.zeros((1, N_ARRAYS), bool), jnp.zeros((1, N_ARRAYS)))
@@ -180,13 +186,13 @@ class SyntheticJetFunctional(environment.Environment[EnvState, EnvParams]):
             stuck_time, stuck_value = jnp.where(earlier, s_t, stuck_time), jnp.where(earlier, s_v, stuck_value)
         w = jnp.zeros(params.n_state).at[:N_STATES].set(x0).at[N_STATES:N_AUG].set(xm0)
         state = EnvState(
-            w=w, u_prev=jnp.zeros(N_ARRAYS), k=jnp.array(0), time=jnp.array(0), theta1=theta1, theta2=theta2, k3=k3,
+            w=w, u_prev=jnp.zeros(N_ARRAYS), k=jnp.asarray(k0), time=jnp.array(0), theta1=theta1, theta2=theta2, k3=k3,
             gain_time=jnp.concatenate([params.gain_time, extra[0]]),
             gain_set=jnp.concatenate([params.gain_set, extra[1]]),
             gain_value=jnp.concatenate([params.gain_value, extra[2]]),
             stuck_time=stuck_time, stuck_value=stuck_value,
         )  # fmt: skip
-        true = jnp.concatenate([w[:N_AUG], params.obs0_signals, w[:N_STATES] - w[N_STATES:N_AUG]])
+        true = jnp.concatenate([w[:N_AUG], params.signals[k0], w[:N_STATES] - w[N_STATES:N_AUG]])
         return _measure(k_noise, true, params), state
 
     def step_env(
@@ -290,7 +296,7 @@ def params_of(sc: Any) -> EnvParams:
     maps = np.concatenate([dynamics.observation_map(disc), dynamics.disturbance_map(disc)])
     steps = sc.max_episode_steps
     T, Ud = dynamics.exogenous_at(np.arange(steps + 1), disc, sc.reference.amplitude)
-    r0, d0 = dynamics.observed_signals(0.0, disc, sc.reference.amplitude)
+    r_k, d_k = dynamics.observed_signals(np.arange(steps + 1) * sc.dt, disc, sc.reference.amplitude)
     sched = dynamics.fault_schedule(sc.truth, sc.duration)
     G = len(sched.gain_times)
     if G > MAX_EVENTS:
@@ -305,7 +311,7 @@ def params_of(sc: Any) -> EnvParams:
     f = jnp.asarray
     t = sc.truth
     return EnvParams(
-        maps=f(maps), table=f(np.concatenate([T, Ud], axis=-1)), obs0_signals=f(np.concatenate([[r0], d0])),
+        maps=f(maps), table=f(np.concatenate([T, Ud], axis=-1)), signals=f(np.concatenate([r_k[:, None], d_k], axis=-1)),
         theta1=f(t.theta1), theta2=f(t.theta2), eta=f(t.eta), k3=f(t.k3),
         gain_time=f(gain_time), gain_set=f(gain_set), gain_value=f(gain_value),
         drift_t0=f(sched.drift_t0), drift_t1=f(sched.drift_t1),

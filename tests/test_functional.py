@@ -39,20 +39,21 @@ def _same_float32(got: np.ndarray, want: np.ndarray, size: float | np.ndarray, w
     assert (np.abs(got - want) <= bound).all(), where
 
 
-def _compare(env_id: str, kw: dict, steps: int, policy: str, seed: int = 0) -> int:
+def _compare(env_id: str, kw: dict, steps: int, policy: str, seed: int = 0, k0: int = 0) -> int:
     """Fly the numba env, then the twin's step from each of its states at once (vmapped): every step's next state,
     e, u, v and reward to REL of that step's size, the observations the same float32 cast, the flags equal. From the
     same state each step, not two open-loop copies: the plant's unstable mode (+0.448 /s) would amplify round-off
     e^(0.448 t) between them, 10^15 over 80 s. The actions: random (past both ends now and then: the clipping too), or
-    the adaptive inverse's on the numba env's observations. Returns the steps flown."""
+    the adaptive inverse's on the numba env's observations; the episodes start at t0 = k0 dt. Returns the steps flown."""
     from agents.controllers.adaptive_inverse import AdaptiveInverseController
     from sj_gym import functional
 
     env = sj_gym.make(env_id, **kw)
-    obs, _ = env.reset(seed=seed)
+    obs, _ = env.reset(seed=seed, options={"t0": k0 * env.unwrapped.scenario.dt} if k0 else None)
     fenv, params = functional.make(env_id, **kw)
-    fobs, first = fenv.reset_env(jax.random.key(seed), params)
+    fobs, first = fenv.reset_at(jax.random.key(seed), params, jnp.array(k0))
     _same_float32(fobs, obs, float(np.abs(env.unwrapped._w).max()), "reset")
+    assert int(first.k) == k0 and int(first.time) == 0, "reset's step"
     rng = np.random.default_rng(seed)
     inverse = AdaptiveInverseController(env.unwrapped.prior)
     rec: dict[str, list] = {k: [] for k in ("w0", "u0", "a", "w1", "obs", "r", "e", "u", "v", "flags")}
@@ -70,7 +71,7 @@ def _compare(env_id: str, kw: dict, steps: int, policy: str, seed: int = 0) -> i
             break
     R = {k: np.asarray(v) for k, v in rec.items()}
     n = len(R["a"])
-    states = first.replace(w=jnp.asarray(R["w0"]), u_prev=jnp.asarray(R["u0"]), k=jnp.arange(n), time=jnp.arange(n))
+    states = first.replace(w=jnp.asarray(R["w0"]), u_prev=jnp.asarray(R["u0"]), k=k0 + jnp.arange(n), time=jnp.arange(n))
     states = jax.tree.map(lambda x: x if x.shape[:1] == (n,) else jnp.broadcast_to(x, (n, *x.shape)), states)
     keys = jax.random.split(jax.random.key(seed), n)
     fobs, out, fr, _, finfo = jax.jit(jax.vmap(fenv.step_env, in_axes=(0, 0, 0, None)))(keys, states, jnp.asarray(R["a"]), params)
@@ -118,6 +119,33 @@ def test_the_paper_controllers_episode_is_the_numba_envs(case: str) -> None:
     step."""
     env_id, kw = CASES[case]
     assert _compare(env_id, kw, 10_000, "inverse") == 10_000
+
+
+@pytest.mark.parametrize("k0", [37, 4321])
+def test_an_episode_started_at_t0_is_the_numba_envs(k0: int) -> None:
+    """``reset_at(key, params, k0)`` is the numba env's ``reset(options={"t0": k0 dt})``: the reset observation (r and d
+    at t0) and every step after, under the adaptive inverse, with faults some of which are already past at t0 = 0.37 s
+    (training's random start times)."""
+    env_id, kw = CASES["faults"]
+    assert _compare(env_id, kw, 2000, "inverse", k0=k0) == 2000
+
+
+def test_mutant_a_start_one_step_early_is_caught() -> None:
+    """The comparison fails when the twin's start-time reset reads the signals of the step before t0."""
+    from sj_gym import functional
+
+    original = functional.params_of
+
+    def early(sc):  # noqa: ANN001, ANN202
+        p = original(sc)
+        return p.replace(signals=jnp.concatenate([p.signals[:1], p.signals[:-1]]))
+
+    functional.params_of = early
+    try:
+        with pytest.raises(AssertionError, match="reset"):
+            _compare("sj_gym/SyntheticJetDisturbed-v0", {}, 10, "inverse", k0=4321)
+    finally:
+        functional.params_of = original
 
 
 def test_a_randomized_episodes_truth_as_overrides_is_the_same_episode() -> None:

@@ -90,7 +90,9 @@ class Algorithm:
     :data:`SHARED_POLICY_KWARGS`; ``policy`` the SB3 policy name its file must use; ``residual``: it corrects the
     adaptive inverse (``residual_bound > 0``); ``card``: the learner in the model card's words; ``hyperparams``: the
     ``configs/<file>.yml`` it reads by default when not its own name (SBX's SAC reads SB3 SAC's, as rl-zoo3's
-    ``train_sbx``)."""
+    ``train_sbx``); ``trainer``: a trainer of :data:`agents.learning.training.TRAINERS` that trains in place of the
+    learner's ``learn`` (``"jax"``: PPO compiled with the env's JAX twin), the learner class then only holding and
+    loading its models."""
 
     name: str
     learner: str
@@ -101,6 +103,7 @@ class Algorithm:
     residual: bool = False
     extra: str = "train"
     hyperparams: str = ""
+    trainer: str = ""
 
     @property
     def schema(self) -> dict[str, Key]:
@@ -189,3 +192,9 @@ register(Algorithm("residual-tqc", card="sb3-contrib TQC" + _ON_INVERSE, residua
 _SBX_SAC = {**_SAC, "learner": "sbx:SAC", "extra": "jax"}
 register(Algorithm("sbx-sac", card="SBX SAC (JAX)", hyperparams="sac", **_SBX_SAC))
 register(Algorithm("sbx-residual-sac", card="SBX SAC (JAX)" + _ON_INVERSE, residual=True, hyperparams="residual-sac", **_SBX_SAC))
+# PPO in JAX, compiled with the env's twin into one program (agents.learning.jax_ppo): ppo's task and file, saved
+# as SB3 PPO models (so loaded, flown and exported as ppo's)
+register(Algorithm(
+    "jax-ppo", card="PPO in JAX, trained inside the env's JAX twin (saved as SB3 PPO)", hyperparams="ppo",
+    trainer="jax", **_PPO,
+))  # fmt: skip

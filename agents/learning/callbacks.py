@@ -40,9 +40,10 @@ class LearningCurve:
         names = head.split(",")
         return [dict(zip(names, map(float, line.split(",")), strict=True)) for line in lines]
 
-    def record(self, timesteps: int, ise: float, extra: tuple[float, ...] = ()) -> None:
-        """Append one evaluation's row (and log it, and report it); ``extra``: the values of ``columns``."""
-        wall = time.perf_counter() - self._t0
+    def record(self, timesteps: int, ise: float, extra: tuple[float, ...] = (), wall: float | None = None) -> None:
+        """Append one evaluation's row (and log it, and report it); ``extra``: the values of ``columns``; ``wall``: the
+        seconds to count (default: since :meth:`start`, the validations included)."""
+        wall = time.perf_counter() - self._t0 if wall is None else wall
         new = not self.path.exists()
         with open(self.path, "a") as fh:
             if new:

@@ -4,6 +4,7 @@ resumes them; reselection (:func:`agents.learning.callbacks.reselect`) flies the
 
 from __future__ import annotations
 
+import os
 import sys
 import zipfile
 from pathlib import Path
@@ -59,3 +60,12 @@ def newest_readable_checkpoint(checkpoints: Path) -> Path:
             reason = str(exc)
         print(f"--resume: checkpoint {path.name} is unreadable ({reason}); falling back to the one before", file=sys.stderr)
     raise CLIError(f"--resume: no readable checkpoint in {checkpoints}")
+
+
+def save_model(model: object, path: Path) -> None:
+    """SB3's ``save`` through a temporary file and a rename: a reader never sees half a zip."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.stem}.tmp.zip")
+    model.save(str(tmp))  # type: ignore[attr-defined]
+    os.replace(tmp, path)

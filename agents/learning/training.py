@@ -27,12 +27,16 @@ from agents.learning.checkpoints import (
     checkpoint_files,
     checkpoints_in,
     newest_readable_checkpoint,
+    save_model,
     stats_of,
 )
 from agents.learning.hyperparams import default_hyperparams
 from agents.learning.rundir import locked
 
 SWEEP_ONLY = ("seeds", "sweep_dir", "max_concurrent", "address", "tune", "evaluate_suites")  # TrainConfig's sweep fields
+SB3_ONLY = ("resume", "vec_env", "torch_threads", "progress_bar")  # what SB3's learn() takes and a trainer does not
+# Algorithm.trainer -> the function that trains its runs in place of SB3's learn() (and the extra that installs it)
+TRAINERS = {"jax": ("agents.learning.jax_ppo:train_runs", "jax")}
 
 
 def default_run_dir(cfg: TrainConfig) -> Path:
@@ -85,6 +89,8 @@ def train(cfg: TrainConfig, on_eval: Any = None, hp_overrides: dict[str, Any] | 
         n_envs=cfg.n_envs or spec.n_envs,
     )
     spec.check_algo(cfg.algo, f"{cfg.hyperparams}[{cfg.env_id}]" + (f" with --n-envs {cfg.n_envs}" if cfg.n_envs else ""))
+    if algorithm(cfg.algo).trainer:
+        reject_inapplicable(cfg, SB3_ONLY, f"to --algo {cfg.algo} (it trains inside the env's JAX twin, not in SB3)")
     ensure_writable(run_dir, "--run-dir")
     with locked(run_dir, "--run-dir"):  # one process per run directory: a second one is refused here
         return _train_locked(cfg, spec, run_dir, env_kwargs, progress_bar, on_eval)
@@ -97,18 +103,47 @@ def _train_locked(
     import torch
     from stable_baselines3.common.utils import set_random_seed
 
-    import sj_gym
-    from agents import provenance
-    from sj_gym.numeric_env import numeric_environment
+    from agents.learning.algorithms import algorithm
 
     checkpoints = run_dir / "checkpoints"
     resume_from = _resume_point(cfg, run_dir)
+    if algorithm(cfg.algo).trainer:
+        train_vmapped(cfg, spec, env_kwargs, {cfg.seed: run_dir}, on_eval)
+        return run_dir
     if resume_from is not None:
         _check_same_hyperparams(run_dir, spec)
 
     # ---- one seeding block
     set_random_seed(cfg.seed)
     torch.set_num_threads(cfg.torch_threads or os.cpu_count() or 1)
+
+    _start_run(cfg, spec, run_dir)
+    model, venv, done_before = _build_model(cfg, spec, env_kwargs, run_dir, resume_from)
+    remaining = max(0, spec.n_timesteps - done_before)
+    wall = _learn(model, cfg, spec, env_kwargs, run_dir, checkpoints, remaining, resume_from is None, progress_bar, on_eval)
+    save_model(model, run_dir / "model.zip")
+    if isinstance(model.get_env(), _vec_normalize()):
+        model.get_env().save(str(run_dir / "vecnormalize.pkl"))
+    if not (run_dir / "best_model.zip").exists():
+        save_model(model, run_dir / "best_model.zip")
+    summary = {"num_timesteps": int(model.num_timesteps), "train_wall_s": wall, "agent_steps_per_s": remaining / max(wall, 1e-9)}
+    atomic_write_json(run_dir / "train_summary.json", summary)
+    print(
+        f"trained {model.num_timesteps} agent steps in {wall:.1f} s ({summary['agent_steps_per_s']:.0f} steps/s); run dir {run_dir}"
+    )
+    venv.close()
+    if cfg.compare:
+        _compare(cfg, run_dir)
+    atomic_write_text(run_dir / "COMPLETE", time.strftime("%Y-%m-%dT%H:%M:%S\n"))
+    return run_dir
+
+
+def _start_run(cfg: TrainConfig, spec: Any, run_dir: Path) -> None:
+    """The run directory claimed: not COMPLETE, its config.json (resolved config and hyperparameters, the commit) and
+    numeric_env.json (what the run's bits depend on)."""
+    import sj_gym
+    from agents import provenance
+    from sj_gym.numeric_env import numeric_environment
 
     run_dir.mkdir(parents=True, exist_ok=True)
     (run_dir / "COMPLETE").unlink(missing_ok=True)
@@ -120,25 +155,33 @@ def _train_locked(
         "commit": provenance.commit(),  # the code this run trained with (+dirty: with uncommitted changes)
     }
     atomic_write_json(run_dir / "config.json", config)
-    atomic_write_json(run_dir / "numeric_env.json", numeric_environment())  # what the run's bits depend on
-    model, venv, done_before = _build_model(cfg, spec, env_kwargs, run_dir, resume_from)
-    remaining = max(0, spec.n_timesteps - done_before)
-    wall = _learn(model, cfg, spec, env_kwargs, run_dir, checkpoints, remaining, resume_from is None, progress_bar, on_eval)
-    _save_model(model, run_dir / "model.zip")
-    if isinstance(model.get_env(), _vec_normalize()):
-        model.get_env().save(str(run_dir / "vecnormalize.pkl"))
-    if not (run_dir / "best_model.zip").exists():
-        _save_model(model, run_dir / "best_model.zip")
-    summary = {"num_timesteps": int(model.num_timesteps), "train_wall_s": wall, "agent_steps_per_s": remaining / max(wall, 1e-9)}
-    atomic_write_json(run_dir / "train_summary.json", summary)
-    print(
-        f"trained {model.num_timesteps} agent steps in {wall:.1f} s ({summary['agent_steps_per_s']:.0f} steps/s); run dir {run_dir}"
-    )
-    venv.close()
-    if cfg.compare:
-        _compare(cfg, run_dir)
-    atomic_write_text(run_dir / "COMPLETE", time.strftime("%Y-%m-%dT%H:%M:%S\n"))
-    return run_dir
+    atomic_write_json(run_dir / "numeric_env.json", numeric_environment())
+
+
+def train_vmapped(cfg: TrainConfig, spec: Any, env_kwargs: dict[str, Any], runs: dict[int, Path], on_eval: Any = None) -> None:
+    """Runs of an algorithm with its own ``trainer`` (``jax-ppo``): each seed's run directory claimed, the seeds trained
+    together (one vmapped program), then each compared and marked COMPLETE."""
+    import importlib
+
+    from agents.learning.algorithms import algorithm
+
+    target, extra = TRAINERS[algorithm(cfg.algo).trainer]
+    module, _, name = target.partition(":")
+    try:
+        trainer = getattr(importlib.import_module(module), name)
+    except ImportError as exc:
+        raise ImportError(f'--algo {cfg.algo} needs {exc.name}: pip install -e ".[{extra}]"') from None
+    for seed, run_dir in runs.items():
+        _start_run(dataclasses.replace(cfg, seed=seed, run_dir=str(run_dir)), spec, run_dir)
+    summaries = trainer(spec, cfg.env_id, env_kwargs, runs, log=cfg.progress_bar != "true", on_eval=on_eval)
+    for seed, run_dir in runs.items():
+        s = summaries[seed]
+        print(f"trained {s['num_timesteps']} agent steps in {s['train_wall_s']:.1f} s ({s['agent_steps_per_s']:.0f} "
+              f"steps/s per seed, {s['seeds_vmapped']} seeds vmapped; compile {s['compile_s']:.1f} s, validation "
+              f"{s['validation_s']:.1f} s; {s['device']}); run dir {run_dir}")  # fmt: skip
+        if cfg.compare:
+            _compare(dataclasses.replace(cfg, seed=seed), run_dir)
+        atomic_write_text(run_dir / "COMPLETE", time.strftime("%Y-%m-%dT%H:%M:%S\n"))
 
 
 def _vec_normalize() -> type:
@@ -234,7 +277,7 @@ def _learn(model: Any, cfg: TrainConfig, spec: Any, env_kwargs: dict[str, Any], 
             )
     except KeyboardInterrupt as exc:
         path, stats = checkpoint_files(checkpoints, model.num_timesteps)
-        _save_model(model, path)
+        save_model(model, path)
         if isinstance(model.get_env(), _vec_normalize()):
             model.get_env().save(str(stats))
         signum = getattr(exc, "signum", signal.SIGINT)
@@ -268,14 +311,6 @@ def _progress_bar(setting: str) -> bool:
     if setting not in ("auto", "true", "false"):
         raise CLIError(f"--progress-bar: expected auto, true or false, got {setting!r}")
     return sys.stderr.isatty() if setting == "auto" else setting == "true"
-
-
-def _save_model(model: Any, path: Path) -> None:
-    """SB3 save through a temporary file and a rename (atomic)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.stem}.tmp.zip")
-    model.save(str(tmp))
-    os.replace(tmp, path)
 
 
 def _has_tensorboard() -> bool:
