@@ -56,7 +56,7 @@ done
 # every contender (committed paths only).
 P=policy:policies
 $PY evaluate.py --suite everything --jobs 2 --out results/committed --controllers \
-  "adaptive-inverse,tuned-adaptive-inverse,fixed-inverse,baseline-inverse,perfect-inverse (oracle)=perfect-inverse,ppo-paper=$P/ppo/SyntheticJet-v0_*,generalist-ppo=$P/ppo/SyntheticJetRandomized-v0_*,residual-ppo=$P/residual-ppo/*,residual-ppo-augmented=$P/residual-ppo-augmented/*,residual-ppo-action=$P/residual-ppo-action/*,recurrent-ppo=$P/recurrent-ppo/*,residual-sac=$P/residual-sac/*,sac=$P/sac/*,sbx-sac=$P/sbx-sac/*,ppo-budget=$P/ppo-budget/*,residual-ppo-budget=$P/residual-ppo-budget/*"
+  "adaptive-inverse,tuned-adaptive-inverse,fixed-inverse,baseline-inverse,perfect-inverse (oracle)=perfect-inverse,ppo-paper=$P/ppo/SyntheticJet-v0_*,generalist-ppo=$P/ppo/SyntheticJetRandomized-v0_*,residual-ppo=$P/residual-ppo/*,residual-ppo-augmented=$P/residual-ppo-augmented/*,residual-ppo-action=$P/residual-ppo-action/*,recurrent-ppo=$P/recurrent-ppo/*,residual-sac=$P/residual-sac/*,sac=$P/sac/*,sbx-sac=$P/sbx-sac/*,jax-ppo=$P/jax-ppo/*,ppo-budget=$P/ppo-budget/*,residual-ppo-budget=$P/residual-ppo-budget/*"
 # Each contender's time to quality from its committed curves, beside the limit probe (the retrained ppo-paper and
 # generalist-ppo rows: bench_time_to_quality.py --train --contenders ppo-paper --seeds 0-9, one run at a time).
 $PY benchmarks/bench_time_to_quality.py

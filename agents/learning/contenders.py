@@ -71,6 +71,8 @@ register(Contender("recurrent-ppo", "recurrent-ppo", "configs/recurrent-ppo.yml"
 register(Contender("residual-sac", "residual-sac", "configs/residual-sac.yml", _R, "residual-sac", 10))
 register(Contender("sac", "sac", "configs/sac.yml", _R, "sac", 10))
 register(Contender("sbx-sac", "sbx-sac", "configs/sac.yml", _R, "sbx-sac", 10))  # the same recipe, in JAX (sbx-rl)
+# ppo-paper's recipe, PPO compiled with the env's JAX twin (agents/learning/jax_ppo.py)
+register(Contender("jax-ppo", "jax-ppo", "configs/ppo.yml", "sj_gym/SyntheticJet-v0", "jax-ppo", 10))
 # at the paper controller's actuator budget (agents/learning/budget.py): from scratch, and the residual
 register(Contender("ppo-budget", "ppo", "configs/ppo-budget.yml", _R, "ppo-budget", 10))
 register(Contender("residual-ppo-budget", "residual-ppo", "configs/residual-ppo-budget.yml", _R, "residual-ppo-budget", 10))

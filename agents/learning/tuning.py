@@ -139,13 +139,14 @@ def sweep_main(cfg: Any) -> Path:
     import sj_gym  # noqa: F401
     from agents.learning.algorithms import algorithm
     from agents.learning.hyperparams import default_hyperparams, load_hyperparams, override_hyperparams
-
-    try:
-        import ray  # noqa: F401 - the install hint, before any work
-        from ray import tune  # noqa: F401
-    except ImportError:
-        raise CLIError(INSTALL_HINT) from None
     from sj_gym.suites import MAX_TRAIN_SEED, suite_names
+
+    if not algorithm(cfg.algo).trainer:
+        try:
+            import ray  # noqa: F401 - the install hint, before any work
+            from ray import tune  # noqa: F401
+        except ImportError:
+            raise CLIError(INSTALL_HINT) from None
 
     env_ids = parse_env_ids(cfg.env_id)
     seeds = parse_seeds(cfg.seeds) if cfg.seeds else [cfg.seed]
@@ -167,9 +168,42 @@ def sweep_main(cfg: Any) -> Path:
         for e in env_ids
     }
     sweep_dir = Path(cfg.sweep_dir or default_sweep_dir(cfg, env_ids)).resolve()
+    if algorithm(cfg.algo).trainer:
+        return _vmapped_seeds(cfg, env_ids, seeds, specs, sweep_dir)
     ensure_writable(sweep_dir, "--sweep-dir")
     with locked(sweep_dir, "--sweep-dir"):  # one driver per sweep directory
         return _run_sweep(cfg, env_ids, seeds, specs, sweep_dir)
+
+
+def _vmapped_seeds(cfg: Any, env_ids: list[str], seeds: list[int], specs: dict[str, Any], sweep_dir: Path) -> Path:
+    """``--seeds`` of an algorithm with its own trainer (``jax-ppo``): every seed in this process, one ``vmap`` axis of
+    one compiled program (no Ray), then the sweep's summary and benchmark as a Tune sweep writes them."""
+    from agents.learning.training import SB3_ONLY, train_vmapped
+
+    why = f"to --algo {cfg.algo}'s seeds (they train in this process, one vmapped program)"
+    if cfg.tune or len(env_ids) != 1:
+        raise CLIError(f"--tune and several --env-id: do not apply {why}; got --tune {cfg.tune}, --env-id {cfg.env_id!r}")
+    reject_inapplicable(cfg, (*SB3_ONLY, "max_concurrent", "address"), why)
+    env_id, env_kwargs = env_ids[0], parse_json_object(cfg.env_kwargs)
+    spec = specs[env_id]
+    spec = dataclasses.replace(spec, n_timesteps=cfg.total_timesteps or spec.n_timesteps, n_envs=cfg.n_envs or spec.n_envs)
+    spec.check_algo(cfg.algo, f"{cfg.hyperparams}[{env_id}]")
+    runs = {s: run_dir_of(sweep_dir, env_id, s, cfg.algo) for s in seeds}
+    ensure_writable(sweep_dir, "--sweep-dir")
+    with locked(sweep_dir, "--sweep-dir"):
+        held = [str(r) for r in runs.values() if (r / "config.json").exists()]
+        if held:
+            raise CLIError(f"--sweep-dir: {sweep_dir} already holds runs ({held[0]}, ...); choose another directory")
+        t0 = time.perf_counter()
+        train_vmapped(dataclasses.replace(cfg, seeds="", evaluate_suites="none", compare=False), spec, env_kwargs, runs)
+        summary: dict[str, Any] = {
+            "env_ids": env_ids, "seeds": seeds, "vmapped": True, "wall_s": time.perf_counter() - t0,
+            "trials": [{"env_id": env_id, "seed": s, "error": None, "run_dir": str(r)} for s, r in runs.items()],
+        }  # fmt: skip
+        if cfg.evaluate_suites != "none":
+            summary["benchmark"] = _evaluate(cfg, sweep_dir, env_ids)
+        atomic_write_json(sweep_dir / "sweep_summary.json", summary)
+    return sweep_dir
 
 
 def _search(cfg: Any, env_ids: list[str], seeds: list[int], specs: dict[str, Any], param_space: dict[str, Any]) -> dict[str, Any]:
