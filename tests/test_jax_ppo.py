@@ -222,29 +222,48 @@ def test_settings_it_does_not_implement_are_errors(spec, override: dict, match: 
         jax_ppo.hyper_of(override_hyperparams(spec, override, "t"), "t")
 
 
-def test_train_py_runs_jax_ppo_and_the_run_flies_as_a_ppo_run(tmp_path: Path) -> None:
-    """A tiny run (8 envs, 2 rollouts, a validation each): the run directory of an SB3 run, whose best model loads
-    through ``policy:`` and flies the paper scenario; ``--resume`` is refused."""
-    run = tmp_path / "run"
-    cmd = [sys.executable, str(ROOT / "train.py"), "--algo", "jax-ppo", "--total-timesteps", "1024", "--n-envs", "8",
-           "--run-dir", str(run), "--compare", "false", "--hp-overrides", '{"eval_freq": 512, "batch_size": 256}']  # fmt: skip
+def test_train_py_trains_seeds_vmapped_and_each_run_flies_as_a_ppo_run(tmp_path: Path) -> None:
+    """``--seeds 0-1``: both seeds in one process (one vmapped program, no Ray), each in train.py's run-directory
+    layout (8 envs, 2 rollouts, a validation each), whose best model loads through ``policy:`` and flies the paper
+    scenario; the two seeds differ; a single run's ``--resume`` is refused before any work."""
+    sweep = tmp_path / "sweep"
+    flags = ["--algo", "jax-ppo", "--total-timesteps", "1024", "--n-envs", "8", "--hp-overrides",
+             '{"eval_freq": 512, "batch_size": 256}']  # fmt: skip
+    cmd = [
+        sys.executable,
+        str(ROOT / "train.py"),
+        *flags,
+        "--seeds",
+        "0-1",
+        "--sweep-dir",
+        str(sweep),
+        "--evaluate-suites",
+        "none",
+    ]
     env = {"SJ_GYM_JAX_CACHE": str(tmp_path / "cache"), "PATH": "/usr/bin:/bin"}
     out = subprocess.run(cmd, capture_output=True, text=True, timeout=300, cwd=tmp_path, env=env)
     assert out.returncode == 0, out.stderr[-3000:]
-    for name in ("config.json", "model.zip", "best_model.zip", "learning_curve.csv", "train_summary.json", "COMPLETE"):
-        assert (run / name).is_file(), name
-    summary = json.loads((run / "train_summary.json").read_text())
-    assert summary["num_timesteps"] == 1024 and summary["seeds_vmapped"] == 1 and summary["compile_s"] > 0
-    assert len((run / "learning_curve.csv").read_text().splitlines()) == 3  # a header and two validations
-    assert json.loads((run / "config.json").read_text())["algo"] == "jax-ppo"
+    assert json.loads((sweep / "sweep_summary.json").read_text())["vmapped"] is True
+    curves = []
+    for seed in (0, 1):
+        run = sweep / f"SyntheticJet-v0__jax-ppo__seed{seed}"
+        for name in ("config.json", "model.zip", "best_model.zip", "learning_curve.csv", "train_summary.json", "COMPLETE"):
+            assert (run / name).is_file(), name
+        summary = json.loads((run / "train_summary.json").read_text())
+        assert summary["num_timesteps"] == 1024 and summary["seeds_vmapped"] == 2 and summary["compile_s"] > 0
+        config = json.loads((run / "config.json").read_text())
+        assert (config["algo"], config["seed"]) == ("jax-ppo", seed)
+        curves.append((run / "learning_curve.csv").read_text().splitlines())
+        assert len(curves[-1]) == 3  # a header and two validations
+    assert curves[0] != curves[1]
 
     import sj_gym
     from agents.benchmark.runner import run_episode
     from agents.controllers import make_controller
 
     env_ = sj_gym.make(ENV_ID)
-    ctrl = make_controller(f"policy:{run}", env_)
-    rec = run_episode(env_, ctrl, seed=0)
+    rec = run_episode(env_, make_controller(f"policy:{sweep / 'SyntheticJet-v0__jax-ppo__seed1'}", env_), seed=0)
     assert len(rec.t) > 0 and np.isfinite(rec.e).all()
-    again = subprocess.run([*cmd, "--resume"], capture_output=True, text=True, timeout=120, cwd=tmp_path, env=env)
+    single = [sys.executable, str(ROOT / "train.py"), *flags, "--run-dir", str(tmp_path / "run"), "--resume"]
+    again = subprocess.run(single, capture_output=True, text=True, timeout=120, cwd=tmp_path, env=env)
     assert again.returncode != 0 and "--resume: does not apply to --algo jax-ppo" in again.stderr

@@ -24,6 +24,7 @@ SECTIONS: dict[str, Callable[[Sources], str | None]] = {
     "time_to_quality": measured.time_to_quality,
     "gain_search": measured.gain_search,
     "gain_tuning": measured.gain_tuning,
+    "jax_ppo": measured.jax_ppo,
     "premise": measured.premise,
     "ood": sections.ood,
     "third_party": sections.third_party,

@@ -749,3 +749,58 @@ def premise(src: Sources) -> str | None:
         f"{one['beta']:.3g}, lambda = {one['lam']:.3g}), which the greedy correction uses over a tenth of.",
         *provenance_rows(src, ["premise"]),
     ])  # fmt: skip
+
+
+def jax_ppo(src: Sources) -> str | None:
+    """PPO compiled with the env's twin beside SB3's PPO on ppo-paper's task, measured in one run
+    (benchmarks/bench_jax_ppo.py): rates, compile, time to the committed quality, the update's ceiling."""
+    d = src.bench("jax_ppo", "jax_ppo")
+    runs, bar, cap, tg = d["runs"], d["quality_bar"], d["ceiling"], d["targets"]
+
+    def one(name: str) -> dict[str, Any]:
+        return runs[name]["summaries"][0]
+
+    sb3 = one("sb3")["agent_steps_per_s"]
+    seeds = runs["jax_seeds"]["summaries"]
+    together = seeds[0]["agent_steps_per_s_all_seeds"]
+    rows = [
+        ["SB3 PPO, train.py's one torch thread", f"{sb3:,.0f}", "1", "–"],
+        ["SB3 PPO, a torch thread per core", f"{one('sb3_all_cores')['agent_steps_per_s']:,.0f}",
+         f"{one('sb3_all_cores')['agent_steps_per_s'] / sb3:.2f}", "–"],
+        ["jax-ppo, one seed", f"{one('jax')['agent_steps_per_s']:,.0f}", f"{one('jax')['agent_steps_per_s'] / sb3:.2f}",
+         f"{one('jax_cold_cache')['compile_s']:.1f} (empty cache) / {one('jax')['compile_s']:.1f} (cached)"],
+        [f"jax-ppo, {len(seeds)} seeds vmapped in one process (all of them)", f"{together:,.0f}", f"{together / sb3:.2f}",
+         f"{seeds[0]['compile_s']:.1f}"],
+    ]  # fmt: skip
+    reached, committed = d["reached"], d["committed_seeds"]
+    in_time = [c for c in committed if c["reached"] and c["reached"]["wall_s"] <= tg["quality_s"]]
+    median = float(np.median([c["selected_validation_ise"] for c in committed])) if committed else float("nan")
+    best = max(one("jax")["agent_steps_per_s"], together) / sb3
+    return "\n".join([
+        "### jax-ppo: PPO inside the env's JAX twin (measured)",
+        "",
+        f"`python benchmarks/bench_jax_ppo.py`: `ppo-paper`'s recipe (`configs/ppo.yml`, seed 0) trained by SB3 and by "
+        "`--algo jax-ppo` (`agents.learning.jax_ppo`: the rollout on the twin and PPO's epochs, one XLA program per "
+        "update), one `python train.py` at a time on this machine, without validations (agent steps/s of training, "
+        f"jax-ppo's compile apart); device `{cap['device']}`:",
+        "",
+        md_table(["learner", "agent steps/s", "x SB3 (one thread)", "compile s"], rows),
+        "",
+        f"{target(best, '>=', tg['rate_ratio'], 'x SB3')} ({best:.2f}x at best). The ceiling of this recipe here: "
+        f"PPO's {cap['n_epochs']} epochs over each rollout of {cap['rollout']:,} agent steps (minibatches of "
+        f"{cap['batch_size']}) alone run at {cap['update_steps_per_s']:,.0f} agent steps/s compiled, the "
+        f"collection alone at {cap['collect_steps_per_s']:,.0f}; together they bound a rate at "
+        f"{1 / (1 / cap['update_steps_per_s'] + 1 / cap['collect_steps_per_s']):,.0f} "
+        f"({1 / (1 / cap['update_steps_per_s'] + 1 / cap['collect_steps_per_s']) / sb3:.1f}x SB3): the update's "
+        "arithmetic, not Python, is the wall on two cores; seeds vmapped share the same cores and do not add to it.",
+        "",
+        f"Quality: `ppo-paper`'s committed bar, the median selected validation ISE of its committed seeds, is {bar:.4g}. "
+        "A jax-ppo run validated as its SB3 twin is (every `eval_freq` agent steps, the same validation episodes) "
+        + (f"first reached it after {reached['wall_s']:.1f} s of training ({reached['timesteps']:,.0f} agent steps, "
+           f"ISE {reached['ise']:.4g})" if reached else "did not reach it")
+        + f": {target(reached['wall_s'] if reached else float('inf'), '<=', tg['quality_s'], ' s')}. The "
+        f"{len(committed)} committed jax-ppo seeds (trained two at a time, one core each): median selected validation "
+        f"ISE {median:.4g}; {sum(c['reached'] is not None for c in committed)} reached the bar, {len(in_time)} within "
+        f"{tg['quality_s']:g} s of training.",
+        *provenance_rows(src, ["jax_ppo"]),
+    ])  # fmt: skip
