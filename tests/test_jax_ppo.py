@@ -126,8 +126,7 @@ def _rollout(model, T: int, N: int, seed: int = 0) -> tuple:  # noqa: ANN001
     return tuple(jnp.asarray(x) for x in traj), jnp.asarray(last_value.numpy()), buf
 
 
-@pytest.mark.parametrize("ent_coef", [0.0, 0.01])
-def test_one_update_is_sb3_ppos_train(spec, ent_coef: float) -> None:  # noqa: ANN001
+def _update_is_sb3s(spec, ent_coef: float) -> None:  # noqa: ANN001
     """From the same weights and rollout (4 envs x 8 steps, episodes ending inside it), GAE equals SB3's buffer and
     two epochs over one full-batch minibatch (order-free) give SB3's weights after ``PPO.train()``: the surrogate,
     the clip, the value loss, the entropy bonus, the gradient-norm clip and Adam, at the first rollout's learning
@@ -159,6 +158,42 @@ def test_one_update_is_sb3_ppos_train(spec, ent_coef: float) -> None:  # noqa: A
         moved = np.abs(np.asarray(got_leaf) - np.asarray(before)).max()
         assert moved > 1e-2 * lr  # every leaf moved, by 100x the tolerance
         np.testing.assert_allclose(np.asarray(got_leaf), np.asarray(want_leaf), rtol=0, atol=1e-4 * lr)
+
+
+@pytest.mark.parametrize("ent_coef", [0.0, 0.01])
+def test_one_update_is_sb3_ppos_train(spec, ent_coef: float) -> None:  # noqa: ANN001
+    _update_is_sb3s(spec, ent_coef)
+
+
+def _unclipped(hp, net, batch, clip):  # noqa: ANN001, ANN202
+    return _ORIGINAL_LOSS(hp, net, batch, 1e9)  # the ratio never clipped
+
+
+def _population_std(hp, net, batch, clip):  # noqa: ANN001, ANN202
+    """ppo_loss with numpy's std (ddof 0) where SB3 normalizes by torch's (ddof 1)."""
+    obs, a, logp_old, adv, returns = batch
+    mean, value = jax_ppo.policy(net, obs, hp.relu)
+    ratio = jnp.exp(jax_ppo._log_prob(mean, net["log_std"], a) - logp_old)
+    adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+    surrogate = jnp.minimum(adv * ratio, adv * jnp.clip(ratio, 1 - clip, 1 + clip))
+    entropy = jnp.sum(0.5 + 0.5 * jnp.log(2 * jnp.pi) + net["log_std"])
+    return -surrogate.mean() + hp.vf_coef * jnp.mean((returns - value) ** 2) - hp.ent_coef * entropy
+
+
+def _no_entropy(hp, net, batch, clip):  # noqa: ANN001, ANN202
+    return _ORIGINAL_LOSS(dataclasses.replace(hp, ent_coef=0.0), net, batch, clip)
+
+
+_ORIGINAL_LOSS = jax_ppo.ppo_loss
+
+
+@pytest.mark.parametrize("mutant", [_unclipped, _population_std, _no_entropy], ids=lambda f: f.__name__)
+def test_mutant_losses_are_caught(spec, monkeypatch, mutant) -> None:  # noqa: ANN001
+    """The update comparison fails with the ratio left unclipped, the advantages normalized by the population std,
+    or the entropy bonus dropped."""
+    monkeypatch.setattr(jax_ppo, "ppo_loss", mutant)
+    with pytest.raises(AssertionError):
+        _update_is_sb3s(spec, 0.01)
 
 
 def test_mutant_gae_reading_the_next_steps_end_is_caught(spec, monkeypatch) -> None:  # noqa: ANN001
