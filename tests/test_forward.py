@@ -19,6 +19,7 @@ FOLDERS = [
     "residual-sac/SyntheticJetRandomized-v0_1",  # SB3 SAC's squashed Gaussian actor
     "recurrent-ppo/SyntheticJetRandomized-v0_1",
     "sbx-sac/SyntheticJetRandomized-v0_1",  # SBX's (JAX) squashed Gaussian actor: Flax kernels, (in, out)
+    "jax-ppo/SyntheticJet-v0_1",  # trained in JAX (agents.learning.jax_ppo), saved as SB3 PPO
 ]
 
 

@@ -28,13 +28,12 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from agents.benchmark import gain_search
 from agents.benchmark.gain_search import CONDITIONS, N_EPISODES, PENALTY, RANGES, objective, paired_ratios
-from agents.files import atomic_write_json
 
 MAX_BACKTRACKS = 30  # halvings toward the last good point before the descent gives up
 DECAY = 0.1  # the step size's cosine decay: from lr to DECAY x lr over the steps (settles on the constraint's edge)
@@ -263,32 +262,21 @@ def _adam(value_and_grad: Any, z0: Any, steps: int, lr: float) -> tuple[list[dic
 
 
 def main(argv: list[str] | None = None) -> None:
-    from sj_gym.suites import VALIDATION_CONDITIONS
-
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--steps", type=int, default=100, help="gradient steps")
     p.add_argument("--lr", type=float, default=0.1, help="Adam's step size, in log units")
-    p.add_argument("--episodes", type=int, default=N_EPISODES, help="validation episodes per condition")
-    p.add_argument("--conditions", default=",".join(CONDITIONS),
-                   help="comma-separated, of " + ", ".join(VALIDATION_CONDITIONS))  # fmt: skip
     p.add_argument("--seed", type=int, default=0, help="the twin's gyro-noise key")
-    p.add_argument("--out", default="", help="write the whole record to this JSON file")
+    gain_search.add_episode_args(p, "write the whole record to this JSON file")
     args = p.parse_args(argv)
     if args.steps < 0 or args.episodes < 1:
         p.error(f"--steps >= 0 and --episodes >= 1: got {args.steps}, {args.episodes}")
     if not (np.isfinite(args.lr) and args.lr > 0):
         p.error(f"--lr: expected a finite number > 0, got {args.lr}")
-    conditions = tuple(c.strip() for c in args.conditions.split(",") if c.strip())
-    unknown = [c for c in conditions if c not in VALIDATION_CONDITIONS]
-    if unknown or not conditions or len(set(conditions)) != len(conditions):
-        p.error(f"--conditions: expected distinct names of {list(VALIDATION_CONDITIONS)}, got {args.conditions!r}")
+    conditions = gain_search.parse_conditions(p, args.conditions)
     result = descend(args.steps, args.lr, args.episodes, conditions, args.seed)
     print({k: result[k] for k in ("gains", "validation_ratios", "objective", "surrogate_objective", "best_iterate")})
     print({k: round(v, 2) for k, v in result["descent"].items() if k.endswith("_s")}, file=sys.stderr)
-    if args.out:
-        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-        atomic_write_json(Path(args.out), result)
-        print(f"wrote {args.out}")
+    gain_search.write_record(args.out, result)
 
 
 if __name__ == "__main__":

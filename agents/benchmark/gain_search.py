@@ -128,35 +128,54 @@ def search(trials: int, seed: int = 0, n: int = N_EPISODES, conditions: tuple[st
     }
 
 
+def add_episode_args(p: argparse.ArgumentParser, out_help: str) -> None:
+    """The options a tuner of the gains shares: the validation episodes per condition, the conditions, ``--out``."""
+    from sj_gym.suites import VALIDATION_CONDITIONS
+
+    p.add_argument("--episodes", type=int, default=N_EPISODES, help="validation episodes per condition")
+    p.add_argument("--conditions", default=",".join(CONDITIONS),
+                   help="comma-separated, of " + ", ".join(VALIDATION_CONDITIONS))  # fmt: skip
+    p.add_argument("--out", default="", help=out_help)
+
+
+def parse_conditions(p: argparse.ArgumentParser, text: str) -> tuple[str, ...]:
+    """``--conditions``: distinct validation condition names, else the parser's error naming the flag."""
+    from sj_gym.suites import VALIDATION_CONDITIONS
+
+    conditions = tuple(c.strip() for c in text.split(",") if c.strip())
+    unknown = [c for c in conditions if c not in VALIDATION_CONDITIONS]
+    if unknown or not conditions or len(set(conditions)) != len(conditions):
+        p.error(f"--conditions: expected distinct names of {list(VALIDATION_CONDITIONS)}, got {text!r}")
+    return conditions
+
+
+def write_record(out: str, result: dict[str, Any]) -> None:
+    """``--out``: the whole record as JSON (nothing written without it)."""
+    if out:
+        Path(out).parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_json(Path(out), result)
+        print(f"wrote {out}")
+
+
 def main(argv: list[str] | None = None) -> None:
     from agents.controllers.tuned import TUNED_GAINS
-    from sj_gym.suites import VALIDATION_CONDITIONS
 
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--trials", type=int, default=120)
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--episodes", type=int, default=N_EPISODES, help="validation episodes per condition")
-    p.add_argument("--conditions", default=",".join(CONDITIONS),
-                   help="comma-separated, of " + ", ".join(VALIDATION_CONDITIONS))  # fmt: skip
     p.add_argument("--write", action="store_true", help=f"write {TUNED_GAINS.name} (else print only)")
-    p.add_argument("--out", default="", help="also write the whole record to this JSON file (e.g. "
-                   "benchmarks/results/gain_search_all_conditions.json, which the docs' gain-search section reads)")  # fmt: skip
+    add_episode_args(p, "also write the whole record to this JSON file (e.g. "
+                     "benchmarks/results/gain_search_all_conditions.json, which the docs' gain-search section reads)")  # fmt: skip
     args = p.parse_args(argv)
     if args.trials < 1 or args.episodes < 1:
         p.error(f"--trials and --episodes: expected >= 1, got {args.trials}, {args.episodes}")
-    conditions = tuple(c.strip() for c in args.conditions.split(",") if c.strip())
-    unknown = [c for c in conditions if c not in VALIDATION_CONDITIONS]
-    if unknown or not conditions or len(set(conditions)) != len(conditions):
-        p.error(f"--conditions: expected distinct names of {list(VALIDATION_CONDITIONS)}, got {args.conditions!r}")
+    conditions = parse_conditions(p, args.conditions)
     result = search(args.trials, args.seed, args.episodes, conditions)
     print({k: result[k] for k in ("gains", "validation_ratios", "objective")})
     if args.write:
         atomic_write_json(TUNED_GAINS, result)
         print(f"wrote {TUNED_GAINS}")
-    if args.out:
-        Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-        atomic_write_json(Path(args.out), result)
-        print(f"wrote {args.out}")
+    write_record(args.out, result)
 
 
 if __name__ == "__main__":
