@@ -29,3 +29,13 @@ from hypothesis import settings  # noqa: E402
 settings.register_profile("ci", max_examples=60, deadline=None, derandomize=True)
 settings.register_profile("soak", max_examples=3000, deadline=None)
 settings.load_profile("ci")
+
+
+@pytest.fixture
+def float64():
+    """JAX in float64 for one test (its x64 flag is process-wide; the JAX twin's tests ask for it, autouse)."""
+    jax = pytest.importorskip("jax")
+    before = jax.config.jax_enable_x64
+    jax.config.update("jax_enable_x64", True)
+    yield
+    jax.config.update("jax_enable_x64", before)

@@ -16,13 +16,7 @@ import sj_gym  # noqa: E402
 REL = 1e-12  # per step from the same state: of the step's largest state entry, of its largest u and v
 
 
-@pytest.fixture(autouse=True)
-def float64():
-    """The twin in float64 for these tests only (JAX's x64 flag is process-wide)."""
-    before = jax.config.jax_enable_x64
-    jax.config.update("jax_enable_x64", True)
-    yield
-    jax.config.update("jax_enable_x64", before)
+pytestmark = pytest.mark.usefixtures("float64")  # the twin in float64 (tests/conftest.py)
 
 
 def _close(got: np.ndarray, want: np.ndarray) -> float:
@@ -130,22 +124,19 @@ def test_an_episode_started_at_t0_is_the_numba_envs(k0: int) -> None:
     assert _compare(env_id, kw, 2000, "inverse", k0=k0) == 2000
 
 
-def test_mutant_a_start_one_step_early_is_caught() -> None:
-    """The comparison fails when the twin's start-time reset reads the signals of the step before t0."""
+def _mutated_params(monkeypatch: pytest.MonkeyPatch, change) -> None:  # noqa: ANN001
+    """The twin's params built by sj_gym's code, then ``change``d (a mutant)."""
     from sj_gym import functional
 
     original = functional.params_of
+    monkeypatch.setattr(functional, "params_of", lambda sc: change(original(sc)))
 
-    def early(sc):  # noqa: ANN001, ANN202
-        p = original(sc)
-        return p.replace(signals=jnp.concatenate([p.signals[:1], p.signals[:-1]]))
 
-    functional.params_of = early
-    try:
-        with pytest.raises(AssertionError, match="reset"):
-            _compare("sj_gym/SyntheticJetDisturbed-v0", {}, 10, "inverse", k0=4321)
-    finally:
-        functional.params_of = original
+def test_mutant_a_start_one_step_early_is_caught(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The comparison fails when the twin's start-time reset reads the signals of the step before t0."""
+    _mutated_params(monkeypatch, lambda p: p.replace(signals=jnp.concatenate([p.signals[:1], p.signals[:-1]])))
+    with pytest.raises(AssertionError, match="reset"):
+        _compare("sj_gym/SyntheticJetDisturbed-v0", {}, 10, "inverse", k0=4321)
 
 
 def test_a_randomized_episodes_truth_as_overrides_is_the_same_episode() -> None:
@@ -160,22 +151,11 @@ def test_a_randomized_episodes_truth_as_overrides_is_the_same_episode() -> None:
     assert _compare("sj_gym/SyntheticJetDisturbed-v0", kw, 3000, "random") > 300
 
 
-def test_mutant_a_table_one_step_late_is_caught() -> None:
+def test_mutant_a_table_one_step_late_is_caught(monkeypatch: pytest.MonkeyPatch) -> None:
     """The comparison fails when the twin reads the exogenous table one step late."""
-    from sj_gym import functional
-
-    original = functional.params_of
-
-    def late(sc):  # noqa: ANN001, ANN202
-        p = original(sc)
-        return p.replace(table=jnp.concatenate([p.table[:1], p.table[:-1]]))
-
-    functional.params_of = late
-    try:
-        with pytest.raises(AssertionError):
-            _compare("sj_gym/SyntheticJetDisturbed-v0", {}, 3000, "random")
-    finally:
-        functional.params_of = original
+    _mutated_params(monkeypatch, lambda p: p.replace(table=jnp.concatenate([p.table[:1], p.table[:-1]])))
+    with pytest.raises(AssertionError):
+        _compare("sj_gym/SyntheticJetDisturbed-v0", {}, 3000, "random")
 
 
 def test_every_registered_id_jits_and_vmaps() -> None:

@@ -30,12 +30,7 @@ def spec():
     return load_hyperparams(ROOT / "configs" / "ppo.yml", ENV_ID)
 
 
-@pytest.fixture(autouse=True)
-def float64():
-    before = jax.config.jax_enable_x64
-    jax.config.update("jax_enable_x64", True)
-    yield
-    jax.config.update("jax_enable_x64", before)
+pytestmark = pytest.mark.usefixtures("float64")  # the twin in float64 (tests/conftest.py)
 
 
 def test_the_training_task_is_the_sb3_pipeline_on_the_numba_env(spec) -> None:  # noqa: ANN001
