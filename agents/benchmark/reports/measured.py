@@ -786,13 +786,13 @@ def jax_ppo(src: Sources) -> str | None:
         "",
         md_table(["learner", "agent steps/s", "x SB3 (one thread)", "compile s"], rows),
         "",
-        f"{target(best, '>=', tg['rate_ratio'], 'x SB3')} ({best:.2f}x at best). The ceiling of this recipe here: "
-        f"PPO's {cap['n_epochs']} epochs over each rollout of {cap['rollout']:,} agent steps (minibatches of "
-        f"{cap['batch_size']}) alone run at {cap['update_steps_per_s']:,.0f} agent steps/s compiled, the "
-        f"collection alone at {cap['collect_steps_per_s']:,.0f}; together they bound a rate at "
-        f"{1 / (1 / cap['update_steps_per_s'] + 1 / cap['collect_steps_per_s']):,.0f} "
-        f"({1 / (1 / cap['update_steps_per_s'] + 1 / cap['collect_steps_per_s']) / sb3:.1f}x SB3): the update's "
-        "arithmetic, not Python, is the wall on two cores; seeds vmapped share the same cores and do not add to it.",
+        f"{target(best, '>=', tg['rate_ratio'], 'x SB3')} ({best:.2f}x at best). Where the time goes: PPO's "
+        f"{cap['n_epochs']} epochs over a rollout of {cap['rollout']:,} agent steps (minibatches of {cap['batch_size']}) "
+        f"alone run at {cap['update_steps_per_s']:,.0f} agent steps/s compiled ({cap['update_steps_per_s'] / sb3:.1f}x "
+        f"SB3), the collection alone at {cap['collect_steps_per_s']:,.0f}; their times added give "
+        f"{1 / (1 / cap['update_steps_per_s'] + 1 / cap['collect_steps_per_s']):,.0f} agent steps/s, the rate measured "
+        "above: the update's arithmetic, not Python, is the wall, and with this recipe's epochs and batch even a free "
+        "env would leave the rate at the update's own. Seeds vmapped share the same two cores.",
         "",
         f"Quality: `ppo-paper`'s committed bar, the median selected validation ISE of its committed seeds, is {bar:.4g}. "
         "A jax-ppo run validated as its SB3 twin is (every `eval_freq` agent steps, the same validation episodes) "
