@@ -124,8 +124,9 @@ def test_every_policy_folder_names_its_commit_version_and_numeric_environment_an
         env = json.loads((folder / "numeric_env.json").read_text())
         assert len(env["libm_fingerprint"]) == 12 and env["packages"]["numpy"], rel
         assert {f"{rel}/provenance.json", f"{rel}/numeric_env.json"} <= tracked, rel
-        paths = [s for s in _strings(json.loads((folder / "config.json").read_text())) if s.startswith(("/", "~"))]
-        assert paths == [], (rel, paths)
+        for record in sorted(folder.glob("*.json")):  # config.json, train_summary.json, ...: no machine paths
+            paths = [s for s in _strings(json.loads(record.read_text())) if s.startswith(("/", "~"))]
+            assert paths == [], (rel, record.name, paths)
 
 
 def test_a_wrong_version_or_a_machine_path_is_caught(tmp_path: Path) -> None:
@@ -138,6 +139,10 @@ def test_a_wrong_version_or_a_machine_path_is_caught(tmp_path: Path) -> None:
     assert portable_config({"run_dir": "/tmp/frozen/runs/seed3"})["run_dir"] == "runs/seed3"
     assert portable_config({"hyperparams": "/work/x/configs/a.yml"})["hyperparams"] == "configs/a.yml"
     assert portable_config({"run_dir": "/tmp/seed3"})["run_dir"] == "seed3"
+    from agents.learning.export import portable_strings
+
+    assert portable_strings({"compilation_cache": "/root/.cache/sj-gym/jax", "device": "cpu:0"}) == {
+        "compilation_cache": "jax", "device": "cpu:0"}  # fmt: skip
 
 
 SLICE = 5  # noise-free unknown-jets episodes every committed policy flies again

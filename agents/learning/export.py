@@ -55,6 +55,12 @@ def portable_config(cfg: dict) -> dict:
     }
 
 
+def portable_strings(record: dict) -> dict:
+    """A run's JSON record with every absolute path among its top-level strings made portable (:func:`portable_path`;
+    e.g. ``train_summary.json``'s JAX compilation cache)."""
+    return {k: portable_path(v) if isinstance(v, str) and v.startswith("/") else v for k, v in record.items()}
+
+
 def write_provenance(dest: Path, commit: str, source: str) -> dict:
     """``provenance.json``: the training commit, its sj_gym version (read from git at that commit), and how the commit
     is known (recorded by training, or inferred for a folder trained before training recorded it)."""
@@ -79,7 +85,10 @@ def export_policy(run_dir: Path, dest: Path) -> Path:
     atomic_write_json(dest / "config.json", portable_config(cfg))
     write_provenance(dest, cfg.get("commit", "unknown"), "recorded by train.py in the run's config.json")
     for name in COPIED:
-        if (run_dir / name).is_file():
+        if (run_dir / name).is_file() and name.endswith(".json"):  # a record's machine paths made portable too
+            record = json.loads((run_dir / name).read_text())
+            atomic_write_json(dest / name, portable_strings(record) if isinstance(record, dict) else record)
+        elif (run_dir / name).is_file():
             shutil.copyfile(run_dir / name, dest / name)
     if (run_dir / "best_vecnormalize.pkl").is_file():  # the best model's own statistics
         shutil.copyfile(run_dir / "best_vecnormalize.pkl", dest / "vecnormalize.pkl")
