@@ -229,7 +229,7 @@ def test_train_refuses_an_algo_that_does_not_match_its_hyperparameters(tmp_path:
     cases = [
         (
             ["--algo", "a2c"],
-            "--algo: expected one of ['ppo', 'residual-ppo', 'recurrent-ppo', 'sac', 'tqc', 'residual-sac', 'residual-tqc', 'sbx-sac', 'sbx-residual-sac'], got 'a2c'",
+            "--algo: expected one of ['ppo', 'residual-ppo', 'recurrent-ppo', 'sac', 'tqc', 'residual-sac', 'residual-tqc', 'sbx-sac', 'sbx-residual-sac', 'jax-ppo'], got 'a2c'",
         ),
         (
             ["--algo", "sac", "--hyperparams", str(ROOT / "configs" / "ppo.yml")],
