@@ -58,10 +58,10 @@ def _train(args: list[str], out: Path, cache: Path) -> dict[str, Any]:
 
 
 def _curve(path: Path) -> list[dict[str, float]]:
-    if not path.is_file():
-        return []
-    head, *rows = path.read_text().splitlines()
-    return [dict(zip(head.split(","), map(float, r.split(",")), strict=True)) for r in rows]
+    """A learning curve's rows as numbers (none for a missing file): the reader training itself resumes with."""
+    from agents.learning.callbacks import LearningCurve
+
+    return LearningCurve(path).rows()
 
 
 def first_reaching(curve: list[dict[str, float]], bar: float) -> dict[str, float] | None:
