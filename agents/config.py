@@ -159,7 +159,7 @@ class EvalConfig:
     )
     batch: bool = arg(
         True,
-        "with --suite: run each suite's episodes as one batch of the native vector env per controller (the default; "
-        "bit-identical to the one-episode-at-a-time path, which --batch false runs)",
+        "with --suite: run each suite's episodes as one batch of the native vector env per controller (the default), "
+        "or (false) each episode as a batch of one, one at a time: the same bits",
     )
     jobs: int = arg(1, "with --suite: worker processes, one suite at a time each (the records do not depend on it)")

@@ -18,7 +18,7 @@ from pathlib import Path
 import _common
 
 from agents.benchmark.leaderboard import leaderboard
-from agents.benchmark.runner import parse_controllers, run_suite_batched
+from agents.benchmark.runner import parse_controllers, run_suite
 from sj_gym.suites import load_suite
 
 MEASURES = [
@@ -41,10 +41,10 @@ def process(*extra: str) -> float:
 def main() -> None:
     suite, specs = load_suite("unknown-jets"), parse_controllers(CLASSICAL)
     start = time.perf_counter()
-    leaderboard([run_suite_batched(suite, specs)], specs)  # warm-up: the kernel's compile cache, imports (scipy.stats)
+    leaderboard([run_suite(suite, specs)], specs)  # warm-up: the kernel's compile cache, imports (scipy.stats)
     first = time.perf_counter() - start
     start = time.perf_counter()
-    result = run_suite_batched(suite, specs)
+    result = run_suite(suite, specs)
     sim = time.perf_counter() - start
     start = time.perf_counter()
     leaderboard([result], specs)

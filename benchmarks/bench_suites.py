@@ -1,6 +1,7 @@
-"""Suite evaluation wall time: each suite as one batch of the native vector env against one episode at a time.
+"""Suite evaluation wall time: each suite as one batch of the native vector env against one episode at a time
+(``run_suite(batch=False)``: each episode a batch of one, what ``evaluate.py --batch false`` runs).
 
-Both paths run in this process, on the same episodes and controllers, and their metric
+Both run in this process, on the same episodes and controllers, and their metric
 records are compared (every metric but wall time must be bit-identical). Part 1: the 100-s
 unknown-jets suite x the four classical controllers. Part 2: every suite x the leaderboard's
 controllers, the committed PPO policies included (``--sequential-all false`` skips the slow
@@ -15,7 +16,7 @@ import time
 
 import _common
 
-from agents.benchmark.runner import parse_controllers, run_suite, run_suite_batched
+from agents.benchmark.runner import parse_controllers, run_suite
 from sj_gym.suites import load_suite, suite_names
 
 MEASURES = [
@@ -32,9 +33,9 @@ LEADERBOARD = (
 )
 
 
-def timed(fn, suites, specs) -> tuple[float, list[dict]]:  # noqa: ANN001
+def timed(batch: bool, suites, specs) -> tuple[float, list[dict]]:  # noqa: ANN001
     start = time.perf_counter()
-    records = [r for s in suites for r in fn(s, specs).records]
+    records = [r for s in suites for r in run_suite(s, specs, batch=batch).records]
     return time.perf_counter() - start, records
 
 
@@ -50,14 +51,14 @@ def main() -> None:
     args = _common.parse_args(p)
     out: dict = {}
     suites, specs = [load_suite("unknown-jets")], parse_controllers(CLASSICAL)
-    tb, rb = timed(run_suite_batched, suites, specs)
-    ts, rs = timed(run_suite, suites, specs)
+    tb, rb = timed(True, suites, specs)
+    ts, rs = timed(False, suites, specs)
     out["unknown_jets_classical"] = {"batched_s": tb, "sequential_s": ts, "speedup": ts / tb, "identical": same(rb, rs)}
     suites, specs = [load_suite(n) for n in suite_names("all")], parse_controllers(LEADERBOARD)
-    tb, rb = timed(run_suite_batched, suites, specs)
+    tb, rb = timed(True, suites, specs)
     part = {"batched_s": tb, "episodes": sum(len(s.episodes) for s in suites), "controller_runs": len(specs)}
     if args.sequential_all == "true":
-        ts, rs = timed(run_suite, suites, specs)
+        ts, rs = timed(False, suites, specs)
         part.update(sequential_s=ts, speedup=ts / tb, identical=same(rb, rs))
     out["all_suites_leaderboard"] = part
     rows = [

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import _common  # noqa: F401  (the repository on sys.path)
 
-from agents.benchmark.runner import parse_controllers, run_suite_batched
+from agents.benchmark.runner import parse_controllers, run_suite
 from agents.benchmark.statistics import iqm, paired_ratio
 from agents.learning.checkpoints import CHECKPOINT_PREFIX, checkpoint_steps, checkpoints_in
 from sj_gym.suites import validation_conditions
@@ -50,7 +50,7 @@ def main() -> None:
     specs = parse_controllers(["adaptive-inverse", *(checkpoint_specs(args.runs) if args.checkpoints else args.runs)])
     table: dict[str, dict[str, tuple[float, float, float, int]]] = {s.label: {} for s in specs[1:]}
     for condition, suite in validation_conditions(args.episodes).items():
-        records = run_suite_batched(suite, specs).records
+        records = run_suite(suite, specs).records
         for spec in specs[1:]:
             ratios = tuple(float(iqm(paired_ratio(records, spec.label, k))) for k in METRICS)
             out = sum(r["terminated"] for r in records if r["controller"] == spec.label)

@@ -213,20 +213,41 @@ def short_suite(name: str, n: int = 3) -> Suite:
     return suite
 
 
-def test_a_suite_in_one_batch_equals_its_episodes_one_at_a_time() -> None:
-    """The batched suite path (one native vector env, per-sub-env truths and faults) against the sequential one."""
+def on_the_single_env(suite: Suite, specs: list) -> list[dict]:
+    """The suite flown episode by episode on the single Gymnasium env (``run_episode``), with the records
+    ``run_suite`` writes: the test-only twin of the native vector env's path, through the other env."""
+    from agents.benchmark.episodes import run_episode
+    from agents.controllers import make_controller
 
-    from agents.benchmark.runner import parse_controllers, run_suite, run_suite_batched
+    records = []
+    for spec in specs:
+        for run_idx, name in enumerate(spec.runs):
+            for idx, ep in enumerate(suite.episodes):
+                env = ep.make_env()
+                ctrl = make_controller(name, env)
+                rec = run_episode(env, ctrl, ep.seed, record_estimates=False)
+                m = episode_metrics(rec, ctrl.name, ctrl.diagnostics(), ep.env_id, ep.seed, idx, fault_time=ep.fault_time)
+                records.append({**m, "suite": suite.id, "controller": spec.label, "run": run_idx, "run_name": name})
+    return records
+
+
+def without_wall(records: list[dict]) -> list[dict]:
+    return [{k: v for k, v in r.items() if "wall" not in k} for r in records]
+
+
+def test_a_suite_in_one_batch_equals_its_episodes_one_at_a_time() -> None:
+    """The suite as one batch of the native vector env, each episode as a batch of one, and each episode on the
+    single env: one kernel and row-wise controllers, so every metric is the same bits (ISE to 0, not 1e-12), in the
+    same order."""
+    from agents.benchmark.runner import parse_controllers, run_suite
 
     specs = parse_controllers(f"adaptive-inverse,fixed-inverse,perfect-inverse,ppo:{POLICIES / 'SyntheticJetRandomized-v0_1'}")
-
     for name in ("jet-damage", "array-failure", "noisy-sensors", "lagged-actuators"):
         suite = short_suite(name)
-        seq = {(r["controller"], r["episode"]): r for r in run_suite(suite, specs).records}
-        for r in run_suite_batched(suite, specs).records:
-            s = seq[(r["controller"], r["episode"])]
-            # one kernel for both envs and row-wise controllers: every metric the same bits (ISE to 0, not 1e-12)
-            assert {k: v for k, v in r.items() if "wall" not in k} == {k: v for k, v in s.items() if "wall" not in k}, name
+        batched = without_wall(run_suite(suite, specs).records)
+        assert batched == without_wall(on_the_single_env(suite, specs)), name
+        if name == "array-failure":
+            assert batched == without_wall(run_suite(suite, specs, batch=False).records), name
 
 
 def test_a_missing_or_duplicated_record_is_an_error_not_garbage() -> None:
@@ -322,11 +343,11 @@ def test_winners_are_the_lowest_ratio_and_the_lowest_within_effort_smoothness_an
 
 
 def test_ppo_is_an_alias_of_policy_with_identical_results() -> None:
-    from agents.benchmark.runner import ControllerSpec, run_suite_batched
+    from agents.benchmark.runner import ControllerSpec, run_suite
 
     path = ROOT / "policies" / "residual-ppo" / "SyntheticJetRandomized-v0_1"
     specs = [ControllerSpec(p, (f"{p}:{path}",), learned=True) for p in ("policy", "ppo")]
-    records = run_suite_batched(load_suite("paper-disturbed"), specs).records
+    records = run_suite(load_suite("paper-disturbed"), specs).records
     strip = [{k: v for k, v in r.items() if k not in ("controller", "run_name", "wall_s")} for r in records]
     assert strip[0] == strip[1] and records[0]["controller"] != records[1]["controller"]
 

@@ -204,8 +204,8 @@ def test_robust_error_reward_is_the_cauchy_loss_of_the_true_error_and_the_ise_be
 )
 def test_each_contender_trains_loads_and_evaluates_batched_as_one_at_a_time(tmp_path: Path, algo: str, extra: str) -> None:
     """train.py --algo, then the controller on a suite: the batched path gives the sequential path's bits."""
-    from agents.benchmark.runner import parse_controllers, run_suite, run_suite_batched
-    from tests.test_benchmark import short_suite
+    from agents.benchmark.runner import parse_controllers, run_suite
+    from tests.test_benchmark import on_the_single_env, short_suite, without_wall
 
     run_dir = _train(tmp_path, algo, extra)
     cfg = json.loads((run_dir / "config.json").read_text())
@@ -219,9 +219,7 @@ def test_each_contender_trains_loads_and_evaluates_batched_as_one_at_a_time(tmp_
         obs, *_ = env.step(a)
     suite = short_suite("array-failure")
     specs = parse_controllers(f"c=ppo:{run_dir}")
-    seq = {r["episode"]: r for r in run_suite(suite, specs).records}
-    for r in run_suite_batched(suite, specs).records:
-        assert {k: v for k, v in r.items() if "wall" not in k} == {k: v for k, v in seq[r["episode"]].items() if "wall" not in k}
+    assert without_wall(run_suite(suite, specs).records) == without_wall(on_the_single_env(suite, specs))
 
 
 def test_train_refuses_an_algo_that_does_not_match_its_hyperparameters(tmp_path: Path) -> None:

@@ -6,7 +6,7 @@ leaderboard of third-party controllers alone compute its paired ratios without r
 a run that includes ``adaptive-inverse`` (the records are the same numbers, JSON round-trips floats exactly).
 
 ``agents/benchmark/reference_data/<suite>-v<version>.adaptive-inverse.json`` holds the records of
-:func:`agents.benchmark.runner.run_suite_batched` without their wall times. Its SHA-256 is pinned in that folder's
+:func:`agents.benchmark.runner.run_suite` without their wall times. Its SHA-256 is pinned in that folder's
 ``pins.json`` with the SHA-256 of the suite file it was computed on (a suite written anew leaves its old scores
 unpinned: :func:`load` refuses them), and ``tests/test_references.py`` recomputes every file and compares every metric (<= 1e-9
 relative), so they cannot drift from the code. Regenerate after a change of the numerics (a new version of a suite
@@ -58,9 +58,9 @@ def reference_path(name: str) -> Path:
 
 def compute(name: str) -> list[dict[str, Any]]:
     """The adaptive inverse's records on suite ``name``, as the benchmark computes them (one batch)."""
-    from agents.benchmark.runner import ControllerSpec, run_suite_batched
+    from agents.benchmark.runner import ControllerSpec, run_suite
 
-    res = run_suite_batched(load_suite(name), [ControllerSpec(BASELINE, (BASELINE,))])
+    res = run_suite(load_suite(name), [ControllerSpec(BASELINE, (BASELINE,))])
     return [{k: v for k, v in r.items() if k not in VOLATILE} for r in res.records]
 
 

@@ -7,6 +7,7 @@ deterministic and have one run.
 
 from __future__ import annotations
 
+import dataclasses
 import glob
 import os
 import time
@@ -15,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.benchmark.episodes import EpisodeRecord, episode_metrics, run_episode
+from agents.benchmark.episodes import EpisodeRecord, episode_metrics
 from agents.config import CLIError
 from agents.controllers.external import ControllerError, is_external
 from sj_gym.suites import Suite
@@ -124,38 +125,43 @@ class SuiteResult:
     wall_s: float = 0.0
 
 
-def run_suite(suite: Suite, specs: list[ControllerSpec], verbose: bool = False) -> SuiteResult:
-    """Every run of every spec on every episode of ``suite``, in the same order; one metrics record each.
+def run_suite(suite: Suite, specs: list[ControllerSpec], verbose: bool = False, batch: bool = True) -> SuiteResult:
+    """Every run of every spec on every episode of ``suite``; one metrics record each, in the order spec, run, episode.
 
-    Learned policies are loaded once per suite (their inputs depend on the prior only, the
-    same for all of a suite's episodes); the others are built per episode from its env's
-    prior (the oracle: handed that episode's truth).
+    Each controller run flies the suite's episodes on the native vector env (:func:`run_batch`): all of them as one
+    batch (``batch``, the default), or each episode as a batch of one, one after another (the same bits,
+    ``tests/test_benchmark.py``). A learned policy is loaded once per suite (its inputs depend on the prior only, the
+    same for all of a suite's episodes); the others are built on each batch from its env (an oracle is handed that
+    batch's truths). The metrics go through :func:`agents.benchmark.episodes.episode_metrics`.
     """
     from agents.controllers import make_controller
 
     result = SuiteResult(suite)
-    cached: dict[str, Any] = {}
     start = time.perf_counter()
-    for idx, ep in enumerate(suite.episodes):
-        env = ep.make_env()
-        for spec in specs:
-            for run_idx, name in enumerate(spec.runs):
+    parts = [(0, suite)] if batch else [(i, dataclasses.replace(suite, episodes=(ep,))) for i, ep in enumerate(suite.episodes)]
+    batches = [(first, part, *suite_batch(part)) for first, part in parts]
+    cached: dict[str, Any] = {}
+    for spec in specs:
+        for run_idx, name in enumerate(spec.runs):
+            for first, part, venv, seeds, options in batches:
                 try:
-                    if is_policy(name):
-                        ctrl = cached.get(name) or cached.setdefault(name, make_controller(name, env))
+                    if is_policy(name) and not batch:
+                        ctrl = cached.get(name) or cached.setdefault(name, make_controller(name, venv))
                     else:
-                        ctrl = make_controller(name, env)
-                    rec = run_episode(env, ctrl, ep.seed, record_estimates=False)
+                        ctrl = make_controller(name, venv)
+                    records = run_batch(venv, seeds, options, ctrl)
                 except ControllerError as exc:
-                    raise SuiteRunError.at(spec.label, suite.id, idx, exc) from None
-                m = episode_metrics(rec, ctrl.name, ctrl.diagnostics(), ep.env_id, ep.seed, idx, fault_time=ep.fault_time)
-                m.update(suite=suite.id, controller=spec.label, run=run_idx, run_name=name)
-                result.records.append(m)
-                if idx == 0 and run_idx == 0:
-                    result.examples[spec.label] = rec
-        env.close()
-        if verbose and (idx + 1) % 10 == 0:
-            print(f"  {suite.id}: {idx + 1}/{len(suite.episodes)} episodes, {time.perf_counter() - start:.0f} s", flush=True)
+                    episode = first + exc.row if exc.row is not None else (None if batch else first)
+                    raise SuiteRunError.at(spec.label, suite.id, episode, exc) from None
+                for rec, m in zip(records, batch_metrics(part, records, ctrl.name, first), strict=True):
+                    m.update(suite=suite.id, controller=spec.label, run=run_idx, run_name=name)
+                    result.records.append(m)
+                    if m["episode"] == 0 and run_idx == 0:
+                        result.examples[spec.label] = rec
+        if verbose:
+            print(f"  {suite.id}: {spec.label} done, {time.perf_counter() - start:.1f} s", flush=True)
+    for _, _, venv, _, _ in batches:
+        venv.close()
     result.wall_s = time.perf_counter() - start
     return result
 
@@ -233,38 +239,10 @@ def run_batch(venv: Any, seeds: list[int], options: dict[str, np.ndarray], ctrl:
     return records
 
 
-def run_suite_batched(suite: Suite, specs: list[ControllerSpec], verbose: bool = False) -> SuiteResult:
-    """:func:`run_suite` with each controller run on the whole suite as one batch of the native vector env.
-
-    The metrics go through the same :func:`agents.benchmark.episodes.episode_metrics`; the results equal the
-    one-episode-at-a-time path to round-off (``tests/test_benchmark.py``).
-    """
-    from agents.controllers import make_controller
-
-    result = SuiteResult(suite)
-    start = time.perf_counter()
-    venv, seeds, options = suite_batch(suite)
-    for spec in specs:
-        for run_idx, name in enumerate(spec.runs):
-            try:
-                ctrl = make_controller(name, venv)
-                batch = run_batch(venv, seeds, options, ctrl)
-            except ControllerError as exc:
-                raise SuiteRunError.at(spec.label, suite.id, exc.row, exc) from None
-            for idx, (rec, m) in enumerate(zip(batch, batch_metrics(suite, batch, ctrl.name), strict=True)):
-                m.update(suite=suite.id, controller=spec.label, run=run_idx, run_name=name)
-                result.records.append(m)
-                if idx == 0 and run_idx == 0:
-                    result.examples[spec.label] = rec
-        if verbose:
-            print(f"  {suite.id}: {spec.label} done, {time.perf_counter() - start:.1f} s", flush=True)
-    result.wall_s = time.perf_counter() - start
-    return result
-
-
-def batch_metrics(suite: Suite, records: list[EpisodeRecord], name: str) -> list[dict[str, Any]]:
-    """The metrics of :func:`run_batch`'s records, episode by episode (each with its own diagnostics)."""
+def batch_metrics(suite: Suite, records: list[EpisodeRecord], name: str, first: int = 0) -> list[dict[str, Any]]:
+    """The metrics of :func:`run_batch`'s records, episode by episode (each with its own diagnostics); ``first``: the
+    suite index of the batch's first episode."""
     return [
-        episode_metrics(rec, name, rec.diagnostics, ep.env_id, ep.seed, idx, fault_time=ep.fault_time)
+        episode_metrics(rec, name, rec.diagnostics, ep.env_id, ep.seed, first + idx, fault_time=ep.fault_time)
         for idx, (ep, rec) in enumerate(zip(suite.episodes, records, strict=True))
     ]

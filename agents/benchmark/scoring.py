@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from agents.benchmark.leaderboard import leaderboard
-from agents.benchmark.runner import ControllerSpec, SuiteRunError, parse_controllers, run_suite, run_suite_batched
+from agents.benchmark.runner import ControllerSpec, SuiteRunError, parse_controllers, run_suite
 from agents.config import CLIError
 from agents.controllers.external import ControllerError
 
@@ -92,7 +92,7 @@ def _run_one(suite: Any, specs: list[ControllerSpec], batch: bool, verbose: bool
     suite = load_suite(suite) if isinstance(suite, str) else suite
     if verbose:
         print(f"{suite.id}: {len(suite.episodes)} episodes x {sum(s.n_runs for s in specs)} controller runs", flush=True)
-    return (run_suite_batched if batch else run_suite)(suite, specs, verbose=verbose)
+    return run_suite(suite, specs, verbose=verbose, batch=batch)
 
 
 def _run_suites(loaded: list[Any], specs: list[ControllerSpec], batch: bool, verbose: bool, jobs: int) -> list[Any]:

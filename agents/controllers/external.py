@@ -272,7 +272,10 @@ class FactoryController(ExternalController):
         rows = 1 if obs.ndim == 1 else len(obs)
         if self._fresh:
             while len(self._objects) < rows:
-                self._objects.append(self._build())
+                try:
+                    self._objects.append(self._build())
+                except ControllerError as exc:
+                    raise ControllerError(exc.message, row=len(self._objects)) from None  # the row it was for
             for obj in self._objects[:rows]:
                 if callable(getattr(obj, "reset", None)):
                     try:
