@@ -12,11 +12,9 @@ import json
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
+from agents.errors import InputError
+
 T = TypeVar("T")
-
-
-class CLIError(ValueError):
-    """An error to report as one line and exit 2."""
 
 
 def arg(default: Any, help: str) -> Any:  # noqa: A002 - mirrors argparse
@@ -37,7 +35,7 @@ class _Parser(argparse.ArgumentParser):
     """argparse, but a bad argument is reported like every other CLI error: one ``error: ...`` line, exit 2."""
 
     def error(self, message: str) -> None:  # type: ignore[override]
-        raise CLIError(message)
+        raise InputError(message)
 
 
 def parse_config(
@@ -73,9 +71,9 @@ def parse_json_object(text: str, flag: str = "--env-kwargs") -> dict[str, Any]:
     try:
         kw = json.loads(text)
     except json.JSONDecodeError as exc:
-        raise CLIError(f"{flag}: expected a JSON object, got {text!r} ({exc.msg})") from None
+        raise InputError(f"{flag}: expected a JSON object, got {text!r} ({exc.msg})") from None
     if not isinstance(kw, dict):
-        raise CLIError(f"{flag}: expected a JSON object, got {type(kw).__name__}")
+        raise InputError(f"{flag}: expected a JSON object, got {type(kw).__name__}")
     return kw
 
 
@@ -84,7 +82,7 @@ def reject_inapplicable(cfg: Any, names: list[str] | tuple[str, ...], why: str) 
     for f in dataclasses.fields(cfg):
         if f.name in names and getattr(cfg, f.name) != f.default:
             flag = "--" + f.name.replace("_", "-")
-            raise CLIError(f"{flag}: does not apply {why}; got {getattr(cfg, f.name)!r} (leave it at {f.default!r})")
+            raise InputError(f"{flag}: does not apply {why}; got {getattr(cfg, f.name)!r} (leave it at {f.default!r})")
 
 
 @dataclass

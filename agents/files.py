@@ -8,7 +8,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from agents.config import CLIError
+from agents.errors import InputError
 
 
 def atomic_write_text(path: Path, text: str) -> None:
@@ -44,4 +44,4 @@ def ensure_writable(out: Path, flag: str = "--out") -> None:
         probe.write_text("")
         probe.unlink()
     except OSError as exc:
-        raise CLIError(f"{flag}: cannot write to {out} ({exc.strerror or exc})") from None
+        raise InputError(f"{flag}: cannot write to {out} ({exc.strerror or exc})") from None

@@ -16,7 +16,7 @@ MAX_KERNEL_PARAMETERS = 8  # issue 45: the compiled kernel's functions take name
 # the layers, bottom first: a module may import its own layer's modules and those of the layers below
 LAYERS = (
     ("sj_gym",),
-    ("agents.config", "agents.files", "agents.provenance"),
+    ("agents.errors", "agents.config", "agents.files", "agents.provenance"),
     ("agents.controllers",),
     ("agents.benchmark",),
     ("agents.learning",),

@@ -194,7 +194,7 @@ def test_model_selection_keeps_the_lowest_ise_within_the_budget(tmp_path: Path) 
 
 
 def test_budget_keys_are_checked_where_they_apply() -> None:
-    from agents.config import CLIError
+    from agents.errors import InputError
     from agents.learning.envs import build_vec_env
 
     with pytest.raises(HyperparameterError, match="lagrange_lr applies to training at a budget; expected budget > 0, got 0.0"):
@@ -213,5 +213,5 @@ def test_budget_keys_are_checked_where_they_apply() -> None:
         override_hyperparams(TrainingSpec(), {"n_envs": 2, "train_noise_free_envs": 1}, "test")
     with pytest.raises(HyperparameterError, match="budget expected a finite number >= 0, got -1"):
         override_hyperparams(TrainingSpec(), {"budget": -1}, "test")
-    with pytest.raises(CLIError, match="--vec-env: training at a budget .* expected 'native', got 'dummy'"):
+    with pytest.raises(InputError, match="--vec-env: training at a budget .* expected 'native', got 'dummy'"):
         build_vec_env(ENV, {}, _spec(), 2, 0, full_episode=False, vec_env="dummy")

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from agents.config import CLIError
+from agents.errors import InputError
 from agents.learning.checkpoints import (
     CHECKPOINT_PREFIX,
     checkpoint_files,
@@ -45,7 +45,7 @@ def test_statistics_are_found_under_either_prefix_and_none_where_nothing_was_sav
 
 
 def test_a_truncated_newest_checkpoint_is_skipped_saying_so(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    with pytest.raises(CLIError, match="--resume: no checkpoint in"):
+    with pytest.raises(InputError, match="--resume: no checkpoint in"):
         newest_readable_checkpoint(tmp_path)
     older = _zip(checkpoint_files(tmp_path, 100)[0])
     newer = _zip(checkpoint_files(tmp_path, 200)[0])
@@ -53,5 +53,5 @@ def test_a_truncated_newest_checkpoint_is_skipped_saying_so(tmp_path: Path, caps
     assert newest_readable_checkpoint(tmp_path) == older
     assert f"checkpoint {newer.name} is unreadable" in capsys.readouterr().err
     older.write_bytes(b"not a zip")
-    with pytest.raises(CLIError, match="--resume: no readable checkpoint in"):
+    with pytest.raises(InputError, match="--resume: no readable checkpoint in"):
         newest_readable_checkpoint(tmp_path)

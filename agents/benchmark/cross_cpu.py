@@ -23,7 +23,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from agents.config import CLIError
+from agents.errors import InputError
 
 ROOT = Path(__file__).resolve().parents[2]
 POLICIES = ROOT / "policies"
@@ -87,7 +87,7 @@ def fresh_under(emulation: dict[str, str], suites: list[str], policies: list[str
 def max_relative(a: dict[str, float], b: dict[str, float]) -> float:
     """The largest |a - b| / max(|b|, 1e-300) over the keys of ``b`` (which ``a`` must have)."""
     if set(a) != set(b):
-        raise CLIError(f"cross_cpu: expected the same numbers, got {sorted(set(a) ^ set(b))[:5]} on one side only")
+        raise InputError(f"cross_cpu: expected the same numbers, got {sorted(set(a) ^ set(b))[:5]} on one side only")
     return max((abs(a[k] - b[k]) / max(abs(b[k]), 1e-300) for k in b), default=0.0)
 
 
@@ -120,7 +120,7 @@ def tolerance(kind: str, pinned_fingerprint: str, group: str) -> float | None:
     from sj_gym.numeric_env import libm_fingerprint
 
     if kind not in KINDS:
-        raise CLIError(f"tolerance: expected a kind from {KINDS}, got {kind!r}")
+        raise InputError(f"tolerance: expected a kind from {KINDS}, got {kind!r}")
     here = libm_fingerprint()
     if here == pinned_fingerprint:
         return 0.0
@@ -128,7 +128,7 @@ def tolerance(kind: str, pinned_fingerprint: str, group: str) -> float | None:
     measured = spread.get("machines", {}).get(here)
     sources = [measured] if measured is not None else list(spread["emulations"].values())
     if not all(group in e["max_relative"][kind] for e in sources):
-        raise CLIError(f"tolerance: no measured spread for {kind} {group!r}: rerun python benchmarks/bench_cross_cpu.py")
+        raise InputError(f"tolerance: no measured spread for {kind} {group!r}: rerun python benchmarks/bench_cross_cpu.py")
     tol = MARGIN * max(e["max_relative"][kind][group] for e in sources)
     return tol if tol < LIMIT else None
 

@@ -12,7 +12,8 @@ from typing import Any
 
 import numpy as np
 
-from agents.config import CLIError, EvalConfig, parse_json_object
+from agents.config import EvalConfig, parse_json_object
+from agents.errors import InputError
 from agents.files import atomic_write_json, ensure_writable
 
 
@@ -21,7 +22,7 @@ def make_eval_env(env_id: str, env_kwargs: dict[str, Any]) -> Any:
     import sj_gym
 
     if env_id not in sj_gym.ENV_IDS:
-        raise CLIError(f"--env-id: expected one of {sorted(sj_gym.ENV_IDS)}, got {env_id!r}")
+        raise InputError(f"--env-id: expected one of {sorted(sj_gym.ENV_IDS)}, got {env_id!r}")
     return sj_gym.make(env_id, **env_kwargs)
 
 
@@ -34,7 +35,7 @@ def evaluate(cfg: EvalConfig, verbose: bool = True) -> list[dict[str, Any]]:
     from agents.controllers import make_controller
 
     if cfg.episodes < 1:
-        raise CLIError(f"--episodes: expected >= 1, got {cfg.episodes}")
+        raise InputError(f"--episodes: expected >= 1, got {cfg.episodes}")
     env_kwargs = parse_json_object(cfg.env_kwargs)
     names = controller_names(cfg.controllers)
     env = make_eval_env(cfg.env_id, env_kwargs)
@@ -91,5 +92,5 @@ def controller_names(text: str) -> list[str]:
 
     names = split_controllers(text)
     if not names:
-        raise CLIError("--controllers: expected at least one controller name")
+        raise InputError("--controllers: expected at least one controller name")
     return names

@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from agents.benchmark.statistics import BASELINE
-from agents.config import CLIError
+from agents.errors import InputError
 from agents.files import atomic_write_text
 from sj_gym import suites
 from sj_gym.suites import SUITES, load_suite
@@ -47,7 +47,7 @@ def pinned() -> dict[str, str]:
 REFERENCES: dict[str, str] = pinned()
 
 
-class ReferenceError(CLIError):
+class ReferenceError(InputError):
     """A reference file that is missing or does not match its pin."""
 
 

@@ -9,7 +9,8 @@ from typing import Any
 import numpy as np
 
 from agents.benchmark.evaluation import controller_names, make_eval_env
-from agents.config import CLIError, EvalConfig, parse_json_object
+from agents.config import EvalConfig, parse_json_object
+from agents.errors import InputError
 from agents.files import atomic_write_json, ensure_writable
 
 
@@ -64,16 +65,16 @@ def run_sweeps(cfg: EvalConfig) -> None:
 
     out = Path(cfg.out)
     if cfg.sweep not in ("disturbance", "mismatch", "all"):
-        raise CLIError(f"--sweep: expected none, disturbance, mismatch or all, got {cfg.sweep!r}")
+        raise InputError(f"--sweep: expected none, disturbance, mismatch or all, got {cfg.sweep!r}")
     if cfg.episodes < 1:
-        raise CLIError(f"--episodes: expected >= 1, got {cfg.episodes}")
+        raise InputError(f"--episodes: expected >= 1, got {cfg.episodes}")
     names = controller_names(cfg.controllers)
     try:
         scales = [float(x) for x in cfg.sweep_scales.split(",")]
     except ValueError:
-        raise CLIError(f"--sweep-scales: expected comma-separated numbers, got {cfg.sweep_scales!r}") from None
+        raise InputError(f"--sweep-scales: expected comma-separated numbers, got {cfg.sweep_scales!r}") from None
     if not scales or not all(np.isfinite(x) and x >= 0 for x in scales):
-        raise CLIError(f"--sweep-scales: expected finite numbers >= 0, got {cfg.sweep_scales!r}")
+        raise InputError(f"--sweep-scales: expected finite numbers >= 0, got {cfg.sweep_scales!r}")
     probe = make_eval_env("sj_gym/SyntheticJetDisturbed-v0", parse_json_object(cfg.env_kwargs))
     for n in names:  # fail before running anything
         make_controller(n, probe)

@@ -17,16 +17,16 @@ from typing import Any
 import numpy as np
 
 from agents.benchmark.episodes import EpisodeRecord, episode_metrics
-from agents.config import CLIError
 from agents.controllers.external import ControllerError, is_external
+from agents.errors import InputError
 from sj_gym.suites import Suite
 
 
-class ControllerSpecError(CLIError):
+class ControllerSpecError(InputError):
     """A controller spec that names nothing runnable."""
 
 
-class SuiteRunError(CLIError):
+class SuiteRunError(InputError):
     """A controller failed on a suite: the message names the controller, the suite, the episode and the step."""
 
     @classmethod
@@ -182,7 +182,7 @@ def suite_batch(suite: Suite) -> tuple[Any, list[int], dict[str, np.ndarray]]:
         if ep.env_id != suite.episodes[0].env_id or any(
             ep.overrides.get(k) != suite.episodes[0].overrides.get(k) for k in shared
         ):
-            raise CLIError(f"suite {suite.id}: episodes differ in {sorted(shared)} or the env id; they cannot share one batch")
+            raise InputError(f"suite {suite.id}: episodes differ in {sorted(shared)} or the env id; they cannot share one batch")
     venv = SyntheticJetVectorEnv(len(scenarios), scenario=first, row_truths=[sc.truth for sc in scenarios])
     options = {"x0": np.stack([sc.x0 for sc in scenarios]), "xm0": np.stack([sc.xm0 for sc in scenarios])}
     return venv, [ep.seed for ep in suite.episodes], options

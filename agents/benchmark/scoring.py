@@ -13,8 +13,8 @@ from typing import Any
 
 from agents.benchmark.leaderboard import leaderboard
 from agents.benchmark.runner import ControllerSpec, SuiteRunError, parse_controllers, run_suite
-from agents.config import CLIError
 from agents.controllers.external import ControllerError
+from agents.errors import InputError
 
 
 @dataclass
@@ -98,12 +98,12 @@ def _run_one(suite: Any, specs: list[ControllerSpec], batch: bool, verbose: bool
 def _run_suites(loaded: list[Any], specs: list[ControllerSpec], batch: bool, verbose: bool, jobs: int) -> list[Any]:
     """Each suite's result, in order: here, or (``jobs`` > 1) in a pool of spawned worker processes."""
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
-        raise CLIError(f"jobs: expected an int >= 1, got {jobs!r}")
+        raise InputError(f"jobs: expected an int >= 1, got {jobs!r}")
     if jobs == 1 or len(loaded) == 1:
         return [_run_one(s, specs, batch, verbose) for s in loaded]
     objects = sorted({r for s in specs for r in s.runs if r.startswith("python:")})
     if objects:
-        raise CLIError(
+        raise InputError(
             f"jobs: expected 1 with controllers given as Python objects ({', '.join(objects)}: they live in this process "
             f"only), got {jobs}; name them by path (PATH.py:NAME, package.module:NAME) to score them in parallel"
         )

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.config import CLIError
+from agents.errors import InputError
 
 BASELINE = "adaptive-inverse"
 REPS = 2000  # bootstrap resamples per interval
@@ -57,7 +57,7 @@ def score_matrix(records: list[dict[str, Any]], label: str, metric: str) -> np.n
     return out
 
 
-class IncompleteScoresError(CLIError):
+class IncompleteScoresError(InputError):
     """The records do not hold one score per (run, episode)."""
 
 

@@ -10,20 +10,21 @@ import shlex
 import sys
 from typing import Any
 
-from agents.config import CLIError, EvalConfig, TrainConfig, parse_config, reject_inapplicable
+from agents.config import EvalConfig, TrainConfig, parse_config, reject_inapplicable
+from agents.errors import InputError
 
 PLAIN_ONLY = ("env_id", "episodes", "seed", "env_kwargs")  # the suites fix their own envs, episodes and seeds
 
 
 def run_cli(main: Any, argv: list[str] | None = None) -> int:
-    """Call ``main(argv)``; bad input (a flag, a file, a spec: :class:`~agents.config.CLIError` and its kind, sj_gym's
+    """Call ``main(argv)``; bad input (a flag, a file, a spec: :class:`~agents.errors.InputError` and its kinds, sj_gym's
     validation errors, gymnasium's, a missing file or package) becomes one ``error: ...`` line and exit status 2.
     Anything else is a bug and keeps its traceback."""
     from gymnasium.error import Error as GymError
 
     from sj_gym._validation import SJGymTypeError, SJGymValueError
 
-    user_errors = (CLIError, SJGymValueError, SJGymTypeError, GymError, FileNotFoundError, ImportError, json.JSONDecodeError)
+    user_errors = (InputError, SJGymValueError, SJGymTypeError, GymError, FileNotFoundError, ImportError, json.JSONDecodeError)
     try:
         main(argv)
     except user_errors as exc:
@@ -75,7 +76,7 @@ def evaluate_main(argv: list[str] | None = None, prog: str = "python evaluate.py
     """The plain evaluation, the suites (``--suite``) or the robustness sweeps (``--sweep``)."""
     cfg = parse_config(EvalConfig, argv, helps=evaluate_helps())
     if cfg.suite != "none" and cfg.sweep != "none":
-        raise CLIError("--suite and --sweep: expected one of them, got both")
+        raise InputError("--suite and --sweep: expected one of them, got both")
     if cfg.suite != "none":
         from agents.benchmark.scoring import run_benchmark
 

@@ -38,8 +38,8 @@ from typing import Any
 
 import numpy as np
 
-from agents.config import CLIError
 from agents.controllers.base import Controller
+from agents.errors import InputError
 from sj_gym.model import N_ARRAYS
 
 _MODULE = re.compile(r"^[A-Za-z_][\w]*(\.[A-Za-z_][\w]*)*$")
@@ -48,7 +48,7 @@ _OBJECTS: dict[str, Any] = {}  # python:<key> -> an object handed over from Pyth
 _LOADED: dict[tuple[str, str, float], Any] = {}  # (file or module, NAME, mtime) -> the object
 
 
-class ControllerError(CLIError):
+class ControllerError(InputError):
     """A third-party controller that cannot be loaded, built or stepped; ``step`` (0-based) and ``row`` (the batch
     row, i.e. the suite episode of a batched run) say where, when known."""
 

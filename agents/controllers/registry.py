@@ -18,8 +18,8 @@ import importlib
 from dataclasses import dataclass
 from typing import Any, Literal
 
-from agents.config import CLIError
 from agents.controllers.base import Controller
+from agents.errors import InputError
 
 Kind = Literal["prior", "oracle", "policy"]
 
@@ -44,7 +44,7 @@ class ControllerEntry:
 CONTROLLERS: dict[str, ControllerEntry] = {}
 
 
-class UnknownControllerError(CLIError):
+class UnknownControllerError(InputError):
     """A controller name that no entry of :data:`CONTROLLERS` holds and that is not a third-party spec."""
 
 

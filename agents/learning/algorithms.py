@@ -17,7 +17,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from agents.config import CLIError
+from agents.errors import InputError
 from agents.learning.schema import Bool, Choice, Int, Key, Layers, Nested, Number, Text, merge
 
 
@@ -143,7 +143,7 @@ class Algorithm:
 ALGORITHMS: dict[str, Algorithm] = {}
 
 
-class UnknownAlgorithmError(CLIError):
+class UnknownAlgorithmError(InputError):
     """An ``--algo`` that no entry of :data:`ALGORITHMS` holds."""
 
 

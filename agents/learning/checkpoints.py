@@ -9,7 +9,7 @@ import sys
 import zipfile
 from pathlib import Path
 
-from agents.config import CLIError
+from agents.errors import InputError
 
 CHECKPOINT_PREFIX = "model"
 PREFIXES = (CHECKPOINT_PREFIX, "ppo")  # ppo_: the name of every algorithm's checkpoints before 0.4, still resumed
@@ -48,7 +48,7 @@ def newest_readable_checkpoint(checkpoints: Path) -> Path:
     """The checkpoint with the most steps whose zip is intact; a truncated newer one is skipped, saying so."""
     zips = checkpoints_in(checkpoints)
     if not zips:
-        raise CLIError(f"--resume: no checkpoint in {checkpoints}")
+        raise InputError(f"--resume: no checkpoint in {checkpoints}")
     for path in sorted(zips, key=checkpoint_steps, reverse=True):
         try:
             with zipfile.ZipFile(path) as zf:
@@ -59,7 +59,7 @@ def newest_readable_checkpoint(checkpoints: Path) -> Path:
         except (zipfile.BadZipFile, OSError) as exc:
             reason = str(exc)
         print(f"--resume: checkpoint {path.name} is unreadable ({reason}); falling back to the one before", file=sys.stderr)
-    raise CLIError(f"--resume: no readable checkpoint in {checkpoints}")
+    raise InputError(f"--resume: no readable checkpoint in {checkpoints}")
 
 
 def save_model(model: object, path: Path) -> None:

@@ -13,7 +13,7 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from agents.config import CLIError
+from agents.errors import InputError
 
 
 @dataclass(frozen=True)
@@ -55,7 +55,7 @@ def register(contender: Contender) -> Contender:
 
 def contender(label: str, flag: str = "--contenders") -> Contender:
     if label not in CONTENDERS:
-        raise CLIError(f"{flag}: expected one of {list(CONTENDERS)}, got {label!r}")
+        raise InputError(f"{flag}: expected one of {list(CONTENDERS)}, got {label!r}")
     return CONTENDERS[label]
 
 

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.config import CLIError
+from agents.errors import InputError
 
 DATASET_SEED_BASE = 2 * 10**8
 ENV_ID = "sj_gym/SyntheticJetRandomized-v0"
@@ -54,9 +54,9 @@ def write_dataset(
 ) -> Any:
     """Roll ``controller`` out for ``episodes`` episodes and write them as a Minari dataset under ``out``."""
     if episodes < 1:
-        raise CLIError(f"--episodes: expected >= 1, got {episodes}")
+        raise InputError(f"--episodes: expected >= 1, got {episodes}")
     if not (10**8 <= seed_base and seed_base + episodes <= 10**9):
-        raise CLIError(f"seed_base: expected seeds in [1e8, 1e9) (disjoint from training and test), got {seed_base}")
+        raise InputError(f"seed_base: expected seeds in [1e8, 1e9) (disjoint from training and test), got {seed_base}")
     try:
         import minari  # noqa: F401
         from minari import DataCollector  # noqa: F401 - minari[create]

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from agents.config import CLIError
+from agents.errors import InputError
 from agents.learning.hyperparams import TrainingSpec
 from agents.learning.pipeline import action_center, policy_obs_scale
 
@@ -99,9 +99,9 @@ def build_vec_env(
         return lambda: Monitor(make_training_env(env_id, env_kwargs, spec, full_episode=full_episode, row=row_of(i)))
 
     if vec_env not in VEC_ENVS:
-        raise CLIError(f"--vec-env: expected one of {list(VEC_ENVS)}, got {vec_env!r}")
+        raise InputError(f"--vec-env: expected one of {list(VEC_ENVS)}, got {vec_env!r}")
     if spec.budget > 0 and vec_env != "native" and not full_episode:
-        raise CLIError(f"--vec-env: training at a budget (budget {spec.budget:g}) pairs shadow rows in the native "
+        raise InputError(f"--vec-env: training at a budget (budget {spec.budget:g}) pairs shadow rows in the native "
                        f"batch; expected 'native', got {vec_env!r}")  # fmt: skip
     # native: one batched env per step map (a mixed lagged batch is two, stacked), the residual's base controller in
     # batch (agents.learning.pipeline); row for row the DummyVecEnv stack of sj_gym.wrappers (tests/test_vector.py)

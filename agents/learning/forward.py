@@ -23,7 +23,7 @@ from typing import Any
 import numba
 import numpy as np
 
-from agents.config import CLIError
+from agents.errors import InputError
 
 IDENTITY, TANH, RELU = 0, 1, 2
 
@@ -137,7 +137,7 @@ def _activation_code(module: Any, where: str) -> int:
         return RELU
     if isinstance(module, torch.nn.Identity):
         return IDENTITY
-    raise CLIError(
+    raise InputError(
         f"{where}: expected Tanh, ReLU or Identity activations for a deterministic forward pass, got {type(module).__name__}"
     )
 
@@ -156,7 +156,7 @@ def _layers(modules: list[Any], where: str) -> list[Layer]:
             code = _activation_code(module, where)
             out[-1] = Layer(out[-1].weight, out[-1].bias, code)
         else:
-            raise CLIError(
+            raise InputError(
                 f"{where}: expected Linear layers each followed by at most one activation, got {type(module).__name__}"
             )
     return out
@@ -173,15 +173,15 @@ def _flax_actor_layers(policy: Any, where: str) -> list[Layer]:
     from sbx.common.policies import SquashedGaussianActor
 
     if type(policy.actor) is not SquashedGaussianActor or getattr(policy, "use_sde", False):
-        raise CLIError(f"{where}: expected SBX's SquashedGaussianActor without gSDE, got {type(policy.actor).__name__}")
+        raise InputError(f"{where}: expected SBX's SquashedGaussianActor without gSDE, got {type(policy.actor).__name__}")
     codes = {_jax_name(nn.relu): RELU, _jax_name(nn.tanh): TANH}  # by name: a loaded model holds unpickled copies
     act = _jax_name(policy.activation_fn)
     if act not in codes:
-        raise CLIError(f"{where}: expected relu or tanh activations for a deterministic forward pass, got {act}")
+        raise InputError(f"{where}: expected relu or tanh activations for a deterministic forward pass, got {act}")
     params = policy.actor_state.params["params"]
     n_hidden = len(policy.net_arch_pi)
     if sorted(params) != sorted(f"Dense_{i}" for i in range(n_hidden + 2)):
-        raise CLIError(f"{where}: expected Dense_0 .. Dense_{n_hidden + 1} in the actor, got {sorted(params)}")
+        raise InputError(f"{where}: expected Dense_0 .. Dense_{n_hidden + 1} in the actor, got {sorted(params)}")
     out = []
     for i in range(n_hidden + 1):  # Flax's kernel is (in, out): the transpose of torch's Linear weight
         dense_i = params[f"Dense_{i}"]
@@ -203,17 +203,17 @@ def network_of(model: Any) -> Network:
     actor = getattr(policy, "actor", None)
     if actor is not None and hasattr(actor, "latent_pi") and hasattr(actor, "mu"):  # SAC's and TQC's squashed Gaussian
         if not isinstance(actor.features_extractor, FlattenExtractor) or getattr(actor, "use_sde", False):
-            raise CLIError(f"{name}: expected a FlattenExtractor actor without gSDE for a deterministic forward pass")
+            raise InputError(f"{name}: expected a FlattenExtractor actor without gSDE for a deterministic forward pass")
         return Network(tuple(_layers([*actor.latent_pi, actor.mu], name)), low, high, squash=True)
     extractor = getattr(policy, "pi_features_extractor", getattr(policy, "features_extractor", None))
     if not isinstance(extractor, FlattenExtractor) or getattr(policy, "action_net", None) is None:
-        raise CLIError(f"{name}: expected an actor-critic policy with a FlattenExtractor and an action_net")
+        raise InputError(f"{name}: expected an actor-critic policy with a FlattenExtractor and an action_net")
     layers = tuple(_layers([*policy.mlp_extractor.policy_net, policy.action_net], name))
     lstm = getattr(policy, "lstm_actor", None)
     if lstm is None:
         return Network(layers, low, high)
     if lstm.num_layers != 1 or lstm.bidirectional:
-        raise CLIError(f"{name}: expected a one-layer, one-directional LSTM")
+        raise InputError(f"{name}: expected a one-layer, one-directional LSTM")
     params = tuple(
         np.ascontiguousarray(getattr(lstm, f).detach().cpu().numpy().astype(np.float64))
         for f in ("weight_ih_l0", "bias_ih_l0", "weight_hh_l0", "bias_hh_l0")

@@ -12,8 +12,8 @@ from typing import Any
 
 import numpy as np
 
-from agents.config import CLIError
 from agents.controllers.base import Controller
+from agents.errors import InputError
 from agents.learning.algorithms import ALGORITHMS, algorithm
 from agents.learning.forward import network_of
 from agents.learning.hyperparams import TrainingSpec
@@ -120,25 +120,25 @@ class PolicyController(Controller):
             cfg = json.loads(cfg_path.read_text())
             spec = cfg["hyperparams_resolved"]
             if not isinstance(spec, dict):
-                raise CLIError(f"hyperparams_resolved is a {type(spec).__name__}")
+                raise InputError(f"hyperparams_resolved is a {type(spec).__name__}")
         except (OSError, ValueError, KeyError, TypeError) as exc:
-            raise CLIError(
+            raise InputError(
                 f"{prefix}:{path}: {cfg_path} is not a train.py config ({type(exc).__name__}: {exc}); "
                 "expected the JSON object train.py writes, with 'hyperparams_resolved'"
             ) from None
         tspec = TrainingSpec.from_mapping(dict(spec), f"{prefix}:{path} ({cfg_path.name})")  # every key checked, named
         algo = cfg.get("algo", "ppo")
         if algo not in ALGORITHMS:
-            raise CLIError(f"{prefix}:{path}: {cfg_path} names algo {algo!r}; expected one of {list(ALGORITHMS)}")
+            raise InputError(f"{prefix}:{path}: {cfg_path} names algo {algo!r}; expected one of {list(ALGORITHMS)}")
         try:
             model = algorithm(algo).learner_class().load(model_path, device="cpu")
         except Exception as exc:  # SB3 raises several types on a corrupt zip
-            raise CLIError(f"{prefix}:{path}: cannot load model {model_path} ({type(exc).__name__}: {exc})") from None
+            raise InputError(f"{prefix}:{path}: cannot load model {model_path} ({type(exc).__name__}: {exc})") from None
         obs_space = getattr(env, "single_observation_space", env.observation_space)  # a batched env: per sub-env
         act_space = getattr(env, "single_action_space", env.action_space)
         expected_obs = (obs_space.shape[0] + (6 if tspec.residual_bound > 0 else 0),)
         if model.observation_space.shape != expected_obs or model.action_space.shape != act_space.shape:
-            raise CLIError(
+            raise InputError(
                 f"{prefix}:{path}: model spaces {model.observation_space.shape}/{model.action_space.shape} do not match the env's "
                 f"{obs_space.shape}/{act_space.shape}"
             )
@@ -154,7 +154,7 @@ class PolicyController(Controller):
                 with open(stats, "rb") as fh:
                     vn = pickle.load(fh)
             except Exception as exc:
-                raise CLIError(f"{prefix}:{path}: cannot read {stats} ({type(exc).__name__}: {exc})") from None
+                raise InputError(f"{prefix}:{path}: cannot read {stats} ({type(exc).__name__}: {exc})") from None
             if vn.norm_obs:
                 obs_rms, clip_obs, eps = vn.obs_rms, vn.clip_obs, vn.epsilon
         label = f"{algo}:{run_dir.name}"
@@ -183,15 +183,15 @@ def training_prior(cfg: dict[str, Any], spec: TrainingSpec, env_prior: Any, sour
 
     env_id = cfg.get("env_id")
     if env_id not in sj_gym.ENV_IDS:
-        raise CLIError(f"{source}: config.json env_id expected one of {sorted(sj_gym.ENV_IDS)}, got {env_id!r}")
+        raise InputError(f"{source}: config.json env_id expected one of {sorted(sj_gym.ENV_IDS)}, got {env_id!r}")
     try:
         kwargs = json.loads(cfg.get("env_kwargs", "{}"))
     except (TypeError, ValueError):
-        raise CLIError(f"{source}: config.json env_kwargs expected a JSON object, got {cfg.get('env_kwargs')!r}") from None
+        raise InputError(f"{source}: config.json env_kwargs expected a JSON object, got {cfg.get('env_kwargs')!r}") from None
     prior = sj_gym.with_overrides(sj_gym.ENV_IDS[env_id], **{**kwargs, **spec.train_env_kwargs}).prior
     for name in ("v_min", "v_max", "dt"):
         if getattr(prior, name) != getattr(env_prior, name):
-            raise CLIError(
+            raise InputError(
                 f"{source}: the policy trained with {name} = {getattr(prior, name)}, the env has {getattr(env_prior, name)}; "
                 "expected the same action map and sampling period"
             )

@@ -12,12 +12,12 @@ import os
 from collections.abc import Iterator
 from pathlib import Path
 
-from agents.config import CLIError
+from agents.errors import InputError
 
 LOCK_NAME = ".lock"
 
 
-class RunDirInUse(CLIError):
+class RunDirInUse(InputError):
     """Another live process works in this run (or sweep) directory."""
 
 
@@ -29,7 +29,7 @@ def locked(path: str | Path, flag: str = "--run-dir") -> Iterator[Path]:
         path.mkdir(parents=True, exist_ok=True)
         fd = os.open(path / LOCK_NAME, os.O_RDWR | os.O_CREAT, 0o644)
     except OSError as exc:
-        raise CLIError(f"{flag}: cannot write to {path} ({exc.strerror or exc})") from None
+        raise InputError(f"{flag}: cannot write to {path} ({exc.strerror or exc})") from None
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:

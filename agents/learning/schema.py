@@ -15,10 +15,10 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from agents.config import CLIError
+from agents.errors import InputError
 
 
-class HyperparameterError(CLIError):
+class HyperparameterError(InputError):
     """A hyperparameter file or value that cannot be used."""
 
 

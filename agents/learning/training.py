@@ -20,7 +20,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from agents.config import CLIError, TrainConfig, parse_json_object, reject_inapplicable
+from agents.config import TrainConfig, parse_json_object, reject_inapplicable
+from agents.errors import InputError
 from agents.files import atomic_write_json, atomic_write_text, ensure_writable
 from agents.learning.checkpoints import (
     CHECKPOINT_PREFIX,
@@ -61,9 +62,9 @@ def train(cfg: TrainConfig, on_eval: Any = None, hp_overrides: dict[str, Any] | 
         cfg = dataclasses.replace(cfg, hyperparams=default_hyperparams(cfg.algo))
 
     if not 0 <= cfg.seed < MAX_TRAIN_SEED:
-        raise CLIError(f"--seed: expected an int in [0, {MAX_TRAIN_SEED}) (seeds above are the test suites'), got {cfg.seed}")
+        raise InputError(f"--seed: expected an int in [0, {MAX_TRAIN_SEED}) (seeds above are the test suites'), got {cfg.seed}")
     if cfg.env_id not in sj_gym.ENV_IDS:
-        raise CLIError(f"--env-id: expected one of {sorted(sj_gym.ENV_IDS)}, got {cfg.env_id!r}")
+        raise InputError(f"--env-id: expected one of {sorted(sj_gym.ENV_IDS)}, got {cfg.env_id!r}")
     env_kwargs = parse_json_object(cfg.env_kwargs)
     sj_gym.with_overrides(sj_gym.ENV_IDS[cfg.env_id], **env_kwargs)  # fail fast on bad kwargs
     progress_bar = _progress_bar(cfg.progress_bar)
@@ -76,13 +77,13 @@ def train(cfg: TrainConfig, on_eval: Any = None, hp_overrides: dict[str, Any] | 
         spec = override_hyperparams(spec, overrides, source)
     spec = override_hyperparams(spec, hp_overrides or {}, f"{source} + search sample")
     if cfg.total_timesteps < 0 or cfg.n_envs < 0:
-        raise CLIError(f"--total-timesteps and --n-envs: expected >= 0, got {cfg.total_timesteps}, {cfg.n_envs}")
+        raise InputError(f"--total-timesteps and --n-envs: expected >= 0, got {cfg.total_timesteps}, {cfg.n_envs}")
     if cfg.vec_env not in VEC_ENVS:
-        raise CLIError(f"--vec-env: expected one of {list(VEC_ENVS)}, got {cfg.vec_env!r}")
+        raise InputError(f"--vec-env: expected one of {list(VEC_ENVS)}, got {cfg.vec_env!r}")
     if cfg.torch_threads < 0:
-        raise CLIError(f"--torch-threads: expected an int >= 0 (0: one per core), got {cfg.torch_threads}")
+        raise InputError(f"--torch-threads: expected an int >= 0 (0: one per core), got {cfg.torch_threads}")
     if cfg.eval_episodes < 1:
-        raise CLIError(f"--eval-episodes: expected an int >= 1, got {cfg.eval_episodes}")
+        raise InputError(f"--eval-episodes: expected an int >= 1, got {cfg.eval_episodes}")
     spec = dataclasses.replace(
         spec,
         n_timesteps=cfg.total_timesteps or spec.n_timesteps,
@@ -199,7 +200,7 @@ def _resume_point(cfg: TrainConfig, run_dir: Path) -> Path | None:
     if (run_dir / "config.json").exists() and (
         (run_dir / "COMPLETE").exists() or checkpoints_in(checkpoints) or (run_dir / "model.zip").exists()
     ):
-        raise CLIError(f"--run-dir: {run_dir} already holds a run; pass --resume to continue it or choose another directory")
+        raise InputError(f"--run-dir: {run_dir} already holds a run; pass --resume to continue it or choose another directory")
     return None
 
 
@@ -211,7 +212,7 @@ def _check_same_hyperparams(run_dir: Path, spec: Any) -> None:
     changed = sorted(k for k in set(started) | set(now) if k != "n_timesteps" and started.get(k) != now.get(k))
     if changed:
         diff = ", ".join(f"{k} {started.get(k)!r} (now {now.get(k)!r})" for k in changed)
-        raise CLIError(f"--resume: {run_dir} started with other hyperparameters: {diff}; expected the run's own "
+        raise InputError(f"--resume: {run_dir} started with other hyperparameters: {diff}; expected the run's own "
                        "--hyperparams, --hp-overrides and --n-envs")  # fmt: skip
 
 
@@ -309,7 +310,7 @@ def _compare(cfg: TrainConfig, run_dir: Path) -> None:
 
 def _progress_bar(setting: str) -> bool:
     if setting not in ("auto", "true", "false"):
-        raise CLIError(f"--progress-bar: expected auto, true or false, got {setting!r}")
+        raise InputError(f"--progress-bar: expected auto, true or false, got {setting!r}")
     return sys.stderr.isatty() if setting == "auto" else setting == "true"
 
 

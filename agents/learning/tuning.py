@@ -24,7 +24,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from agents.config import CLIError, parse_json_object, reject_inapplicable
+from agents.config import parse_json_object, reject_inapplicable
+from agents.errors import InputError
 from agents.files import atomic_write_json, atomic_write_text, ensure_writable
 from agents.learning.rundir import locked
 
@@ -43,9 +44,9 @@ def parse_seeds(text: str) -> list[int]:
             else:
                 out.append(int(part))
         except ValueError:
-            raise CLIError(f"--seeds: expected ranges and lists of ints such as '0-4' or '0,2,7-9', got {text!r}") from None
+            raise InputError(f"--seeds: expected ranges and lists of ints such as '0-4' or '0,2,7-9', got {text!r}") from None
     if not out or len(set(out)) != len(out):
-        raise CLIError(f"--seeds: expected distinct seeds, got {text!r}")
+        raise InputError(f"--seeds: expected distinct seeds, got {text!r}")
     return out
 
 
@@ -55,9 +56,9 @@ def parse_env_ids(text: str) -> list[str]:
     ids = [s.strip() for s in text.split(",") if s.strip()]
     for i in ids:
         if i not in sj_gym.ENV_IDS:
-            raise CLIError(f"--env-id: expected ids from {sorted(sj_gym.ENV_IDS)}, got {i!r}")
+            raise InputError(f"--env-id: expected ids from {sorted(sj_gym.ENV_IDS)}, got {i!r}")
     if not ids or len(set(ids)) != len(ids):
-        raise CLIError(f"--env-id: expected distinct registered ids, got {text!r}")
+        raise InputError(f"--env-id: expected distinct registered ids, got {text!r}")
     return ids
 
 
@@ -112,14 +113,14 @@ def _search_space(entry: dict[str, Any], source: str) -> dict[str, Any]:
 
     raw = entry.get("search_space")
     if not isinstance(raw, dict) or not raw:
-        raise CLIError(
+        raise InputError(
             f"--tune: {source} has no 'search_space' mapping (hyperparameter -> {{loguniform|uniform|randint|choice: ...}})"
         )
     space: dict[str, Any] = {}
     makers = {"loguniform": tune.loguniform, "uniform": tune.uniform, "randint": tune.randint}
     for key, spec in raw.items():
         if not isinstance(spec, dict) or len(spec) != 1:
-            raise CLIError(
+            raise InputError(
                 f"--tune: {source}.search_space.{key}: expected one of loguniform, uniform, randint, choice; got {spec!r}"
             )
         ((kind, args),) = spec.items()
@@ -128,7 +129,7 @@ def _search_space(entry: dict[str, Any], source: str) -> dict[str, Any]:
         elif kind in makers and isinstance(args, list) and len(args) == 2:
             space[key] = makers[kind](*args)
         else:
-            raise CLIError(
+            raise InputError(
                 f"--tune: {source}.search_space.{key}: expected loguniform/uniform/randint [low, high] or choice [values], got {spec!r}"
             )
     return space
@@ -146,16 +147,16 @@ def sweep_main(cfg: Any) -> Path:
             import ray  # noqa: F401 - the install hint, before any work
             from ray import tune  # noqa: F401
         except ImportError:
-            raise CLIError(INSTALL_HINT) from None
+            raise InputError(INSTALL_HINT) from None
 
     env_ids = parse_env_ids(cfg.env_id)
     seeds = parse_seeds(cfg.seeds) if cfg.seeds else [cfg.seed]
     if any(not 0 <= s < MAX_TRAIN_SEED for s in seeds):
-        raise CLIError(f"--seeds: expected ints in [0, {MAX_TRAIN_SEED}) (seeds above are the test suites'), got {cfg.seeds!r}")
+        raise InputError(f"--seeds: expected ints in [0, {MAX_TRAIN_SEED}) (seeds above are the test suites'), got {cfg.seeds!r}")
     if cfg.tune < 0 or (cfg.tune and len(env_ids) != 1):
-        raise CLIError(f"--tune: expected a number of trials >= 1 for one --env-id, got {cfg.tune} for {env_ids}")
+        raise InputError(f"--tune: expected a number of trials >= 1 for one --env-id, got {cfg.tune} for {env_ids}")
     if cfg.max_concurrent < 0:
-        raise CLIError(f"--max-concurrent: expected an int >= 0 (0: the cores), got {cfg.max_concurrent}")
+        raise InputError(f"--max-concurrent: expected an int >= 0 (0: the cores), got {cfg.max_concurrent}")
     if cfg.evaluate_suites != "none":
         suite_names(cfg.evaluate_suites)
     parse_json_object(cfg.env_kwargs)
@@ -182,7 +183,7 @@ def _vmapped_seeds(cfg: Any, env_ids: list[str], seeds: list[int], specs: dict[s
 
     why = f"to --algo {cfg.algo}'s seeds (they train in this process, one vmapped program)"
     if cfg.tune or len(env_ids) != 1:
-        raise CLIError(f"--tune and several --env-id: do not apply {why}; got --tune {cfg.tune}, --env-id {cfg.env_id!r}")
+        raise InputError(f"--tune and several --env-id: do not apply {why}; got --tune {cfg.tune}, --env-id {cfg.env_id!r}")
     reject_inapplicable(cfg, (*SB3_ONLY, "max_concurrent", "address"), why)
     env_id, env_kwargs = env_ids[0], parse_json_object(cfg.env_kwargs)
     spec = specs[env_id]
@@ -193,7 +194,7 @@ def _vmapped_seeds(cfg: Any, env_ids: list[str], seeds: list[int], specs: dict[s
     with locked(sweep_dir, "--sweep-dir"):
         held = [str(r) for r in runs.values() if (r / "config.json").exists()]
         if held:
-            raise CLIError(f"--sweep-dir: {sweep_dir} already holds runs ({held[0]}, ...); choose another directory")
+            raise InputError(f"--sweep-dir: {sweep_dir} already holds runs ({held[0]}, ...); choose another directory")
         t0 = time.perf_counter()
         train_vmapped(dataclasses.replace(cfg, seeds="", evaluate_suites="none", compare=False), spec, env_kwargs, runs)
         summary: dict[str, Any] = {
@@ -249,11 +250,11 @@ def _run_sweep(cfg: Any, env_ids: list[str], seeds: list[int], specs: dict[str, 
 
     tune_dir = sweep_dir / "tune"
     if tune_dir.exists() and not cfg.resume:
-        raise CLIError(
+        raise InputError(
             f"--sweep-dir: {sweep_dir} already holds a sweep; pass --resume to continue it or choose another directory"
         )
     if cfg.resume and not tune_dir.exists():
-        raise CLIError(f"--resume: no sweep in {sweep_dir}")
+        raise InputError(f"--resume: no sweep in {sweep_dir}")
     base = {
         f.name: getattr(cfg, f.name)
         for f in dataclasses.fields(cfg)
@@ -298,7 +299,7 @@ def _run_sweep(cfg: Any, env_ids: list[str], seeds: list[int], specs: dict[str, 
     atomic_write_json(sweep_dir / "sweep_summary.json", summary)
     print(json.dumps({k: v for k, v in summary.items() if k != "trials"}, indent=1, default=str)[:4000])
     if failed:
-        raise CLIError(f"{len(failed)} trial(s) failed after retries, e.g. {failed[0]['error']}; see {tune_dir}, then --resume")
+        raise InputError(f"{len(failed)} trial(s) failed after retries, e.g. {failed[0]['error']}; see {tune_dir}, then --resume")
     return sweep_dir
 
 
