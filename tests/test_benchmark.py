@@ -343,10 +343,10 @@ def test_winners_are_the_lowest_ratio_and_the_lowest_within_effort_smoothness_an
 
 
 def test_ppo_is_an_alias_of_policy_with_identical_results() -> None:
-    from agents.benchmark.runner import ControllerSpec, run_suite
+    from agents.benchmark.runner import BoardRow, run_suite
 
     path = ROOT / "policies" / "residual-ppo" / "SyntheticJetRandomized-v0_1"
-    specs = [ControllerSpec(p, (f"{p}:{path}",), learned=True) for p in ("policy", "ppo")]
+    specs = [BoardRow(p, (f"{p}:{path}",), learned=True) for p in ("policy", "ppo")]
     records = run_suite(load_suite("paper-disturbed"), specs).records
     strip = [{k: v for k, v in r.items() if k not in ("controller", "run_name", "wall_s")} for r in records]
     assert strip[0] == strip[1] and records[0]["controller"] != records[1]["controller"]

@@ -162,7 +162,7 @@ def test_each_committed_policy_flies_its_leaderboard_records_again_on_a_noise_fr
 
     from agents.benchmark.cross_cpu import close, tolerance
     from agents.benchmark.leaderboard import EPISODE_FIELDS, read_episodes
-    from agents.benchmark.runner import ControllerSpec, run_suite
+    from agents.benchmark.runner import BoardRow, run_suite
     from sj_gym.suites import load_suite
 
     board = json.loads(BOARD.read_text())
@@ -172,7 +172,7 @@ def test_each_committed_policy_flies_its_leaderboard_records_again_on_a_noise_fr
     mine = [r for r in read_episodes(ROOT / board["episodes"]) if r["controller"] == label]
     committed = {(r["run"], r["episode"]): r for r in mine if r["suite"] == suite.id and r["episode"] < SLICE}
     runs = tuple(f"policy:{ROOT / r.partition(':')[2]}" for r in row["runs"])
-    fresh = run_suite(sliced, [ControllerSpec(label, runs, learned=True)]).records
+    fresh = run_suite(sliced, [BoardRow(label, runs, learned=True)]).records
     assert len(fresh) == len(committed) == SLICE * row["n_runs"]
     pinned = board["provenance"]["numeric_environment"]["libm_fingerprint"]
     for r in fresh:

@@ -165,7 +165,7 @@ def test_bad_third_party_controllers_fail_in_one_line_naming_controller_suite_ep
 @pytest.mark.parametrize("batch", [True, False])
 def test_a_failure_names_the_suites_episode_in_one_batch_and_one_episode_at_a_time(tmp_path: Path, batch: bool) -> None:
     """A factory that fails on its third object (the third episode): the same episode named either way."""
-    from agents.benchmark.runner import ControllerSpec, run_suite
+    from agents.benchmark.runner import BoardRow, run_suite
     from sj_gym.suites import load_suite
 
     body = (
@@ -173,7 +173,7 @@ def test_a_failure_names_the_suites_episode_in_one_batch_and_one_episode_at_a_ti
         "            raise RuntimeError('third')\n    def act(self, obs):\n        return np.zeros(6)\n"
     )
     with pytest.raises(SuiteRunError, match=r"suite unknown-jets-v1, episode 2, before the first step: .*third"):
-        run_suite(load_suite("unknown-jets"), [ControllerSpec("bad", (f"{_bad(tmp_path, body)}:F",))], batch=batch)
+        run_suite(load_suite("unknown-jets"), [BoardRow("bad", (f"{_bad(tmp_path, body)}:F",))], batch=batch)
 
 
 def test_a_failing_controller_leaves_earlier_results_whole(tmp_path: Path) -> None:

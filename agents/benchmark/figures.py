@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from agents.benchmark.episodes import AXES, EpisodeRecord
-from agents.benchmark.runner import ControllerSpec, SuiteResult
+from agents.benchmark.runner import BoardRow, SuiteResult
 from agents.benchmark.statistics import paired_ratio
 from sj_gym.suites import FAULT_SUITES
 
@@ -133,7 +133,7 @@ def bar_plot(table: dict[str, dict[str, float]], path: Path, xlabel: str, title:
 # ---- the leaderboard's figures
 
 
-def leaderboard_figures(board: dict[str, Any], results: list[SuiteResult], specs: list[ControllerSpec], out: Path) -> list[Path]:
+def leaderboard_figures(board: dict[str, Any], results: list[SuiteResult], specs: list[BoardRow], out: Path) -> list[Path]:
     """performance_profile.png, pareto.png, (with a fault suite) fault_response.png and (with out-of-distribution
     ladders) severity.png under ``out``; the first two over the in-distribution suites only."""
     import matplotlib
@@ -245,7 +245,7 @@ def run_directory(run: str) -> Path | None:
     return p if kind in ("policy", "ppo") and p.is_dir() else None
 
 
-def learning_curves_figure(specs: list[ControllerSpec], colors: dict, path: Path) -> Path | None:
+def learning_curves_figure(specs: list[BoardRow], colors: dict, path: Path) -> Path | None:
     """Each learned contender's learning curve: the validation ISE (the model-selection episodes, never a suite's)
     against agent steps and against training wall time, median over its seeds with the range of the seeds; None
     without a learned row that recorded one (``learning_curve.csv`` of its runs)."""

@@ -15,8 +15,8 @@ from typing import Any
 
 import numpy as np
 
-from agents.benchmark.runner import ControllerSpec, SuiteResult
-from agents.benchmark.statistics import BASELINE, finite, iqm_ci, paired_ratio, probability_of_improvement, score_matrix
+from agents.benchmark.runner import BoardRow, SuiteResult
+from agents.benchmark.statistics import PAIRED_AGAINST, finite, iqm_ci, paired_ratio, probability_of_improvement, score_matrix
 
 RATIO_METRICS = {
     "ise_charged": "ISE (terminated episodes charged for the rest)",
@@ -65,7 +65,7 @@ def recompute(board: dict[str, Any], records: list[dict[str, Any]]) -> dict[str,
         SimpleNamespace(suite=SimpleNamespace(id=s), records=recs, wall_s=board["suite_wall_s"][s])
         for s, recs in by_suite.items()
     ]
-    specs = [ControllerSpec(c["label"], tuple(c["runs"]), c["learned"]) for c in board["controllers"]]
+    specs = [BoardRow(c["label"], tuple(c["runs"]), c["learned"]) for c in board["controllers"]]
     return finite_board(leaderboard(results, specs))  # type: ignore[arg-type]  # results: suite ids and records only
 
 
@@ -89,16 +89,16 @@ def pareto_front(points: dict[str, tuple[float, float]]) -> list[str]:
     return front
 
 
-def leaderboard(results: list[SuiteResult], specs: list[ControllerSpec]) -> dict[str, Any]:
+def leaderboard(results: list[SuiteResult], specs: list[BoardRow]) -> dict[str, Any]:
     """Per (controller, suite): IQM [CI] of each paired ratio to the adaptive inverse, absolute IQMs, P(improvement)."""
     labels = [s.label for s in specs]
-    if BASELINE not in labels:
-        raise ValueError(f"--controllers: the leaderboard is paired against {BASELINE!r}; include it")
+    if PAIRED_AGAINST not in labels:
+        raise ValueError(f"--controllers: the leaderboard is paired against {PAIRED_AGAINST!r}; include it")
     cells: dict[str, dict[str, Any]] = {lab: {} for lab in labels}
     fronts: dict[str, list[str]] = {}
     for res in results:
         recs, sid = res.records, res.suite.id
-        base_ise = score_matrix(recs, BASELINE, "ise_charged")
+        base_ise = score_matrix(recs, PAIRED_AGAINST, "ise_charged")
         points = {}
         for spec in specs:
             lab = spec.label
@@ -129,7 +129,7 @@ def leaderboard(results: list[SuiteResult], specs: list[ControllerSpec]) -> dict
             points[lab] = (cell["ise"]["iqm"], float(np.median(score_matrix(recs, lab, "control_effort"))))
         fronts[sid] = pareto_front(points)
     return {
-        "baseline": BASELINE,
+        "baseline": PAIRED_AGAINST,
         "suites": [r.suite.id for r in results],
         "suite_wall_s": {r.suite.id: r.wall_s for r in results},
         "controllers": [{"label": s.label, "runs": list(s.runs), "n_runs": s.n_runs, "learned": s.learned} for s in specs],

@@ -1,7 +1,7 @@
 """Shipped reference scores: the adaptive inverse's per-episode metrics on every suite, as data beside the code that
 computes them.
 
-A leaderboard is paired against the paper's controller (:data:`agents.benchmark.statistics.BASELINE`). These files let a
+A leaderboard is paired against the paper's controller (:data:`agents.benchmark.statistics.PAIRED_AGAINST`). These files let a
 leaderboard of third-party controllers alone compute its paired ratios without running it, with the same result as
 a run that includes ``adaptive-inverse`` (the records are the same numbers, JSON round-trips floats exactly).
 
@@ -21,7 +21,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from agents.benchmark.statistics import BASELINE
+from agents.benchmark.statistics import PAIRED_AGAINST
 from agents.errors import InputError
 from agents.files import atomic_write_text
 from sj_gym import suites
@@ -53,20 +53,20 @@ class ReferenceError(InputError):
 
 def reference_path(name: str) -> Path:
     version = SUITES[name][0]
-    return DATA / f"{name}-v{version}.{BASELINE}.json"
+    return DATA / f"{name}-v{version}.{PAIRED_AGAINST}.json"
 
 
 def compute(name: str) -> list[dict[str, Any]]:
     """The adaptive inverse's records on suite ``name``, as the benchmark computes them (one batch)."""
-    from agents.benchmark.runner import ControllerSpec, run_suite
+    from agents.benchmark.runner import BoardRow, run_suite
 
-    res = run_suite(load_suite(name), [ControllerSpec(BASELINE, (BASELINE,))])
+    res = run_suite(load_suite(name), [BoardRow(PAIRED_AGAINST, (PAIRED_AGAINST,))])
     return [{k: v for k, v in r.items() if k not in VOLATILE} for r in res.records]
 
 
 def _serialize(name: str, records: list[dict[str, Any]]) -> bytes:
     suite = load_suite(name)
-    head = {"suite": suite.id, "controller": BASELINE, "regenerate": "python -m agents.benchmark.references --write"}
+    head = {"suite": suite.id, "controller": PAIRED_AGAINST, "regenerate": "python -m agents.benchmark.references --write"}
     lines = ",\n".join("  " + json.dumps(r, sort_keys=True) for r in records)
     return (json.dumps(head)[:-1] + ', "records": [\n' + lines + "\n]}\n").encode()
 

@@ -1,8 +1,7 @@
 """Run controllers on the frozen benchmark suites: the same episodes for every controller, metrics per episode.
 
-A controller spec is ``NAME`` or ``LABEL=NAME``; ``policy:GLOB`` may match several run
-directories (training seeds), which become the runs of one row. Classical controllers are
-deterministic and have one run.
+A ``--controllers`` item is ``NAME`` or ``LABEL=NAME``; ``policy:GLOB`` may match several run directories (training
+seeds), which become the runs of one :class:`BoardRow`. Classical controllers are deterministic and have one run.
 """
 
 from __future__ import annotations
@@ -22,8 +21,8 @@ from agents.errors import InputError
 from sj_gym.suites import Suite
 
 
-class ControllerSpecError(InputError):
-    """A controller spec that names nothing runnable."""
+class ControllerNameError(InputError):
+    """A ``--controllers`` item (a name, ``LABEL=NAME``, a policy glob) that names nothing runnable."""
 
 
 class SuiteRunError(InputError):
@@ -37,7 +36,7 @@ class SuiteRunError(InputError):
 
 
 @dataclass(frozen=True)
-class ControllerSpec:
+class BoardRow:
     """One leaderboard row: a label and the controller name of each of its runs (training seeds)."""
 
     label: str
@@ -65,7 +64,7 @@ def split_controllers(text: str) -> list[str]:
         else:
             cur.append(ch)
     if inside:
-        raise ControllerSpecError(f"--controllers: expected closing double quote in {text!r}")
+        raise ControllerNameError(f"--controllers: expected closing double quote in {text!r}")
     items.append(("".join(cur), quoted))
     return [item if quoted else item.strip() for item, quoted in items if quoted or item.strip()]
 
@@ -85,7 +84,7 @@ def is_policy(name: str) -> bool:
     return name.startswith(policy_prefixes())
 
 
-def parse_controllers(text: str | list[str]) -> list[ControllerSpec]:
+def parse_controllers(text: str | list[str]) -> list[BoardRow]:
     """``"adaptive-inverse,ppo-paper=policy:policies/ppo/SyntheticJet-v0_*"`` (or the items as a list) -> specs.
 
     A policy path may be a glob (its matches, sorted, are the row's runs); quote an item whose path holds a comma
@@ -93,27 +92,27 @@ def parse_controllers(text: str | list[str]) -> list[ControllerSpec]:
     """
     from agents.controllers import controller_names, is_builtin
 
-    specs: list[ControllerSpec] = []
+    specs: list[BoardRow] = []
     for item in split_controllers(text) if isinstance(text, str) else list(text):
         label, _, name = item.partition("=") if "=" in item.split(":")[0] else ("", "", item)
         if is_policy(name):
             prefix, _, pattern = name.partition(":")
             paths = expand_paths(pattern)
             if not paths:
-                raise ControllerSpecError(f"--controllers: {name!r} matches no run directory or model file")
-            specs.append(ControllerSpec(label or name, tuple(f"{prefix}:{p}" for p in paths), learned=True))
+                raise ControllerNameError(f"--controllers: {name!r} matches no run directory or model file")
+            specs.append(BoardRow(label or name, tuple(f"{prefix}:{p}" for p in paths), learned=True))
         elif is_builtin(name) or is_external(name):
-            specs.append(ControllerSpec(label or name, (name,)))
+            specs.append(BoardRow(label or name, (name,)))
         else:
             hint = " (a path with a comma must be double-quoted)" if specs and specs[-1].learned else ""
-            raise ControllerSpecError(
+            raise ControllerNameError(
                 f"--controllers: expected names from {list(controller_names())} (optionally LABEL=NAME), got {item!r}{hint}"
             )
     if not specs:
-        raise ControllerSpecError("--controllers: expected at least one controller")
+        raise ControllerNameError("--controllers: expected at least one controller")
     labels = [s.label for s in specs]
     if len(set(labels)) != len(labels):
-        raise ControllerSpecError(f"--controllers: labels must be unique, got {labels}")
+        raise ControllerNameError(f"--controllers: labels must be unique, got {labels}")
     return specs
 
 
@@ -125,7 +124,7 @@ class SuiteResult:
     wall_s: float = 0.0
 
 
-def run_suite(suite: Suite, specs: list[ControllerSpec], verbose: bool = False, batch: bool = True) -> SuiteResult:
+def run_suite(suite: Suite, specs: list[BoardRow], verbose: bool = False, batch: bool = True) -> SuiteResult:
     """Every run of every spec on every episode of ``suite``; one metrics record each, in the order spec, run, episode.
 
     Each controller run flies the suite's episodes on the native vector env (:func:`run_batch`): all of them as one

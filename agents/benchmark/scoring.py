@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from agents.benchmark.leaderboard import leaderboard
-from agents.benchmark.runner import ControllerSpec, SuiteRunError, parse_controllers, run_suite
+from agents.benchmark.runner import BoardRow, SuiteRunError, parse_controllers, run_suite
 from agents.controllers.external import ControllerError
 from agents.errors import InputError
 
@@ -26,7 +26,7 @@ class Scores:
     records: list[dict[str, Any]]
     board: dict[str, Any]
     rows: list[dict[str, Any]]
-    specs: list[ControllerSpec]
+    specs: list[BoardRow]
     results: list[Any] = field(repr=False, default_factory=list)
     reference: str = "run"  # "run": the adaptive inverse ran here; "shipped": its shipped scores were used
 
@@ -41,7 +41,7 @@ def score(
 ) -> Scores:
     """Score controllers on the frozen suites, paired per episode against the adaptive inverse.
 
-    ``controllers``: a ``--controllers`` string; a list of its items or of :class:`ControllerSpec` rows; or a mapping
+    ``controllers``: a ``--controllers`` string; a list of its items or of :class:`BoardRow` objects; or a mapping
     ``label -> controller``, where a controller is any ``--controllers`` name (``"adaptive-inverse"``,
     ``"policy:RUN_DIR"``, ``"my_policy.py:act"``, ...) or the object itself: a policy function, a factory
     ``f(prior)``, a torch module or a TorchRL policy (:mod:`agents.controllers.external`). Without ``adaptive-inverse`` among
@@ -55,7 +55,7 @@ def score(
         result = score({"mine": lambda obs: my_actor(obs)}, suites="unknown-jets")
         print(result.rows)
     """
-    from agents.benchmark.statistics import BASELINE
+    from agents.benchmark.statistics import PAIRED_AGAINST
     from agents.controllers import make_controller
     from sj_gym.suites import load_suite, suite_names
 
@@ -68,7 +68,7 @@ def score(
                 make_controller(name, probe_env)
             except ControllerError as exc:
                 raise SuiteRunError.at(spec.label, loaded[0].id, 0, exc) from None
-    shipped = BASELINE not in [s.label for s in specs]
+    shipped = PAIRED_AGAINST not in [s.label for s in specs]
     start = time.perf_counter()
     results = []
     for suite, res in zip(loaded, _run_suites(loaded, specs, batch, verbose, jobs), strict=True):
@@ -77,7 +77,7 @@ def score(
 
             res.records = [dict(r) for r in references.load(suite.name)] + res.records
         results.append(res)
-    rows_specs = ([ControllerSpec(BASELINE, (BASELINE,))] if shipped else []) + specs
+    rows_specs = ([BoardRow(PAIRED_AGAINST, (PAIRED_AGAINST,))] if shipped else []) + specs
     board = leaderboard(results, rows_specs)
     board["wall_s"] = time.perf_counter() - start
     board["reference"] = "shipped" if shipped else "run"
@@ -85,7 +85,7 @@ def score(
     return Scores(records, board, flat_rows(board), rows_specs, results, board["reference"])
 
 
-def _run_one(suite: Any, specs: list[ControllerSpec], batch: bool, verbose: bool) -> Any:
+def _run_one(suite: Any, specs: list[BoardRow], batch: bool, verbose: bool) -> Any:
     """One suite (a worker process gets its name and loads it: the frozen suite is the same pinned file)."""
     from sj_gym.suites import load_suite
 
@@ -95,7 +95,7 @@ def _run_one(suite: Any, specs: list[ControllerSpec], batch: bool, verbose: bool
     return run_suite(suite, specs, verbose=verbose, batch=batch)
 
 
-def _run_suites(loaded: list[Any], specs: list[ControllerSpec], batch: bool, verbose: bool, jobs: int) -> list[Any]:
+def _run_suites(loaded: list[Any], specs: list[BoardRow], batch: bool, verbose: bool, jobs: int) -> list[Any]:
     """Each suite's result, in order: here, or (``jobs`` > 1) in a pool of spawned worker processes."""
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise InputError(f"jobs: expected an int >= 1, got {jobs!r}")
@@ -192,7 +192,7 @@ def run_benchmark(
     return result.board
 
 
-def _specs(controllers: Any) -> list[ControllerSpec]:
+def _specs(controllers: Any) -> list[BoardRow]:
     """Rows from any of :func:`score`'s forms (objects are registered under ``python:<label>``)."""
     from agents.controllers.external import register
 
@@ -202,16 +202,16 @@ def _specs(controllers: Any) -> list[ControllerSpec]:
             name = ctrl if isinstance(ctrl, str) else register(ctrl, str(label))
             items.append(f"{label}={name}" if name != label else name)
         return parse_controllers(items)
-    if isinstance(controllers, (list, tuple)) and controllers and all(isinstance(c, ControllerSpec) for c in controllers):
+    if isinstance(controllers, (list, tuple)) and controllers and all(isinstance(c, BoardRow) for c in controllers):
         return list(controllers)
     return parse_controllers(controllers if isinstance(controllers, str) else list(controllers))
 
 
-def _spec_json(spec: ControllerSpec) -> dict[str, Any]:
+def _spec_json(spec: BoardRow) -> dict[str, Any]:
     return {"label": spec.label, "runs": list(spec.runs), "learned": spec.learned}
 
 
-def _item(spec: ControllerSpec) -> str | None:
+def _item(spec: BoardRow) -> str | None:
     """A row as one ``--controllers`` item (its name, or a glob matching exactly its runs); None if no item can say it."""
     if len(spec.runs) == 1:
         name = spec.runs[0]

@@ -24,7 +24,7 @@ import numpy as np
 
 from agents.errors import InputError
 
-BASELINE = "adaptive-inverse"
+PAIRED_AGAINST = "adaptive-inverse"  # every ratio is paired against the paper's controller on the same episode
 REPS = 2000  # bootstrap resamples per interval
 CI = 0.95
 TINY = 1e-300
@@ -61,7 +61,7 @@ class IncompleteScoresError(InputError):
     """The records do not hold one score per (run, episode)."""
 
 
-def paired_ratio(records: list[dict[str, Any]], label: str, metric: str, baseline: str = BASELINE) -> np.ndarray:
+def paired_ratio(records: list[dict[str, Any]], label: str, metric: str, baseline: str = PAIRED_AGAINST) -> np.ndarray:
     """``metric`` of ``label`` over the baseline's on the same episode, ``(num_runs, num_episodes)``."""
     x = score_matrix(records, label, metric)
     base = score_matrix(records, baseline, metric)  # one run: deterministic

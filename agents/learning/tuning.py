@@ -344,14 +344,14 @@ def _evaluate(cfg: Any, sweep_dir: Path, env_ids: list[str]) -> dict[str, Any]:
     import numpy as np
     from scipy import stats
 
-    from agents.benchmark.runner import ControllerSpec
+    from agents.benchmark.runner import BoardRow
     from agents.benchmark.scoring import run_benchmark
 
     a = cfg.algo
-    rows = [ControllerSpec("adaptive-inverse", ("adaptive-inverse",))]
+    rows = [BoardRow("adaptive-inverse", ("adaptive-inverse",))]
     for e in env_ids:  # the trials' run directories themselves (no string round trip: any path works)
         runs = sorted(sweep_dir.glob(f"{e.split('/')[-1]}__{a}__seed*"), key=lambda p: int(p.name.rsplit("seed", 1)[-1]))
-        rows.append(ControllerSpec(f"{a}-{e.split('/')[-1]}", tuple(f"policy:{p}" for p in runs), learned=True))
+        rows.append(BoardRow(f"{a}-{e.split('/')[-1]}", tuple(f"policy:{p}" for p in runs), learned=True))
     out = sweep_dir / "benchmark"
     board = run_benchmark(cfg.evaluate_suites, rows, out, batch=True, figures=True, verbose=False)
     records = json.loads((out / "metrics.json").read_text())

@@ -337,15 +337,15 @@ def frontier(src: Sources) -> str | None:
     from agents.benchmark import frontier as fr
     from agents.benchmark.figures import frontier_figure
     from agents.benchmark.leaderboard import read_episodes
-    from agents.benchmark.statistics import BASELINE
+    from agents.benchmark.statistics import PAIRED_AGAINST
 
     board = committed_board(src, "frontier")
     data = src.bench("frontier", "frontier")
-    cells = fr.paired_cells(data["records"], BASELINE)
+    cells = fr.paired_cells(data["records"], PAIRED_AGAINST)
     suites = fr.in_distribution(board["suites"])
     if sorted(data["suites"]) != sorted(suites):
         raise ValueError(f"frontier: expected the board's in-distribution suites {suites}, got {data['suites']}")
-    extra = [fr.point(label, "classical", cells[label], suites) for label in data["gain_sets"] if label != BASELINE]
+    extra = [fr.point(label, "classical", cells[label], suites) for label in data["gain_sets"] if label != PAIRED_AGAINST]
     points = fr.board_points(board) + extra
     seeds = fr.seed_points(board, read_episodes(src.records_path(board)))
     fig = src.draw("figures/frontier.png", lambda path: frontier_figure(points + seeds, fr.LADDER, path), "frontier")
@@ -356,7 +356,7 @@ def frontier(src: Sources) -> str | None:
 
     rows = [[f"{b:g}", cell(best["learned"][b]), cell(best["classical"][b])] for b in fr.LADDER]
     gains = ", ".join(f"`{k}` (validation budget {v['validation']['budget']:.3g}, ISE {v['validation']['ise']:.3g})"
-                      for k, v in data["gain_sets"].items() if k != BASELINE)  # fmt: skip
+                      for k, v in data["gain_sets"].items() if k != PAIRED_AGAINST)  # fmt: skip
     return "\n".join([
         "Each controller as one point: its ISE ratio against its budget, the larger of its effort and jet-rate ratios, "
         "each number the largest over the in-distribution suites (paired IQM ratios to the paper's adaptive inverse; "
