@@ -250,6 +250,33 @@ def test_a_suite_in_one_batch_equals_its_episodes_one_at_a_time() -> None:
             assert batched == without_wall(run_suite(suite, specs, batch=False).records), name
 
 
+def test_a_contenders_seeds_share_one_batch_and_each_gets_the_bits_it_gets_alone(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A row's runs of one pipeline fly stacked (run j on rows [j n, (j + 1) n)): a residual's adaptive inverse over
+    every row at once, an LSTM's state per run; every record the same bits as each run flown alone, in the same order.
+    Runs of another pipeline (another residual bound) get a batch of their own."""
+    from agents.benchmark import runner
+    from agents.controllers import make_controller
+
+    root = ROOT / "policies"
+    residual = [f"policy:{root}/residual-ppo/SyntheticJetRandomized-v0_{i}" for i in (1, 2, 3)]
+    recurrent = [f"policy:{root}/recurrent-ppo/SyntheticJetRandomized-v0_{i}" for i in (1, 2)]
+    rows = [runner.BoardRow("residual", tuple(residual), True), runner.BoardRow("recurrent", tuple(recurrent), True)]
+    suite = short_suite("jet-damage")
+    batches, suite_batch = [], runner.suite_batch
+    monkeypatch.setattr(runner, "suite_batch", lambda s, repeat=1: batches.append(repeat) or suite_batch(s, repeat))
+    stacked = without_wall(runner.run_suite(suite, rows).records)
+    assert batches == [1, 3, 1, 2]  # each row's batch for loading, then its runs stacked
+    monkeypatch.setattr(runner, "STACK_ROWS", 1)  # at most one run per batch: each run alone
+    assert stacked == without_wall(runner.run_suite(suite, rows).records) and batches[4:] == [1, 1]
+    venv, _, _ = runner.suite_batch(suite)
+    ctrls = [make_controller(name, venv) for name in residual + recurrent]
+    assert runner.stack_groups(ctrls, 10) == [[0, 1, 2], [3, 4]] and runner.stack_groups(ctrls, 2) == [[0, 1], [2], [3, 4]]
+    other = make_controller(f"policy:{root}/residual-ppo-budget/SyntheticJetRandomized-v0_1", venv)
+    assert other.spec != ctrls[0].spec
+    assert runner.stack_groups([ctrls[0], other, ctrls[1]], 10) == [[0, 2], [1]]
+    assert not make_controller("adaptive-inverse", venv).stacks_with(make_controller("adaptive-inverse", venv))
+
+
 def test_a_missing_or_duplicated_record_is_an_error_not_garbage() -> None:
     from agents.benchmark.statistics import IncompleteScoresError, score_matrix
 

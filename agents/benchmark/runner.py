@@ -125,48 +125,98 @@ class SuiteResult:
 
 
 def run_suite(suite: Suite, specs: list[BoardRow], verbose: bool = False, batch: bool = True) -> SuiteResult:
-    """Every run of every spec on every episode of ``suite``; one metrics record each, in the order spec, run, episode.
+    """Every run of every row on every episode of ``suite``; one metrics record each, in the order row, run, episode.
 
     Each controller run flies the suite's episodes on the native vector env (:func:`run_batch`): all of them as one
     batch (``batch``, the default), or each episode as a batch of one, one after another (the same bits,
-    ``tests/test_benchmark.py``). A learned policy is loaded once per suite (its inputs depend on the prior only, the
-    same for all of a suite's episodes); the others are built on each batch from its env (an oracle is handed that
-    batch's truths). The metrics go through :func:`agents.benchmark.episodes.episode_metrics`.
+    ``tests/test_benchmark.py``). In one batch, a row's runs that fly one pipeline (a contender's training seeds:
+    :meth:`~agents.controllers.base.Controller.stacks_with`) share it, up to :data:`STACK_ROWS` rows. A learned
+    policy is loaded once per suite (its inputs depend on the prior only, the same for all of a suite's episodes);
+    the others are built on each batch from its env (an oracle is handed that batch's truths). The metrics go
+    through :func:`agents.benchmark.episodes.episode_metrics`.
     """
-    from agents.controllers import make_controller
-
     result = SuiteResult(suite)
     start = time.perf_counter()
-    parts = [(0, suite)] if batch else [(i, dataclasses.replace(suite, episodes=(ep,))) for i, ep in enumerate(suite.episodes)]
-    batches = [(first, part, *suite_batch(part)) for first, part in parts]
-    cached: dict[str, Any] = {}
     for spec in specs:
+        flown = _fly_stacked(suite, spec) if batch else _fly_one_at_a_time(suite, spec)
         for run_idx, name in enumerate(spec.runs):
-            for first, part, venv, seeds, options in batches:
-                try:
-                    if is_policy(name) and not batch:
-                        ctrl = cached.get(name) or cached.setdefault(name, make_controller(name, venv))
-                    else:
-                        ctrl = make_controller(name, venv)
-                    records = run_batch(venv, seeds, options, ctrl)
-                except ControllerError as exc:
-                    episode = first + exc.row if exc.row is not None else (None if batch else first)
-                    raise SuiteRunError.at(spec.label, suite.id, episode, exc) from None
-                for rec, m in zip(records, batch_metrics(part, records, ctrl.name, first), strict=True):
-                    m.update(suite=suite.id, controller=spec.label, run=run_idx, run_name=name)
-                    result.records.append(m)
-                    if m["episode"] == 0 and run_idx == 0:
-                        result.examples[spec.label] = rec
+            ctrl_name, records = flown[run_idx]
+            for idx, (rec, m) in enumerate(zip(records, batch_metrics(suite, records, ctrl_name), strict=True)):
+                m.update(suite=suite.id, controller=spec.label, run=run_idx, run_name=name)
+                result.records.append(m)
+                if idx == 0 and run_idx == 0:
+                    result.examples[spec.label] = rec
         if verbose:
             print(f"  {suite.id}: {spec.label} done, {time.perf_counter() - start:.1f} s", flush=True)
-    for _, _, venv, _, _ in batches:
-        venv.close()
     result.wall_s = time.perf_counter() - start
     return result
 
 
-def suite_batch(suite: Suite) -> tuple[Any, list[int], dict[str, np.ndarray]]:
-    """The native batched env holding every episode of ``suite`` as one sub-env, with its seeds and reset options.
+STACK_ROWS = 256  # the most rows of one stacked batch (runs x episodes): its per-step records stay within ~0.4 GB
+
+
+def _fly_stacked(suite: Suite, row: BoardRow) -> list[tuple[str, list[EpisodeRecord]]]:
+    """Each run's controller name and records, the suite as one batch; runs that stack share a batch."""
+    from agents.controllers import make_controller
+
+    venv, seeds, options = suite_batch(suite)
+    n, ctrls = len(seeds), []
+    for name in row.runs:
+        try:
+            ctrls.append(make_controller(name, venv))
+        except ControllerError as exc:
+            raise SuiteRunError.at(row.label, suite.id, exc.row, exc) from None
+    flown: list[Any] = [None] * len(ctrls)
+    for group in stack_groups(ctrls, max(1, STACK_ROWS // n)):
+        ctrl = ctrls[group[0]] if len(group) == 1 else ctrls[group[0]].stacked([ctrls[i] for i in group])
+        batch = (venv, seeds, options) if len(group) == 1 else suite_batch(suite, repeat=len(group))
+        try:
+            records = run_batch(*batch, ctrl)
+        except ControllerError as exc:
+            raise SuiteRunError.at(row.label, suite.id, None if exc.row is None else exc.row % n, exc) from None
+        for j, i in enumerate(group):
+            flown[i] = (ctrls[i].name, records[j * n : (j + 1) * n])
+        if len(group) > 1:
+            batch[0].close()
+    venv.close()
+    return flown
+
+
+def _fly_one_at_a_time(suite: Suite, row: BoardRow) -> list[tuple[str, list[EpisodeRecord]]]:
+    """Each run's controller name and records, each episode a batch of one (a policy loaded once)."""
+    from agents.controllers import make_controller
+
+    flown = []
+    for name in row.runs:
+        records, ctrl, cached = [], None, None
+        for idx, ep in enumerate(suite.episodes):
+            venv, seeds, options = suite_batch(dataclasses.replace(suite, episodes=(ep,)))
+            try:
+                ctrl = cached or make_controller(name, venv)
+                cached = ctrl if is_policy(name) else None
+                records += run_batch(venv, seeds, options, ctrl)
+            except ControllerError as exc:
+                raise SuiteRunError.at(row.label, suite.id, idx, exc) from None
+            venv.close()
+        flown.append((ctrl.name, records))
+    return flown
+
+
+def stack_groups(ctrls: list[Any], most: int) -> list[list[int]]:
+    """The runs' indices in groups of at most ``most`` that stack (:meth:`Controller.stacks_with` the first), in order."""
+    groups: list[list[int]] = []
+    for i, ctrl in enumerate(ctrls):
+        home = next((g for g in groups if len(g) < most and ctrls[g[0]].stacks_with(ctrl)), None)
+        if home is None:
+            groups.append([i])
+        else:
+            home.append(i)
+    return groups
+
+
+def suite_batch(suite: Suite, repeat: int = 1) -> tuple[Any, list[int], dict[str, np.ndarray]]:
+    """The native batched env holding every episode of ``suite`` as one sub-env (``repeat`` times over, for stacked
+    runs), with its seeds and reset options.
 
     The episodes of a suite share the env id, prior, reference, plant, lag and noise; each sub-env keeps its
     episode's truth (jets, disturbances, faults) and starts from its x(0), x_m(0).
@@ -174,7 +224,7 @@ def suite_batch(suite: Suite) -> tuple[Any, list[int], dict[str, np.ndarray]]:
     import sj_gym
     from sj_gym.vector import SyntheticJetVectorEnv
 
-    scenarios = [sj_gym.with_overrides(sj_gym.ENV_IDS[ep.env_id], **ep.overrides) for ep in suite.episodes]
+    scenarios = [sj_gym.with_overrides(sj_gym.ENV_IDS[ep.env_id], **ep.overrides) for ep in suite.episodes] * repeat
     first = scenarios[0]
     shared = {k for ep in suite.episodes for k in ep.overrides} - BATCHED_KEYS
     for ep in suite.episodes[1:]:
@@ -184,7 +234,9 @@ def suite_batch(suite: Suite) -> tuple[Any, list[int], dict[str, np.ndarray]]:
             raise InputError(f"suite {suite.id}: episodes differ in {sorted(shared)} or the env id; they cannot share one batch")
     venv = SyntheticJetVectorEnv(len(scenarios), scenario=first, row_truths=[sc.truth for sc in scenarios])
     options = {"x0": np.stack([sc.x0 for sc in scenarios]), "xm0": np.stack([sc.xm0 for sc in scenarios])}
-    return venv, [ep.seed for ep in suite.episodes], options
+    seeds = [ep.seed for ep in suite.episodes] * repeat
+    venv.reset(seed=seeds, options=options)  # each sub-env holds its episode's truth from now (an oracle reads it)
+    return venv, seeds, options
 
 
 # overrides that may differ between the episodes of one batch (per-sub-env truth and initial states)
@@ -238,10 +290,9 @@ def run_batch(venv: Any, seeds: list[int], options: dict[str, np.ndarray], ctrl:
     return records
 
 
-def batch_metrics(suite: Suite, records: list[EpisodeRecord], name: str, first: int = 0) -> list[dict[str, Any]]:
-    """The metrics of :func:`run_batch`'s records, episode by episode (each with its own diagnostics); ``first``: the
-    suite index of the batch's first episode."""
+def batch_metrics(suite: Suite, records: list[EpisodeRecord], name: str) -> list[dict[str, Any]]:
+    """The metrics of :func:`run_batch`'s records, episode by episode (each with its own diagnostics)."""
     return [
-        episode_metrics(rec, name, rec.diagnostics, ep.env_id, ep.seed, first + idx, fault_time=ep.fault_time)
+        episode_metrics(rec, name, rec.diagnostics, ep.env_id, ep.seed, idx, fault_time=ep.fault_time)
         for idx, (ep, rec) in enumerate(zip(suite.episodes, records, strict=True))
     ]

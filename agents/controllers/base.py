@@ -27,6 +27,9 @@ class Controller(ABC):
     - ``estimates()``: internal estimates (copies) for logging, empty if it has none.
     - ``desired_deflection()``: the desired deflection u_d (deg) its last ``act`` formed, for a controller that forms
       one (the inverse family), else None; the paper's figures plot it.
+    - ``stacks_with(other)`` and ``stacked(runs)``, optional: runs that fly one pipeline (a contender's training
+      seeds) may share one batch, run j on rows ``[j n, (j + 1) n)``, each row with the bits it gets alone; the
+      default stacks with nothing.
 
     A controller is built from the env's prior only (:func:`agents.controllers.make_controller`); only one
     registered as an oracle is handed the truth.
@@ -48,3 +51,10 @@ class Controller(ABC):
 
     def diagnostics(self) -> dict[str, Any]:
         return {}
+
+    def stacks_with(self, other: Controller) -> bool:
+        return False
+
+    def stacked(self, runs: list[Controller]) -> Controller:
+        """One controller flying ``runs`` (this one first, each :meth:`stacks_with` it) on equal blocks of rows."""
+        raise NotImplementedError(f"{type(self).__name__} does not stack")

@@ -41,6 +41,7 @@ class PolicyController(Controller):
         self.residual_bound = spec.residual_bound
         self._obs_scale = policy_obs_scale(spec)
         self._obs_rms, self._clip_obs, self._eps = obs_rms, clip_obs, epsilon
+        self.prior = prior  # a residual's base (its training prior, one object per training env: training_prior)
         self._map = action_map(spec, prior, None)
         self.reset()
 
@@ -74,6 +75,18 @@ class PolicyController(Controller):
         rows = z.reshape(-1, z.shape[-1])
         action, self._lstm = self.network.act(rows, self._lstm)
         return np.clip(action[0] if z.ndim == 1 else action, -1.0, 1.0)
+
+    def stacks_with(self, other: Any) -> bool:
+        """The same pipeline: the same resolved hyperparameters, prior and network kind (a contender's seeds)."""
+        return (
+            type(other) is PolicyController
+            and other.spec == self.spec
+            and other.prior is self.prior
+            and type(other.network) is type(self.network)
+        )
+
+    def stacked(self, runs: list[Any]) -> StackedRuns:
+        return StackedRuns(runs)
 
     @property
     def base(self) -> Any:
@@ -175,10 +188,40 @@ class PolicyController(Controller):
         return cls(model, obs_rms, clip_obs, eps, spec, label, prior if spec.residual_bound > 0 else env.unwrapped.prior)
 
 
+class StackedRuns(PolicyController):
+    """Runs of one pipeline (:meth:`PolicyController.stacks_with`) flown as one batch, run j on rows ``[j n, (j + 1) n)``:
+    one action map over every row (a residual's adaptive inverse steps them all at once), each run's normalisation
+    and forward pass on its own rows. Every arithmetic step is row-wise, so each row gets the bits of its run flown
+    alone (``tests/test_benchmark.py``); a contender's 10 seeds cost about one seed's array overhead."""
+
+    def __init__(self, runs: list[PolicyController]) -> None:  # noqa: D107 - not PolicyController's: shares its maps
+        first = runs[0]
+        if not all(first.stacks_with(r) for r in runs[1:]):
+            raise ValueError("StackedRuns: expected runs of one pipeline (PolicyController.stacks_with)")
+        self.runs, self.model, self.network = list(runs), first.model, first.network
+        self.spec, self.name, self.action_repeat = first.spec, first.name, first.action_repeat
+        self.residual_bound, self.prior = first.residual_bound, first.prior
+        self._map = action_map(first.spec, first.prior, None)
+        self.reset()
+
+    def reset(self, seed: int | None = None) -> None:
+        super().reset(seed)
+        for run in self.runs:
+            run.reset(seed)
+
+    def _decide(self, policy_obs: np.ndarray) -> np.ndarray:
+        blocks = np.split(np.asarray(policy_obs), len(self.runs))  # equal blocks (ValueError otherwise)
+        return np.concatenate([run._decide(block) for run, block in zip(self.runs, blocks, strict=True)])
+
+
+_TRAINING_PRIORS: dict[str, Any] = {}  # one Prior per training env: the runs of a contender share it (and stack)
+
+
 def training_prior(cfg: dict[str, Any], spec: TrainingSpec, env_prior: Any, source: str) -> Any:
     """The prior a residual policy's base controller trained with (its run's env id and env kwargs): the policy learned
     to correct *that* adaptive inverse, so it flies with it on every suite, e.g. with the disturbance model of the
-    randomized env's prior on ``paper``. The action map must be the evaluation env's (the same voltages per action)."""
+    randomized env's prior on ``paper``. The action map must be the evaluation env's (the same voltages per action).
+    A frozen Prior, shared read-only by the runs trained on the same env."""
     import sj_gym
 
     env_id = cfg.get("env_id")
@@ -188,7 +231,11 @@ def training_prior(cfg: dict[str, Any], spec: TrainingSpec, env_prior: Any, sour
         kwargs = json.loads(cfg.get("env_kwargs", "{}"))
     except (TypeError, ValueError):
         raise InputError(f"{source}: config.json env_kwargs expected a JSON object, got {cfg.get('env_kwargs')!r}") from None
-    prior = sj_gym.with_overrides(sj_gym.ENV_IDS[env_id], **{**kwargs, **spec.train_env_kwargs}).prior
+    overrides = {**kwargs, **spec.train_env_kwargs}
+    key = json.dumps([env_id, overrides], sort_keys=True, default=repr)
+    if key not in _TRAINING_PRIORS:
+        _TRAINING_PRIORS[key] = sj_gym.with_overrides(sj_gym.ENV_IDS[env_id], **overrides).prior
+    prior = _TRAINING_PRIORS[key]
     for name in ("v_min", "v_max", "dt"):
         if getattr(prior, name) != getattr(env_prior, name):
             raise InputError(
