@@ -1,7 +1,12 @@
-"""The typed configs of the two scripts (CleanRL's ``Args``): one dataclass each, whose fields carry their ``--help``.
+"""The typed configs of the scripts' commands (CleanRL's ``Args``): one dataclass per command, whose fields carry their
+``--help``.
 
-They live in the library because the library runs them (a sweep builds a :class:`TrainConfig` per trial); the
-scripts parse them (:func:`agents.config.parse_config`) and make one call.
+``train.py``: :class:`TrainConfig` (one run) or :class:`SweepConfig` (``--seeds`` / ``--tune``: a run's settings plus
+the sweep's). ``evaluate.py``: :class:`EvalConfig` (the plain evaluation), :class:`SuiteConfig` (``--suite``) or
+:class:`RobustnessConfig` (``--sweep``). A script parses the union of its commands' flags
+(:func:`parse_command`), picks the command, and refuses any flag its config does not hold, so what applies to a
+command is its fields, nothing else. They live in the library because the library runs them (a sweep builds a
+:class:`TrainConfig` per trial).
 """
 
 from __future__ import annotations
@@ -9,8 +14,9 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, TypeVar
+from typing import Any, ClassVar, TypeVar
 
 from agents.errors import InputError
 
@@ -85,6 +91,48 @@ def reject_inapplicable(cfg: Any, names: list[str] | tuple[str, ...], why: str) 
             raise InputError(f"{flag}: does not apply {why}; got {getattr(cfg, f.name)!r} (leave it at {f.default!r})")
 
 
+def same_as(cls: type, name: str) -> Any:
+    """Field ``name`` of dataclass ``cls`` again, its default and help, for another command that takes it."""
+    f = cls.__dataclass_fields__[name]
+    return dataclasses.field(default=f.default, metadata=f.metadata)
+
+
+def flags_of(classes: tuple[type, ...], name: str) -> type:
+    """One dataclass with every field of ``classes`` (first seen first): a script's flags, all its commands'. A field
+    that two commands share must have one default and one help."""
+    seen: dict[str, dataclasses.Field] = {}
+    for cls in classes:
+        for f in dataclasses.fields(cls):
+            other = seen.setdefault(f.name, f)
+            if (other.default, other.metadata) != (f.default, f.metadata):
+                raise ValueError(f"flags_of: {f.name} expected one default and help in {[c.__name__ for c in classes]}")
+    fields = [(n, f.type, dataclasses.field(default=f.default, metadata=f.metadata)) for n, f in seen.items()]
+    return dataclasses.make_dataclass(name, fields)
+
+
+def narrow(flags: Any, cls: type[T]) -> T:
+    """The command ``cls`` of the parsed ``flags``: a flag it does not hold, set away from its default, is an error
+    (``cls.APPLIES`` says to what the command's flags apply)."""
+    names = [f.name for f in dataclasses.fields(cls)]
+    reject_inapplicable(flags, [f.name for f in dataclasses.fields(flags) if f.name not in names], cls.APPLIES)
+    return cls(**{n: getattr(flags, n) for n in names})
+
+
+def parse_command(
+    classes: tuple[type, ...], pick: Callable[[Any], type], argv: list[str] | None, description: str,
+    helps: dict[str, str] | None = None,
+) -> Any:  # fmt: skip
+    """Parse ``argv`` into the command ``pick`` names from the parsed flags (one of ``classes``), every flag of every
+    command accepted by the parser, then checked against the command (:func:`narrow`)."""
+    flags = parse_config(flags_of(classes, classes[0].__name__ + "Flags"), argv, description, helps)
+    return narrow(flags, pick(flags))
+
+
+def command_part(cfg: Any, cls: type[T]) -> T:
+    """The fields of ``cls`` that ``cfg`` holds, as a ``cls`` (a sweep's run settings, for each of its runs)."""
+    return cls(**{f.name: getattr(cfg, f.name) for f in dataclasses.fields(cls)})
+
+
 @dataclass
 class TrainConfig:
     """Train a registered learned contender (--algo) on a registered sj_gym env, then compare it with the paper's
@@ -113,6 +161,15 @@ class TrainConfig:
     torch_threads: int = arg(1, "torch CPU threads (1 leaves a core to the env or a second run; 0: one per core; "
                              "an SBX learner's XLA takes every core it may: pin the run, as benchmarks/run_all.sh does)")  # fmt: skip
     progress_bar: str = arg("auto", "SB3's progress bar: auto (when stderr is a terminal), true or false")
+
+    APPLIES: ClassVar[str] = "to a single run (a sweep is --seeds or --tune)"
+
+
+@dataclass
+class SweepConfig(TrainConfig):
+    """A sweep of training runs on Ray Tune: one trial per (env id, seed) of --seeds, or a hyperparameter search of
+    --tune trials; each run with the settings of a :class:`TrainConfig`, in its folder under --sweep-dir."""
+
     seeds: str = arg("", "a sweep on Ray Tune: seeds as ranges and lists ('0-4', '0,2,7-9'), one trial per (env id, seed); "
                      "--env-id may then list several ids, comma-separated")  # fmt: skip
     sweep_dir: str = arg("", "sweep directory (default: runs/sweep__<env names>__seeds<seeds>); with --resume, continue it")
@@ -123,6 +180,8 @@ class TrainConfig:
     evaluate_suites: str = arg(
         "all", "sweep: benchmark suites to evaluate every trial's best policy on afterwards ('none' to skip)"
     )
+
+    APPLIES: ClassVar[str] = "to a sweep (its runs live under --sweep-dir, one per env id and seed)"
 
 
 @dataclass
@@ -142,12 +201,14 @@ class EvalConfig:
     env_kwargs: str = arg("{}", "JSON object of keyword overrides passed to the env (e.g. '{\"dt\": 0.001}')")
     out: str = arg("results/eval", "output directory")
     figures: bool = arg(True, "write the paper-style figures (first episode of each controller)")
-    sweep: str = arg(
-        "none",
-        "robustness sweep instead of the plain evaluation: disturbance (ISE vs k3 scale on SyntheticJetDisturbed-v0), "
-        "mismatch (ISE vs jet-parameter mismatch on SyntheticJetRandomized-v0), all, or none",
-    )
-    sweep_scales: str = arg("0,0.5,1,2,4", "disturbance sweep: multiples of Table 3's k3*")
+
+    APPLIES: ClassVar[str] = "without --suite or --sweep (the plain evaluation)"
+
+
+@dataclass
+class SuiteConfig:
+    """Score controllers on the frozen benchmark suites, paired per episode against the adaptive inverse."""
+
     suite: str = arg(
         "none",
         "benchmark instead of the plain evaluation: 'all' (in distribution), 'ood', 'everything' or comma-separated "
@@ -155,9 +216,33 @@ class EvalConfig:
         "adaptive-inverse (run when among --controllers, else its shipped per-episode scores). The suites fix the env, "
         "episodes and seeds: --env-id, --episodes, --seed and --env-kwargs do not apply then",
     )
+    controllers: str = same_as(EvalConfig, "controllers")
+    out: str = same_as(EvalConfig, "out")
+    figures: bool = same_as(EvalConfig, "figures")
     batch: bool = arg(
         True,
         "with --suite: run each suite's episodes as one batch of the native vector env per controller (the default), "
         "or (false) each episode as a batch of one, one at a time: the same bits",
     )
     jobs: int = arg(1, "with --suite: worker processes, one suite at a time each (the records do not depend on it)")
+
+    APPLIES: ClassVar[str] = "to --suite (the suites fix their envs, episodes and seeds)"
+
+
+@dataclass
+class RobustnessConfig:
+    """Robustness sweeps: ISE against the disturbance's scale, or against the jets' parameter mismatch."""
+
+    sweep: str = arg(
+        "none",
+        "robustness sweep instead of the plain evaluation: disturbance (ISE vs k3 scale on SyntheticJetDisturbed-v0), "
+        "mismatch (ISE vs jet-parameter mismatch on SyntheticJetRandomized-v0), all, or none",
+    )
+    sweep_scales: str = arg("0,0.5,1,2,4", "disturbance sweep: multiples of Table 3's k3*")
+    controllers: str = same_as(EvalConfig, "controllers")
+    episodes: int = same_as(EvalConfig, "episodes")
+    seed: int = same_as(EvalConfig, "seed")
+    env_kwargs: str = same_as(EvalConfig, "env_kwargs")
+    out: str = same_as(EvalConfig, "out")
+
+    APPLIES: ClassVar[str] = "to --sweep (each sweep names its env and writes its own plots)"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import tracemalloc
 from pathlib import Path
 
@@ -12,6 +13,7 @@ import pytest
 
 import sj_gym
 import sj_gym.vector
+from agents.errors import InputError
 from sj_gym import kernel as kernel_module
 from tests.test_scripts import ROOT, TINY, run
 
@@ -170,3 +172,58 @@ def test_failed_start_can_simply_be_run_again(tmp_path: Path) -> None:
     (run_dir / "config.json").write_text("{}")
     res = run("train.py", "--run-dir", str(run_dir), "--torch-threads", "-1", cwd=tmp_path, check=False)
     assert "already holds a run" not in res.stderr and "--torch-threads" in res.stderr
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--sweep", "all", "--figures", "false"], "--figures: does not apply to --sweep"),
+        (["--sweep", "mismatch", "--sweep-scales", "1,2"], "--sweep-scales: does not apply to --sweep mismatch"),
+        (["--sweep-scales", "1,2"], r"--sweep-scales: does not apply without --suite or --sweep"),
+        (["--jobs", "2"], r"--jobs: does not apply without --suite or --sweep"),
+        (["--suite", "paper", "--env-id", "sj_gym/SyntheticJetDisturbed-v0"], "--env-id: does not apply to --suite"),
+        (["--sweep", "all", "--env-id", "sj_gym/SyntheticJetDisturbed-v0"], "--env-id: does not apply to --sweep"),
+    ],
+)
+def test_each_evaluate_command_takes_its_own_flags_only(tmp_path: Path, argv: list[str], message: str) -> None:
+    """evaluate.py's commands (EvalConfig, SuiteConfig, RobustnessConfig): a flag another command holds, given away
+    from its default, is one line naming it, before any work."""
+    import contextlib
+    import io
+
+    import evaluate
+    from agents.cli.commands import run_cli
+
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err):
+        assert run_cli(evaluate.main, [*argv, "--out", str(tmp_path / "o")]) == 2
+    assert re.search(message, err.getvalue()) and not (tmp_path / "o").exists(), err.getvalue()
+
+
+def test_a_command_is_its_fields_and_a_script_parses_all_its_commands_flags() -> None:
+    from agents.cli.commands import EVALUATE_COMMANDS, TRAIN_COMMANDS, _evaluate_command, _train_command
+    from agents.config import (
+        EvalConfig,
+        RobustnessConfig,
+        SuiteConfig,
+        SweepConfig,
+        TrainConfig,
+        arg,
+        flags_of,
+        parse_command,
+    )  # fmt: skip
+
+    cfg = parse_command(TRAIN_COMMANDS, _train_command, ["--seeds", "0-1", "--algo", "sac"], "t")
+    assert type(cfg) is SweepConfig and cfg.seeds == "0-1" and cfg.algo == "sac"
+    assert type(parse_command(TRAIN_COMMANDS, _train_command, ["--seed", "3"], "t")) is TrainConfig
+    picked = {a: type(parse_command(EVALUATE_COMMANDS, _evaluate_command, a, "e")) for a in (("--suite", "paper"), ())}
+    assert picked == {("--suite", "paper"): SuiteConfig, (): EvalConfig}
+    cfg = parse_command(EVALUATE_COMMANDS, _evaluate_command, ["--sweep", "disturbance", "--seed", "4"], "e")
+    assert type(cfg) is RobustnessConfig and cfg.seed == 4 and not hasattr(cfg, "figures")
+    with pytest.raises(InputError, match="--sweep-dir: does not apply to a single run"):
+        parse_command(TRAIN_COMMANDS, _train_command, ["--sweep-dir", "x"], "t")
+    import dataclasses
+
+    other = dataclasses.make_dataclass("Other", [("out", str, arg("elsewhere", "output directory"))])
+    with pytest.raises(ValueError, match="flags_of: out expected one default and help"):
+        flags_of((EvalConfig, other), "Flags")

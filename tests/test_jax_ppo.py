@@ -288,7 +288,7 @@ def test_train_py_trains_seeds_vmapped_and_each_run_flies_as_a_ppo_run(tmp_path:
     assert curves[0] != curves[1]
 
     import sj_gym
-    from agents.benchmark.runner import run_episode
+    from agents.benchmark.episodes import run_episode
     from agents.controllers import make_controller
 
     env_ = sj_gym.make(ENV_ID)

@@ -142,10 +142,10 @@ def test_without_ray_a_sweep_says_what_to_install(tmp_path: Path) -> None:
 
 
 def test_the_default_sweep_directory_has_no_comma() -> None:
-    from agents.config import TrainConfig
+    from agents.config import SweepConfig
     from agents.learning.tuning import default_sweep_dir
 
-    cfg = TrainConfig(seeds="0,2,7-9", algo="residual-ppo")
+    cfg = SweepConfig(seeds="0,2,7-9", algo="residual-ppo")
     assert str(default_sweep_dir(cfg, ["sj_gym/SyntheticJet-v0"])) == "runs/sweep__SyntheticJet-v0__residual-ppo__seeds0_2_7-9"
 
 

@@ -9,12 +9,12 @@ from typing import Any
 import numpy as np
 
 from agents.benchmark.evaluation import controller_names, make_eval_env
-from agents.config import EvalConfig, parse_json_object
+from agents.config import RobustnessConfig, parse_json_object
 from agents.errors import InputError
 from agents.files import atomic_write_json, ensure_writable
 
 
-def sweep_disturbance(cfg: EvalConfig, names: list[str]) -> dict[str, dict[str, float]]:
+def sweep_disturbance(cfg: RobustnessConfig, names: list[str]) -> dict[str, dict[str, float]]:
     """ISE of every controller on SyntheticJetDisturbed-v0 with k3* scaled (the prior's k3(0) unchanged)."""
     from agents.benchmark.episodes import run_episode
     from agents.controllers import make_controller
@@ -30,7 +30,7 @@ def sweep_disturbance(cfg: EvalConfig, names: list[str]) -> dict[str, dict[str, 
     return table
 
 
-def sweep_mismatch(cfg: EvalConfig, names: list[str]) -> list[dict[str, Any]]:
+def sweep_mismatch(cfg: RobustnessConfig, names: list[str]) -> list[dict[str, Any]]:
     """Per-episode ISE on SyntheticJetRandomized-v0 with each episode's relative jet-parameter mismatch
     ``||theta* - theta(0)|| / ||theta(0)||`` (read from the env by this harness, never by a controller)."""
     from agents.benchmark.episodes import run_episode
@@ -58,7 +58,7 @@ def sweep_mismatch(cfg: EvalConfig, names: list[str]) -> list[dict[str, Any]]:
     return rows
 
 
-def run_sweeps(cfg: EvalConfig) -> None:
+def run_sweeps(cfg: RobustnessConfig) -> None:
     from agents.benchmark.episodes import check_finite
     from agents.benchmark.figures import bar_plot
     from agents.controllers import make_controller

@@ -80,8 +80,10 @@ def bootstrap_resamples(scores: np.ndarray, reps: int = REPS, seed: int = 0, tas
     n, m = scores.shape
     rng = np.random.default_rng(seed)
     tasks = rng.integers(0, m, (reps, 1, m)) if task_bootstrap else np.arange(m)[None, None, :]
-    runs = rng.integers(0, n, (reps, n, m))
-    return scores[runs, tasks]
+    flat = rng.integers(0, n, (reps, n, m))
+    flat *= m
+    flat += tasks  # the flat index of (run, task) in C order: one gather, half the time of scores[runs, tasks]
+    return np.ravel(scores).take(flat)
 
 
 def percentile_interval(samples: np.ndarray, size: float = CI) -> tuple[np.ndarray, np.ndarray]:

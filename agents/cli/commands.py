@@ -10,10 +10,24 @@ import shlex
 import sys
 from typing import Any
 
-from agents.config import EvalConfig, TrainConfig, parse_config, reject_inapplicable
+from agents.config import (
+    EvalConfig,
+    RobustnessConfig,
+    SuiteConfig,
+    SweepConfig,
+    TrainConfig,
+    flags_of,
+    parse_command,
+    reject_inapplicable,
+)
 from agents.errors import InputError
 
-PLAIN_ONLY = ("env_id", "episodes", "seed", "env_kwargs")  # the suites fix their own envs, episodes and seeds
+TRAIN_COMMANDS = (SweepConfig, TrainConfig)  # train.py: a sweep's flags hold a run's
+EVALUATE_COMMANDS = (EvalConfig, SuiteConfig, RobustnessConfig)
+TRAIN_HELP = "Train a registered learned contender (--algo) on a registered sj_gym env, then compare it with the paper's \
+controller; or, with --seeds / --tune, a sweep of such runs on Ray Tune."
+EVALUATE_HELP = "Evaluate controllers on the same seeded episodes of an sj_gym env; or, with --suite, score them on the \
+frozen benchmark suites, paired per episode against the adaptive inverse; or, with --sweep, robustness sweeps."
 
 
 def run_cli(main: Any, argv: list[str] | None = None) -> int:
@@ -39,7 +53,7 @@ def train_helps() -> dict[str, str]:
     from agents.learning.algorithms import ALGORITHMS
     from agents.learning.hyperparams import learner_keys, own_keys
 
-    field = {f.name: f.metadata["help"] for f in dataclasses.fields(TrainConfig)}
+    field = {f.name: f.metadata["help"] for f in dataclasses.fields(SweepConfig)}
     algos = "; ".join(f"{a.name} ({a.card}{'' if a.extra == 'train' else f', the {a.extra} extra'})" for a in ALGORITHMS.values())
     keys = ", ".join([*own_keys(), *learner_keys()])  # the schema's keys (docs/contenders.md: the table with their kinds)
     return {"algo": f"one of: {algos}", "hp_overrides": f"{field['hp_overrides']}. Keys: {keys}"}
@@ -50,7 +64,7 @@ def evaluate_helps() -> dict[str, str]:
     from agents.controllers.registry import CONTROLLERS
     from sj_gym.suites import group
 
-    field = {f.name: f.metadata["help"] for f in dataclasses.fields(EvalConfig)}
+    field = {f.name: f.metadata["help"] for f in dataclasses.fields(flags_of(EVALUATE_COMMANDS, "EvaluateFlags"))}
     named = "; ".join(f"{e.name}{'RUN_DIR_OR_MODEL' if e.kind == 'policy' else ''} ({e.summary})" for e in CONTROLLERS.values())
     suites = f"'all' = {', '.join(group('in'))}; 'ood' = {', '.join(group('ood'))}; 'everything'"
     return {
@@ -61,8 +75,8 @@ def evaluate_helps() -> dict[str, str]:
 
 def train_main(argv: list[str] | None = None) -> None:
     """One training run (:func:`agents.learning.training.train`), or a sweep with ``--seeds`` / ``--tune``."""
-    cfg = parse_config(TrainConfig, argv, helps=train_helps())
-    if cfg.seeds or cfg.tune:
+    cfg = parse_command(TRAIN_COMMANDS, _train_command, argv, TRAIN_HELP, train_helps())
+    if isinstance(cfg, SweepConfig):
         from agents.learning.tuning import sweep_main
 
         sweep_main(cfg)
@@ -72,29 +86,34 @@ def train_main(argv: list[str] | None = None) -> None:
         train(cfg)
 
 
+def _train_command(flags: Any) -> type:
+    return SweepConfig if flags.seeds or flags.tune else TrainConfig
+
+
 def evaluate_main(argv: list[str] | None = None, prog: str = "python evaluate.py") -> None:
     """The plain evaluation, the suites (``--suite``) or the robustness sweeps (``--sweep``)."""
-    cfg = parse_config(EvalConfig, argv, helps=evaluate_helps())
-    if cfg.suite != "none" and cfg.sweep != "none":
-        raise InputError("--suite and --sweep: expected one of them, got both")
-    if cfg.suite != "none":
+    cfg = parse_command(EVALUATE_COMMANDS, _evaluate_command, argv, EVALUATE_HELP, evaluate_helps())
+    if isinstance(cfg, SuiteConfig):
         from agents.benchmark.scoring import run_benchmark
 
-        reject_inapplicable(cfg, (*PLAIN_ONLY, "sweep_scales"), "to --suite (the suites fix their envs, episodes and seeds)")
         command = f"{prog} " + shlex.join(sys.argv[1:] if argv is None else argv)
         run_benchmark(cfg.suite, cfg.controllers, cfg.out, batch=cfg.batch, figures=cfg.figures, command=command, jobs=cfg.jobs)
-        return
-    reject_inapplicable(cfg, ("batch", "jobs"), "without --suite")
-    if cfg.sweep != "none":
+    elif isinstance(cfg, RobustnessConfig):
         from agents.benchmark.robustness import run_sweeps
 
-        reject_inapplicable(cfg, ("env_id",), "to --sweep (each sweep names its env)")
+        if cfg.sweep == "mismatch":
+            reject_inapplicable(cfg, ("sweep_scales",), "to --sweep mismatch (it scales the jets, not the disturbance)")
         run_sweeps(cfg)
     else:
         from agents.benchmark.evaluation import evaluate
 
-        reject_inapplicable(cfg, ("sweep_scales",), "without --sweep disturbance or all")
         evaluate(cfg)
+
+
+def _evaluate_command(flags: Any) -> type:
+    if flags.suite != "none" and flags.sweep != "none":
+        raise InputError("--suite and --sweep: expected one of them, got both")
+    return SuiteConfig if flags.suite != "none" else RobustnessConfig if flags.sweep != "none" else EvalConfig
 
 
 def train_entry() -> int:

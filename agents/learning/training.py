@@ -34,7 +34,6 @@ from agents.learning.checkpoints import (
 from agents.learning.hyperparams import default_hyperparams
 from agents.learning.rundir import locked
 
-SWEEP_ONLY = ("seeds", "sweep_dir", "max_concurrent", "address", "tune", "evaluate_suites")  # TrainConfig's sweep fields
 SB3_ONLY = ("resume", "vec_env", "torch_threads", "progress_bar")  # what SB3's learn() takes and a trainer does not
 # Algorithm.trainer -> the function that trains its runs in place of SB3's learn() (and the extra that installs it)
 TRAINERS = {"jax": ("agents.learning.jax_ppo:train_runs", "jax")}
@@ -56,7 +55,6 @@ def train(cfg: TrainConfig, on_eval: Any = None, hp_overrides: dict[str, Any] | 
     from agents.learning.hyperparams import load_hyperparams, override_hyperparams
     from sj_gym.suites import MAX_TRAIN_SEED
 
-    reject_inapplicable(cfg, SWEEP_ONLY, "to a single run (a sweep is --seeds or --tune)")
     algorithm(cfg.algo)  # an unknown --algo is the first error
     if not cfg.hyperparams:
         cfg = dataclasses.replace(cfg, hyperparams=default_hyperparams(cfg.algo))

@@ -24,7 +24,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from agents.config import parse_json_object, reject_inapplicable
+from agents.config import SweepConfig, TrainConfig, command_part, parse_json_object, reject_inapplicable
 from agents.errors import InputError
 from agents.files import atomic_write_json, atomic_write_text, ensure_writable
 from agents.learning.rundir import locked
@@ -77,7 +77,6 @@ def _trial(config: dict[str, Any]) -> None:
     """One Ray Tune trial: a train.py run in its own run directory, continued from its own checkpoint if it has one."""
     from ray import tune
 
-    from agents.config import TrainConfig
     from agents.learning.checkpoints import checkpoints_in
     from agents.learning.training import train
 
@@ -135,7 +134,7 @@ def _search_space(entry: dict[str, Any], source: str) -> dict[str, Any]:
     return space
 
 
-def sweep_main(cfg: Any) -> Path:
+def sweep_main(cfg: SweepConfig) -> Path:
     """``train.py --seeds ...`` or ``--tune N``: validate everything, run the trials on Ray Tune, evaluate, summarize."""
     import sj_gym  # noqa: F401
     from agents.learning.algorithms import algorithm
@@ -160,7 +159,7 @@ def sweep_main(cfg: Any) -> Path:
     if cfg.evaluate_suites != "none":
         suite_names(cfg.evaluate_suites)
     parse_json_object(cfg.env_kwargs)
-    reject_inapplicable(cfg, ("run_dir",), "to a sweep (its runs live under --sweep-dir, one per env id and seed)")
+    reject_inapplicable(cfg, ("run_dir",), SweepConfig.APPLIES)
     algorithm(cfg.algo)
     cfg = dataclasses.replace(cfg, hyperparams=cfg.hyperparams or default_hyperparams(cfg.algo))
     overrides = parse_json_object(cfg.hp_overrides, "--hp-overrides")
@@ -196,7 +195,7 @@ def _vmapped_seeds(cfg: Any, env_ids: list[str], seeds: list[int], specs: dict[s
         if held:
             raise InputError(f"--sweep-dir: {sweep_dir} already holds runs ({held[0]}, ...); choose another directory")
         t0 = time.perf_counter()
-        train_vmapped(dataclasses.replace(cfg, seeds="", evaluate_suites="none", compare=False), spec, env_kwargs, runs)
+        train_vmapped(dataclasses.replace(command_part(cfg, TrainConfig), compare=False), spec, env_kwargs, runs)
         summary: dict[str, Any] = {
             "env_ids": env_ids, "seeds": seeds, "vmapped": True, "wall_s": time.perf_counter() - t0,
             "trials": [{"env_id": env_id, "seed": s, "error": None, "run_dir": str(r)} for s, r in runs.items()],
@@ -255,11 +254,7 @@ def _run_sweep(cfg: Any, env_ids: list[str], seeds: list[int], specs: dict[str, 
         )
     if cfg.resume and not tune_dir.exists():
         raise InputError(f"--resume: no sweep in {sweep_dir}")
-    base = {
-        f.name: getattr(cfg, f.name)
-        for f in dataclasses.fields(cfg)
-        if f.name not in ("seeds", "sweep_dir", "max_concurrent", "address", "tune", "evaluate_suites")
-    }
+    base = dataclasses.asdict(command_part(cfg, TrainConfig))  # each trial's run settings
     base.update(resume=False, compare=False, progress_bar="false")
     param_space: dict[str, Any] = {
         "root": str(ROOT),
