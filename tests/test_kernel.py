@@ -47,7 +47,6 @@ def test_noise_stream_is_splitmix64_and_box_muller() -> None:
     np.testing.assert_allclose(kernel.gyro_noise(key, k, sigma), expected, rtol=1e-13)
 
 
-@pytest.mark.xdist_group("numba-parallel")  # one worker: the parallel kernel's cold compile (~20 s) once, not per worker
 @pytest.mark.parametrize("scenario", ["randomized", "paper_disturbed"])
 def test_parallel_kernel_gives_the_serial_bits(monkeypatch: pytest.MonkeyPatch, scenario: str) -> None:
     """Rows spread over the cores (numba prange) against one thread, every realism option on."""
