@@ -135,8 +135,8 @@ def command_part(cfg: Any, cls: type[T]) -> T:
 
 @dataclass
 class TrainConfig:
-    """Train a registered learned contender (--algo) on a registered sj_gym env, then compare it with the paper's
-    controller; or, with --seeds / --tune, a sweep of such runs on Ray Tune."""
+    """One training run: a registered learned contender (--algo) on a registered sj_gym env, then compared with the
+    paper's controller (a sweep of such runs is a :class:`SweepConfig`)."""
 
     env_id: str = arg("sj_gym/SyntheticJet-v0", "registered sj_gym env id")
     seed: int = arg(
