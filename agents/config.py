@@ -115,7 +115,7 @@ def narrow(flags: Any, cls: type[T]) -> T:
     (``cls.APPLIES`` says to what the command's flags apply)."""
     names = [f.name for f in dataclasses.fields(cls)]
     reject_inapplicable(flags, [f.name for f in dataclasses.fields(flags) if f.name not in names], cls.APPLIES)
-    return cls(**{n: getattr(flags, n) for n in names})
+    return command_part(flags, cls)
 
 
 def parse_command(

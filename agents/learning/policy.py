@@ -194,7 +194,7 @@ class StackedRuns(PolicyController):
     and forward pass on its own rows. Every arithmetic step is row-wise, so each row gets the bits of its run flown
     alone (``tests/test_benchmark.py``); a contender's 10 seeds cost about one seed's array overhead."""
 
-    def __init__(self, runs: list[PolicyController]) -> None:  # noqa: D107 - not PolicyController's: shares its maps
+    def __init__(self, runs: list[PolicyController]) -> None:  # not PolicyController's: one map over all the runs
         first = runs[0]
         if not all(first.stacks_with(r) for r in runs[1:]):
             raise ValueError("StackedRuns: expected runs of one pipeline (PolicyController.stacks_with)")
