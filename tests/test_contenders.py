@@ -435,21 +435,21 @@ def test_a_ramped_hold_mean_policy_flies_as_the_training_wrapper() -> None:
     env_id = "sj_gym/SyntheticJetRandomized-v0"
     env = sj_gym.make(env_id, sensor_noise=0.03)
     ctrl = make_controller(f"policy:{ROOT / 'policies' / 'residual-ppo' / 'SyntheticJetRandomized-v0_1'}", env)
-    hold, prior = ctrl.action_repeat, ctrl.base.prior
-    assert ctrl.spec.residual_target == "desired_control" and hold > 1
+    hold_steps, prior = ctrl.action_repeat, ctrl.base.prior
+    assert ctrl.spec.residual_target == "desired_control" and hold_steps > 1
     sent = {}
     for ramp, mean in ((False, False), (True, False), (False, True), (True, True)):
         spec = dataclasses.replace(ctrl.spec, residual_ramp=ramp, residual_obs_mean=mean)
         ctrl = PolicyController(ctrl.model, ctrl._obs_rms, ctrl._clip_obs, ctrl._eps, spec, ctrl.name, prior)
         inner = _Spy(sj_gym.make(env_id, sensor_noise=0.03))
-        wrapper = ResidualOnDesiredControl(inner, ctrl.residual_bound, hold, ramp, mean)
+        wrapper = ResidualOnDesiredControl(inner, ctrl.residual_bound, hold_steps, ramp, mean)
         wrapper.base = AdaptiveInverseController(prior)  # the policy's base: its training prior
         for seed in (4, 5):  # a reset between: the ramp and the mean restart
             obs, _ = env.reset(seed=seed)
             w_obs, _ = wrapper.reset(seed=seed)
             ctrl.reset()
-            for k in range(3 * hold + 1):
-                if k % hold == 0:
+            for k in range(3 * hold_steps + 1):
+                if k % hold_steps == 0:
                     r = ctrl._decide(w_obs)  # the policy's decision on what the wrapper shows it
                 a = ctrl.act(obs)
                 w_obs, *_ = wrapper.step(r)
@@ -457,6 +457,8 @@ def test_a_ramped_hold_mean_policy_flies_as_the_training_wrapper() -> None:
                 obs, *_ = env.step(a)
         sent[ramp, mean] = np.array(inner.received)
     jump = sent[False, False]
-    assert np.abs(sent[True, False][:hold] - jump[:hold]).max() > 1e-6  # the ramp is not the jump
-    np.testing.assert_array_equal(sent[False, True][:hold], jump[:hold])  # the first decision reads the reset obs
-    assert np.abs(sent[False, True][hold : 2 * hold] - jump[hold : 2 * hold]).max() > 1e-6  # then the hold's mean
+    assert np.abs(sent[True, False][:hold_steps] - jump[:hold_steps]).max() > 1e-6  # the ramp is not the jump
+    np.testing.assert_array_equal(sent[False, True][:hold_steps], jump[:hold_steps])  # the first decision reads the reset obs
+    assert (
+        np.abs(sent[False, True][hold_steps : 2 * hold_steps] - jump[hold_steps : 2 * hold_steps]).max() > 1e-6
+    )  # then the hold's mean

@@ -553,12 +553,12 @@ def test_the_tuned_controller_keeps_the_lyapunov_identity_and_its_wrong_p_mutant
 
 def _ramp_stays_in_the_box(ramp) -> bool:  # noqa: ANN001 - every step of every hold inside [-rho, rho]^6, ends on target
     rng = np.random.default_rng(3)
-    for hold in (2, 5, 20):
-        r = ramp(hold, (4, 6))
+    for hold_steps in (2, 5, 20):
+        r = ramp(hold_steps, (4, 6))
         for _ in range(30):
             target = rng.uniform(-RHO, RHO, (4, 6))
             r.decide(target)
-            steps = np.stack([r.next() for _ in range(hold)])
+            steps = np.stack([r.next() for _ in range(hold_steps)])
             if np.abs(steps).max() > RHO * (1 + 1e-12) or not np.allclose(steps[-1], target, rtol=0, atol=1e-12):
                 return False
     return True
@@ -567,18 +567,18 @@ def _ramp_stays_in_the_box(ramp) -> bool:  # noqa: ANN001 - every step of every 
 class OvershootRamp:
     """MUTANT: a ramp that overshoots its target halfway through the hold (leaves the box near its faces)."""
 
-    def __init__(self, hold: int, shape: tuple[int, ...]) -> None:
+    def __init__(self, hold_steps: int, shape: tuple[int, ...]) -> None:
         from agents.controllers.residual import CorrectionRamp
 
-        self.inner = CorrectionRamp(hold, shape)
+        self.inner = CorrectionRamp(hold_steps, shape)
 
     def decide(self, target):  # noqa: ANN001, ANN201
         self.inner.decide(target)
 
     def next(self):  # noqa: ANN201
         d = self.inner.next()
-        k, hold = self.inner._k, self.inner.hold
-        return d + 0.5 * np.sin(np.pi * k / hold) * (self.inner._to - self.inner._from)
+        k, hold_steps = self.inner._k, self.inner.hold_steps
+        return d + 0.5 * np.sin(np.pi * k / hold_steps) * (self.inner._to - self.inner._from)
 
 
 def test_a_ramped_correction_stays_in_the_box_ends_on_its_decision_and_an_overshoot_is_caught() -> None:

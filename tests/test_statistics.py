@@ -25,6 +25,18 @@ def test_closed_forms() -> None:
     assert boot.shape == (500, 3, 4) and np.all(cols == cols[:, :1, :])
 
 
+def test_the_bootstraps_row_iqm_is_scipys_trim_mean_bit_for_bit() -> None:
+    """iqm_of_rows (in place, the board's 2000 rows at a time) against scipy.stats.trim_mean(x, 0.25, axis=1), an
+    independent implementation: every row count mod 4 (the cut rounds down), ties and a single column."""
+    rng = np.random.default_rng(7)
+    for cols in (1, 2, 3, 4, 5, 7, 8, 50, 101):
+        for x in (rng.lognormal(size=(40, cols)), rng.integers(0, 4, (40, cols)).astype(np.float64)):
+            expected = stats.trim_mean(x, 0.25, axis=1)
+            np.testing.assert_array_equal(st.iqm_of_rows(x.copy()), expected)
+    with pytest.raises(ValueError, match="iqm_of_rows: expected a C-contiguous 2-D float64 array, got 1-D float64"):
+        st.iqm_of_rows(np.ones(4))
+
+
 @pytest.mark.parametrize(("runs", "tasks"), [(1, 50), (5, 50), (3, 1), (5, 7)])
 def test_iqm_ci_matches_rliable(runs: int, tasks: int) -> None:
     rly = pytest.importorskip("rliable.library")

@@ -41,10 +41,11 @@ def score_matrix(records: list[dict[str, Any]], label: str, metric: str) -> np.n
         raise IncompleteScoresError(f"score_matrix: no records of controller {label!r}")
     runs = sorted({r["run"] for r in rows})
     episodes = sorted({r["episode"] for r in rows})
+    run_at, episode_at = {run: i for i, run in enumerate(runs)}, {ep: j for j, ep in enumerate(episodes)}
     out = np.full((len(runs), len(episodes)), np.nan)
     seen = np.zeros(out.shape, dtype=int)
     for r in rows:
-        i, j = runs.index(r["run"]), episodes.index(r["episode"])
+        i, j = run_at[r["run"]], episode_at[r["episode"]]
         out[i, j] = r[metric]
         seen[i, j] += 1
     if (seen != 1).any():
@@ -75,6 +76,18 @@ def iqm(scores: np.ndarray, axis: int | None = None) -> np.ndarray | float:
     return stats.trim_mean(scores, 0.25, axis=axis)
 
 
+def iqm_of_rows(samples: np.ndarray) -> np.ndarray:
+    """:func:`iqm` of each row of ``samples`` (2-D float64, C order), which it partitions in place: the steps of
+    ``scipy.stats.trim_mean(samples, 0.25, axis=1)`` (one partition at the two cut ranks, the mean of the middle
+    slice), so the same bits, without the copy and the argument handling that a bootstrap's 2000 rows pay for."""
+    if samples.ndim != 2 or samples.dtype != np.float64 or not samples.flags.c_contiguous:
+        raise ValueError(f"iqm_of_rows: expected a C-contiguous 2-D float64 array, got {samples.ndim}-D {samples.dtype}")
+    n = samples.shape[1]
+    low = int(0.25 * n)
+    samples.partition((low, n - low - 1), axis=1)
+    return np.mean(samples[:, low : n - low], axis=1)
+
+
 def bootstrap_resamples(scores: np.ndarray, reps: int = REPS, seed: int = 0, task_bootstrap: bool = True) -> np.ndarray:
     """``(reps, num_runs, num_tasks)`` stratified resamples of ``scores`` (see the module docstring)."""
     n, m = scores.shape
@@ -102,7 +115,7 @@ def iqm_ci(scores: np.ndarray, seed: int = 0) -> dict[str, float | None]:
     point = float(iqm(scores, axis=None))
     if scores.size < 2:
         return {"iqm": point, "ci_low": None, "ci_high": None}
-    boot = iqm(bootstrap_resamples(scores, seed=seed).reshape(REPS, -1), axis=1)
+    boot = iqm_of_rows(bootstrap_resamples(scores, seed=seed).reshape(REPS, -1))
     low, high = percentile_interval(boot)
     return {"iqm": point, "ci_low": float(low), "ci_high": float(high)}
 

@@ -92,13 +92,13 @@ class ResidualOnDesiredControl(gym.Wrapper):
     """Training wrapper of the theory-covered variant (module docstring): the policy's output ``r`` in [-1, 1]^6
     corrects the adaptive inverse's desired deflection by ``bound_deg * r`` deg before the inverse. It observes
     (obs (16), the uncorrected base command (6), normalized actions); rewards are the env's. Under
-    ActionRepeat(``hold``) it takes a decision every ``hold`` base steps since the reset, and flies it as
+    ActionRepeat(``hold_steps``) it takes a decision every ``hold_steps`` base steps since the reset, and flies it as
     :class:`ResidualHold` does (``ramp``: ``residual_ramp``; ``mean``: ``residual_obs_mean``)."""
 
-    def __init__(self, env: gym.Env, bound_deg: float, hold: int = 1, ramp: bool = False, mean: bool = False) -> None:
+    def __init__(self, env: gym.Env, bound_deg: float, hold_steps: int = 1, ramp: bool = False, mean: bool = False) -> None:
         super().__init__(env)
         self.base = AdaptiveInverseController(env.unwrapped.prior)
-        self.hold = ResidualHold(bound_deg, hold, (N_ARRAYS,), ramp, mean)
+        self.hold = ResidualHold(bound_deg, hold_steps, (N_ARRAYS,), ramp, mean)
         self.bound = self.hold.bound
         self.observation_space, self.action_space = residual_spaces(env)
         self._obs: np.ndarray | None = None
@@ -146,11 +146,11 @@ def desired_control_correction(r: np.ndarray, bound_deg: float) -> np.ndarray:
     return bound_deg * np.clip(np.asarray(r, dtype=np.float64), -1.0, 1.0)
 
 
-def ramped_correction(previous: np.ndarray, target: np.ndarray, k: int, hold: int) -> np.ndarray:
-    """The correction in force at base step ``k`` (1..``hold``) of a hold that ramps from ``previous`` to ``target``:
-    ``previous + (k / hold) (target - previous)``, a convex combination of two corrections, so inside their box
+def ramped_correction(previous: np.ndarray, target: np.ndarray, k: int, hold_steps: int) -> np.ndarray:
+    """The correction in force at base step ``k`` (1..``hold_steps``) of a hold that ramps from ``previous`` to ``target``:
+    ``previous + (k / hold_steps) (target - previous)``, a convex combination of two corrections, so inside their box
     (``residual_ramp``). Batch-safe."""
-    w = k / hold
+    w = k / hold_steps
     return (1.0 - w) * np.asarray(previous, dtype=np.float64) + w * np.asarray(target, dtype=np.float64)
 
 
@@ -188,11 +188,11 @@ class HoldMean:
 
 
 class CorrectionRamp:
-    """Per-row state of ``residual_ramp`` for a correction held ``hold`` base steps: the correction in force (0 at an
-    episode's start: the paper's controller) and each decision's ramp from it (``hold`` <= 1: no ramp, a jump)."""
+    """Per-row state of ``residual_ramp`` for a correction held ``hold_steps`` base steps: the correction in force (0 at an
+    episode's start: the paper's controller) and each decision's ramp from it (``hold_steps`` <= 1: no ramp, a jump)."""
 
-    def __init__(self, hold: int, shape: tuple[int, ...]) -> None:
-        self.hold = int(hold)
+    def __init__(self, hold_steps: int, shape: tuple[int, ...]) -> None:
+        self.hold_steps = int(hold_steps)
         self.applied = np.zeros(shape)  # the correction in force (deg)
         self._from, self._to, self._k = self.applied, self.applied, 0
 
@@ -202,8 +202,8 @@ class CorrectionRamp:
 
     def next(self) -> np.ndarray:
         """The correction of the next base step of the hold."""
-        self._k = min(self._k + 1, self.hold)
-        self.applied = self._to if self.hold <= 1 else ramped_correction(self._from, self._to, self._k, self.hold)
+        self._k = min(self._k + 1, self.hold_steps)
+        self.applied = self._to if self.hold_steps <= 1 else ramped_correction(self._from, self._to, self._k, self.hold_steps)
         return self.applied
 
     def reset_rows(self, mask: np.ndarray | None = None) -> None:
@@ -219,18 +219,18 @@ class CorrectionRamp:
 class ResidualHold:
     """What a residual on the desired deflection does between its decisions, the one copy that the training wrapper,
     the native batch and :class:`agents.learning.policy.PolicyController` fly: the correction of u_d at each base step
-    of a hold of ``hold`` base steps (the decision's ``bound_deg * clip(r)`` deg, held; ``ramp``: ramped from the one in
+    of a hold of ``hold_steps`` base steps (the decision's ``bound_deg * clip(r)`` deg, held; ``ramp``: ramped from the one in
     force, :class:`CorrectionRamp`), and what the policy reads at its next decision (the last observation; ``mean``:
     the hold's mean, :class:`HoldMean`). Rows of a batch decide together; ``due`` counts base steps since the last
-    start of all rows (the wrapper's and the controller's episode), where a decision falls due every ``hold``."""
+    start of all rows (the wrapper's and the controller's episode), where a decision falls due every ``hold_steps``."""
 
-    def __init__(self, bound_deg: float, hold: int, shape: tuple[int, ...], ramp: bool = False, mean: bool = False) -> None:
+    def __init__(self, bound_deg: float, hold_steps: int, shape: tuple[int, ...], ramp: bool = False, mean: bool = False) -> None:
         if not (np.isfinite(bound_deg) and 0 < bound_deg <= 10):
             raise ValueError(f"residual_bound (deg, on the desired deflection): expected a number in (0, 10], got {bound_deg!r}")
-        if (ramp or mean) and hold < 2:
-            raise ValueError(f"residual_ramp, residual_obs_mean: apply to a hold (action_repeat) > 1, got {hold!r}")
-        self.bound, self.hold = float(bound_deg), int(hold)
-        self.ramp = CorrectionRamp(self.hold if ramp else 0, shape)  # hold 0: each decision a jump
+        if (ramp or mean) and hold_steps < 2:
+            raise ValueError(f"residual_ramp, residual_obs_mean: apply to a hold (action_repeat) > 1, got {hold_steps!r}")
+        self.bound, self.hold_steps = float(bound_deg), int(hold_steps)
+        self.ramp = CorrectionRamp(self.hold_steps if ramp else 0, shape)  # 0 steps: each decision a jump
         self.mean = HoldMean() if mean else None
         self._k = 0
 
@@ -241,8 +241,8 @@ class ResidualHold:
 
     @property
     def due(self) -> bool:
-        """A decision falls due at this base step (every ``hold`` since the last start of all rows)."""
-        return self._k % self.hold == 0
+        """A decision falls due at this base step (every ``hold_steps`` since the last start of all rows)."""
+        return self._k % self.hold_steps == 0
 
     def start(self, seen: np.ndarray | None, mask: np.ndarray | None = None) -> None:
         """Rows whose episode (re)starts (``None``: all, and the count restarts): no correction in force, the hold's

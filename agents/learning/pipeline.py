@@ -123,10 +123,10 @@ class ResidualOnUd(ActionMap):
     command)."""
 
     def __init__(
-        self, prior: Any, n: int | None, bound_deg: float, hold: int, ramp: bool, mean: bool, base: str = "adaptive-inverse"
+        self, prior: Any, n: int | None, bound_deg: float, hold_steps: int, ramp: bool, mean: bool, base: str = "adaptive-inverse"
     ) -> None:
         self.base = BatchedBase(prior, n, residual_base(base))
-        self.hold = ResidualHold(bound_deg, hold, (N_ARRAYS,) if n is None else (n, N_ARRAYS), ramp, mean)
+        self.hold = ResidualHold(bound_deg, hold_steps, (N_ARRAYS,) if n is None else (n, N_ARRAYS), ramp, mean)
 
     def observation_space(self, env_space: gym.spaces.Box) -> gym.spaces.Box:
         return residual_observation_space(env_space)
