@@ -4,7 +4,7 @@
 - :mod:`agents.controllers`: the paper's controller, the baselines, the oracle and third-party controllers, one
   registry (:data:`agents.controllers.CONTROLLERS`);
 - :mod:`agents.benchmark`: episodes and their metrics, the frozen suites' runs, statistics, the leaderboard,
-  reference scores and reports;
+  shipped scores and reports;
 - :mod:`agents.learning`: the learning algorithms (one registry, :data:`agents.learning.algorithms.ALGORITHMS`), their
   training envs, training runs, Ray Tune sweeps, learned policies as controllers, export and model cards;
 - :mod:`agents.cli`: the two commands behind ``train.py`` and ``evaluate.py``.

@@ -16,7 +16,7 @@ import time
 
 import _common  # noqa: F401  (the repository on sys.path)
 
-from agents.benchmark import cross_cpu, references
+from agents.benchmark import cross_cpu, shipped_scores
 from agents.files import atomic_write_json
 from sj_gym.numeric_env import EMULATIONS, numeric_environment
 from sj_gym.suites import SUITES
@@ -53,7 +53,7 @@ def main() -> None:
         return add_machine()
     suites, policies = list(SUITES), cross_cpu.committed_policies()
     shipped = cross_cpu.recorded(suites, policies)
-    pinned = references.pinned_environment()["libm_fingerprint"]
+    pinned = shipped_scores.pinned_environment()["libm_fingerprint"]
     out = {"pinned_libm_fingerprint": pinned, "measured_on": numeric_environment(), "emulations": {}}
     for name, variables in EMULATIONS.items():
         t0 = time.perf_counter()

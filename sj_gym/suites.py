@@ -19,7 +19,7 @@ episode. Model selection uses the validation episodes (:func:`validation_suite`,
 Every suite is one entry of :data:`SUITE_SPECS` (:func:`register_suite`: its name, version, group and the
 function that builds its episodes); its pins (the version and the file's SHA-256) are data, in
 ``suite_data/pins.json``. One command regenerates a suite and rewrites every pin:
-``python -m agents.benchmark.references --write [NAME ...]`` (only for a new version: a frozen file never changes).
+``python -m agents.benchmark.shipped_scores --write [NAME ...]`` (only for a new version: a frozen file never changes).
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ VALIDATION_SEED_BASE = 3 * 10**8  # model selection: randomized episodes at thes
 N_VALIDATION = 5
 N_UNKNOWN_JETS = 50
 
-PINS = DATA / "pins.json"  # name -> version and the file's SHA-256 (the reference scores pin theirs in agents)
+PINS = DATA / "pins.json"  # name -> version and the file's SHA-256 (the shipped scores pin theirs in agents)
 FAULT_SUITES = ("jet-damage", "array-failure")
 # the multi-episode in-distribution suites whose conditions validation_conditions() puts on validation episodes
 VALIDATION_CONDITIONS = ("unknown-jets", "jet-damage", "array-failure", "noisy-sensors", "lagged-actuators")
@@ -108,7 +108,7 @@ def load_suite(name: str) -> Suite:
         raise SJGymValueError(f"suite: expected one of {list(SUITE_SPECS)} or 'all', got {name!r}")
     if name not in SUITES:
         raise SJGymValueError(
-            f"suite {name}: not pinned in {PINS.name} (write it: python -m agents.benchmark.references --write {name})"
+            f"suite {name}: not pinned in {PINS.name} (write it: python -m agents.benchmark.shipped_scores --write {name})"
         )
     version, digest = SUITES[name]
     path = suite_path(name, version)

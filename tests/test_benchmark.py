@@ -4,9 +4,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -451,17 +448,18 @@ def test_every_committed_policy_has_its_generated_model_card(folder: str) -> Non
     assert "training distribution" in card and "**Out of distribution**" in card and "| unknown-jets-v1 |" in card
 
 
-def test_a_cards_retrain_command_is_one_train_py_accepts(tmp_path: Path) -> None:
-    """The card's hyperparameters line, run as it stands (with a short budget): its algorithm takes its file."""
+def test_a_cards_retrain_command_is_one_train_py_accepts(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The card's hyperparameters line, run as it stands (with a short budget) from the repository root, through
+    train.py's entry point in this process: its algorithm takes its file."""
     import re
     import shlex
+
+    from agents.cli.commands import run_cli, train_main
 
     card = (ROOT / "policies" / "sac" / "SyntheticJetRandomized-v0_1" / "README.md").read_text()
     (command,) = re.findall(r"`(python train\.py [^`]+)`", card)
     args = shlex.split(command)[2:] + ["--total-timesteps", "64", "--run-dir", str(tmp_path / "run")]
     args += ["--compare", "false", "--progress-bar", "false"]
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    out = subprocess.run([sys.executable, str(ROOT / "train.py"), *args], cwd=ROOT, env=env, capture_output=True,
-                         text=True, timeout=300)  # fmt: skip
-    assert out.returncode == 0, out.stderr[-2000:]
+    monkeypatch.chdir(ROOT)  # the card names its file from the root
+    assert run_cli(train_main, args) == 0
     assert json.loads((tmp_path / "run" / "config.json").read_text())["algo"] == "sac"

@@ -5,9 +5,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import gymnasium as gym
@@ -15,6 +12,7 @@ import numpy as np
 import pytest
 
 import sj_gym
+from agents.cli.commands import run_cli, train_main
 from agents.controllers import make_controller
 from agents.controllers.adaptive_inverse import AdaptiveInverseController
 from agents.controllers.residual import ResidualOnAdaptiveInverse, residual_action
@@ -55,11 +53,11 @@ def _train(tmp: Path, algo: str, extra: str) -> Path:
     )
     hp.write_text(text + extra + pk)
     run_dir = tmp / algo
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    args = [sys.executable, str(ROOT / "train.py"), "--algo", algo, "--env-id", "sj_gym/SyntheticJetRandomized-v0"]
-    args += ["--hyperparams", str(hp), "--run-dir", str(run_dir), "--env-kwargs", '{"duration": 5.0}', "--compare", "false"]
-    out = subprocess.run(args, cwd=tmp, env=env, capture_output=True, text=True, timeout=300)
-    assert out.returncode == 0, out.stderr[-3000:]
+    args = ["--algo", algo, "--env-id", "sj_gym/SyntheticJetRandomized-v0", "--hyperparams", str(hp)]
+    args += ["--run-dir", str(run_dir), "--env-kwargs", '{"duration": 5.0}', "--compare", "false"]
+    # train.py's own entry point, in this process (its flags, its run folder; a subprocess would add 3-4 s of imports
+    # per contender, and tests/test_scripts.py already runs train.py as a process)
+    assert run_cli(train_main, args) == 0
     return run_dir
 
 
@@ -222,8 +220,8 @@ def test_each_contender_trains_loads_and_evaluates_batched_as_one_at_a_time(tmp_
     assert without_wall(run_suite(suite, specs).records) == without_wall(on_the_single_env(suite, specs))
 
 
-def test_train_refuses_an_algo_that_does_not_match_its_hyperparameters(tmp_path: Path) -> None:
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+def test_train_refuses_an_algo_that_does_not_match_its_hyperparameters(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    """Each is train.py's one ``error:`` line and exit status 2 (its entry point, in this process), before any work."""
     cases = [
         (
             ["--algo", "a2c"],
@@ -238,11 +236,9 @@ def test_train_refuses_an_algo_that_does_not_match_its_hyperparameters(tmp_path:
         (["--algo", "ppo", "--hyperparams", str(ROOT / "configs" / "recurrent-ppo.yml")], "expected policy MlpPolicy"),
     ]
     for args, message in cases:
-        out = subprocess.run(
-            [sys.executable, str(ROOT / "train.py"), *args, "--run-dir", str(tmp_path / "r")],
-            cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120,
-        )  # fmt: skip
-        assert out.returncode == 2 and message in out.stderr, out.stderr
+        assert run_cli(train_main, [*args, "--run-dir", str(tmp_path / "r")]) == 2
+        err = capsys.readouterr().err
+        assert message in err and err.startswith("error: ") and len(err.strip().splitlines()) == 1, err
         assert not (tmp_path / "r").exists()
 
 

@@ -10,7 +10,7 @@ import json
 
 import pytest
 
-from agents.benchmark import cross_cpu, references
+from agents.benchmark import cross_cpu, shipped_scores
 from sj_gym.numeric_env import EMULATIONS, libm_fingerprint
 
 SUITES = ["paper", "unknown-jets", "noisy-sensors", "lagged-actuators"]
@@ -25,7 +25,7 @@ def test_pinned_numbers_reproduce_bit_for_bit_on_an_emulated_avx2_cpu() -> None:
     pytest.importorskip("stable_baselines3")
     got = cross_cpu.fresh_under(EMULATIONS["x86-64-v3"], SUITES, POLICIES)
     shipped = cross_cpu.recorded(SUITES, POLICIES)
-    pinned = references.pinned_environment()["libm_fingerprint"]
+    pinned = shipped_scores.pinned_environment()["libm_fingerprint"]
     same_libm = got["libm_fingerprint"] == pinned
     for kind in cross_cpu.KINDS:
         for group, keys in cross_cpu.by_group(shipped[kind]).items():
@@ -71,7 +71,7 @@ def test_the_tolerance_is_zero_on_the_pinned_libm_and_the_measured_spread_elsewh
 def test_a_parted_suite_is_compared_by_its_statistics_and_a_moved_statistic_fails() -> None:
     """ood-noise-3 under another libm: the IQMs within a quarter of their CI's width; a 10 % shift of every episode's
     ISE is caught."""
-    shipped = references.load("ood-noise-3")
+    shipped = shipped_scores.load("ood-noise-3")
     same = cross_cpu.stable_statistics(shipped, shipped)
     assert all(a == b and allowed > 0 for a, b, allowed in same.values())
     moved = [{**r, "ise_charged": 1.1 * r["ise_charged"]} for r in shipped]

@@ -1,5 +1,5 @@
 """Bring your own controller: third-party policies, modules and factories scored on the suites, from the CLI and from
-Python, with the shipped reference scores; every bad input one line naming the controller, suite, episode and step."""
+Python, with the shipped scores; every bad input one line naming the controller, suite, episode and step."""
 
 from __future__ import annotations
 

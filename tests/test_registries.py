@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from agents.benchmark import references
+from agents.benchmark import shipped_scores
 from agents.controllers import registry
 from agents.controllers.base import Controller
 from agents.learning import algorithms
@@ -123,19 +123,19 @@ def test_a_registered_algorithm_trains_end_to_end(tmp_path: Path) -> None:
 def test_a_registered_suite_is_written_pinned_and_scored_with_one_command(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    """A toy suite: one register_suite call, then the one command writes its file, its reference scores and its pins."""
+    """A toy suite: one register_suite call, then the one command writes its file, its shipped scores and its pins."""
     for name in ("paper", "unknown-jets"):  # the toy's data folder holds copies of the pinned files it is built beside
         (tmp_path / suites.suite_path(name, 1).name).write_bytes(suites.suite_path(name, 1).read_bytes())
     shipped = json.loads(suites.PINS.read_text())
     (tmp_path / "pins.json").write_text(suites.PINS.read_text())
     monkeypatch.setattr(suites, "DATA", tmp_path)
     monkeypatch.setattr(suites, "PINS", tmp_path / "pins.json")
-    shipped_references = json.loads(references.PINS.read_text())
-    (tmp_path / "references").mkdir()
-    (tmp_path / "references" / "pins.json").write_text(references.PINS.read_text())
-    monkeypatch.setattr(references, "DATA", tmp_path / "references")
-    monkeypatch.setattr(references, "PINS", tmp_path / "references" / "pins.json")
-    monkeypatch.setattr(references, "ENVIRONMENT", tmp_path / "references" / "numeric-env.json")
+    shipped_pins = json.loads(shipped_scores.PINS.read_text())
+    (tmp_path / "shipped_data").mkdir()
+    (tmp_path / "shipped_data" / "pins.json").write_text(shipped_scores.PINS.read_text())
+    monkeypatch.setattr(shipped_scores, "DATA", tmp_path / "shipped_data")
+    monkeypatch.setattr(shipped_scores, "PINS", tmp_path / "shipped_data" / "pins.json")
+    monkeypatch.setattr(shipped_scores, "ENVIRONMENT", tmp_path / "shipped_data" / "numeric-env.json")
     build = lambda draws: ("two short paper episodes", [  # noqa: E731
         {"env_id": "sj_gym/SyntheticJet-v0", "seed": suites.TEST_SEED_BASE + 900_000 + i, "overrides": {"duration": 2.0}} for i in range(2)
     ])  # fmt: skip
@@ -143,17 +143,17 @@ def test_a_registered_suite_is_written_pinned_and_scored_with_one_command(
     try:
         with pytest.raises(Exception, match="not pinned"):
             suites.load_suite("toy-short")
-        references.write(["toy-short"])
+        shipped_scores.write(["toy-short"])
         pins = json.loads((tmp_path / "pins.json").read_text())
-        ref_pins = json.loads((tmp_path / "references" / "pins.json").read_text())
+        ref_pins = json.loads((tmp_path / "shipped_data" / "pins.json").read_text())
         assert set(pins["toy-short"]) == {"version", "sha256"}
         assert ref_pins["toy-short"]["suite_sha256"] == pins["toy-short"]["sha256"] and ref_pins["toy-short"]["sha256"]
-        assert len(suites.load_suite("toy-short").episodes) == 2 and len(references.load("toy-short")) == 2
+        assert len(suites.load_suite("toy-short").episodes) == 2 and len(shipped_scores.load("toy-short")) == 2
         assert "toy-short" in suites.suite_names("everything") and {k: v for k, v in pins.items() if k != "toy-short"} == shipped
-        assert {k: v for k, v in ref_pins.items() if k != "toy-short"} == shipped_references
+        assert {k: v for k, v in ref_pins.items() if k != "toy-short"} == shipped_pins
     finally:
         suites.unregister_suite("toy-short")
-        references.REFERENCES.pop("toy-short", None)
+        shipped_scores.PINNED.pop("toy-short", None)
 
 
 def test_the_help_texts_list_every_registered_algorithm_controller_and_suite() -> None:

@@ -51,6 +51,10 @@ def tiny_yaml(tmp_path_factory) -> Path:
     return p
 
 
+# the tests of one trained run share a worker: the module-scoped fixture trains once, not once per xdist worker
+TRAINED_RUN_WORKER = pytest.mark.xdist_group("trained_run")
+
+
 @pytest.fixture(scope="module")
 def trained_run(tmp_path_factory, tiny_yaml: Path) -> Path:
     d = tmp_path_factory.mktemp("run")
@@ -123,6 +127,7 @@ def test_evaluate_bad_input_is_one_clear_line(tmp_path: Path, args: list[str], m
     assert len(res.stderr.strip().splitlines()) == 1
 
 
+@TRAINED_RUN_WORKER
 def test_train_writes_a_loadable_complete_run_dir(trained_run: Path) -> None:
     for name in (
         "config.json",
@@ -142,6 +147,7 @@ def test_train_writes_a_loadable_complete_run_dir(trained_run: Path) -> None:
     assert [r["controller"] for r in records] == [f"policy:{trained_run}", "adaptive-inverse", "fixed-inverse"]
 
 
+@TRAINED_RUN_WORKER
 def test_saved_policy_round_trip_and_action_repeat_schedule(trained_run: Path) -> None:
     """The controller from the run dir acts like the SB3 model through the training wrappers."""
     import sj_gym
@@ -175,6 +181,7 @@ def test_saved_policy_round_trip_and_action_repeat_schedule(trained_run: Path) -
         obs, *_ = env.step(a1)
 
 
+@TRAINED_RUN_WORKER
 def test_evaluate_ppo_beside_paper_controller(trained_run: Path, tmp_path: Path) -> None:
     out = tmp_path / "ev"
     run(
@@ -199,6 +206,7 @@ def resume(
                str(total), "--compare", "false", *extra, cwd=cwd, check=check)  # fmt: skip
 
 
+@TRAINED_RUN_WORKER
 def test_resume_continues_the_timestep_count(trained_run: Path, tiny_yaml: Path, tmp_path: Path) -> None:
     import shutil
 
@@ -285,6 +293,7 @@ def test_train_unregistered_env_id(tmp_path: Path) -> None:
     assert res.returncode == 2 and "--env-id: expected one of" in res.stderr and not (tmp_path / "r").exists()
 
 
+@TRAINED_RUN_WORKER
 def test_broken_run_dirs_are_refused(trained_run: Path, tmp_path: Path) -> None:
     import shutil
 
@@ -352,7 +361,9 @@ def test_evaluate_suites_write_a_finite_leaderboard(tmp_path: Path) -> None:
     # path: tests/test_benchmark.py; here the flag reaches it, on one suite and two of the controllers)
     sequential = tmp_path / "sequential"
     two = "adaptive-inverse,ppo-paper=ppo:" + str(ROOT / "policies/ppo/SyntheticJet-v0_1")
-    run("evaluate.py", "--suite", "paper", "--controllers", two, "--out", str(sequential), "--batch", "false", cwd=tmp_path)
+    from agents.cli.commands import evaluate_main, run_cli  # evaluate.py's entry point, in this process
+
+    assert run_cli(evaluate_main, ["--suite", "paper", "--controllers", two, "--out", str(sequential), "--batch", "false"]) == 0
     batched = [r for r in records if r["suite"] == "paper-v1" and r["controller"] in ("adaptive-inverse", "ppo-paper")]
     for a, b in zip(batched, json.loads((sequential / "metrics.json").read_text()), strict=True):
         assert (a["controller"], a["suite"]) == (b["controller"], b["suite"])
@@ -436,10 +447,11 @@ def test_help_describes_what_the_scripts_do(tmp_path: Path) -> None:
     assert "residual-ppo (SB3 PPO correcting the adaptive inverse)" in flat and "sbx-sac (" in flat and "Ray Tune" in flat
     assert "Train SB3 PPO (MlpPolicy)" not in train_help
     eval_help = " ".join(run("evaluate.py", "--help", cwd=tmp_path).stdout.split())
-    assert "policy:RUN_DIR_OR_MODEL" in eval_help and "ppo:RUN_DIR_OR_MODEL (older alias of policy:" in eval_help
+    assert "policy:RUN_DIR_OR_MODEL" in eval_help and "ppo:RUN_DIR_OR_MODEL (legacy alias of policy:" in eval_help
     assert "ood-noise-3" in eval_help.replace(" ", "") and "'everything'" in eval_help  # every suite, the OOD ladders too
 
 
+@TRAINED_RUN_WORKER
 def test_model_selection_flies_the_validation_episodes_never_a_test_episode(trained_run: Path) -> None:
     """best_model.zip is the policy with the lowest mean ISE on the validation episodes (recomputed here), and those
     episodes are disjoint from every frozen suite's (seeds and jets)."""
@@ -503,6 +515,7 @@ def test_train_bad_hp_overrides(tiny_yaml: Path, tmp_path: Path, overrides: str,
     assert not (tmp_path / "r").exists()
 
 
+@TRAINED_RUN_WORKER
 def test_resume_refuses_other_hyperparameters(trained_run: Path, tiny_yaml: Path, tmp_path: Path) -> None:
     import shutil
 
@@ -514,6 +527,7 @@ def test_resume_refuses_other_hyperparameters(trained_run: Path, tiny_yaml: Path
     assert (d / "config.json").read_text() == before  # the run is left as it was
 
 
+@TRAINED_RUN_WORKER
 def test_the_validation_probe_rows_every_checkpoint_and_the_paper_against_itself_is_one(
     trained_run: Path, tmp_path: Path
 ) -> None:

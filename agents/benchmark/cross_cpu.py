@@ -1,6 +1,6 @@
 """Pinned numbers recomputed, and compared with what is shipped: how far another CPU family moves them.
 
-Two kinds of pinned numbers: the adaptive inverse's shipped records on every suite (:mod:`agents.benchmark.references`) and
+Two kinds of pinned numbers: the adaptive inverse's shipped records on every suite (:mod:`agents.benchmark.shipped_scores`) and
 every committed policy's recorded paper ISE (``policies/*/*/paper_ise.json``). :func:`fresh` recomputes them here;
 run under one of :data:`sj_gym.numeric_env.EMULATIONS` (``python -m agents.benchmark.cross_cpu``, as a subprocess with those
 variables) it computes them as that CPU family would. :func:`tolerance` is what a test may allow on this machine:
@@ -28,7 +28,8 @@ from agents.errors import InputError
 ROOT = Path(__file__).resolve().parents[2]
 POLICIES = ROOT / "policies"
 SPREAD = ROOT / "docs" / "data" / "cross_cpu_spread.json"
-KINDS = ("references", "policies")
+KINDS = ("references", "policies")  # "references": the shipped scores (agents.benchmark.shipped_scores); the key of the
+# committed docs/data/cross_cpu_spread.json, kept so that file still reads
 MARGIN = 10.0  # the measured spread is one emulated family's: allow ten times it on a family not measured
 
 
@@ -47,11 +48,11 @@ def _numbers(records: list[dict[str, Any]], name: str) -> dict[str, float]:
 
 def recorded(suites: list[str], policies: list[str]) -> dict[str, dict[str, float]]:
     """The shipped numbers."""
-    from agents.benchmark import references
+    from agents.benchmark import shipped_scores
 
     refs: dict[str, float] = {}
     for name in suites:
-        refs.update(_numbers(references.load(name), name))
+        refs.update(_numbers(shipped_scores.load(name), name))
     pols = {f: float(json.loads((POLICIES / f / "paper_ise.json").read_text())["ise"]) for f in policies}
     return {"references": refs, "policies": pols}
 
@@ -59,13 +60,13 @@ def recorded(suites: list[str], policies: list[str]) -> dict[str, dict[str, floa
 def fresh(suites: list[str], policies: list[str]) -> dict[str, dict[str, float]]:
     """The same numbers computed now, on this machine."""
     import sj_gym
-    from agents.benchmark import references
+    from agents.benchmark import shipped_scores
     from agents.benchmark.episodes import run_episode
     from agents.controllers import make_controller
 
     refs: dict[str, float] = {}
     for name in suites:
-        refs.update(_numbers(references.compute(name), name))
+        refs.update(_numbers(shipped_scores.compute(name), name))
     env = sj_gym.make("sj_gym/SyntheticJet-v0")
     pols = {}
     for f in policies:

@@ -218,7 +218,7 @@ def _fault_figure(res: SuiteResult, labels: list[str], colors: dict, path: Path)
     t_fault = res.suite.episodes[0].fault_time
     fig, ax = plt.subplots(figsize=(8, 4))
     for lab in labels:
-        rec = res.examples.get(lab)  # none for shipped reference scores (no trajectory is shipped)
+        rec = res.examples.get(lab)  # none for shipped scores (no trajectory is shipped)
         if rec is None:
             continue
         ax.plot(rec.t, np.linalg.norm(rec.e, axis=1), color=colors[lab], lw=0.8, label=lab)

@@ -78,7 +78,7 @@ def expand_paths(pattern: str) -> list[str]:
 
 
 def is_policy(name: str) -> bool:
-    """``policy:PATH`` or its alias ``ppo:PATH``: a learned policy of a train.py run."""
+    """``policy:PATH`` (or the legacy alias ``ppo:PATH``): a learned policy of a train.py run."""
     from agents.controllers import policy_prefixes
 
     return name.startswith(policy_prefixes())
@@ -88,7 +88,8 @@ def parse_controllers(text: str | list[str]) -> list[BoardRow]:
     """``"adaptive-inverse,ppo-paper=policy:policies/ppo/SyntheticJet-v0_*"`` (or the items as a list) -> specs.
 
     A policy path may be a glob (its matches, sorted, are the row's runs); quote an item whose path holds a comma
-    (:func:`split_controllers`). ``ppo:`` is an alias of ``policy:`` with identical results.
+    (:func:`split_controllers`). ``ppo:`` is a legacy alias of ``policy:`` (identical results),
+    kept because committed results name their rows with it (``docs/data/sweep_*.json``, ``ppo_*_summary.json``).
     """
     from agents.controllers import controller_names, is_builtin
 

@@ -45,7 +45,7 @@ def score(
     ``label -> controller``, where a controller is any ``--controllers`` name (``"adaptive-inverse"``,
     ``"policy:RUN_DIR"``, ``"my_policy.py:act"``, ...) or the object itself: a policy function, a factory
     ``f(prior)``, a torch module or a TorchRL policy (:mod:`agents.controllers.external`). Without ``adaptive-inverse`` among
-    them, its shipped per-episode scores (:mod:`agents.benchmark.references`) are the baseline: the same numbers as running it.
+    them, its shipped per-episode scores (:mod:`agents.benchmark.shipped_scores`) are the baseline: the same numbers as running it.
     ``jobs`` > 1 runs the suites in that many worker processes (spawned; each suite's records are what one process
     gives, since every row's arithmetic is independent of the others): controllers must then be named, not objects.
 
@@ -73,9 +73,9 @@ def score(
     results = []
     for suite, res in zip(loaded, _run_suites(loaded, specs, batch, verbose, jobs), strict=True):
         if shipped:
-            from agents.benchmark import references
+            from agents.benchmark import shipped_scores
 
-            res.records = [dict(r) for r in references.load(suite.name)] + res.records
+            res.records = [dict(r) for r in shipped_scores.load(suite.name)] + res.records
         results.append(res)
     rows_specs = ([BoardRow(PAIRED_AGAINST, (PAIRED_AGAINST,))] if shipped else []) + specs
     board = leaderboard(results, rows_specs)

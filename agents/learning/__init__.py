@@ -12,5 +12,5 @@ register(
     "ppo:",
     "agents.learning.policy:PolicyController.load",
     "policy",
-    "older alias of policy:, kept for run folders and commands that name it; same results",
+    "legacy alias of policy: (same results), kept because committed results name their rows with it",
 )

@@ -1,6 +1,6 @@
 """A learned policy of a ``train.py`` run as a :class:`~agents.controllers.base.Controller`, with batch-independent forward passes.
 
-``policy:RUN_DIR`` (``ppo:RUN_DIR`` is an alias) loads any contender: plain, residual or recurrent PPO, SAC or TQC
+``policy:RUN_DIR`` (``ppo:RUN_DIR``: a legacy alias, kept because committed results name their rows with it) loads any contender: plain, residual or recurrent PPO, SAC or TQC
 (plain or residual), as the run's config.json names it.
 """
 

@@ -217,7 +217,7 @@ def seeds(src: Sources) -> str | None:
 
 
 def third_party(src: Sources) -> str | None:
-    """Third-party controllers (examples/) scored on every suite against the shipped reference scores."""
+    """Third-party controllers (examples/) scored on every suite against the shipped scores."""
     board = src.board(src.third_party, "third_party", "third_party")
     cells = board["cells"]
     rows = [c for c in board["controllers"] if c["label"] != board["baseline"]]

@@ -1,16 +1,16 @@
-"""Shipped reference scores: the adaptive inverse's per-episode metrics on every suite, as data beside the code that
+"""Shipped shipped scores: the adaptive inverse's per-episode metrics on every suite, as data beside the code that
 computes them.
 
 A leaderboard is paired against the paper's controller (:data:`agents.benchmark.statistics.PAIRED_AGAINST`). These files let a
 leaderboard of third-party controllers alone compute its paired ratios without running it, with the same result as
 a run that includes ``adaptive-inverse`` (the records are the same numbers, JSON round-trips floats exactly).
 
-``agents/benchmark/reference_data/<suite>-v<version>.adaptive-inverse.json`` holds the records of
+``agents/benchmark/shipped_data/<suite>-v<version>.adaptive-inverse.json`` holds the records of
 :func:`agents.benchmark.runner.run_suite` without their wall times. Its SHA-256 is pinned in that folder's
 ``pins.json`` with the SHA-256 of the suite file it was computed on (a suite written anew leaves its old scores
-unpinned: :func:`load` refuses them), and ``tests/test_references.py`` recomputes every file and compares every metric (<= 1e-9
+unpinned: :func:`load` refuses them), and ``tests/test_shipped_scores.py`` recomputes every file and compares every metric (<= 1e-9
 relative), so they cannot drift from the code. Regenerate after a change of the numerics (a new version of a suite
-or of the kernel): ``python -m agents.benchmark.references --write`` (prints the new pins for :data:`REFERENCES`).
+or of the kernel): ``python -m agents.benchmark.shipped_scores --write`` (prints the new pins for :data:`PINNED`).
 """
 
 from __future__ import annotations
@@ -30,8 +30,8 @@ from sj_gym.suites import SUITES, load_suite
 VOLATILE = ("wall_s",)  # fields that measure the machine, not the controller: not shipped
 
 
-DATA = Path(__file__).resolve().with_name("reference_data")
-PINS = DATA / "pins.json"  # suite name -> the SHA-256 of its reference file and of the suite file it was computed on
+DATA = Path(__file__).resolve().with_name("shipped_data")
+PINS = DATA / "pins.json"  # suite name -> the SHA-256 of its scores file and of the suite file it was computed on
 
 
 def read_pins() -> dict[str, dict[str, str]]:
@@ -39,19 +39,19 @@ def read_pins() -> dict[str, dict[str, str]]:
 
 
 def pinned() -> dict[str, str]:
-    """Suite name -> the SHA-256 of its reference file, for the registered suites whose file is the one it was
+    """Suite name -> the SHA-256 of its scores file, for the registered suites whose file is the one it was
     computed on."""
     return {n: pin["sha256"] for n, pin in read_pins().items() if n in SUITES and pin["suite_sha256"] == SUITES[n][1]}
 
 
-REFERENCES: dict[str, str] = pinned()
+PINNED: dict[str, str] = pinned()
 
 
-class ReferenceError(InputError):
-    """A reference file that is missing or does not match its pin."""
+class ShippedScoresError(InputError):
+    """A scores file that is missing or does not match its pin."""
 
 
-def reference_path(name: str) -> Path:
+def scores_path(name: str) -> Path:
     version = SUITES[name][0]
     return DATA / f"{name}-v{version}.{PAIRED_AGAINST}.json"
 
@@ -66,24 +66,24 @@ def compute(name: str) -> list[dict[str, Any]]:
 
 def _serialize(name: str, records: list[dict[str, Any]]) -> bytes:
     suite = load_suite(name)
-    head = {"suite": suite.id, "controller": PAIRED_AGAINST, "regenerate": "python -m agents.benchmark.references --write"}
+    head = {"suite": suite.id, "controller": PAIRED_AGAINST, "regenerate": "python -m agents.benchmark.shipped_scores --write"}
     lines = ",\n".join("  " + json.dumps(r, sort_keys=True) for r in records)
     return (json.dumps(head)[:-1] + ', "records": [\n' + lines + "\n]}\n").encode()
 
 
 def load(name: str) -> list[dict[str, Any]]:
     """The shipped records of suite ``name``, checked against their pin."""
-    if name not in REFERENCES:
-        raise ReferenceError(f"reference: expected a suite from {list(REFERENCES)}, got {name!r}")
-    path = reference_path(name)
+    if name not in PINNED:
+        raise ShippedScoresError(f"shipped scores: expected a suite from {list(PINNED)}, got {name!r}")
+    path = scores_path(name)
     if not path.is_file():
-        raise ReferenceError(f"reference: {path.name} is missing (regenerate: python -m agents.benchmark.references --write)")
+        raise ShippedScoresError(f"shipped scores: {path.name} is missing (regenerate: python -m agents.benchmark.shipped_scores --write)")
     raw = path.read_bytes()
     actual = hashlib.sha256(raw).hexdigest()
-    if actual != REFERENCES[name]:
-        raise ReferenceError(
-            f"reference {path.name}: SHA-256 {actual}, expected {REFERENCES[name] or '(no pin)'}; "
-            "regenerate with python -m agents.benchmark.references --write and pin the printed digests"
+    if actual != PINNED[name]:
+        raise ShippedScoresError(
+            f"shipped scores {path.name}: SHA-256 {actual}, expected {PINNED[name] or '(no pin)'}; "
+            "regenerate with python -m agents.benchmark.shipped_scores --write and pin the printed digests"
         )
     return json.loads(raw)["records"]
 
@@ -98,7 +98,7 @@ def pinned_environment() -> dict[str, Any]:
 
 def write(names: list[str] | None = None) -> None:
     """The one command for the suites' data: write each suite of ``names`` (default: all; a frozen file must not
-    change), recompute its reference scores here, and rewrite every pin (the suites' and the references' ``pins.json``)."""
+    change), recompute its shipped scores here, and rewrite every pin (the suites' and the scores' ``pins.json``)."""
     from sj_gym.numeric_env import numeric_environment
 
     names = names or list(suites.SUITE_SPECS)
@@ -107,16 +107,16 @@ def write(names: list[str] | None = None) -> None:
     pins = read_pins()
     for name in names:
         raw = _serialize(name, compute(name))
-        reference_path(name).write_bytes(raw)
-        REFERENCES[name] = hashlib.sha256(raw).hexdigest()
-        pins[name] = {"suite_sha256": written[name], "sha256": REFERENCES[name]}
-        print(f"{name}: suite {written[name][:12]}, reference {REFERENCES[name][:12]}")
+        scores_path(name).write_bytes(raw)
+        PINNED[name] = hashlib.sha256(raw).hexdigest()
+        pins[name] = {"suite_sha256": written[name], "sha256": PINNED[name]}
+        print(f"{name}: suite {written[name][:12]}, scores {PINNED[name][:12]}")
     atomic_write_text(PINS, json.dumps(pins, indent=1) + "\n")
 
 
 if __name__ == "__main__":
     if sys.argv[1:2] != ["--write"]:
         sys.exit(
-            "usage: python -m agents.benchmark.references --write [SUITE ...]  (writes the suites, their reference scores and every pin)"
+            "usage: python -m agents.benchmark.shipped_scores --write [SUITE ...]  (writes the suites, their shipped scores and every pin)"
         )
     write(sys.argv[2:] or None)

@@ -1,4 +1,4 @@
-"""The shipped reference scores (agents.benchmark.references) recomputed from the code: they cannot drift from it."""
+"""The shipped scores (agents.benchmark.shipped_scores) recomputed from the code: they cannot drift from it."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ from typing import Any
 
 import pytest
 
-from agents.benchmark import cross_cpu, references
+from agents.benchmark import cross_cpu, shipped_scores
 from sj_gym.suites import SUITES
 
 
@@ -23,10 +23,10 @@ def _close(a: Any, b: Any, path: str, rel_tol: float) -> None:
 
 
 @pytest.mark.parametrize("name", list(SUITES))
-def test_shipped_references_equal_a_fresh_computation(name: str) -> None:
+def test_the_shipped_scores_equal_a_fresh_computation(name: str) -> None:
     """Bit for bit where libm is the pinning machine's (sj_gym.numeric_env), else to the measured cross-CPU spread."""
-    shipped, fresh = references.load(name), references.compute(name)
-    rel_tol = cross_cpu.tolerance("references", references.pinned_environment()["libm_fingerprint"], name)
+    shipped, fresh = shipped_scores.load(name), shipped_scores.compute(name)
+    rel_tol = cross_cpu.tolerance("references", shipped_scores.pinned_environment()["libm_fingerprint"], name)
     assert len(shipped) == len(fresh) == len({r["episode"] for r in fresh})
     if rel_tol is None:  # parted on this libm: the suite's statistics, not its episodes one by one
         warnings.warn(
@@ -42,10 +42,10 @@ def test_shipped_references_equal_a_fresh_computation(name: str) -> None:
         _close(a, b, f"{name}[{i}]", rel_tol)
 
 
-def test_every_suite_has_a_pinned_reference_and_a_changed_file_is_refused(tmp_path, monkeypatch) -> None:  # noqa: ANN001
-    assert set(references.REFERENCES) == set(SUITES) and all(len(v) == 64 for v in references.REFERENCES.values())
+def test_every_suite_has_pinned_scores_and_a_changed_file_is_refused(tmp_path, monkeypatch) -> None:  # noqa: ANN001
+    assert set(shipped_scores.PINNED) == set(SUITES) and all(len(v) == 64 for v in shipped_scores.PINNED.values())
     fake = tmp_path / "paper-v1.adaptive-inverse.json"
-    fake.write_bytes(references.reference_path("paper").read_bytes().replace(b'"terminated": false', b'"terminated": true'))
-    monkeypatch.setattr(references, "reference_path", lambda name: fake)
-    with pytest.raises(references.ReferenceError, match=f"SHA-256 .* expected {references.REFERENCES['paper'][:8]}"):
-        references.load("paper")
+    fake.write_bytes(shipped_scores.scores_path("paper").read_bytes().replace(b'"terminated": false', b'"terminated": true'))
+    monkeypatch.setattr(shipped_scores, "scores_path", lambda name: fake)
+    with pytest.raises(shipped_scores.ShippedScoresError, match=f"SHA-256 .* expected {shipped_scores.PINNED['paper'][:8]}"):
+        shipped_scores.load("paper")
