@@ -91,7 +91,7 @@ def test_a_bad_entry_is_refused_naming_the_source_the_key_the_expectation_and_th
 def test_every_declared_key_is_one_kind_and_a_good_value_round_trips() -> None:
     own, theirs = own_keys(), learner_keys()
     assert not set(own) & set(theirs)  # sj_gym's keys and the learners' never share a name
-    assert set(own) == {f.name for f in dataclasses.fields(TrainingSpec)} - {"learner"}
+    assert set(own) == {f.name for f in dataclasses.fields(TrainingSpec)} - {"learner", "terms"}
     default = TrainingSpec()
     for name, key in own.items():  # each default is a value its own kind takes, unchanged
         assert key.kind(getattr(default, name), name, "d") == getattr(default, name)

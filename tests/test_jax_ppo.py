@@ -240,6 +240,7 @@ def test_the_reward_statistics_are_vecnormalizes() -> None:
     ("override", "match"),
     [
         ({"budget": 1.0}, "budget does not apply to --algo jax-ppo: expected 0.0, got 1.0"),
+        ({"residual_target": "desired_control"}, "residual_target does not apply to --algo jax-ppo: expected 'action'"),
         ({"train_lagged_envs": 4}, "train_lagged_envs does not apply"),
         ({"normalize": {"norm_obs": True, "norm_reward": True}}, "normalize.norm_obs: expected false"),
         ({"batch_size": 500}, "batch_size: expected a divisor of n_envs \\* n_steps = 2048"),

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
-
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -104,7 +102,7 @@ def _spec(**kw):  # noqa: ANN202
         "train_env_kwargs": {"x_max": 2.0},
         "obs_scale": [0.1, 0.002, 0.5, 0.1, 0.002, 0.5, 1, 1, 1, 1, 1, 1, 1, 0.01, 0.001, 0.05],
     }
-    return dataclasses.replace(TrainingSpec(), **{**base, **kw})
+    return TrainingSpec.from_mapping({**base, **kw}, "test_vector")  # read as a file's entry is (a reward term too)
 
 
 RESIDUAL_ACTION = {

@@ -77,7 +77,9 @@ def load(name: str) -> list[dict[str, Any]]:
         raise ShippedScoresError(f"shipped scores: expected a suite from {list(PINNED)}, got {name!r}")
     path = scores_path(name)
     if not path.is_file():
-        raise ShippedScoresError(f"shipped scores: {path.name} is missing (regenerate: python -m agents.benchmark.shipped_scores --write)")
+        raise ShippedScoresError(
+            f"shipped scores: {path.name} is missing (regenerate: python -m agents.benchmark.shipped_scores --write)"
+        )
     raw = path.read_bytes()
     actual = hashlib.sha256(raw).hexdigest()
     if actual != PINNED[name]:

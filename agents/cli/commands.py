@@ -51,11 +51,13 @@ def train_helps() -> dict[str, str]:
     """``--algo``'s help from the algorithm registry (every registered algorithm, its learner, its extra), and
     ``--hp-overrides``' from the hyperparameter schema (every key)."""
     from agents.learning.algorithms import ALGORITHMS
-    from agents.learning.hyperparams import learner_keys, own_keys
+    from agents.learning.hyperparams import learner_keys, own_keys, term_keys
 
     field = {f.name: f.metadata["help"] for f in dataclasses.fields(SweepConfig)}
     algos = "; ".join(f"{a.name} ({a.card}{'' if a.extra == 'train' else f', the {a.extra} extra'})" for a in ALGORITHMS.values())
-    keys = ", ".join([*own_keys(), *learner_keys()])  # the schema's keys (docs/contenders.md: the table with their kinds)
+    keys = ", ".join(
+        [*own_keys(), *learner_keys(), *term_keys()]
+    )  # the schema's keys (docs/contenders.md: the table with their kinds)
     return {"algo": f"one of: {algos}", "hp_overrides": f"{field['hp_overrides']}. Keys: {keys}"}
 
 

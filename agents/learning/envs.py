@@ -15,6 +15,7 @@ from typing import Any
 from agents.errors import InputError
 from agents.learning.hyperparams import TrainingSpec
 from agents.learning.pipeline import action_center, policy_obs_scale
+from agents.learning.terms import TermCost, costs
 
 VEC_ENVS = ("native", "dummy", "subproc")
 
@@ -50,6 +51,8 @@ def make_training_env(
             env = TerminationPenalty(env, spec.termination_penalty)
         if spec.effort_penalty or spec.smoothness_penalty:
             env = ControlCost(env, spec.effort_penalty, spec.smoothness_penalty)
+        for cost in costs(spec.terms, scenario.dt, 1):  # the registered reward terms, one row each
+            env = TermCost(env, cost)
         if spec.reward_scale != 1.0:
             env = RewardScale(env, spec.reward_scale)
         if spec.train_start_time_max > 0:

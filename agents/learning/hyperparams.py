@@ -122,17 +122,22 @@ class TrainingSpec:
         "rollout's paired ratios (each rollout, OmniSafe's)",
     )  # fmt: skip
     learner: dict[str, Any] = spec_field(dict, AnyMapping(), "the learning algorithm's own arguments", factory=True)
+    terms: dict[str, Any] = spec_field(
+        dict, AnyMapping(), "registered reward terms' values (agents.learning.terms), in the file's order", factory=True
+    )
 
     @classmethod
     def from_mapping(cls, raw: dict[str, Any], source: str) -> TrainingSpec:
         raw = {k: v for k, v in raw.items() if k != "search_space"}  # train.py --tune's (agents/learning/tuning.py)
-        own, theirs = own_keys(), learner_keys()
-        unknown = sorted(set(raw) - set(own) - set(theirs))
+        own, theirs, options = own_keys(), learner_keys(), term_keys()
+        unknown = sorted(set(raw) - set(own) - set(theirs) - set(options))
         if unknown:
-            raise HyperparameterError(f"{source}: unknown key(s) {unknown}; expected some of {sorted(set(own) | set(theirs))}")
+            known = sorted(set(own) | set(theirs) | set(options))
+            raise HyperparameterError(f"{source}: unknown key(s) {unknown}; expected some of {known}")
         kw = {name: own[name].kind(val, name, source) for name, val in raw.items() if name in own}
         learner = {name: theirs[name](val, name, source) for name, val in raw.items() if name in theirs}
-        spec = cls(**kw, learner=learner)
+        terms = {name: options[name].kind(val, name, source) for name, val in raw.items() if name in options}
+        spec = cls(**kw, learner=learner, terms=terms)
         spec.validate(source)
         return spec
 
@@ -140,6 +145,11 @@ class TrainingSpec:
         """Each own key against its kind (a spec built by ``dataclasses.replace`` too), then :data:`RULES`."""
         for name, key in own_keys().items():
             key.kind(getattr(self, name), name, source)
+        options = term_keys()
+        for name, val in self.terms.items():
+            if name not in options:
+                raise HyperparameterError(f"{source}: {name} is not a registered reward term (agents.learning.terms)")
+            options[name].kind(val, name, source)
         for rule in RULES:
             rule(self, source)
 
@@ -186,19 +196,35 @@ class TrainingSpec:
         return kw
 
     def to_json(self) -> dict[str, Any]:
-        return {**{f.name: getattr(self, f.name) for f in fields(self) if f.name != "learner"}, **self.learner}
+        own = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in NOT_KEYS}
+        return {**own, **self.learner, **self.terms}
 
 
 @functools.cache
 def own_keys() -> Mapping[str, Key]:
-    """sj_gym's own keys, from :class:`TrainingSpec`'s fields (``learner`` holds the rest); built once, read-only."""
+    """sj_gym's own keys, from :class:`TrainingSpec`'s fields (``learner`` and ``terms`` hold the rest); built once,
+    read-only."""
     return MappingProxyType(
         {
             f.name: Key(f.name, f.metadata["kind"], f.metadata["doc"], f.default_factory() if f.default is MISSING else f.default)
             for f in fields(TrainingSpec)
-            if f.name != "learner"
+            if f.name not in NOT_KEYS
         }
     )
+
+
+NOT_KEYS = ("learner", "terms")  # TrainingSpec's fields that hold other keys' values: the learner's, the terms'
+
+
+def term_keys() -> dict[str, Key]:
+    """The registered reward terms' keys (:mod:`agents.learning.terms`), name -> key; a term may not take the name of
+    one of sj_gym's own keys or a learner's."""
+    from agents.learning.terms import TERMS
+
+    taken = sorted(set(TERMS) & (set(own_keys()) | set(learner_keys()))) if TERMS else []
+    if taken:
+        raise HyperparameterError(f"reward terms {taken}: already hyperparameters (agents.learning.terms.register_term)")
+    return {name: term.key for name, term in TERMS.items()}
 
 
 class _AnyOf(Kind):
@@ -345,6 +371,7 @@ def key_table() -> str:
         for name, key in entry.schema.items():
             add(key, name, entry.name)
     rows += [(", ".join(f"`{a}`" for a in algos), key, "SB3's") for key, algos in takers.values()]
+    rows += [("every SB3 `--algo` (a reward term)", key, f"`{key.default!r}`") for key in term_keys().values()]
     return table(rows)
 
 

@@ -30,11 +30,13 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-# the TrainingSpec settings this learner implements, with the only value it takes (else an error naming the field)
-FIXED = {
-    "residual_bound": 0.0, "budget": 0.0, "effort_penalty": 0.0, "smoothness_penalty": 0.0,
-    "train_lagged_envs": 0, "train_noise_free_envs": 0,
-}  # fmt: skip
+# the TrainingSpec settings this learner implements: every other one must keep its default (else an error naming the
+# field), so a training option added to the spec is refused here until this learner implements it, never ignored
+IMPLEMENTS = frozenset({
+    "n_timesteps", "n_envs", "action_repeat", "train_episode_seconds", "termination_penalty", "reward_scale", "error_scale",
+    "normalize", "eval_freq", "action_center", "train_start_time_max", "train_env_kwargs", "obs_scale", "action_scale",
+    "learner",
+})  # fmt: skip
 CLIP_REWARD, RMS_EPS = 10.0, 1e-8  # VecNormalize's defaults
 ADAM_EPS = 1e-5  # SB3's ActorCriticPolicy's Adam (unless policy_kwargs.optimizer_kwargs.eps)
 
@@ -77,10 +79,14 @@ def hyper_of(spec: Any, source: str) -> Hyper:
     """The spec as this learner trains it; a setting it does not implement is an error naming the field."""
     from agents.learning.hyperparams import HyperparameterError
 
-    for name, only in FIXED.items():
-        if getattr(spec, name) != only:
+    for name, value in spec.terms.items():  # a registered reward term (agents.learning.terms): the native pipeline's
+        raise HyperparameterError(f"{source}: {name} does not apply to --algo jax-ppo (a reward term it does not "
+                                  f"implement): expected it unset, got {value!r}")  # fmt: skip
+    for f in dataclasses.fields(spec):
+        default = f.default_factory() if f.default is dataclasses.MISSING else f.default
+        if f.name not in IMPLEMENTS and f.name != "terms" and getattr(spec, f.name) != default:
             raise HyperparameterError(
-                f"{source}: {name} does not apply to --algo jax-ppo: expected {only}, got {getattr(spec, name)}"
+                f"{source}: {f.name} does not apply to --algo jax-ppo: expected {default!r}, got {getattr(spec, f.name)!r}"
             )
     norm = spec.normalize or {}
     if norm.get("norm_obs", True) and spec.normalize:

@@ -8,7 +8,8 @@ from a :class:`~agents.learning.hyperparams.TrainingSpec` and the prior.
   also says what the policy observes (the env's observation, and a residual's base command).
 - **Observation** (:func:`scale_policy_observation`): the fixed ``obs_scale`` divisors (the 6 base commands: 1).
 - **Reward** (:class:`TrainingReward`, training only): the error term (the env's, or the robust one), the
-  termination penalty, the effort and jet-rate costs, the scale.
+  termination penalty, the effort and jet-rate costs, the registered reward terms (:mod:`agents.learning.terms`: a
+  new option is one registration), the scale.
 - **Timing**: ``action_repeat`` base steps per decision, the random start time of training episodes.
 
 :class:`agents.learning.vec_env.NativeVecEnv` runs it for training (the reward on, rows that end inside a repeat stop
@@ -33,6 +34,7 @@ from agents.controllers.residual import (
     residual_observation_space,
 )
 from agents.learning.hyperparams import TrainingSpec
+from agents.learning.terms import costs
 from sj_gym.model import N_ARRAYS
 from sj_gym.wrappers import affine_action, control_cost, prior_trim_action, robust_error_cost, scale_observation
 
@@ -192,16 +194,20 @@ def policy_observation_space(spec: TrainingSpec, env_space: gym.spaces.Box, amap
 class TrainingReward:
     """The training reward of one base step for ``n`` rows, in :mod:`sj_gym.wrappers`' order: the error term (the
     env's reward, or ``-robust_error_cost`` with ``error_scale`` > 0), minus the termination penalty, minus the
-    control cost (effort and jet rate, its previous deflection per row), times the scale. Rows not stepped get 0."""
+    control cost (effort and jet rate, its previous deflection per row), minus each registered reward term's cost
+    (:mod:`agents.learning.terms`), times the scale. Rows not stepped get 0."""
 
     def __init__(self, spec: TrainingSpec, dt: float, n: int) -> None:
         self.dt, self.error_scale, self.penalty = dt, spec.error_scale, spec.termination_penalty
         self.effort, self.smoothness, self.scale = spec.effort_penalty, spec.smoothness_penalty, spec.reward_scale
+        self.terms = costs(spec.terms, dt, n)  # the registered reward terms (agents.learning.terms)
         self._u_prev = np.zeros((n, N_ARRAYS))
         self._u_valid = np.zeros(n, dtype=bool)  # a row's episode has taken a step (its rate term is defined)
 
     def restart(self, mask: np.ndarray) -> None:
         self._u_valid[mask] = False
+        for term in self.terms:
+            term.restart(mask)
 
     def __call__(self, reward: np.ndarray, info: dict[str, Any], terminated: np.ndarray, active: np.ndarray | None) -> np.ndarray:
         if self.error_scale:  # idle rows: e = 0, cost 0
@@ -209,6 +215,8 @@ class TrainingReward:
         reward = reward - self.penalty * terminated
         if self.effort or self.smoothness:
             reward = reward - self._control_cost(info["u"], active)
+        for term in self.terms:
+            reward = reward - term(info, active)
         return reward * self.scale
 
     def _control_cost(self, u: np.ndarray, active: np.ndarray | None) -> np.ndarray:
