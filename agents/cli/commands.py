@@ -55,9 +55,8 @@ def train_helps() -> dict[str, str]:
 
     field = {f.name: f.metadata["help"] for f in dataclasses.fields(SweepConfig)}
     algos = "; ".join(f"{a.name} ({a.card}{'' if a.extra == 'train' else f', the {a.extra} extra'})" for a in ALGORITHMS.values())
-    keys = ", ".join(
-        [*own_keys(), *learner_keys(), *term_keys()]
-    )  # the schema's keys (docs/contenders.md: the table with their kinds)
+    # the schema's keys (docs/contenders.md: the table with their kinds)
+    keys = ", ".join([*own_keys(), *learner_keys(), *term_keys()])
     return {"algo": f"one of: {algos}", "hp_overrides": f"{field['hp_overrides']}. Keys: {keys}"}
 
 
