@@ -1,5 +1,5 @@
 # Residual PPO on the action (the ablation: train.py --algo residual-ppo --hyperparams configs/residual-ppo-action.yml):
-# the adaptive inverse flies, adaptive laws included, and the policy adds a correction of at most residual_bound to
+# the adaptive inverse flies, adaptive laws included, and the policy adds a correction of at most residual_action_bound to
 # each array's normalized command (agents/controllers/residual.py). The paper's analysis does not cover it: its laws read the
 # uncorrected regressor (docs/contenders.md). configs/residual-ppo.yml is the variant the analysis covers.
 # Same settings as configs/ppo.yml unless noted; no AffineAction (the base command is the centre). The randomized
@@ -14,7 +14,7 @@ sj_gym/SyntheticJet-v0: &default
   train_env_kwargs: {x_max: 2.0}
   termination_penalty: 10.0
   reward_scale: 1.0
-  residual_bound: 0.2           # a fifth of the half-range of the logarithmic voltage map
+  residual_action_bound: 0.2    # a fifth of the half-range of the logarithmic voltage map
   normalize: {norm_obs: false, norm_reward: true}
   obs_scale: [0.1, 0.002, 0.5, 0.1, 0.002, 0.5, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.01, 0.001, 0.05]
   n_steps: 256

@@ -13,7 +13,6 @@ sj_gym/SyntheticJet-v0: &default
   train_env_kwargs: {x_max: 2.0}
   termination_penalty: 10.0
   reward_scale: 1.0
-  residual_target: desired_control
   residual_base: augmented-inverse
   residual_bound: 1.0           # deg on each u_d_i (u_d's RMS on the paper scenario: 2.2, 0.2, 1.0 deg per axis pair)
   # the adaptive inverse's own effort and rate on the paper scenario (1826 deg^2 s and 941 deg per 100 s) cost

@@ -17,7 +17,6 @@ sj_gym/SyntheticJetRandomized-v0:
   train_lagged_envs: 16
   termination_penalty: 10.0
   reward_scale: 1.0
-  residual_target: desired_control
   residual_bound: 1.0
   residual_ramp: true
   residual_obs_mean: true

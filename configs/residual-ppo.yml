@@ -1,6 +1,6 @@
 # Residual PPO on the desired deflection (train.py --algo residual-ppo): the adaptive inverse flies, adaptive laws
 # included, and the policy moves each array's desired deflection u_d by at most residual_bound deg before the
-# inverse (agents/controllers/residual.py, residual_target: desired_control). The laws see exactly what was commanded, so the
+# inverse (agents/controllers/residual.py, ResidualOnDesiredControl). The laws see exactly what was commanded, so the
 # paper's Lyapunov argument still holds with the correction as a bounded input through B (docs/contenders.md:
 # the ultimate bound and its test). configs/residual-ppo-action.yml is the earlier variant on the command (ablation).
 # Training objective: the env's reward minus an effort and an action-rate term on the jets' deflections
@@ -16,7 +16,6 @@ sj_gym/SyntheticJet-v0: &default
   train_env_kwargs: {x_max: 2.0}
   termination_penalty: 10.0
   reward_scale: 1.0
-  residual_target: desired_control
   residual_bound: 1.0           # deg on each u_d_i (u_d's RMS on the paper scenario: 2.2, 0.2, 1.0 deg per axis pair)
   # the adaptive inverse's own effort and rate on the paper scenario (1826 deg^2 s and 941 deg per 100 s) cost
   # 0.09 and 0.19 at these weights, against its ISE of 0.058: the same order, so neither dominates

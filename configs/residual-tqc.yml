@@ -11,7 +11,6 @@ sj_gym/SyntheticJet-v0: &default
   train_env_kwargs: {x_max: 2.0}
   termination_penalty: 10.0
   reward_scale: 1.0
-  residual_target: desired_control
   residual_bound: 1.0
   effort_penalty: 5.0e-5
   smoothness_penalty: 2.0e-4

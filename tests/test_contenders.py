@@ -35,12 +35,12 @@ sj_gym/SyntheticJetRandomized-v0:
   eval_freq: 256
   policy_kwargs: {net_arch: [16], log_std_init: -2.0}
 """
-RESIDUAL = "  residual_bound: 0.2\n"
+RESIDUAL = "  residual_action_bound: 0.2\n"
 RECURRENT = "  policy: MlpLstmPolicy\n"
 # the off-policy learners' own arguments in place of PPO's rollout settings
 OFF_POLICY = "  buffer_size: 2000\n  learning_starts: 64\n  batch_size: 32\n  train_freq: 1\n  gradient_steps: 1\n  tau: 0.01\n"
 COST = "  effort_penalty: 5.0e-5\n  smoothness_penalty: 2.0e-4\n"
-UD = "  residual_bound: 0.5\n  residual_target: desired_control\n"
+UD = "  residual_bound: 0.5\n"
 
 
 def _train(tmp: Path, algo: str, extra: str) -> Path:
@@ -231,8 +231,14 @@ def test_train_refuses_an_algo_that_does_not_match_its_hyperparameters(tmp_path:
             ["--algo", "sac", "--hyperparams", str(ROOT / "configs" / "ppo.yml")],
             "key(s) ['clip_range', 'gae_lambda', 'max_grad_norm', 'n_epochs', 'n_steps'] do not apply to --algo sac",
         ),
-        (["--algo", "residual-sac", "--hyperparams", str(ROOT / "configs" / "sac.yml")], "expected residual_bound > 0"),
-        (["--algo", "residual-ppo", "--hyperparams", str(ROOT / "configs" / "ppo.yml")], "expected residual_bound > 0"),
+        (
+            ["--algo", "residual-sac", "--hyperparams", str(ROOT / "configs" / "sac.yml")],
+            "expected residual_bound or residual_action_bound > 0",
+        ),
+        (
+            ["--algo", "residual-ppo", "--hyperparams", str(ROOT / "configs" / "ppo.yml")],
+            "expected residual_bound or residual_action_bound > 0",
+        ),
         (["--algo", "ppo", "--hyperparams", str(ROOT / "configs" / "recurrent-ppo.yml")], "expected policy MlpPolicy"),
     ]
     for args, message in cases:
@@ -364,13 +370,12 @@ def test_a_desired_control_residual_of_zero_is_the_paper_controller_and_r_moves_
 @pytest.mark.parametrize(
     ("raw", "match"),
     [
-        ({"residual_ramp": True, "residual_bound": 0.2, "action_repeat": 5}, r"got 0.2, 'action', 5"),  # on the action
-        ({"residual_ramp": True, "residual_bound": 1.0, "residual_target": "desired_control", "action_repeat": 1},
-         r"got 1.0, 'desired_control', 1"),  # no hold to ramp over
+        ({"residual_ramp": True, "residual_action_bound": 0.2, "action_repeat": 5}, r"got 0.0, 5"),  # on the action
+        ({"residual_ramp": True, "residual_bound": 1.0, "action_repeat": 1}, r"got 1.0, 1"),  # no hold to ramp over
         ({"residual_ramp": True, "action_repeat": 5}, r"expected residual_bound > 0"),  # no residual
         ({"residual_ramp": "yes"}, r"toy: residual_ramp expected true or false, got 'yes'"),
-        ({"residual_obs_mean": True, "residual_bound": 0.2, "action_repeat": 5},
-         r"toy: residual_obs_mean applies to a residual on the desired deflection .* got 0.2, 'action', 5"),
+        ({"residual_obs_mean": True, "residual_action_bound": 0.2, "action_repeat": 5},
+         r"toy: residual_obs_mean applies to a residual on the desired deflection .* got 0.0, 5"),
         ({"residual_obs_mean": 1}, r"residual_obs_mean expected true or false, got 1"),
     ],
 )  # fmt: skip
@@ -379,7 +384,7 @@ def test_a_residual_ramp_or_hold_mean_that_does_not_apply_is_an_error(raw: dict,
 
     with pytest.raises(HyperparameterError, match=match):
         TrainingSpec.from_mapping(raw, "toy")
-    ok = {"residual_bound": 1.0, "residual_target": "desired_control", "action_repeat": 20}
+    ok = {"residual_bound": 1.0, "action_repeat": 20}
     spec = TrainingSpec.from_mapping({**ok, "residual_ramp": True, "residual_obs_mean": True}, "toy")
     assert spec.residual_ramp and spec.residual_obs_mean
 
@@ -432,7 +437,7 @@ def test_a_ramped_hold_mean_policy_flies_as_the_training_wrapper() -> None:
     env = sj_gym.make(env_id, sensor_noise=0.03)
     ctrl = make_controller(f"policy:{ROOT / 'policies' / 'residual-ppo' / 'SyntheticJetRandomized-v0_1'}", env)
     hold_steps, prior = ctrl.action_repeat, ctrl.base.prior
-    assert ctrl.spec.residual_target == "desired_control" and hold_steps > 1
+    assert ctrl.spec.residual_bound > 0 and hold_steps > 1
     sent = {}
     for ramp, mean in ((False, False), (True, False), (False, True), (True, True)):
         spec = dataclasses.replace(ctrl.spec, residual_ramp=ramp, residual_obs_mean=mean)

@@ -76,8 +76,18 @@ def test_layers_and_nested_mappings_take_sb3s_forms_and_name_an_inner_key() -> N
         ({"n_steps": 16, "batch_size": 512, "n_envs": 2}, "batch_size = 512, n_steps * n_envs = 32"),
         ({"buffer_size": 10, "batch_size": 64}, "toy: expected 1 <= batch_size <= buffer_size, got 64"),
         ({"train_lagged_envs": 9, "n_envs": 8}, "train_lagged_envs expected an int in [0, n_envs = 8], got 9"),
-        ({"residual_bound": 2.5}, "residual_bound expected a number in [0, 2] for residual_target 'action', got 2.5"),
+        ({"residual_action_bound": 2.5}, "toy: residual_action_bound expected a finite number in [0, 2], got 2.5"),
+        ({"residual_bound": 10.5}, "toy: residual_bound expected a finite number in [0, 10], got 10.5"),
+        ({"residual_bound": 1.0, "residual_action_bound": 0.2}, "expected one of them > 0, got 1.0 and 0.2"),
         ({"residual_bound": 0.5, "action_center": "trim"}, "a residual policy's action is a correction"),
+        ({"residual_action_bound": 0.5, "action_scale": 0.5}, "a residual policy's action is a correction"),
+        # the legacy residual_target (committed folders' configs): read into today's keys, or refused naming both
+        ({"residual_target": "action", "residual_bound": 2.5}, "toy: residual_action_bound expected a finite number in [0, 2]"),
+        ({"residual_target": "action", "residual_bound": 0.2, "residual_action_bound": 0.3}, "got both (0.2, 0.3)"),
+        (
+            {"residual_target": "desired_control", "residual_action_bound": 0.3},
+            "expected residual_bound, got residual_action_bound",
+        ),
     ],
 )
 def test_a_bad_entry_is_refused_naming_the_source_the_key_the_expectation_and_the_value(raw: dict, message: str) -> None:
@@ -111,7 +121,9 @@ def test_a_key_is_checked_against_the_runs_own_algorithm() -> None:
         TrainingSpec.from_mapping({"policy_kwargs": {"ortho_init": False}}, "f").check_algo("sac", "f")
     with pytest.raises(HyperparameterError, match=r"key\(s\) \['n_steps'\] do not apply to --algo sac"):
         TrainingSpec.from_mapping({"n_steps": 64, "batch_size": 64}, "f").check_algo("sac", "f")
-    with pytest.raises(HyperparameterError, match=r"--algo residual-ppo: expected residual_bound > 0 in f, got 0.0"):
+    with pytest.raises(
+        HyperparameterError, match=r"--algo residual-ppo: expected residual_bound or residual_action_bound > 0 in f"
+    ):
         ppo.check_algo("residual-ppo", "f")
     with pytest.raises(HyperparameterError, match=r"--algo recurrent-ppo: expected policy MlpLstmPolicy, got MlpPolicy"):
         ppo.check_algo("recurrent-ppo", "f")
@@ -179,3 +191,25 @@ def test_a_file_without_the_entry_or_not_yaml_is_named(tmp_path) -> None:
         load_hyperparams(f, "sj_gym/SyntheticJet-v0")
     with pytest.raises(HyperparameterError, match=r"--hyperparams: file not found"):
         load_hyperparams(tmp_path / "none.yml", "sj_gym/SyntheticJet-v0")
+
+
+@pytest.mark.parametrize(("target", "today"), [("action", "residual_action_bound"), ("desired_control", "residual_bound")])
+def test_the_legacy_residual_target_reads_into_todays_keys_and_a_run_started_with_it_resumes(
+    tmp_path, target: str, today: str
+) -> None:  # noqa: ANN001
+    """Committed folders' configs say ``residual_target`` (with ``action``, ``residual_bound`` was the command's
+    bound): read as today's key, never written; a run started with it resumes with its own hyperparameters."""
+    import json
+
+    from agents.errors import InputError
+    from agents.learning.training import _check_same_hyperparams
+
+    spec = TrainingSpec.from_mapping({today: 0.2}, "t")
+    assert spec.residual and getattr(spec, today) == 0.2 and "residual_target" not in spec.to_json()
+    legacy = {k: v for k, v in spec.to_json().items() if k != "residual_action_bound"}
+    legacy.update(residual_bound=0.2, residual_target=target)  # the form train.py wrote before
+    assert TrainingSpec.from_mapping(legacy, "old") == spec
+    (tmp_path / "config.json").write_text(json.dumps({"hyperparams_resolved": legacy}))
+    _check_same_hyperparams(tmp_path, spec)  # the same run, compared in today's keys
+    with pytest.raises(InputError, match=rf"started with other hyperparameters: {today} 0.2 \(now 0.3\)"):
+        _check_same_hyperparams(tmp_path, dataclasses.replace(spec, **{today: 0.3}))

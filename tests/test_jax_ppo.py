@@ -236,11 +236,15 @@ def test_the_reward_statistics_are_vecnormalizes() -> None:
     np.testing.assert_allclose([float(got[0]), float(got[1]), float(got[2])], [want.mean, want.var, want.count], rtol=1e-12)
 
 
+IDENTITY = {"action_center": None, "action_scale": 1.0}  # a residual's action map (the file's is affine)
+
+
 @pytest.mark.parametrize(
     ("override", "match"),
     [
         ({"budget": 1.0}, "budget does not apply to --algo jax-ppo: expected 0.0, got 1.0"),
-        ({"residual_target": "desired_control"}, "residual_target does not apply to --algo jax-ppo: expected 'action'"),
+        ({"residual_bound": 1.0, **IDENTITY}, "residual_bound does not apply to --algo jax-ppo: expected 0.0, got 1.0"),
+        ({"residual_action_bound": 0.2, **IDENTITY}, "residual_action_bound does not apply to --algo jax-ppo"),
         ({"train_lagged_envs": 4}, "train_lagged_envs does not apply"),
         ({"normalize": {"norm_obs": True, "norm_reward": True}}, "normalize.norm_obs: expected false"),
         ({"batch_size": 500}, "batch_size: expected a divisor of n_envs \\* n_steps = 2048"),

@@ -106,7 +106,7 @@ def _spec(**kw):  # noqa: ANN202
 
 
 RESIDUAL_ACTION = {
-    "residual_bound": 1.0,
+    "residual_action_bound": 1.0,
     "action_center": None,
     "action_scale": 1.0,
     "action_repeat": 7,
@@ -114,7 +114,6 @@ RESIDUAL_ACTION = {
 }  # large corrections, a tight envelope: rows end mid-repeat, apart
 RESIDUAL_UD = {
     "residual_bound": 3.0,
-    "residual_target": "desired_control",
     "action_center": None,
     "action_scale": 1.0,
     "action_repeat": 7,

@@ -18,7 +18,7 @@ and the paper's argument no longer covers the controller.
 The applied action is ``clip(a_inv + bound * clip(r, -1, 1), -1, 1)`` in the env's normalized action units, where
 ``a_inv`` is the adaptive inverse's action for the current (measured) observation and ``r`` the policy's output; the
 policy observes ``(obs (16), a_inv (6))``. With ``r = 0`` this is exactly the paper's controller, so training starts
-from its performance; ``bound`` (the hyperparameter ``residual_bound``) caps how far the policy may move each
+from its performance; ``bound`` (the hyperparameter ``residual_action_bound``) caps how far the policy may move each
 array's command (0.2: a fifth of the half-range of the logarithmic voltage map). The base controller reads only the
 prior and the observations, like every non-oracle controller.
 """
@@ -62,7 +62,7 @@ def residual_spaces(env: gym.Env) -> tuple[gym.spaces.Box, gym.spaces.Box]:
 def check_command_bound(bound: float) -> float:
     """A residual on the command's bound (normalized units), checked where a caller builds one."""
     if not (np.isfinite(bound) and 0 < bound <= 2):
-        raise ValueError(f"residual_bound: expected a number in (0, 2], got {bound!r}")
+        raise ValueError(f"residual_action_bound: expected a number in (0, 2], got {bound!r}")
     return float(bound)
 
 

@@ -57,13 +57,13 @@ def make_training_env(
             env = RewardScale(env, spec.reward_scale)
         if spec.train_start_time_max > 0:
             env = RandomStartTime(env, spec.train_start_time_max)
-    if spec.residual_bound > 0:
+    if spec.residual:
         from agents.controllers.residual import ResidualOnAdaptiveInverse, ResidualOnDesiredControl
 
         env = (
             ResidualOnDesiredControl(env, spec.residual_bound, spec.action_repeat, spec.residual_ramp, spec.residual_obs_mean)
-            if spec.residual_target == "desired_control"
-            else ResidualOnAdaptiveInverse(env, spec.residual_bound)
+            if spec.residual_bound > 0
+            else ResidualOnAdaptiveInverse(env, spec.residual_action_bound)
         )
     if spec.action_center is not None or spec.action_scale != 1.0:
         env = AffineAction(env, action_center(spec, env.unwrapped.prior), spec.action_scale)

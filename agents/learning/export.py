@@ -20,6 +20,7 @@ from pathlib import Path
 
 from agents.files import atomic_write_json, atomic_write_text
 from agents.learning.algorithms import ALGORITHMS
+from agents.learning.hyperparams import legacy_residual_target
 
 COPIED = (
     "vecnormalize.pkl",
@@ -200,12 +201,13 @@ def algorithm(cfg: dict) -> str:
     algo = cfg.get("algo", "ppo")
     entry = ALGORITHMS.get(algo)
     text = entry.card if entry is not None else algo
-    hp = cfg["hyperparams_resolved"]
+    hp = legacy_residual_target(cfg["hyperparams_resolved"], "config.json")  # a committed folder's keys, today's
     if entry is not None and entry.residual:
-        where = ("desired deflection u_d (the variant the paper's analysis covers)" if hp.get("residual_target") == "desired_control"
-                 else "normalized command (the ablation)")  # fmt: skip
-        unit = " deg" if hp.get("residual_target") == "desired_control" else ""
-        text += f": at most {hp['residual_bound']:g}{unit} on the {where}"
+        if hp.get("residual_bound", 0.0) > 0:
+            where = f"{hp['residual_bound']:g} deg on the desired deflection u_d (the variant the paper's analysis covers)"
+        else:
+            where = f"{hp['residual_action_bound']:g} on the normalized command (the ablation)"
+        text += f": at most {where}"
     return text
 
 

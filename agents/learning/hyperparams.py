@@ -37,7 +37,8 @@ from agents.learning.schema import (
 
 CONFIGS = Path(__file__).resolve().parents[2] / "configs"  # the committed hyperparameter files (configs/<algo>.yml)
 CONFIGS_PACKAGE = "agents.zoo_configs"  # the same folder as installed by the wheel (pyproject's package-dir maps it)
-RESIDUAL_TARGETS = {"action": 2.0, "desired_control": 10.0}  # where a residual acts -> the largest bound (units)
+# the key committed files name a residual's target with (every policies/*/config.json): read, never written
+LEGACY_RESIDUAL_TARGET = ("residual_target", ("action", "desired_control"))
 _POSITIVE, _NONNEGATIVE = Number(0, lo_open=True), Number(0)
 
 __all__ = ["HyperparameterError", "TrainingSpec", "key_table", "load_hyperparams", "override_hyperparams"]
@@ -75,13 +76,13 @@ class TrainingSpec:
     action_scale: float = spec_field(1.0, Number(0, 2, lo_open=True), "the half-width of the affine action map")
     residual_bound: float = spec_field(
         0.0,
-        _NONNEGATIVE,
-        "> 0: a residual policy's largest correction: of the normalized command ([0, 2]) or of u_d (deg, (0, 10])",
+        Number(0, 10),
+        "> 0: a residual on u_d before the inverse (the theory's): each array's largest correction, deg",
     )
-    residual_target: str = spec_field(
-        "action",
-        Choice(tuple(RESIDUAL_TARGETS)),
-        "where a residual's correction acts: the command, or u_d before the inverse (the theory's)",
+    residual_action_bound: float = spec_field(
+        0.0,
+        Number(0, 2),
+        "> 0: a residual on the inverse's normalized command (the ablation): each array's largest correction, of [-1, 1]",
     )
     residual_base: str = spec_field(
         "adaptive-inverse",
@@ -129,6 +130,7 @@ class TrainingSpec:
     @classmethod
     def from_mapping(cls, raw: dict[str, Any], source: str) -> TrainingSpec:
         raw = {k: v for k, v in raw.items() if k != "search_space"}  # train.py --tune's (agents/learning/tuning.py)
+        raw = legacy_residual_target(raw, source)
         own, theirs, options = own_keys(), learner_keys(), term_keys()
         unknown = sorted(set(raw) - set(own) - set(theirs) - set(options))
         if unknown:
@@ -154,6 +156,11 @@ class TrainingSpec:
             rule(self, source)
 
     @property
+    def residual(self) -> bool:
+        """Whether the policy corrects the adaptive inverse (on u_d or on its command) rather than flying the jets."""
+        return self.residual_bound > 0 or self.residual_action_bound > 0
+
+    @property
     def off_policy(self) -> bool:
         """Whether the file holds an off-policy learner's arguments (SAC's or TQC's, never PPO's)."""
         on, off = set(ON_POLICY_KEYS), set(OFF_POLICY_KEYS)
@@ -168,9 +175,10 @@ class TrainingSpec:
             raise HyperparameterError(
                 f"--algo {algo}: expected policy {entry.policy}, got {self.learner.get('policy', 'MlpPolicy')}"
             )
-        if (self.residual_bound > 0) != entry.residual:
+        if self.residual != entry.residual:
             raise HyperparameterError(
-                f"--algo {algo}: expected residual_bound {'> 0' if entry.residual else '= 0'} in {source}, got {self.residual_bound}"
+                f"--algo {algo}: expected residual_bound or residual_action_bound {'> 0' if entry.residual else '= 0'} in "
+                f"{source}, got {self.residual_bound} and {self.residual_action_bound}"
             )
         extra = sorted(set(self.learner) - set(schema))
         if extra:
@@ -298,41 +306,65 @@ def _lagged_envs_fit(spec: TrainingSpec, source: str) -> None:
         )
 
 
-def _residual_bound_in_its_units(spec: TrainingSpec, source: str) -> None:
-    top = RESIDUAL_TARGETS[spec.residual_target]
-    if spec.residual_bound > top:
+def legacy_residual_target(raw: dict[str, Any], source: str) -> dict[str, Any]:
+    """``raw`` with the legacy ``residual_target`` read into today's keys. With ``action``, ``residual_bound`` was a
+    bound on the normalized command, today's ``residual_action_bound``; with ``desired_control``, the bound on u_d it
+    is today. Committed configs and policy folders name it; nothing writes it any more."""
+    name, targets = LEGACY_RESIDUAL_TARGET
+    if name not in raw:
+        return raw
+    raw = dict(raw)
+    target = raw.pop(name)
+    if target not in targets:
+        raise HyperparameterError(f"{source}: {name} expected one of {list(targets)}, got {target!r}")
+    if target == "action":
+        moved = raw.pop("residual_bound", 0.0)
+        if moved and raw.get("residual_action_bound"):
+            raise HyperparameterError(
+                f"{source}: {name} 'action' (a legacy key) makes residual_bound the command's bound, "
+                f"residual_action_bound; expected one of them, got both ({moved!r}, {raw['residual_action_bound']!r})"
+            )
+        if moved:
+            raw["residual_action_bound"] = moved
+    elif raw.get("residual_action_bound"):
         raise HyperparameterError(
-            f"{source}: residual_bound expected a number in [0, {top:g}] for residual_target {spec.residual_target!r}, "
-            f"got {spec.residual_bound!r}"
+            f"{source}: {name} 'desired_control' (a legacy key) is a residual on u_d; expected residual_bound, got "
+            f"residual_action_bound {raw['residual_action_bound']!r}"
+        )
+    return raw
+
+
+def _one_residual(spec: TrainingSpec, source: str) -> None:
+    if spec.residual_bound > 0 and spec.residual_action_bound > 0:
+        raise HyperparameterError(
+            f"{source}: a residual corrects u_d (residual_bound) or the command (residual_action_bound); expected one "
+            f"of them > 0, got {spec.residual_bound!r} and {spec.residual_action_bound!r}"
         )
 
 
 def _hold_options_apply(spec: TrainingSpec, source: str) -> None:
     """``residual_ramp`` and ``residual_obs_mean`` act on a residual on u_d held over several base steps."""
     for name in ("residual_ramp", "residual_obs_mean"):
-        if getattr(spec, name) and not (
-            spec.residual_bound > 0 and spec.residual_target == "desired_control" and spec.action_repeat > 1
-        ):
+        if getattr(spec, name) and not (spec.residual_bound > 0 and spec.action_repeat > 1):
             raise HyperparameterError(
                 f"{source}: {name} applies to a residual on the desired deflection held over several base steps; "
-                f"expected residual_bound > 0, residual_target 'desired_control' and action_repeat > 1, got "
-                f"{spec.residual_bound!r}, {spec.residual_target!r}, {spec.action_repeat!r}"
+                f"expected residual_bound > 0 and action_repeat > 1, got {spec.residual_bound!r}, {spec.action_repeat!r}"
             )
 
 
 def _residual_base_applies(spec: TrainingSpec, source: str) -> None:
     """Another ``residual_base`` is a base for a residual on the desired deflection only."""
-    if spec.residual_base != "adaptive-inverse" and not (spec.residual_bound > 0 and spec.residual_target == "desired_control"):
+    if spec.residual_base != "adaptive-inverse" and not spec.residual_bound > 0:
         raise HyperparameterError(
-            f"{source}: residual_base applies to a residual on the desired deflection; expected residual_bound > 0 and "
-            f"residual_target 'desired_control', got {spec.residual_bound!r}, {spec.residual_target!r}"
+            f"{source}: residual_base applies to a residual on the desired deflection; expected residual_bound > 0, got "
+            f"{spec.residual_bound!r}"
         )
 
 
 def _residual_action_is_a_correction(spec: TrainingSpec, source: str) -> None:
-    if spec.residual_bound > 0 and (spec.action_center is not None or spec.action_scale != 1.0):
+    if spec.residual and (spec.action_center is not None or spec.action_scale != 1.0):
         raise HyperparameterError(
-            f"{source}: a residual policy's action is a correction (residual_bound); expected action_center null and "
+            f"{source}: a residual policy's action is a correction (its bound); expected action_center null and "
             f"action_scale 1, got {spec.action_center!r}, {spec.action_scale!r}"
         )
 
@@ -348,7 +380,7 @@ def _lagrange_keys_apply(spec: TrainingSpec, source: str) -> None:
 RULES: tuple[Callable[[TrainingSpec, str], None], ...] = (
     _batch_fits,
     _lagged_envs_fit,
-    _residual_bound_in_its_units,
+    _one_residual,
     _hold_options_apply,
     _residual_base_applies,
     _residual_action_is_a_correction,

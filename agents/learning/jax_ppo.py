@@ -79,7 +79,8 @@ def hyper_of(spec: Any, source: str) -> Hyper:
     """The spec as this learner trains it; a setting it does not implement is an error naming the field."""
     from agents.learning.hyperparams import HyperparameterError
 
-    for name, value in spec.terms.items():  # a registered reward term (agents.learning.terms): the native pipeline's
+    if spec.terms:  # registered reward terms (agents.learning.terms): the native pipeline's
+        name, value = next(iter(spec.terms.items()))
         raise HyperparameterError(f"{source}: {name} does not apply to --algo jax-ppo (a reward term it does not "
                                   f"implement): expected it unset, got {value!r}")  # fmt: skip
     for f in dataclasses.fields(spec):

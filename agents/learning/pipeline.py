@@ -3,7 +3,7 @@ from a :class:`~agents.learning.hyperparams.TrainingSpec` and the prior.
 
 - **Action** (:class:`ActionMap`): what the policy's output ``r`` in [-1, 1]^6 becomes at each base step:
   :class:`AffineMap` (``action_center``, ``action_scale``), :class:`ResidualOnCommand` (the adaptive inverse's command
-  plus ``residual_bound * r``) or :class:`ResidualOnUd` (u_d corrected by ``residual_bound * r`` deg before the
+  plus ``residual_action_bound * r``) or :class:`ResidualOnUd` (u_d corrected by ``residual_bound * r`` deg before the
   inverse, held, ramped or decided on the hold's mean: :class:`~agents.controllers.residual.ResidualHold`). Each
   also says what the policy observes (the env's observation, and a residual's base command).
 - **Observation** (:func:`scale_policy_observation`): the fixed ``obs_scale`` divisors (the 6 base commands: 1).
@@ -158,13 +158,13 @@ class ResidualOnUd(ActionMap):
 
 def action_map(spec: TrainingSpec, prior: Any, n: int | None) -> ActionMap:
     """The action map of ``spec`` for ``n`` rows (``None``: inference), from the prior alone."""
-    if spec.residual_bound <= 0:
-        return AffineMap(action_center(spec, prior), spec.action_scale)
-    if spec.residual_target == "desired_control":
+    if spec.residual_bound > 0:
         return ResidualOnUd(
             prior, n, spec.residual_bound, spec.action_repeat, spec.residual_ramp, spec.residual_obs_mean, spec.residual_base
         )
-    return ResidualOnCommand(prior, n, spec.residual_bound)
+    if spec.residual_action_bound > 0:
+        return ResidualOnCommand(prior, n, spec.residual_action_bound)
+    return AffineMap(action_center(spec, prior), spec.action_scale)
 
 
 def action_center(spec: TrainingSpec, prior: Any) -> np.ndarray:
@@ -178,7 +178,7 @@ def policy_obs_scale(spec: TrainingSpec) -> np.ndarray | None:
     """The divisors of the policy's observation: the env's 16, and 1 for a residual policy's 6 base commands."""
     if spec.obs_scale is None:
         return None
-    return np.concatenate([spec.obs_scale, np.ones(N_ARRAYS)]) if spec.residual_bound > 0 else np.asarray(spec.obs_scale)
+    return np.concatenate([spec.obs_scale, np.ones(N_ARRAYS)]) if spec.residual else np.asarray(spec.obs_scale)
 
 
 def scale_policy_observation(obs: np.ndarray, scale: np.ndarray | None) -> np.ndarray:

@@ -38,7 +38,7 @@ class PolicyController(Controller):
         self.model = model
         self.network = network_of(model)  # the deterministic forward pass (agents.learning.forward), checked at load
         self.spec, self.name, self.action_repeat = spec, label, spec.action_repeat
-        self.residual_bound = spec.residual_bound
+        self.residual_bound = spec.residual_bound  # deg on u_d (0: none, or a residual on the command)
         self._obs_scale = policy_obs_scale(spec)
         self._obs_rms, self._clip_obs, self._eps = obs_rms, clip_obs, epsilon
         self.prior = prior  # a residual's base (its training prior, one object per training env: training_prior)
@@ -149,7 +149,7 @@ class PolicyController(Controller):
             raise InputError(f"{prefix}:{path}: cannot load model {model_path} ({type(exc).__name__}: {exc})") from None
         obs_space = getattr(env, "single_observation_space", env.observation_space)  # a batched env: per sub-env
         act_space = getattr(env, "single_action_space", env.action_space)
-        expected_obs = (obs_space.shape[0] + (6 if tspec.residual_bound > 0 else 0),)
+        expected_obs = (obs_space.shape[0] + (6 if tspec.residual else 0),)
         if model.observation_space.shape != expected_obs or model.action_space.shape != act_space.shape:
             raise InputError(
                 f"{prefix}:{path}: model spaces {model.observation_space.shape}/{model.action_space.shape} do not match the env's "
@@ -172,7 +172,7 @@ class PolicyController(Controller):
                 obs_rms, clip_obs, eps = vn.obs_rms, vn.clip_obs, vn.epsilon
         label = f"{algo}:{run_dir.name}"
         prior = env.unwrapped.prior  # the affine map's trim: the evaluation env's prior; a residual's base: its training's
-        if tspec.residual_bound > 0:
+        if tspec.residual:
             prior = training_prior(cfg, tspec, prior, f"{prefix}:{path}")
         return cls(model, obs_rms, clip_obs, eps, tspec, label, prior)
 
@@ -185,7 +185,7 @@ class PolicyController(Controller):
         obs_rms, clip_obs, eps = None, 10.0, 1e-8
         if vecnormalize is not None and vecnormalize.norm_obs:
             obs_rms, clip_obs, eps = vecnormalize.obs_rms, vecnormalize.clip_obs, vecnormalize.epsilon
-        return cls(model, obs_rms, clip_obs, eps, spec, label, prior if spec.residual_bound > 0 else env.unwrapped.prior)
+        return cls(model, obs_rms, clip_obs, eps, spec, label, prior if spec.residual else env.unwrapped.prior)
 
 
 class StackedRuns(PolicyController):

@@ -31,7 +31,7 @@ from agents.learning.checkpoints import (
     save_model,
     stats_of,
 )
-from agents.learning.hyperparams import default_hyperparams
+from agents.learning.hyperparams import TrainingSpec, default_hyperparams
 from agents.learning.rundir import locked
 
 SB3_ONLY = ("resume", "vec_env", "torch_threads", "progress_bar")  # what SB3's learn() takes and a trainer does not
@@ -205,7 +205,9 @@ def _resume_point(cfg: TrainConfig, run_dir: Path) -> Path | None:
 def _check_same_hyperparams(run_dir: Path, spec: Any) -> None:
     """A resumed run continues with the hyperparameters it started with (only ``n_timesteps`` may grow): the same
     ``--hyperparams``, ``--hp-overrides`` and ``--n-envs``, else the run would mix two trainings."""
-    started = json.loads((run_dir / "config.json").read_text()).get("hyperparams_resolved", {})
+    config = run_dir / "config.json"
+    started = json.loads(config.read_text()).get("hyperparams_resolved", {})
+    started = json.loads(json.dumps(TrainingSpec.from_mapping(started, str(config)).to_json()))  # in today's keys
     now = json.loads(json.dumps(spec.to_json()))
     changed = sorted(k for k in set(started) | set(now) if k != "n_timesteps" and started.get(k) != now.get(k))
     if changed:
