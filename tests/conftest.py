@@ -39,3 +39,10 @@ def float64():
     jax.config.update("jax_enable_x64", True)
     yield
     jax.config.update("jax_enable_x64", before)
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """The tests marked ``long`` first, the rest in file order (a stable sort). xdist hands them out in this order,
+    after its groups (the Ray sweeps, the tests of one trained run): started late, a long test would leave the other
+    worker idle at the end."""
+    items.sort(key=lambda item: item.get_closest_marker("long") is None)

@@ -80,6 +80,7 @@ def test_adaptive_beats_fixed_inverse_tenfold(env_id: str) -> None:
 
 
 @pytest.mark.parametrize("env_id", PAPER_IDS)
+@pytest.mark.long
 def test_tracking_error_decays_tenfold(env_id: str) -> None:
     """RMS ||e|| over the last 10 s <= 1/10 of the first second's.
 

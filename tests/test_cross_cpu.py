@@ -18,6 +18,7 @@ POLICIES = ["ppo/SyntheticJet-v0_2", "ppo/SyntheticJet-v0_3", "residual-sac/Synt
             "residual-ppo/SyntheticJetRandomized-v0_1"]  # fmt: skip
 
 
+@pytest.mark.long
 def test_pinned_numbers_reproduce_bit_for_bit_on_an_emulated_avx2_cpu() -> None:
     """Bit for bit where the emulated process gets the pinning machine's libm (an AVX-512 machine told to compute as
     AVX2); on a machine whose own glibc picks another libm (a real AVX2 EPYC), within the measured spread, as every

@@ -115,6 +115,7 @@ def test_truth_never_in_observation(env_pair) -> None:  # noqa: ANN001 - fixture
     assert not np.allclose(a._w, b._w)  # the two worlds flew differently
 
 
+@pytest.mark.long
 def test_integration_matches_solve_ivp() -> None:
     """Exact discretization vs solve_ivp (rtol 1e-12) with disturbances, a gain switch and a reference switch."""
     from sj_gym.testing import SWITCHING_REFERENCE, compare_with_solve_ivp

@@ -158,6 +158,7 @@ def test_mutant_a_table_one_step_late_is_caught(monkeypatch: pytest.MonkeyPatch)
         _compare("sj_gym/SyntheticJetDisturbed-v0", {}, 3000, "random")
 
 
+@pytest.mark.long
 def test_every_registered_id_jits_and_vmaps() -> None:
     from sj_gym import functional
 

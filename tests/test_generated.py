@@ -108,6 +108,7 @@ def _board_and_records(name: str = "committed") -> tuple[dict, list[dict]]:
 
 
 @pytest.mark.parametrize("name", ["committed", "third_party"])
+@pytest.mark.long
 def test_every_cell_of_a_committed_board_recomputes_from_its_per_episode_records(name: str) -> None:
     """IQMs, CIs (the board's bootstrap seed), P(improvement), fronts: all from the committed records alone; the board
     names the commit, date, machine and numeric environment of its run."""

@@ -257,6 +257,7 @@ def test_settings_it_does_not_implement_are_errors(spec, override: dict, match: 
         jax_ppo.hyper_of(override_hyperparams(spec, override, "t"), "t")
 
 
+@pytest.mark.long
 def test_train_py_trains_seeds_vmapped_and_each_run_flies_as_a_ppo_run(tmp_path: Path) -> None:
     """``--seeds 0-1``: both seeds in one process (one vmapped program, no Ray), each in train.py's run-directory
     layout (8 envs, 2 rollouts, a validation each), whose best model loads through ``policy:`` and flies the paper

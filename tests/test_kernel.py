@@ -48,6 +48,7 @@ def test_noise_stream_is_splitmix64_and_box_muller() -> None:
 
 
 @pytest.mark.parametrize("scenario", ["randomized", "paper_disturbed"])
+@pytest.mark.long
 def test_parallel_kernel_gives_the_serial_bits(monkeypatch: pytest.MonkeyPatch, scenario: str) -> None:
     """Rows spread over the cores (numba prange) against one thread, every realism option on."""
 

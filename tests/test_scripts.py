@@ -336,6 +336,7 @@ def test_robustness_sweeps_write_tables_and_plots(tmp_path: Path) -> None:
     assert "ISE against disturbance amplitude" in res.stdout
 
 
+@pytest.mark.long
 def test_evaluate_suites_write_a_finite_leaderboard(tmp_path: Path) -> None:
     """evaluate.py --suite: every controller on the same suite episodes; leaderboard paired against the adaptive inverse."""
     ctrls = "adaptive-inverse,fixed-inverse,perfect-inverse,ppo-paper=ppo:" + str(ROOT / "policies/ppo/SyntheticJet-v0_1")

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import pytest
 
+from agents.cli.commands import run_cli, train_main
 from tests.test_scripts import ROOT, TINY, run
 
 # the tests that start Ray run where ray[tune] is installed (the test extra); the one for a machine without Ray runs anywhere
@@ -78,9 +79,9 @@ def test_a_two_seed_sweep_interrupted_and_resumed_writes_todays_run_dirs_and_a_s
     assert [c["n_runs"] for c in board["controllers"]] == [1, 2]  # both seeds in the row
     assert (d / "benchmark" / "leaderboard.md").exists()
     # a trial is exactly today's run: the same seed outside Ray gives the same learning curve
-    plain = tmp_path / "plain"
-    run("train.py", "--hyperparams", str(yml), "--env-kwargs", SHORT, "--seed", "2", "--total-timesteps", "3072",
-        "--run-dir", str(plain), "--compare", "false", cwd=tmp_path)  # fmt: skip
+    plain = tmp_path / "plain"  # (train.py's entry point in this process: the run is the same)
+    assert run_cli(train_main, ["--hyperparams", str(yml), "--env-kwargs", SHORT, "--seed", "2", "--total-timesteps",
+                                "3072", "--run-dir", str(plain), "--compare", "false"]) == 0  # fmt: skip
     assert (plain / "learning_curve.csv").read_text().split("\n")[1].split(",")[:2] == (
         d / "SyntheticJet-v0__ppo__seed2" / "learning_curve.csv"
     ).read_text().split("\n")[1].split(",")[:2]
