@@ -1,7 +1,10 @@
-"""Subprocess smoke runs of evaluate.py and train.py with tiny budgets, and their bad-input rules."""
+"""Smoke runs of evaluate.py and train.py with tiny budgets, and their bad-input rules: as subprocesses where the
+process is what is tested (the main job, signals, locks, exit codes), else through the scripts' entry points."""
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import os
 import signal
@@ -42,6 +45,20 @@ def run(script: str, *args: str, cwd: Path, check: bool = True, timeout: float =
     if check and out.returncode != 0:
         raise AssertionError(f"{script} {args} exited {out.returncode}\n{out.stdout}\n{out.stderr}")
     return out
+
+
+def in_process(main: object, *args: str) -> subprocess.CompletedProcess:
+    """``main(args)`` as its script runs it (``run_cli``), in this process: the exit status and what it printed. A
+    subprocess would add 3-4 s of imports; :func:`run` is for the runs whose process is what is tested."""
+    from agents.cli.commands import run_cli
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = run_cli(main, list(args))
+        except SystemExit as exc:  # argparse's errors
+            code = exc.code
+    return subprocess.CompletedProcess(list(args), code, out.getvalue(), err.getvalue())
 
 
 @pytest.fixture(scope="module")
@@ -202,8 +219,12 @@ def test_evaluate_ppo_beside_paper_controller(trained_run: Path, tmp_path: Path)
 def resume(
     run_dir: Path, hyperparams: Path, total: int, cwd: Path, *extra: str, check: bool = True
 ) -> subprocess.CompletedProcess:
-    return run("train.py", "--hyperparams", str(hyperparams), "--run-dir", str(run_dir), "--resume", "--total-timesteps",
-               str(total), "--compare", "false", *extra, cwd=cwd, check=check)  # fmt: skip
+    from agents.cli.commands import train_main
+
+    res = in_process(train_main, "--hyperparams", str(hyperparams), "--run-dir", str(run_dir), "--resume",
+                     "--total-timesteps", str(total), "--compare", "false", *extra)  # fmt: skip
+    assert not check or res.returncode == 0, res.stderr
+    return res
 
 
 @TRAINED_RUN_WORKER
@@ -491,8 +512,11 @@ def test_hp_overrides_reach_the_learner_and_the_saved_config(tiny_yaml: Path, tm
     import zipfile
 
     d = tmp_path / "r"
-    run("train.py", "--hyperparams", str(tiny_yaml), "--run-dir", str(d), "--env-kwargs", SHORT, "--compare", "false",
-        "--hp-overrides", '{"n_timesteps": 512, "n_steps": 64}', cwd=tmp_path)  # fmt: skip
+    from agents.cli.commands import train_main
+
+    res = in_process(train_main, "--hyperparams", str(tiny_yaml), "--run-dir", str(d), "--env-kwargs", SHORT, "--compare",
+                     "false", "--hp-overrides", '{"n_timesteps": 512, "n_steps": 64}')  # fmt: skip
+    assert res.returncode == 0, res.stderr
     resolved = json.loads((d / "config.json").read_text())["hyperparams_resolved"]
     assert (resolved["n_timesteps"], resolved["n_steps"], resolved["batch_size"]) == (512, 64, 64)
     assert json.loads((d / "train_summary.json").read_text())["num_timesteps"] == 512  # the file says 1024
