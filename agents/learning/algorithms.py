@@ -90,10 +90,9 @@ class Algorithm:
     :data:`SHARED_POLICY_KWARGS`; ``policy`` the SB3 policy name its file must use; ``residual``: it corrects the
     adaptive inverse (``residual_bound`` or ``residual_action_bound`` > 0); ``card``: the learner in the model card's
     words; ``hyperparams``: the ``configs/<file>.yml`` it reads by default when not its own name (SBX's SAC reads SB3
-    SAC's, as rl-zoo3's
-    ``train_sbx``); ``trainer``: a trainer of :data:`agents.learning.training.TRAINERS` that trains in place of the
-    learner's ``learn`` (``"jax"``: PPO compiled with the env's JAX twin), the learner class then only holding and
-    loading its models."""
+    SAC's, as rl-zoo3's ``train_sbx``); ``trainer``: a trainer of :data:`agents.learning.training.TRAINERS` that trains
+    in place of the learner's ``learn`` (``"jax"``: PPO compiled with the env's JAX twin), the learner class then only
+    holding and loading its models."""
 
     name: str
     learner: str
