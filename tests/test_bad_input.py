@@ -15,7 +15,7 @@ import sj_gym
 import sj_gym.vector
 from agents.errors import InputError
 from sj_gym import kernel as kernel_module
-from tests.test_scripts import ROOT, TINY, run
+from tests.test_scripts import ROOT, TINY, in_process, run
 
 
 @pytest.mark.parametrize(
@@ -188,16 +188,10 @@ def test_failed_start_can_simply_be_run_again(tmp_path: Path) -> None:
 def test_each_evaluate_command_takes_its_own_flags_only(tmp_path: Path, argv: list[str], message: str) -> None:
     """evaluate.py's commands (EvalConfig, SuiteConfig, RobustnessConfig): a flag another command holds, given away
     from its default, is one line naming it, before any work."""
-    import contextlib
-    import io
-
     import evaluate
-    from agents.cli.commands import run_cli
 
-    err = io.StringIO()
-    with contextlib.redirect_stderr(err):
-        assert run_cli(evaluate.main, [*argv, "--out", str(tmp_path / "o")]) == 2
-    assert re.search(message, err.getvalue()) and not (tmp_path / "o").exists(), err.getvalue()
+    res = in_process(evaluate.main, *argv, "--out", str(tmp_path / "o"))
+    assert res.returncode == 2 and re.search(message, res.stderr) and not (tmp_path / "o").exists(), res.stderr
 
 
 def test_a_command_is_its_fields_and_a_script_parses_all_its_commands_flags() -> None:

@@ -7,8 +7,6 @@ for a long run.
 
 from __future__ import annotations
 
-import contextlib
-import io
 import json
 import math
 
@@ -23,6 +21,7 @@ import sj_gym.vector
 from sj_gym._validation import SJGymTypeError, SJGymValueError
 from sj_gym.env import SJGymStateError
 from sj_gym.scenarios import OVERRIDE_KEYS
+from tests.test_scripts import in_process
 
 SJ_ERRORS = (SJGymValueError, SJGymTypeError)
 IDS = sorted(sj_gym.ENV_IDS)
@@ -146,12 +145,8 @@ def test_step_order_errors() -> None:
 
 
 def _cli(main: object, argv: list[str]) -> tuple[int, str]:
-    from agents.cli.commands import run_cli
-
-    err = io.StringIO()
-    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
-        code = run_cli(main, argv)
-    return code, err.getvalue()
+    res = in_process(main, *argv)
+    return res.returncode, res.stderr
 
 
 cli_values = st.one_of(

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from pathlib import Path
 
 import pytest
 
@@ -195,8 +196,8 @@ def test_a_file_without_the_entry_or_not_yaml_is_named(tmp_path) -> None:
 
 @pytest.mark.parametrize(("target", "today"), [("action", "residual_action_bound"), ("desired_control", "residual_bound")])
 def test_the_legacy_residual_target_reads_into_todays_keys_and_a_run_started_with_it_resumes(
-    tmp_path, target: str, today: str
-) -> None:  # noqa: ANN001
+    tmp_path: Path, target: str, today: str
+) -> None:
     """Committed folders' configs say ``residual_target`` (with ``action``, ``residual_bound`` was the command's
     bound): read as today's key, never written; a run started with it resumes with its own hyperparameters."""
     import json

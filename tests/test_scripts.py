@@ -48,16 +48,14 @@ def run(script: str, *args: str, cwd: Path, check: bool = True, timeout: float =
 
 
 def in_process(main: object, *args: str) -> subprocess.CompletedProcess:
-    """``main(args)`` as its script runs it (``run_cli``), in this process: the exit status and what it printed. A
-    subprocess would add 3-4 s of imports; :func:`run` is for the runs whose process is what is tested."""
+    """``main(args)`` as its script runs it (``run_cli``), in this process: the exit status and what it printed (the
+    scripts' parser raises its errors, so bad flags come back as status 2 too). A subprocess would add 3-4 s of
+    imports; :func:`run` is for the runs whose process is what is tested."""
     from agents.cli.commands import run_cli
 
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            code = run_cli(main, list(args))
-        except SystemExit as exc:  # argparse's errors
-            code = exc.code
+        code = run_cli(main, list(args))
     return subprocess.CompletedProcess(list(args), code, out.getvalue(), err.getvalue())
 
 
