@@ -38,13 +38,13 @@ def checkpoint_specs(run_dirs: list[str]) -> list[str]:
     return specs
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("runs", nargs="+", help="LABEL=policy:RUN_DIR (evaluate.py's controller names), or with "
                    "--checkpoints run directories")  # fmt: skip
     p.add_argument("--checkpoints", action="store_true", help="one row per checkpoint of each run directory")
     p.add_argument("--episodes", type=int, default=20, help="validation episodes per condition")
-    args = p.parse_args()
+    args = p.parse_args(argv)
     if args.episodes < 1:
         raise SystemExit(f"--episodes: expected a positive count, got {args.episodes}")
     specs = parse_controllers(["adaptive-inverse", *(checkpoint_specs(args.runs) if args.checkpoints else args.runs)])

@@ -4,6 +4,7 @@ process is what is tested (the main job, signals, locks, exit codes), else throu
 from __future__ import annotations
 
 import contextlib
+import importlib
 import io
 import json
 import os
@@ -552,20 +553,28 @@ def test_resume_refuses_other_hyperparameters(trained_run: Path, tiny_yaml: Path
 
 @TRAINED_RUN_WORKER
 def test_the_validation_probe_rows_every_checkpoint_and_the_paper_against_itself_is_one(
-    trained_run: Path, tmp_path: Path
+    trained_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """benchmarks/probe_validation_tradeoff.py: the paper's controller against itself is 1 / 1 / 1 under every
     condition (the ratio is paired); --checkpoints gives one row per checkpoint, in training order; a run without
     checkpoints is one clear line."""
     from sj_gym.suites import VALIDATION_CONDITIONS
 
+    monkeypatch.syspath_prepend(str(ROOT / "benchmarks"))
+    probe = importlib.import_module("probe_validation_tradeoff")  # its main in this process (no 3-4 s of imports)
+
+    def stdout(*args: str) -> str:
+        out = io.StringIO()
+        with contextlib.redirect_stdout(out):
+            probe.main(list(args))
+        return out.getvalue()
+
     steps = sorted(int(p.name.split("_")[1]) for p in (trained_run / "checkpoints").glob("model_*_steps.zip"))
     assert steps
-    out = run("benchmarks/probe_validation_tradeoff.py", "--episodes", "1", "paper=adaptive-inverse", cwd=tmp_path).stdout
+    out = stdout("--episodes", "1", "paper=adaptive-inverse")
     row = next(line for line in out.splitlines() if line.startswith("paper "))
     assert row.count(" 1/1/1") == len(VALIDATION_CONDITIONS) + 1 and all(c in row for c in VALIDATION_CONDITIONS)
-    out = run("benchmarks/probe_validation_tradeoff.py", "--episodes", "1", "--checkpoints", str(trained_run), cwd=tmp_path)
-    labels = [line.split()[0] for line in out.stdout.splitlines()[1:]]
+    labels = [line.split()[0] for line in stdout("--episodes", "1", "--checkpoints", str(trained_run)).splitlines()[1:]]
     assert labels == [f"{trained_run.name}@{s}" for s in steps]
-    res = run("benchmarks/probe_validation_tradeoff.py", "--checkpoints", str(tmp_path), cwd=tmp_path, check=False)
-    assert res.returncode != 0 and "holds no model_<steps>_steps.zip" in res.stderr
+    with pytest.raises(SystemExit, match="holds no model_<steps>_steps.zip"):
+        probe.main(["--checkpoints", str(tmp_path)])
