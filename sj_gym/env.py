@@ -24,18 +24,16 @@ class SJGymStateError(RuntimeError):
 
 
 def as_action(action: Any, shape: tuple[int, ...]) -> np.ndarray:
-    """A (batch of) normalized action(s) as the kernel takes it: the right shape, real numbers, float64, C order, 2-D.
+    """A (batch of) normalized action(s) as the kernel takes it: the right shape, real numbers, C order, 2-D.
 
-    One dtype, so one compiled kernel per process: a float32 action (SB3's) and a float64 one (a controller's) would
-    each compile their own (about 10 s apiece, on a cold cache); widening float32 is exact and the kernel reads every
-    action as float64. Finiteness and the clipping into [-1, 1] are the kernel's (``info["action_clipped"]``).
+    Finiteness and the clipping into [-1, 1] are the kernel's (``info["action_clipped"]``).
     """
     a = action if type(action) is np.ndarray else np.asarray(action)
     if a.shape != shape:
         raise SJGymValueError(f"action: expected shape {shape}, got {a.shape}")
     if a.dtype.kind not in "fiub":
         raise SJGymTypeError(f"action: expected real numbers, got dtype {a.dtype}")
-    if a.dtype != np.float64 or not a.flags.c_contiguous:
+    if a.dtype not in (np.float32, np.float64) or not a.flags.c_contiguous:
         a = np.ascontiguousarray(a, dtype=np.float64)
     return a.reshape(1, N_ARRAYS) if a.ndim == 1 else a
 
