@@ -477,10 +477,11 @@ def _step(rows, model, passes, a, active, obs32, res, flags):  # noqa: ANN001, A
     bad = _bad_action(a)
     if bad >= 0:
         return bad
+    a64 = np.asarray(a, dtype=np.float64)  # (float32 widened, exactly; float64 as it is): one _block for both dtypes
     n, out = rows[1].shape[0], (obs32, res, flags)
     for c in numba.prange((n + CHUNK - 1) // CHUNK):
         lo, hi = c * CHUNK, min(n, (c + 1) * CHUNK)
-        _block(lo, hi, rows, model, passes, a, active, out)
+        _block(lo, hi, rows, model, passes, a64, active, out)
     return -1
 
 
@@ -491,10 +492,11 @@ def _step_restart(rows, model, passes, a, active, out, restart):  # noqa: ANN001
     bad = _bad_action(a)
     if bad >= 0:
         return bad
+    a64 = np.asarray(a, dtype=np.float64)  # (as in _step)
     n = rows[1].shape[0]
     for c in numba.prange((n + CHUNK - 1) // CHUNK):
         lo, hi = c * CHUNK, min(n, (c + 1) * CHUNK)
-        _block(lo, hi, rows, model, passes, a, active, out)
+        _block(lo, hi, rows, model, passes, a64, active, out)
         _restart_block(lo, hi, rows, model, active, out[0], restart)
     return -1
 

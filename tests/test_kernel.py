@@ -186,3 +186,23 @@ def test_the_kernels_jets_are_dynamics_effective_gain_and_drift_factors() -> Non
         f1, f2 = dynamics.drift_factors(t, sched)
         u = dynamics.effective_gain(t, truth.eta, sched) * (truth.theta2 * f2 - truth.theta1 * f1 / v)
         np.testing.assert_allclose(info["u"], u, rtol=1e-14, atol=0, err_msg=f"step {k}")
+
+
+def test_float32_and_float64_actions_give_the_same_bits_through_one_compiled_block() -> None:
+    """SB3 hands the env float32 actions, a controller float64 ones: the step widens float32 (exactly) before the
+    block, so both fly the same bits and the block (most of the compile: about 10 s on a cold cache) is compiled once,
+    for float64 actions, in every process that meets both dtypes."""
+    rng = np.random.default_rng(3)
+    a32 = rng.uniform(-1.2, 1.2, (40, 4, 6)).astype(np.float32)
+    runs = []
+    for dtype in (np.float32, np.float64):
+        env = gym.make("sj_gym/SyntheticJetRandomized-v0", **EVERY_OPTION).unwrapped
+        venv = sj_gym.vector.SyntheticJetVectorEnv(4, scenario="paper_disturbed", max_episode_steps=15, **EVERY_OPTION)
+        out = [env.reset(seed=5)[0], venv.reset(seed=5)[0]]  # (a fixed scenario: the autoreset's kernel too)
+        for a in a32.astype(dtype):
+            out += [*env.step(a[0])[:2], *venv.step(a)[:2]]
+        runs.append(out)
+    for x, y in zip(*runs, strict=True):
+        np.testing.assert_array_equal(x, y)
+    assert {str(sig[3].dtype) for sig in kernel.step_rows.signatures} >= {"float32", "float64"}  # both met the step
+    assert [str(sig[5].dtype) for sig in kernel._block.signatures] == ["float64"]  # (lo, hi, rows, model, passes, a, ...)
