@@ -165,8 +165,9 @@ def test_every_registered_id_jits_and_vmaps() -> None:
     keys = jax.random.split(jax.random.key(0), 4)
     for env_id in sj_gym.ENV_IDS:
         env, params = functional.make(env_id, sensor_noise=0.03, actuator_lag=0.05)
-        obs, state = jax.vmap(env.reset, in_axes=(0, None))(keys, params)
-        obs, state, reward, done, info = jax.vmap(env.step, in_axes=(0, 0, 0, None))(keys, state, jnp.zeros((4, 6)), params)
+        obs, state = jax.jit(jax.vmap(env.reset, in_axes=(0, None)))(keys, params)
+        step = jax.jit(jax.vmap(env.step, in_axes=(0, 0, 0, None)))
+        obs, state, reward, done, info = step(keys, state, jnp.zeros((4, 6)), params)
         assert obs.shape == (4, 16) and obs.dtype == jnp.float32 and np.isfinite(np.asarray(obs)).all()
         assert reward.shape == (4,) and not np.asarray(done).any()
         assert env.observation_space(params).shape == (16,) and env.action_space(params).shape == (6,)

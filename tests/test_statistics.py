@@ -37,6 +37,25 @@ def test_the_bootstraps_row_iqm_is_scipys_trim_mean_bit_for_bit() -> None:
         st.iqm_of_rows(np.ones(4))
 
 
+def test_the_cached_resample_index_is_a_fresh_draw_of_that_shape_and_seed(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The board's cells share one draw per shape: a second matrix of that shape gets the fresh draw's resamples, and
+    a draw is keyed by its shape, seed, count and kind (a draw over the cache's size is drawn each time)."""
+    rng = np.random.default_rng(3)
+    x, y = rng.lognormal(size=(4, 9)), rng.lognormal(size=(4, 9))
+    for args in ((4, 9, 300, 0, True), (4, 9, 300, 1, True), (4, 9, 300, 0, False), (4, 9, 200, 0, True), (9, 4, 300, 0, True)):
+        n, m, reps, seed, task = args
+        for scores in (x, y) if (n, m) == (4, 9) else (x.reshape(9, 4), y.reshape(9, 4)):
+            want = np.ravel(scores).take(st._draw_index(*args))
+            np.testing.assert_array_equal(st.bootstrap_resamples(scores, reps=reps, seed=seed, task_bootstrap=task), want)
+    assert not st._cached_index(4, 9, 300, 0, True).flags.writeable  # nobody changes a shared draw
+    monkeypatch.setattr(st, "CACHED_INDEX_MAX", 10)
+    st._cached_index.cache_clear()
+    np.testing.assert_array_equal(
+        st.bootstrap_resamples(x, reps=300, seed=1), np.ravel(x).take(st._draw_index(4, 9, 300, 1, True))
+    )
+    assert st._cached_index.cache_info().currsize == 0
+
+
 @pytest.mark.parametrize(("runs", "tasks"), [(1, 50), (5, 50), (3, 1), (5, 7)])
 def test_iqm_ci_matches_rliable(runs: int, tasks: int) -> None:
     rly = pytest.importorskip("rliable.library")

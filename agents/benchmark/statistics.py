@@ -18,6 +18,7 @@ are drawn at once from a seeded ``numpy.random.Generator``, so results are repro
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import numpy as np
@@ -91,12 +92,35 @@ def iqm_of_rows(samples: np.ndarray) -> np.ndarray:
 def bootstrap_resamples(scores: np.ndarray, reps: int = REPS, seed: int = 0, task_bootstrap: bool = True) -> np.ndarray:
     """``(reps, num_runs, num_tasks)`` stratified resamples of ``scores`` (see the module docstring)."""
     n, m = scores.shape
+    return np.ravel(scores).take(_resample_index(n, m, reps, seed, task_bootstrap))
+
+
+CACHED_INDEX_MAX = 2_000_000  # indices (16 MB) per cached draw; four draws at most are kept
+
+
+@functools.lru_cache(maxsize=4)
+def _cached_index(n: int, m: int, reps: int, seed: int, task_bootstrap: bool) -> np.ndarray:
+    index = _draw_index(n, m, reps, seed, task_bootstrap)
+    index.flags.writeable = False
+    return index
+
+
+def _resample_index(n: int, m: int, reps: int, seed: int, task_bootstrap: bool) -> np.ndarray:
+    """The flat (run, task) indices of the resamples of an ``(n, m)`` matrix. They depend on the shape and the seed
+    alone, not on the scores, and every cell of a board has seed 0: one draw per shape (cached) serves the board's
+    cells of that shape (a sixth of a board's time was these draws)."""
+    if reps * n * m > CACHED_INDEX_MAX:
+        return _draw_index(n, m, reps, seed, task_bootstrap)
+    return _cached_index(n, m, reps, seed, task_bootstrap)
+
+
+def _draw_index(n: int, m: int, reps: int, seed: int, task_bootstrap: bool) -> np.ndarray:
     rng = np.random.default_rng(seed)
     tasks = rng.integers(0, m, (reps, 1, m)) if task_bootstrap else np.arange(m)[None, None, :]
     flat = rng.integers(0, n, (reps, n, m))
     flat *= m
     flat += tasks  # the flat index of (run, task) in C order: one gather, half the time of scores[runs, tasks]
-    return np.ravel(scores).take(flat)
+    return flat
 
 
 def percentile_interval(samples: np.ndarray, size: float = CI) -> tuple[np.ndarray, np.ndarray]:
