@@ -56,6 +56,54 @@ def test_the_cached_resample_index_is_a_fresh_draw_of_that_shape_and_seed(monkey
     assert st._cached_index.cache_info().currsize == 0
 
 
+def _screen_cases() -> list[np.ndarray]:
+    """Matrices of the board's shapes and smaller: distinct values, ties, decimals whose sums round differently in
+    another order, values an ulp apart, mixed magnitudes; and the ones that take the plain path (under 16 scores,
+    non-finite)."""
+    rng = np.random.default_rng(11)
+    out = []
+    for shape in [(1, 16), (1, 17), (2, 9), (3, 7), (5, 50), (10, 50), (4, 30), (10, 1), (1, 5)]:
+        out += [
+            rng.lognormal(size=shape),
+            rng.integers(0, 3, shape).astype(float),
+            rng.choice([0.1, 0.7, 1.3, 2.9], size=shape),
+            1.0 + rng.integers(0, 4, shape) * np.spacing(1.0),
+            rng.choice([0.1, 0.2, 0.3], size=shape) * 10.0 ** rng.integers(-3, 3, shape),
+        ]
+    out += [np.where(rng.random((5, 50)) < 0.1, np.inf, rng.lognormal(size=(5, 50))), np.full((5, 50), np.nan)]
+    return out
+
+
+def _screen_mismatches() -> int:
+    """How many cases' interval, or values at the ranks it reads, differ from partitioning every resample."""
+    bad = 0
+    for s in _screen_cases():
+        full = st.iqm_of_rows(st.bootstrap_resamples(s).reshape(st.REPS, -1))
+        got = st.bootstrap_iqms(s)
+        ranks = list(st._READ_RANKS)
+        same = np.array_equal(np.sort(full)[ranks], np.sort(got)[ranks], equal_nan=True)
+        bad += not (same and np.array_equal(st.percentile_interval(full), st.percentile_interval(got), equal_nan=True))
+    return bad
+
+
+def test_the_screened_bootstrap_iqms_are_the_partitioned_ones_where_the_interval_reads_them() -> None:
+    """bootstrap_iqms against iqm_of_rows over all 2000 resamples (itself scipy's trim_mean bit for bit): the same
+    values at the ranks the percentile interval reads, so the same interval; elsewhere within the summation bound.
+    The checks can fail: without the screen's margin, or reading only the floor rank, some case differs."""
+    assert _screen_mismatches() == 0
+    for s in _screen_cases()[:-2]:
+        full = st.iqm_of_rows(st.bootstrap_resamples(s).reshape(st.REPS, -1))
+        bound = 2 * (s.size + 2) * np.finfo(float).eps * np.abs(s).max()
+        assert np.max(np.abs(st.bootstrap_iqms(s) - full)) <= bound
+    assert st._READ_RANKS == (49, 50, 1949, 1950)  # np.percentile's linear method at 2.5 and 97.5 % of 2000
+
+
+@pytest.mark.parametrize(("name", "mutant"), [("_SCREEN", 0.0), ("_READ_RANKS", (49, 1949))])
+def test_mutant_screens_are_caught(monkeypatch: pytest.MonkeyPatch, name: str, mutant: object) -> None:
+    monkeypatch.setattr(st, name, mutant)
+    assert _screen_mismatches() > 0
+
+
 @pytest.mark.parametrize(("runs", "tasks"), [(1, 50), (5, 50), (3, 1), (5, 7)])
 def test_iqm_ci_matches_rliable(runs: int, tasks: int) -> None:
     rly = pytest.importorskip("rliable.library")

@@ -21,6 +21,7 @@ from __future__ import annotations
 import functools
 from typing import Any
 
+import numba
 import numpy as np
 
 from agents.errors import InputError
@@ -123,6 +124,84 @@ def _draw_index(n: int, m: int, reps: int, seed: int, task_bootstrap: bool) -> n
     return flat
 
 
+def bootstrap_iqms(scores: np.ndarray, seed: int = 0) -> np.ndarray:
+    """The :data:`REPS` bootstrap IQMs of ``scores`` (``(num_runs, num_tasks)``), as :func:`percentile_interval`
+    reads them: bit for bit :func:`iqm_of_rows` of every resample at the four ranks the 95 % interval reads, and at
+    every resample whose value could sit there; within a few ulps of it elsewhere.
+
+    Partitioning 2000 resamples was most of a board's time, so every resample's IQM is first counted from the sorted
+    scores (:func:`_counted_iqms`, a resample holds scores of the matrix only). The counted and the partitioned IQM
+    add the same middle values in another order: by the summation error bound (each off the exact mean by at most
+    ``(terms + 1) u`` times the mean of the middle's magnitudes) they differ by less than :data:`_SCREEN` ``eps``.
+    The resamples within ``2 eps`` of a counted order statistic the interval reads are partitioned as before; every
+    other resample is off the exact ranks by more than the error can move it, so each read rank holds the
+    partitioned value. Non-finite scores, or too few to gain, take the partition for every resample."""
+    scores = np.asarray(scores, dtype=np.float64)
+    n, m = scores.shape
+    size = n * m
+    index = _resample_index(n, m, REPS, seed, True).reshape(REPS, size)
+    flat = np.ravel(scores)
+    if size < _SCREEN_MIN or not np.isfinite(flat).all():
+        return iqm_of_rows(flat.take(index))
+    order = np.argsort(flat, kind="stable")
+    rank = np.empty(size, dtype=np.int64)
+    rank[order] = np.arange(size)
+    low = int(0.25 * size)
+    counted, magnitude = _counted_iqms(index, rank, flat[order], low, size - low)
+    eps = _SCREEN * (size + 4) * np.finfo(np.float64).eps * float(magnitude.max())
+    ranked = np.partition(counted, _READ_RANKS)
+    near = np.zeros(REPS, dtype=bool)
+    for r in _READ_RANKS:
+        near |= np.abs(counted - ranked[r]) <= 2.0 * eps
+    rows = np.flatnonzero(near)
+    counted[rows] = iqm_of_rows(flat.take(index[rows]))
+    return counted
+
+
+def _read_ranks(reps: int, size: float) -> tuple[int, ...]:
+    """The order statistics ``np.percentile``'s linear method reads for the interval: ``floor(q (reps - 1))`` and
+    the next one, for each end."""
+    alpha = 100 * (1 - size) / 2
+    ends = [int(np.floor(q / 100 * (reps - 1))) for q in (alpha, 100 - alpha)]
+    return tuple(sorted({min(r + step, reps - 1) for r in ends for step in (0, 1)}))
+
+
+_READ_RANKS = _read_ranks(REPS, CI)
+# eps = _SCREEN (size + 4) x machine epsilon (2 u) x the largest middle magnitude: twice the bound on the two sums'
+# difference, (size + middle + 3) u x the magnitude <= 2 (size + 2) u x the magnitude
+_SCREEN = 2.0
+_SCREEN_MIN = 16  # scores: below this, partitioning every resample costs no more than the screen
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _counted_iqms(index, rank, ordered, low, high):  # noqa: ANN001, ANN202
+    """Each resample's IQM from how often it holds each score: ``index`` (reps, size) flat indices into the scores,
+    ``rank`` each score's place in ``ordered`` (the scores sorted); the mean of the ranks [low, high). Also each
+    resample's mean magnitude over that middle (the scale of the summation error)."""
+    reps, size = index.shape
+    iqms, magnitude = np.empty(reps), np.empty(reps)
+    held = np.zeros(size, dtype=np.int64)
+    for r in range(reps):
+        held[:] = 0
+        for t in range(size):
+            held[rank[index[r, t]]] += 1
+        below, total, total_abs = 0, 0.0, 0.0
+        for j in range(size):
+            copies = held[j]
+            if copies == 0:
+                continue
+            inside = min(below + copies, high) - max(below, low)
+            if inside > 0:
+                total += inside * ordered[j]
+                total_abs += inside * abs(ordered[j])
+            below += copies
+            if below >= high:
+                break
+        iqms[r] = total / (high - low)
+        magnitude[r] = total_abs / (high - low)
+    return iqms, magnitude
+
+
 def percentile_interval(samples: np.ndarray, size: float = CI) -> tuple[np.ndarray, np.ndarray]:
     """The percentile interval of bootstrap statistics along axis 0."""
     alpha = 100 * (1 - size) / 2
@@ -139,8 +218,7 @@ def iqm_ci(scores: np.ndarray, seed: int = 0) -> dict[str, float | None]:
     point = float(iqm(scores, axis=None))
     if scores.size < 2:
         return {"iqm": point, "ci_low": None, "ci_high": None}
-    boot = iqm_of_rows(bootstrap_resamples(scores, seed=seed).reshape(REPS, -1))
-    low, high = percentile_interval(boot)
+    low, high = percentile_interval(bootstrap_iqms(scores, seed=seed))
     return {"iqm": point, "ci_low": float(low), "ci_high": float(high)}
 
 
