@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 
@@ -23,6 +25,13 @@ def env_pair() -> tuple[SyntheticJetEnv, SyntheticJetEnv]:
     return a, b
 
 
+@pytest.fixture(scope="session", autouse=True)
+def sb3_logs_in_the_session_tmp(tmp_path_factory: pytest.TempPathFactory) -> None:
+    """A test that calls SB3's ``learn`` on a model without a logger of ours (the pipeline always sets one) would
+    leave an empty ``SB3-<date>`` folder in the system's temp directory: SB3's default folder is the session's."""
+    os.environ.setdefault("SB3_LOGDIR", str(tmp_path_factory.mktemp("sb3_logs")))
+
+
 # hypothesis profiles: "ci" (the default, small enough for the suite) and "soak" (pytest --hypothesis-profile soak).
 from hypothesis import settings  # noqa: E402
 
@@ -41,8 +50,23 @@ def float64():
     jax.config.update("jax_enable_x64", before)
 
 
+# The units xdist hands out first, in this order (pyproject.toml: --no-loadscope-reorder keeps it): the Ray sweeps,
+# whose first trial compiles the step kernel into the numba cache; the wheel, whose pip install and whose compile in
+# its own venv need nothing from that cache; then the trained run's tests, which find the cache warm. (Started
+# together, the sweep and the trained run each compiled the kernel.)
+START = ("ray", "wheel", "trained_run")
+
+
+def _start_rank(item: pytest.Item) -> int:
+    group = item.get_closest_marker("xdist_group")
+    name = (group.args[0] if group.args else group.kwargs.get("name")) if group else None
+    if name in START:
+        return START.index(name)
+    return len(START) + (item.get_closest_marker("long") is None)
+
+
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    """The tests marked ``long`` first, the rest in file order (a stable sort). xdist hands them out in this order,
-    after its groups (the Ray sweeps, the tests of one trained run): started late, a long test would leave the other
-    worker idle at the end."""
-    items.sort(key=lambda item: item.get_closest_marker("long") is None)
+    """The groups of :data:`START`, then the tests marked ``long``, then the rest, each in file order (a stable
+    sort). xdist hands them out in this order: started late, a long test would leave the other worker idle at the
+    end."""
+    items.sort(key=_start_rank)

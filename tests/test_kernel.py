@@ -49,6 +49,7 @@ def test_noise_stream_is_splitmix64_and_box_muller() -> None:
 
 @pytest.mark.parametrize("scenario", ["randomized", "paper_disturbed"])
 @pytest.mark.long
+@pytest.mark.xdist_group("parallel_kernel")  # both on one worker: the second finds the parallel kernels compiled
 def test_parallel_kernel_gives_the_serial_bits(monkeypatch: pytest.MonkeyPatch, scenario: str) -> None:
     """Rows spread over the cores (numba prange) against one thread, every realism option on."""
 

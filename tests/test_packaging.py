@@ -27,6 +27,7 @@ def test_one_version_in_pyproject_the_package_the_changelog_and_the_citation() -
 
 @pytest.mark.skipif(os.environ.get("SJ_GYM_SKIP_WHEEL") == "1", reason="SJ_GYM_SKIP_WHEEL=1")
 @pytest.mark.long
+@pytest.mark.xdist_group("wheel")  # started second (tests/conftest.py: START)
 def test_the_wheel_works_in_a_bare_venv_outside_the_repository(tmp_path: Path) -> None:
     """pip wheel . -> a fresh venv with only the core dependencies -> gym.make, the suites, the paper controller and
     scoring on a suite from another directory; a reference policy by a path that is not there fails in one line."""
