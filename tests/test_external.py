@@ -191,6 +191,7 @@ def test_a_failing_controller_leaves_earlier_results_whole(tmp_path: Path) -> No
     assert {p.name: p.read_bytes() for p in out.iterdir() if p.is_file()} == before
 
 
+@pytest.mark.long
 def test_suites_in_worker_processes_give_the_records_of_one_process() -> None:
     """score(jobs=2) runs each suite in a spawned worker: the same records, bit for bit, in the same order; a Python
     object cannot cross into a worker, which is an error naming it, not a silent fallback."""

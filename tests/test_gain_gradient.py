@@ -28,13 +28,17 @@ def _short(names: tuple[str, ...], n: int, **extra: object) -> dict:
             for c, s in validation_conditions(n).items() if c in names}  # fmt: skip
 
 
-SHORT = _short(NOISE_FREE, 2)
+@pytest.fixture(scope="module")
+def short() -> dict:
+    """Two short validation episodes of each noise-free condition (built when a test asks: drawing the validation
+    episodes resets an env, which collection should not pay for in every worker)."""
+    return _short(NOISE_FREE, 2)
 
 
 @pytest.fixture(scope="module")
-def loop():
+def loop(short: dict):
     with jax.enable_x64(True):
-        yield gg.ClosedLoop(suites=SHORT)
+        yield gg.ClosedLoop(suites=short)
 
 
 @pytest.fixture(autouse=True)
@@ -58,7 +62,7 @@ def test_p_solves_eq_15_as_scipys_lyapunov_solver() -> None:
         assert np.all(np.linalg.eigvalsh(got) > 0)
 
 
-def test_the_closed_loop_scores_the_search_episodes_as_the_numba_env(loop: gg.ClosedLoop) -> None:
+def test_the_closed_loop_scores_the_search_episodes_as_the_numba_env(loop: gg.ClosedLoop, short: dict) -> None:
     """At the paper's gains and at the committed tuned ones, float32 actions as the numpy controller hands them: each
     episode's ISE, effort and smoothness equal the numba env's (gain_search.fly), every step of the episodes."""
     from agents.benchmark.gain_search import fly
@@ -67,7 +71,7 @@ def test_the_closed_loop_scores_the_search_episodes_as_the_numba_env(loop: gg.Cl
     tuned = load_gains()
     metrics = jax.jit(lambda z: loop.metrics(z, cast=True))
     for gains, z in ((None, np.log(gg.PAPER)), (tuned, np.log([*(tuned[k] for k in gg.NAMES[:3]), *tuned["q"]]))):
-        got, want = metrics(jnp.asarray(z)), fly(gains, suites=SHORT)
+        got, want = metrics(jnp.asarray(z)), fly(gains, suites=short)
         for c in NOISE_FREE:
             for k in ("ise", "effort", "smoothness"):
                 np.testing.assert_allclose(np.asarray(got[c][k]), want[c][k], rtol=1e-7, err_msg=f"{c} {k}")
@@ -89,6 +93,7 @@ def test_an_episode_out_of_the_envelope_is_charged_as_the_benchmark_charges_it()
         np.testing.assert_allclose(np.asarray(got[k]), want[k], rtol=1e-7, err_msg=k)
 
 
+@pytest.mark.long
 def test_the_gradient_is_the_central_difference(loop: gg.ClosedLoop) -> None:
     """d/dz of a smooth part of the objective (no max kink) against central differences. The observations are
     float32 (the env's), so the loop's value is flat between float32 roundings (about 1e-9 here): the step h = 1e-4

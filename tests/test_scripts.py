@@ -265,6 +265,7 @@ def _interrupt(tiny_yaml: Path, run_dir: Path, cwd: Path, sig: int, inherited: o
             proc.wait()
 
 
+@pytest.mark.long
 @pytest.mark.parametrize(
     ("sig", "inherited", "code"),
     [
