@@ -326,18 +326,10 @@ def test_broken_run_dirs_are_refused(trained_run: Path, tmp_path: Path) -> None:
     shutil.copytree(trained_run, corrupt)
     for name in ("best_model.zip", "model.zip"):
         (corrupt / name).write_bytes(b"not a zip")
+    from agents.cli.commands import evaluate_main  # evaluate.py's entry point, in this process
+
     for d, message in ((no_stats, "trained on normalized observations but"), (corrupt, "cannot load model")):
-        res = run(
-            "evaluate.py",
-            "--controllers",
-            f"ppo:{d}",
-            "--env-kwargs",
-            SHORT,
-            "--out",
-            str(tmp_path / "o"),
-            cwd=tmp_path,
-            check=False,
-        )
+        res = in_process(evaluate_main, "--controllers", f"ppo:{d}", "--env-kwargs", SHORT, "--out", str(tmp_path / "o"))
         assert res.returncode == 2 and message in res.stderr and "Traceback" not in res.stderr, res.stderr
 
 
