@@ -351,10 +351,14 @@ def test_robustness_sweeps_write_tables_and_plots(tmp_path: Path) -> None:
 
 @pytest.mark.long
 def test_evaluate_suites_write_a_finite_leaderboard(tmp_path: Path) -> None:
-    """evaluate.py --suite: every controller on the same suite episodes; leaderboard paired against the adaptive inverse."""
+    """evaluate.py --suite (its entry point, in this process; as a process: the wheel's sj-gym-evaluate and the CleanRL
+    module's run): every controller on the same suite episodes; leaderboard paired against the adaptive inverse."""
+    from agents.cli.commands import evaluate_main, run_cli
+
     ctrls = "adaptive-inverse,fixed-inverse,perfect-inverse,ppo-paper=ppo:" + str(ROOT / "policies/ppo/SyntheticJet-v0_1")
     out = tmp_path / "bench"
-    res = run("evaluate.py", "--suite", "paper,paper-disturbed", "--controllers", ctrls, "--out", str(out), cwd=tmp_path)
+    res = in_process(evaluate_main, "--suite", "paper,paper-disturbed", "--controllers", ctrls, "--out", str(out))
+    assert res.returncode == 0, res.stderr
     records = json.loads((out / "metrics.json").read_text())
     assert len(records) == 2 * 4
     assert {(r["suite"], r["seed"]) for r in records} == {("paper-v1", 1000500000), ("paper-disturbed-v1", 1000500000)}
@@ -375,8 +379,6 @@ def test_evaluate_suites_write_a_finite_leaderboard(tmp_path: Path) -> None:
     # path: tests/test_benchmark.py; here the flag reaches it, on one suite and two of the controllers)
     sequential = tmp_path / "sequential"
     two = "adaptive-inverse,ppo-paper=ppo:" + str(ROOT / "policies/ppo/SyntheticJet-v0_1")
-    from agents.cli.commands import evaluate_main, run_cli  # evaluate.py's entry point, in this process
-
     assert run_cli(evaluate_main, ["--suite", "paper", "--controllers", two, "--out", str(sequential), "--batch", "false"]) == 0
     batched = [r for r in records if r["suite"] == "paper-v1" and r["controller"] in ("adaptive-inverse", "ppo-paper")]
     for a, b in zip(batched, json.loads((sequential / "metrics.json").read_text()), strict=True):
