@@ -132,7 +132,7 @@ def bootstrap_iqms(scores: np.ndarray, seed: int = 0) -> np.ndarray:
     Partitioning 2000 resamples was most of a board's time, so every resample's IQM is first counted from the sorted
     scores (:func:`_counted_iqms`, a resample holds scores of the matrix only). The counted and the partitioned IQM
     add the same middle values in another order: by the summation error bound (each off the exact mean by at most
-    ``(terms + 1) u`` times the mean of the middle's magnitudes) they differ by less than :data:`_SCREEN` ``eps``.
+    ``(terms + 1) u`` times the largest magnitude) they differ by less than ``eps``.
     The resamples within ``2 eps`` of a counted order statistic the interval reads are partitioned as before; every
     other resample is off the exact ranks by more than the error can move it, so each read rank holds the
     partitioned value. Non-finite scores, or too few to gain, take the partition for every resample."""
@@ -147,8 +147,8 @@ def bootstrap_iqms(scores: np.ndarray, seed: int = 0) -> np.ndarray:
     rank = np.empty(size, dtype=np.int64)
     rank[order] = np.arange(size)
     low = int(0.25 * size)
-    counted, magnitude = _counted_iqms(index, rank, flat[order], low, size - low)
-    eps = _SCREEN * (size + 4) * np.finfo(np.float64).eps * float(magnitude.max())
+    counted = _counted_iqms(index, rank, flat[order], low, size - low)
+    eps = _SCREEN * (size + 4) * np.finfo(np.float64).eps * float(np.abs(flat).max())
     ranked = np.partition(counted, _READ_RANKS)
     near = np.zeros(REPS, dtype=bool)
     for r in _READ_RANKS:
@@ -167,8 +167,8 @@ def _read_ranks(reps: int, size: float) -> tuple[int, ...]:
 
 
 _READ_RANKS = _read_ranks(REPS, CI)
-# eps = _SCREEN (size + 4) x machine epsilon (2 u) x the largest middle magnitude: twice the bound on the two sums'
-# difference, (size + middle + 3) u x the magnitude <= 2 (size + 2) u x the magnitude
+# eps = _SCREEN (size + 4) x machine epsilon (2 u) x the largest score's magnitude: twice the bound on the two sums'
+# difference, (size + middle + 3) u x that magnitude <= 2 (size + 2) u x that magnitude
 _SCREEN = 2.0
 _SCREEN_MIN = 16  # scores: below this, partitioning every resample costs no more than the screen
 
@@ -176,16 +176,15 @@ _SCREEN_MIN = 16  # scores: below this, partitioning every resample costs no mor
 @numba.njit(cache=True, error_model="numpy")
 def _counted_iqms(index, rank, ordered, low, high):  # noqa: ANN001, ANN202
     """Each resample's IQM from how often it holds each score: ``index`` (reps, size) flat indices into the scores,
-    ``rank`` each score's place in ``ordered`` (the scores sorted); the mean of the ranks [low, high). Also each
-    resample's mean magnitude over that middle (the scale of the summation error)."""
+    ``rank`` each score's place in ``ordered`` (the scores sorted); the mean of the ranks [low, high)."""
     reps, size = index.shape
-    iqms, magnitude = np.empty(reps), np.empty(reps)
+    iqms = np.empty(reps)
     held = np.zeros(size, dtype=np.int64)
     for r in range(reps):
         held[:] = 0
         for t in range(size):
             held[rank[index[r, t]]] += 1
-        below, total, total_abs = 0, 0.0, 0.0
+        below, total = 0, 0.0
         for j in range(size):
             copies = held[j]
             if copies == 0:
@@ -193,13 +192,11 @@ def _counted_iqms(index, rank, ordered, low, high):  # noqa: ANN001, ANN202
             inside = min(below + copies, high) - max(below, low)
             if inside > 0:
                 total += inside * ordered[j]
-                total_abs += inside * abs(ordered[j])
             below += copies
             if below >= high:
                 break
         iqms[r] = total / (high - low)
-        magnitude[r] = total_abs / (high - low)
-    return iqms, magnitude
+    return iqms
 
 
 def percentile_interval(samples: np.ndarray, size: float = CI) -> tuple[np.ndarray, np.ndarray]:
