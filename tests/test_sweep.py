@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from agents.cli.commands import run_cli, train_main
-from tests.test_scripts import ROOT, TINY, run
+from tests.test_scripts import ROOT, TINY, in_process, run
 
 # the tests that start Ray run where ray[tune] is installed (the test extra); the one for a machine without Ray runs anywhere
 needs_ray = pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason="needs ray[tune] (the test extra)")
@@ -34,8 +34,12 @@ def yml(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return p
 
 
+def sweep_args(yml: Path, sweep_dir: Path, *extra: str) -> list[str]:
+    return ["--hyperparams", str(yml), "--env-kwargs", SHORT, "--sweep-dir", str(sweep_dir), "--evaluate-suites", "paper", *extra]
+
+
 def sweep(yml: Path, sweep_dir: Path, *extra: str, env: dict | None = None, check: bool = True) -> subprocess.CompletedProcess:
-    args = ["--hyperparams", str(yml), "--env-kwargs", SHORT, "--sweep-dir", str(sweep_dir), "--evaluate-suites", "paper", *extra]
+    args = sweep_args(yml, sweep_dir, *extra)
     if env is None:
         return run("train.py", *args, cwd=sweep_dir.parent, check=check, timeout=400)
     out = subprocess.run([sys.executable, str(ROOT / "train.py"), *args], cwd=sweep_dir.parent, capture_output=True, text=True,
@@ -85,7 +89,7 @@ def test_a_two_seed_sweep_interrupted_and_resumed_writes_todays_run_dirs_and_a_s
     assert (plain / "learning_curve.csv").read_text().split("\n")[1].split(",")[:2] == (
         d / "SyntheticJet-v0__ppo__seed2" / "learning_curve.csv"
     ).read_text().split("\n")[1].split(",")[:2]
-    res = sweep(yml, d, *extra, check=False)  # a second start without --resume is refused
+    res = in_process(train_main, *sweep_args(yml, d, *extra))  # a second start without --resume is refused
     assert res.returncode == 2 and "already holds a sweep" in res.stderr
 
 
@@ -152,13 +156,14 @@ def test_the_default_sweep_directory_has_no_comma() -> None:
 
 @needs_ray
 def test_options_that_do_not_apply_to_a_sweep_or_a_run_are_refused(yml: Path, tmp_path: Path) -> None:
-    res = sweep(yml, tmp_path / "s", "--seeds", "0-1", "--run-dir", str(tmp_path / "r"), check=False)
+    """Through train.py's entry point in this process (refused before any work: the process is not what is tested)."""
+    res = in_process(train_main, *sweep_args(yml, tmp_path / "s", "--seeds", "0-1", "--run-dir", str(tmp_path / "r")))
     assert res.returncode == 2 and "--run-dir: does not apply to a sweep" in res.stderr, res.stderr
     assert not (tmp_path / "s").exists()
-    res = run("train.py", "--run-dir", str(tmp_path / "r"), "--sweep-dir", str(tmp_path / "s"), cwd=tmp_path, check=False)
+    res = in_process(train_main, "--run-dir", str(tmp_path / "r"), "--sweep-dir", str(tmp_path / "s"))
     assert res.returncode == 2 and "--sweep-dir: does not apply to a single run" in res.stderr, res.stderr
     assert not (tmp_path / "r").exists()
-    res = sweep(yml, tmp_path / "s", "--seeds", "0-1", "--hp-overrides", '{"n_stepz": 1}', check=False)
+    res = in_process(train_main, *sweep_args(yml, tmp_path / "s", "--seeds", "0-1", "--hp-overrides", '{"n_stepz": 1}'))
     assert res.returncode == 2 and "+ --hp-overrides: unknown key(s) ['n_stepz']" in res.stderr, res.stderr
     assert not (tmp_path / "s").exists()  # refused before Ray starts or any trial runs
 
