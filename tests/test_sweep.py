@@ -55,8 +55,7 @@ def test_a_two_seed_sweep_interrupted_and_resumed_writes_todays_run_dirs_and_a_s
     benchmark over both; a trial is exactly today's run; a second start without --resume is refused."""
     d = tmp_path / "sweep, [a] b"
     extra = ["--seeds", "0,2", "--max-concurrent", "1", "--total-timesteps", "3072"]
-    args = [sys.executable, str(ROOT / "train.py"), "--hyperparams", str(yml), "--env-kwargs", SHORT, "--sweep-dir", str(d),
-            "--evaluate-suites", "paper", *extra]  # fmt: skip
+    args = [sys.executable, str(ROOT / "train.py"), *sweep_args(yml, d, *extra)]
     proc = subprocess.Popen(args, cwd=tmp_path, env={**os.environ, "PYTHONPATH": str(ROOT)}, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))  # fmt: skip
     try:
