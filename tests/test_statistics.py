@@ -58,11 +58,11 @@ def test_the_cached_resample_index_is_a_fresh_draw_of_that_shape_and_seed(monkey
 
 def _screen_cases() -> list[np.ndarray]:
     """Matrices of the board's shapes and smaller: distinct values, ties, decimals whose sums round differently in
-    another order, values an ulp apart, mixed magnitudes; and the ones that take the plain path (under 16 scores,
+    another order, values an ulp apart, mixed magnitudes; and the ones that take the plain path (under 5 scores,
     non-finite)."""
     rng = np.random.default_rng(11)
     out = []
-    for shape in [(1, 16), (1, 17), (2, 9), (3, 7), (5, 50), (10, 50), (4, 30), (10, 1), (1, 5)]:
+    for shape in [(1, 16), (1, 17), (2, 9), (3, 7), (5, 50), (10, 50), (4, 30), (10, 1), (1, 5), (1, 4)]:
         out += [
             rng.lognormal(size=shape),
             rng.integers(0, 3, shape).astype(float),

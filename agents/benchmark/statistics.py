@@ -109,7 +109,7 @@ def _cached_index(n: int, m: int, reps: int, seed: int, task_bootstrap: bool) ->
 def _resample_index(n: int, m: int, reps: int, seed: int, task_bootstrap: bool) -> np.ndarray:
     """The flat (run, task) indices of the resamples of an ``(n, m)`` matrix. They depend on the shape and the seed
     alone, not on the scores, and every cell of a board has seed 0: one draw per shape (cached) serves the board's
-    cells of that shape (a sixth of a board's time was these draws)."""
+    cells of that shape (these draws took 7.7 of the committed board's 51.7 s before the cache)."""
     if reps * n * m > CACHED_INDEX_MAX:
         return _draw_index(n, m, reps, seed, task_bootstrap)
     return _cached_index(n, m, reps, seed, task_bootstrap)
@@ -170,7 +170,9 @@ _READ_RANKS = _read_ranks(REPS, CI)
 # eps = _SCREEN (size + 4) x machine epsilon (2 u) x the largest score's magnitude: twice the bound on the two sums'
 # difference, (size + middle + 3) u x that magnitude <= 2 (size + 2) u x that magnitude
 _SCREEN = 2.0
-_SCREEN_MIN = 16  # scores: below this, partitioning every resample costs no more than the screen
+# scores: with fewer, resamples repeat so often that the screen partitions most of them anyway (measured per
+# interval: 4 scores 0.91 ms screened against 0.08 ms partitioned; 5 scores 0.065 against 0.09 ms)
+_SCREEN_MIN = 5
 
 
 @numba.njit(cache=True, error_model="numpy")
