@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -30,6 +33,23 @@ def sb3_logs_in_the_session_tmp(tmp_path_factory: pytest.TempPathFactory) -> Non
     """A test that calls SB3's ``learn`` on a model without a logger of ours (the pipeline always sets one) would
     leave an empty ``SB3-<date>`` folder in the system's temp directory: SB3's default folder is the session's."""
     os.environ.setdefault("SB3_LOGDIR", str(tmp_path_factory.mktemp("sb3_logs")))
+
+
+@pytest.fixture(scope="session")
+def committed_episodes() -> Callable[[str | Path], list[dict[str, Any]]]:
+    """``read_episodes`` of a committed per-episode file (9 MB of gzip, 144,000 records: about 1 s), parsed once per
+    worker: each call returns its own copy of every record, so a test that changes one changes nothing for the next."""
+    from agents.benchmark.leaderboard import read_episodes
+
+    parsed: dict[Path, list[dict[str, Any]]] = {}
+
+    def read(path: str | Path) -> list[dict[str, Any]]:
+        key = Path(path).resolve()
+        if key not in parsed:
+            parsed[key] = read_episodes(key)
+        return [dict(r) for r in parsed[key]]
+
+    return read
 
 
 # hypothesis profiles: "ci" (the default, small enough for the suite) and "soak" (pytest --hypothesis-profile soak).

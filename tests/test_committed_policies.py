@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import shlex
 import subprocess
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -153,7 +154,9 @@ def _learned_rows() -> list[str]:
 
 
 @pytest.mark.parametrize("label", _learned_rows())
-def test_each_committed_policy_flies_its_leaderboard_records_again_on_a_noise_free_slice(label: str) -> None:
+def test_each_committed_policy_flies_its_leaderboard_records_again_on_a_noise_free_slice(
+    label: str, committed_episodes: Callable[[Path], list[dict]]
+) -> None:
     """Every run of a learned row on the first five unknown-jets episodes, one batch: each record the board reads
     equals the committed per-episode record bit for bit where libm is the board's (else within the measured spread
     of that policy's paper ISE, never 5 %); and each run's paper ISE on the board is its folder's paper_ise.json."""
@@ -161,7 +164,7 @@ def test_each_committed_policy_flies_its_leaderboard_records_again_on_a_noise_fr
     import dataclasses
 
     from agents.benchmark.cross_cpu import close, tolerance
-    from agents.benchmark.leaderboard import EPISODE_FIELDS, read_episodes
+    from agents.benchmark.leaderboard import EPISODE_FIELDS
     from agents.benchmark.runner import BoardRow, run_suite
     from sj_gym.suites import load_suite
 
@@ -169,7 +172,7 @@ def test_each_committed_policy_flies_its_leaderboard_records_again_on_a_noise_fr
     (row,) = [c for c in board["controllers"] if c["label"] == label]
     suite = load_suite("unknown-jets")
     sliced = dataclasses.replace(suite, episodes=suite.episodes[:SLICE])
-    mine = [r for r in read_episodes(ROOT / board["episodes"]) if r["controller"] == label]
+    mine = [r for r in committed_episodes(ROOT / board["episodes"]) if r["controller"] == label]
     committed = {(r["run"], r["episode"]): r for r in mine if r["suite"] == suite.id and r["episode"] < SLICE}
     runs = tuple(f"policy:{ROOT / r.partition(':')[2]}" for r in row["runs"])
     fresh = run_suite(sliced, [BoardRow(label, runs, learned=True)]).records

@@ -5,6 +5,7 @@ episodes and a fresh flight."""
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -61,18 +62,18 @@ def test_paired_cells_are_the_iqm_of_the_ratio_on_the_same_episodes() -> None:
     assert cells["adaptive-inverse"]["s-v1"]["ise_charged_ratio"]["iqm"] == 1.0
 
 
-def test_each_boards_point_is_its_rows_worst_in_distribution_iqm_from_the_per_episode_records() -> None:
+def test_each_boards_point_is_its_rows_worst_in_distribution_iqm_from_the_per_episode_records(
+    committed_episodes: Callable[[Path], list[dict]],
+) -> None:
     """Recomputed from the committed per-episode records (scipy's trim_mean of record / the adaptive inverse's record,
     episode by episode), not read from the board's cells."""
     from scipy import stats
-
-    from agents.benchmark.leaderboard import read_episodes
 
     board = json.loads(BOARD.read_text())
     points = {p.label: p for p in board_points(board)}
     suites = [s for s in board["suites"] if not s.startswith("ood-")]
     assert len(suites) == 7 and points["adaptive-inverse"] == Point("adaptive-inverse", "classical", 1.0, 1.0, 1.0)
-    records = [r for r in read_episodes(ROOT / board["episodes"]) if r["suite"] in suites]
+    records = [r for r in committed_episodes(ROOT / board["episodes"]) if r["suite"] in suites]
     base = {(r["suite"], r["episode"]): r for r in records if r["controller"] == "adaptive-inverse"}
     for label in ("residual-ppo", "ppo-paper", "fixed-inverse", "perfect-inverse (oracle)"):
         mine = [r for r in records if r["controller"] == label]
@@ -86,13 +87,14 @@ def test_each_boards_point_is_its_rows_worst_in_distribution_iqm_from_the_per_ep
     assert points["residual-ppo"].family == "learned" and points["perfect-inverse (oracle)"].family == "oracle"
 
 
-def test_the_classical_family_is_the_searchs_validation_front_flown_on_the_boards_episodes() -> None:
+def test_the_classical_family_is_the_searchs_validation_front_flown_on_the_boards_episodes(
+    committed_episodes: Callable[[Path], list[dict]],
+) -> None:
     """The gain sets are the committed search's validation front; the paper's gains flew the board's own records
     (bits, where libm is the board's); one gain set flies its paper-suite record again."""
     import hashlib
 
     from agents.benchmark.frontier import fly
-    from agents.benchmark.leaderboard import read_episodes
     from sj_gym.numeric_env import libm_fingerprint
 
     data = json.loads(FRONTIER.read_text())
@@ -104,7 +106,7 @@ def test_the_classical_family_is_the_searchs_validation_front_flown_on_the_board
     if libm_fingerprint() != board["provenance"]["numeric_environment"]["libm_fingerprint"]:
         pytest.skip("this libm is not the board's: its records are not this machine's bits")
     mine = data["records"]["adaptive-inverse"]
-    for r in read_episodes(ROOT / board["episodes"]):
+    for r in committed_episodes(ROOT / board["episodes"]):
         if r["controller"] == "adaptive-inverse" and r["suite"] in mine:
             assert mine[r["suite"]]["ise_charged"][r["episode"]] == r["ise_charged"], r
             assert mine[r["suite"]]["smoothness_u"][r["episode"]] == r["smoothness_u"], r

@@ -4,6 +4,7 @@ are rebuilt from those files alone and must equal the committed text; a missing 
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -97,24 +98,24 @@ def test_every_committed_markdown_board_is_the_markdown_of_its_json(tmp_path: Pa
     assert _copies_that_differ(tmp_path / "data") == ["committed_leaderboard"]
 
 
-def _board_and_records(name: str = "committed") -> tuple[dict, list[dict]]:
+def _board_and_records(read: Callable[[Path], list[dict]], name: str = "committed") -> tuple[dict, list[dict]]:
     import json
-
-    from agents.benchmark.leaderboard import read_episodes
 
     board = json.loads((ROOT / "docs" / "data" / f"{name}_leaderboard.json").read_text())
     assert board["episodes"] == f"docs/data/{name}_episodes.jsonl.gz"  # named relative to the repository root
-    return board, read_episodes(ROOT / board["episodes"])
+    return board, read(ROOT / board["episodes"])
 
 
 @pytest.mark.parametrize("name", ["committed", "third_party"])
 @pytest.mark.long
-def test_every_cell_of_a_committed_board_recomputes_from_its_per_episode_records(name: str) -> None:
+def test_every_cell_of_a_committed_board_recomputes_from_its_per_episode_records(
+    name: str, committed_episodes: Callable[[Path], list[dict]]
+) -> None:
     """IQMs, CIs (the board's bootstrap seed), P(improvement), fronts: all from the committed records alone; the board
     names the commit, date, machine and numeric environment of its run."""
     from agents.benchmark.leaderboard import recompute
 
-    board, records = _board_and_records(name)
+    board, records = _board_and_records(committed_episodes, name)
     n = sum(c["n_runs"] for c in board["controllers"]) * sum(
         board["cells"][board["baseline"]][s]["n_episodes"] for s in board["suites"]
     )
@@ -126,11 +127,11 @@ def test_every_cell_of_a_committed_board_recomputes_from_its_per_episode_records
         assert board["provenance"][key], key
 
 
-def test_a_changed_per_episode_record_changes_the_recomputed_board() -> None:
+def test_a_changed_per_episode_record_changes_the_recomputed_board(committed_episodes: Callable[[Path], list[dict]]) -> None:
     """The recomputation can fail: one episode's ISE moved by 1 % changes that row's cell."""
     from agents.benchmark.leaderboard import recompute
 
-    board, records = _board_and_records()
+    board, records = _board_and_records(committed_episodes)
     suites = ["unknown-jets-v1"]
     small = {**board, "suites": suites, "suite_wall_s": {s: board["suite_wall_s"][s] for s in suites}}
     recs = [r for r in records if r["suite"] in suites]

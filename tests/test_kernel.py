@@ -206,4 +206,13 @@ def test_float32_and_float64_actions_give_the_same_bits_through_one_compiled_blo
     for x, y in zip(*runs, strict=True):
         np.testing.assert_array_equal(x, y)
     assert {str(sig[3].dtype) for sig in kernel.step_rows.signatures} >= {"float32", "float64"}  # both met the step
-    assert [str(sig[5].dtype) for sig in kernel._block.signatures] == ["float64"]  # (lo, hi, rows, model, passes, a, ...)
+    assert _block_action_dtypes() == {"float64"}
+
+
+def _block_action_dtypes() -> set[str]:
+    """The action dtypes ``_block`` is compiled for (its sixth argument: lo, hi, rows, model, passes, a, ...): in this
+    process, and in numba's cache index. A step loaded from the cache never loads its block, so with a warm cache (a
+    second run of the tests) the process holds none; the index holds each one compiled for this source."""
+    compiled = {str(sig[5].dtype) for sig in kernel._block.signatures}
+    cached = {str(key[0][5].dtype) for key in kernel._block._cache._cache_file._load_index()}  # (sig, magic, code)
+    return compiled | cached
