@@ -98,16 +98,17 @@ def test_the_gradient_is_the_central_difference(loop: gg.ClosedLoop) -> None:
     """d/dz of a smooth part of the objective (no max kink) against central differences. The observations are
     float32 (the env's), so the loop's value is flat between float32 roundings (about 1e-9 here): the step h = 1e-4
     keeps that noise below 1e-4 of the gradient's size."""
-    base = jax.jit(loop.metrics)(jnp.log(jnp.asarray(gg.PAPER)))
+    metrics = jax.jit(loop.metrics)  # (the differences reuse its program: one compile of the loop fewer)
+    base = metrics(jnp.log(jnp.asarray(gg.PAPER)))
 
-    def f(z: jax.Array) -> jax.Array:
-        ratios = gg.surrogate(loop.metrics(z), base)[1]
+    def of(m: dict) -> jax.Array:
+        ratios = gg.surrogate(m, base)[1]
         return jnp.log(ratios["unknown-jets"]["ise"]) + jnp.log(ratios["lagged-actuators"]["effort"])
 
     z = jnp.log(jnp.asarray([5.0, 2.0, 0.5, 50.0, 20.0, 10.0]))
-    grad = np.asarray(jax.jit(jax.grad(f))(z))
-    fj, h = jax.jit(f), 1e-4
-    fd = np.array([(fj(z + h * e) - fj(z - h * e)) / (2 * h) for e in jnp.eye(6)])
+    grad = np.asarray(jax.jit(jax.grad(lambda z: of(loop.metrics(z))))(z))
+    h = 1e-4
+    fd = np.array([(of(metrics(z + h * e)) - of(metrics(z - h * e))) / (2 * h) for e in jnp.eye(6)])
     np.testing.assert_allclose(grad, fd, rtol=1e-3, atol=1e-4 * np.abs(fd).max())
     assert np.abs(grad).min() > 0  # every gain moves the loop
 
